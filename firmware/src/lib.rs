@@ -1,0 +1,23 @@
+//! Firmware core for the seed's three robots (see `../shared/seed`, "Robotics 2, June 12, 2026").
+//!
+//! `#![no_std]`, no heap, `f32`. Every public item cites the seed equation it implements.
+//! Data flow of one control tick: [`node`] (state machine, watchdog) -> [`control`] (hybrid law
+//! (19)/(24), self-motion (5), gravity compensation) -> [`model`] (pure closed forms).
+#![no_std]
+#![cfg_attr(
+    not(test),
+    warn(clippy::unwrap_used, clippy::expect_used, clippy::panic, clippy::indexing_slicing)
+)]
+
+pub mod control;
+pub mod error;
+pub mod ident;
+pub mod math;
+pub mod model;
+pub mod node;
+pub mod protocol;
+
+pub use error::ModelError;
+
+/// Scalar type of the firmware (single precision, the Cortex-M4F FPU's native width).
+pub type Real = f32;

@@ -1,0 +1,1 @@
+//! SocketCAN transport for the firmware node (in progress).

@@ -1,0 +1,4 @@
+//! Host-side simulation for the firmware: independent f64 plants (never the firmware's closed
+//! forms), sensor models, scenarios, and the command-line tool's subcommands.
+pub mod cmd;
+pub mod plant;

@@ -1,0 +1,37 @@
+//! `host-sim`: evaluate the firmware's models, run closed-loop scenarios on the simulated plants,
+//! identify payloads.
+use clap::{Parser, Subcommand};
+use host_sim::cmd;
+
+#[derive(Parser)]
+#[command(name = "host-sim", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Evaluate the firmware's closed-form model of one robot at a state.
+    Model(cmd::model::Args),
+    /// Run a closed-loop scenario: firmware controller against the independent plant.
+    Run(cmd::run::Args),
+    /// Identify a tip payload (Exercise 2) from simulated, noisy data.
+    Ident(cmd::ident::Args),
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Model(a) => cmd::model::run(a),
+        Command::Run(a) => cmd::run::run(a),
+        Command::Ident(a) => cmd::ident::run(a),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::from(2)
+        }
+    }
+}
