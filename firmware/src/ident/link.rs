@@ -1,0 +1,49 @@
+//! Regression rows `(phi, y)` of the payload link (seed Ex. 2) for [`super::Rls`].
+//!
+//! Each function takes one measured sample `(q, qdd, tau)` and returns the regressor `phi`
+//! (the transposed row of the seed) and the output `y` such that `phi^T theta = y`:
+//!
+//! | case          | seed | theta                                  | phi^T            | y          |
+//! |---------------|------|----------------------------------------|------------------|------------|
+//! | gravity       | (8)  | (m_p, I_p)                             | Y_p(q, qdd)      | tau_p      |
+//! | horizontal    | (10) | (I_p + m_p l^2)                        | Y_p^0(qdd) = qdd | tau_p^0    |
+//! | all unknown   | (11) | (m d_c + m_p l, I + I_p + m_p l^2)     | Y(q, qdd)        | tau        |
+use crate::error::{finite_state, ModelError};
+use crate::model::link::Link;
+use nalgebra::{SVector, Vector1};
+
+/// Gravity case, seed eq. (8): `phi = Y_p(q, qdd)^T`, `y = tau_p = tau - I qdd - m d_c g sin q`,
+/// theta = (m_p, I_p).
+pub fn payload_sample(
+    link: &Link,
+    q: f32,
+    qdd: f32,
+    tau: f32,
+) -> Result<(SVector<f32, 2>, f32), ModelError> {
+    let row = link.y_p(q, qdd)?;
+    Ok((row.transpose(), link.tau_p(tau, q, qdd)?))
+}
+
+/// Horizontal case, seed eq. (10): `phi = qdd`, `y = tau_p^0 = tau - I qdd`,
+/// theta = (I_p + m_p l^2).
+pub fn horizontal_sample(
+    link: &Link,
+    qdd: f32,
+    tau: f32,
+) -> Result<(SVector<f32, 1>, f32), ModelError> {
+    let phi = Vector1::new(link.y_p0_base(qdd)?);
+    Ok((phi, link.tau_p0(tau, qdd)?))
+}
+
+/// All-unknown case, seed eq. (11): `phi = Y(q, qdd)^T = (g sin q, qdd)`, `y = tau`,
+/// theta = (m d_c + m_p l, I + I_p + m_p l^2).
+pub fn all_unknown_sample(
+    link: &Link,
+    q: f32,
+    qdd: f32,
+    tau: f32,
+) -> Result<(SVector<f32, 2>, f32), ModelError> {
+    let row = link.y(q, qdd)?;
+    let tau = finite_state("tau", tau)?;
+    Ok((row.transpose(), tau))
+}
