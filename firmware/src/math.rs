@@ -1,1 +1,205 @@
-//! Numeric kernels (in progress)
+//! The few numeric kernels the MCU needs fast, in single precision only.
+//!
+//! On the Cortex-M4F, `f64` is software-emulated: libm's `sinf` (which works in `f64` inside) costs
+//! about 1,200 instructions. [`sin_cos`] stays in `f32` and costs a few dozen FPU instructions.
+
+/// Parts of pi/2 for the Cody-Waite reduction `r = x - k pi/2`.
+///
+/// `PIO2_1..3` each carry 11 significant bits, so `k * PIO2_i` is exact for |k| < 2^13
+/// (|x| <= ~12,800 rad); `PIO2_4` is the rest of pi/2 rounded to `f32`. Together they hold pi/2 to
+/// about 2^-65 relative. A split in three parts (11 + 11 + 24 bits) leaves a residual of 1.7e-15
+/// times k: measured, up to 974 ulp at the floats next to multiples of pi/2 below 1e4 (the closest
+/// one, x = 252.8982, has |r| = 4.2e-9); the fourth part costs one multiply-subtract and brings
+/// the worst case down to 1.6 ulp.
+const PIO2_1: f32 = 1.5703125;
+const PIO2_2: f32 = 4.837513e-4;
+const PIO2_3: f32 = 7.5495336e-8;
+const PIO2_4: f32 = 2.563344e-12;
+
+/// 1.5 * 2^23: adding and subtracting it rounds an `f32` of magnitude < 2^22 to the nearest integer.
+const ROUND_MAGIC: f32 = 12_582_912.0;
+
+/// Bound on the reduced argument. For |x| within the accuracy domain |r| <= pi/4 (plus rounding);
+/// beyond it the clamp keeps the polynomials, and so the outputs, bounded (never NaN for finite x).
+const R_MAX: f32 = 1.0;
+
+/// Minimax coefficients of sin r = r + r^3 (S1 + r^2 (S2 + r^2 S3)) on [-pi/4, pi/4]
+/// (Cephes `sinf`, relative error < 1 ulp in single precision).
+const S1: f32 = -0.16666655;
+const S2: f32 = 0.008332161;
+const S3: f32 = -1.9515296e-4;
+
+/// Minimax coefficients of cos r = 1 - r^2/2 + r^4 (C1 + r^2 (C2 + r^2 C3)) on [-pi/4, pi/4]
+/// (Cephes `cosf`).
+const C1: f32 = 0.041666646;
+const C2: f32 = -0.0013887316;
+const C3: f32 = 2.4433157e-5;
+
+/// Largest |x| (rad) for which [`sin_cos`] keeps its stated accuracy (a few ulp).
+///
+/// Beyond it the result degrades gradually (the input itself is then only known to
+/// ~1e-3 rad) and stays within [-1, 1]; it is never NaN for a finite `x`.
+pub const SIN_COS_ACCURATE_UP_TO: f32 = 1.0e4;
+
+/// Sine and cosine of one angle `x` (rad), single precision, as `(sin x, cos x)`.
+///
+/// Cody-Waite reduction by pi/2 (`k = round(2x/pi)`, four-part split of pi/2, see the constants)
+/// and minimax polynomials on [-pi/4, pi/4]; the quadrant `k mod 4` swaps and negates the two
+/// polynomials without branches. Accuracy (measured against `f64` sin/cos in the host test
+/// `math::tests`): a few ulp of the result for |x| <= [`SIN_COS_ACCURATE_UP_TO`], including the
+/// floats closest to multiples of pi/2. A non-finite `x` gives `(NaN, NaN)`: callers check inputs
+/// first.
+#[inline]
+pub fn sin_cos(x: f32) -> (f32, f32) {
+    // k = nearest integer to x * 2/pi (exact for |x * 2/pi| < 2^22; NaN/inf propagate into r).
+    let kf = (x * core::f32::consts::FRAC_2_PI + ROUND_MAGIC) - ROUND_MAGIC;
+    let r = (((x - kf * PIO2_1) - kf * PIO2_2) - kf * PIO2_3) - kf * PIO2_4;
+    // `clamp` keeps NaN as NaN.
+    let r = r.clamp(-R_MAX, R_MAX);
+    let z = r * r;
+    let sin_r = r + r * z * (S1 + z * (S2 + z * S3));
+    let cos_r = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * C3));
+    // Quadrant: sin(r + k pi/2), cos(r + k pi/2). `as` saturates (and maps NaN to 0).
+    let quadrant = (kf as i32) as u32;
+    let swap = quadrant & 1 != 0;
+    let (s, c) = if swap { (cos_r, sin_r) } else { (sin_r, cos_r) };
+    // Sign of sin flips for quadrants 2, 3; sign of cos for quadrants 1, 2.
+    let s_sign = (quadrant & 2) << 30;
+    let c_sign = (quadrant.wrapping_add(1) & 2) << 30;
+    (
+        f32::from_bits(s.to_bits() ^ s_sign),
+        f32::from_bits(c.to_bits() ^ c_sign),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use std::vec::Vec;
+
+    /// Error of `approx` against the exact `f64` value, in ulp of the exact value (as `f32`),
+    /// with the ulp floored at that of 2^-126 (subnormal results are not graded).
+    fn ulp_err(approx: f32, exact: f64) -> f64 {
+        let e = exact as f32;
+        let mag = e.abs().max(f32::MIN_POSITIVE);
+        let ulp = (f32::from_bits(mag.to_bits() + 1) - mag) as f64;
+        (approx as f64 - exact).abs() / ulp
+    }
+
+    fn worst(xs: &[f32]) -> (f64, f32) {
+        let mut w = (0.0, 0.0);
+        for &x in xs {
+            let (s, c) = sin_cos(x);
+            let xd = x as f64;
+            let e = ulp_err(s, xd.sin()).max(ulp_err(c, xd.cos()));
+            if e > w.0 {
+                w = (e, x);
+            }
+        }
+        w
+    }
+
+    /// Floats next to every multiple of pi/2 up to 1e4 (where sin or cos is tiny and a weak
+    /// reduction shows), their neighbours, and multiples of pi/4 (quadrant boundaries).
+    fn edge_points() -> Vec<f32> {
+        let mut v = Vec::new();
+        for k in -6400i32..=6400 {
+            for frac in [0.0f64, 0.5] {
+                let x = (k as f64 + frac) * core::f64::consts::FRAC_PI_2;
+                if x.abs() > SIN_COS_ACCURATE_UP_TO as f64 {
+                    continue;
+                }
+                let f = x as f32;
+                v.push(f);
+                v.push(f32::from_bits(f.to_bits() + 1));
+                if f != 0.0 {
+                    v.push(f32::from_bits(f.to_bits() - 1));
+                }
+            }
+        }
+        v.extend_from_slice(&[
+            0.0,
+            -0.0,
+            f32::MIN_POSITIVE,
+            1e-30,
+            -1e-20,
+            1e-8,
+            0.1,
+            1.0,
+            -1.0,
+            3.0,
+            SIN_COS_ACCURATE_UP_TO,
+            -SIN_COS_ACCURATE_UP_TO,
+        ]);
+        v
+    }
+
+    /// Deterministic pseudo-random points, log-uniform in magnitude and uniform in sign.
+    fn random_points(n: usize) -> Vec<f32> {
+        let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+        (0..n)
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+                let sign = if state & 1 == 0 { 1.0 } else { -1.0 };
+                let mag = if state & 2 == 0 {
+                    u * 7.0 // the usual joint range, dense
+                } else {
+                    10f64.powf(-6.0 + 10.0 * u) // 1e-6 .. 1e4
+                };
+                (sign * mag) as f32
+            })
+            .collect()
+    }
+
+    #[test]
+    fn accurate_to_a_few_ulp_on_edge_points() {
+        let (e, x) = worst(&edge_points());
+        std::println!("edge points: worst {e:.2} ulp at x = {x:e}");
+        assert!(e <= 3.0, "{e} ulp at x = {x}");
+    }
+
+    #[test]
+    fn accurate_to_a_few_ulp_on_random_points() {
+        let (e, x) = worst(&random_points(400_000));
+        std::println!("random points: worst {e:.2} ulp at x = {x:e}");
+        assert!(e <= 3.0, "{e} ulp at x = {x}");
+    }
+
+    #[test]
+    fn exact_values_and_symmetry() {
+        assert_eq!(sin_cos(0.0), (0.0, 1.0));
+        let (s, c) = sin_cos(-0.0);
+        assert!(s == 0.0 && c == 1.0);
+        for &x in &[0.3f32, 1.2, 2.5, 100.0, 9999.0] {
+            let (s, c) = sin_cos(x);
+            let (sn, cn) = sin_cos(-x);
+            assert_eq!(sn, -s);
+            assert_eq!(cn, c);
+        }
+    }
+
+    #[test]
+    fn non_finite_gives_nan_pair() {
+        for x in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            let (s, c) = sin_cos(x);
+            assert!(s.is_nan() && c.is_nan(), "x = {x}");
+        }
+    }
+
+    #[test]
+    fn huge_finite_stays_bounded() {
+        for x in [2e4f32, 1e6, -3e7, 1e20, f32::MAX, -f32::MAX] {
+            let (s, c) = sin_cos(x);
+            assert!(s.abs() <= 1.0 && c.abs() <= 1.0, "x = {x}: {s} {c}");
+            assert!((s * s + c * c - 1.0).abs() < 1e-5, "x = {x}");
+        }
+        // Just past the accuracy domain the error is still small in absolute terms.
+        let (s, c) = sin_cos(1.0e5);
+        assert!((s as f64 - 1.0e5f64.sin()).abs() < 1e-6);
+        assert!((c as f64 - 1.0e5f64.cos()).abs() < 1e-6);
+    }
+}
