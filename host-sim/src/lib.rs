@@ -1,4 +1,5 @@
 //! Host-side simulation for the firmware: independent f64 plants (never the firmware's closed
 //! forms), sensor models, scenarios, and the command-line tool's subcommands.
 pub mod cmd;
+pub mod output;
 pub mod plant;
