@@ -186,10 +186,14 @@ impl<const N: usize> Rls<N> {
         self.stats
     }
 
-    /// The covariance `P = U D U^T` (symmetric positive definite by construction).
+    /// The covariance `P = U D U^T`, formed in f32 and symmetrised exactly. The factors are the
+    /// state and are positive definite by construction; when `P` is badly conditioned its smallest
+    /// eigenvalues are lost to f32 rounding here, which the excitation monitor reports as
+    /// "not excited" (infinite condition number), never as excited.
     pub fn covariance(&self) -> SMatrix<f32, N, N> {
         let ud = self.u * SMatrix::from_diagonal(&self.d);
-        ud * self.u.transpose()
+        let p = ud * self.u.transpose();
+        (p + p.transpose()) * 0.5
     }
 
     /// Restarts the covariance at `p0 I`, keeping theta (e.g. after a payload change).
