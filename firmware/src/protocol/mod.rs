@@ -1,1 +1,52 @@
-//! (in progress)
+//! The CAN message set of the controller node and the robot's devices (`no_std`, no I/O).
+//!
+//! Classic CAN, 8-byte frames, 11-bit identifiers `id = node_id << 5 | cmd` (ODrive's
+//! CANSimple layout; node ids 0..=63, commands 0..=31), little-endian (Intel) signals.
+//! [`table`] is the single source of truth: [`spec`] encodes and decodes any row of it, [`dbc`]
+//! writes `docs/robot.dbc` from it and [`doc_table`] the tables of `docs/protocol.md`.
+//!
+//! Receiving: [`Topology::decode`] takes any `embedded_can::Frame` and returns the node it
+//! concerns and a typed [`Message`], or a [`DecodeError`] (extended or remote frame, unknown
+//! command or node, wrong DLC, wrong protocol version, non-finite or out-of-range value, unknown
+//! enumeration code); [`DecodeError::kind`] is what [`ErrorCounters`] counts for the heartbeat.
+//! It never panics and never returns a partly valid message. Sending: [`Topology::encode`]
+//! refuses non-finite or out-of-range fields ([`EncodeError`]) instead of clamping them.
+//!
+//! Versioning: [`PROTOCOL_VERSION`] travels in the heartbeat and in every mode command; a frame
+//! of those two with another version is refused, so a node never enters Run for a peer that
+//! speaks another protocol. The per-tick frames carry no version byte (8-byte budget).
+//!
+//! Quantisation: a scaled-integer signal round-trips to within half its quantum plus f32
+//! rounding (`0.5 * scale + 2 * f32::EPSILON * |value|`); `f32` signals round-trip exactly.
+
+pub mod bus_load;
+pub mod dbc;
+pub mod doc_table;
+pub mod enums;
+pub mod error;
+pub mod frame;
+pub mod messages;
+pub mod spec;
+pub mod table;
+pub mod topology;
+
+pub use enums::{FaultCode, ForceStatus, LambdaSource, ModeRequest, NodeState, ParamResult};
+pub use error::{DecodeError, EncodeError, ErrorCounters, ErrorKind, ValueError};
+pub use frame::{compose_id, split_id, CanFrame, NodeId};
+pub use messages::{
+    ForceReading, Gains, Heartbeat, JointState, LambdaSourceSelect, Message, ModeCommand, ParamAck,
+    ParamGet, ParamSet, Setpoint, Telemetry, TorqueCommand, MAX_JOINTS,
+};
+pub use spec::{Encoding, MessageSpec, Payload, SignalSpec};
+pub use table::MESSAGES;
+pub use topology::{Node, Topology, TopologyError};
+
+/// Version of this message set; bump on any change of the table.
+pub const PROTOCOL_VERSION: u8 = 1;
+
+/// Next value of a wrapping sequence counter of `bits` width (4 for joint states and force
+/// readings, 8 for heartbeat and torque command).
+pub const fn next_seq(seq: u8, bits: u32) -> u8 {
+    let mask = if bits >= 8 { 0xFF } else { (1u8 << bits) - 1 };
+    seq.wrapping_add(1) & mask
+}

@@ -1,0 +1,124 @@
+//! Enumerated signals: each list below is the single source of its Rust enum, its wire codes
+//! and its DBC value table (`VAL_`).
+
+/// Declares a `u8` wire enum with `CHOICES` (code, name), `ALL`, `code` and `from_code`.
+macro_rules! wire_enum {
+    ($(#[$m:meta])* $name:ident { $($(#[$vm:meta])* $var:ident = $val:literal),+ $(,)? }) => {
+        $(#[$m])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        #[repr(u8)]
+        pub enum $name {
+            $($(#[$vm])* $var = $val),+
+        }
+
+        impl $name {
+            /// Every variant's wire code and name (the DBC value table).
+            pub const CHOICES: &'static [(u8, &'static str)] = &[$(($val, stringify!($var))),+];
+            /// Every variant.
+            pub const ALL: &'static [Self] = &[$(Self::$var),+];
+
+            /// The wire code.
+            pub const fn code(self) -> u8 {
+                self as u8
+            }
+
+            /// The variant of a wire code, `None` for an unknown code.
+            pub const fn from_code(code: u8) -> Option<Self> {
+                match code {
+                    $($val => Some(Self::$var),)+
+                    _ => None,
+                }
+            }
+        }
+    };
+}
+
+wire_enum! {
+    /// State of the control node as reported in the heartbeat (the node's state machine
+    /// Init -> Config -> Run <-> Fault, plus Stopped after an explicit stop).
+    NodeState {
+        /// Booting; not yet configured.
+        Init = 0,
+        /// Configuring: parameters may be set, no torque is commanded.
+        Config = 1,
+        /// Running the control law.
+        Run = 2,
+        /// Stopped by command: zero torque until a new mode command.
+        Stopped = 3,
+        /// Latched fault: zero torque until ClearFault.
+        Fault = 4,
+    }
+}
+
+wire_enum! {
+    /// Latched fault cause reported in the heartbeat (`None` when not faulted).
+    FaultCode {
+        /// No fault.
+        None = 0,
+        /// Sensor frames or commands stopped arriving (watchdog).
+        Watchdog = 1,
+        /// A state or output was non-finite.
+        NonFinite = 2,
+        /// A hard limit (position, velocity, torque, force) was exceeded.
+        Limit = 3,
+        /// The model refused the state (singular, off the guide, ...).
+        Model = 4,
+        /// Too many refused frames on the bus.
+        Bus = 5,
+        /// The configuration is invalid.
+        Config = 6,
+    }
+}
+
+wire_enum! {
+    /// Requested state transition (mode command).
+    ModeRequest {
+        /// Enter Config (from Init or Stopped).
+        Config = 0,
+        /// Enter Run (from Config or Stopped).
+        Run = 1,
+        /// Stop: zero torque.
+        Stop = 2,
+        /// Clear a latched fault (goes to Stopped).
+        ClearFault = 3,
+    }
+}
+
+wire_enum! {
+    /// Where the control law (24) takes the constraint force lambda from (seed Ex. 3 c).
+    LambdaSource {
+        /// Model-based, eq. (18) evaluated with the previous tick's torque (one-step delay that
+        /// breaks the algebraic loop).
+        Model = 0,
+        /// The tip F/T sensor, measured at t_(k-1).
+        Sensor = 1,
+    }
+}
+
+wire_enum! {
+    /// Status of a force-sensor reading.
+    ForceStatus {
+        /// Valid reading.
+        Ok = 0,
+        /// The sensor is at the end of its range; the value is a bound.
+        Saturated = 1,
+        /// The sensor reports a fault; the value must not be used.
+        Fault = 2,
+    }
+}
+
+wire_enum! {
+    /// Result of a parameter get/set.
+    ParamResult {
+        /// Done; the value is the parameter's (new) value.
+        Ok = 0,
+        /// No parameter has this id.
+        UnknownParam = 1,
+        /// The value is outside the parameter's range; unchanged.
+        OutOfRange = 2,
+        /// The parameter cannot be written.
+        ReadOnly = 3,
+        /// Not writable in the current state (e.g. in Run).
+        WrongState = 4,
+    }
+}

@@ -1,0 +1,124 @@
+//! The protocol's own classic-CAN frame (array based, `Copy`) and the identifier layout
+//! `id = node_id << 5 | cmd` (as ODrive's CANSimple).
+use embedded_can::{ExtendedId, Frame, Id, StandardId};
+
+/// Bits of the command field in an 11-bit identifier.
+pub const CMD_BITS: u32 = 5;
+/// Largest node id (6 bits).
+pub const NODE_ID_MAX: u8 = 63;
+/// Largest command number (5 bits).
+pub const CMD_MAX: u8 = 31;
+/// Classic CAN payload limit, bytes.
+pub const MAX_DLC: usize = 8;
+
+/// A node address on the bus, 0..=63 (the upper 6 bits of the 11-bit identifier).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct NodeId(u8);
+
+impl NodeId {
+    /// Accepts 0..=63, otherwise `None`.
+    pub const fn new(id: u8) -> Option<Self> {
+        if id <= NODE_ID_MAX {
+            Some(Self(id))
+        } else {
+            None
+        }
+    }
+
+    /// The low 6 bits of `id` as a node id (never fails).
+    pub const fn masked(id: u8) -> Self {
+        Self(id & NODE_ID_MAX)
+    }
+
+    /// The number, 0..=63.
+    pub const fn get(self) -> u8 {
+        self.0
+    }
+}
+
+/// Builds the 11-bit identifier `node_id << 5 | cmd`; `None` if `cmd > 31`.
+pub fn compose_id(node: NodeId, cmd: u8) -> Option<StandardId> {
+    if cmd > CMD_MAX {
+        return None;
+    }
+    StandardId::new((u16::from(node.get()) << CMD_BITS) | u16::from(cmd))
+}
+
+/// Splits an 11-bit identifier into `(node_id, cmd)`.
+pub fn split_id(id: StandardId) -> (NodeId, u8) {
+    let raw = id.as_raw();
+    // raw <= 0x7FF, so raw >> 5 <= 63 and the mask keeps 5 bits: both casts are lossless.
+    let node = NodeId((raw >> CMD_BITS) as u8 & NODE_ID_MAX);
+    let cmd = (raw & u16::from(CMD_MAX)) as u8;
+    (node, cmd)
+}
+
+/// A classic CAN frame held in a fixed array: 11- or 29-bit id, data or remote, 0..=8 bytes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct CanFrame {
+    id: Id,
+    remote: bool,
+    dlc: u8,
+    data: [u8; MAX_DLC],
+}
+
+impl CanFrame {
+    /// A data frame with an 11-bit id; `None` if `data` is longer than 8 bytes.
+    pub fn standard(id: StandardId, data: &[u8]) -> Option<Self> {
+        Self::new(id, data)
+    }
+}
+
+impl Frame for CanFrame {
+    fn new(id: impl Into<Id>, data: &[u8]) -> Option<Self> {
+        let mut buf = [0u8; MAX_DLC];
+        buf.get_mut(..data.len())?.copy_from_slice(data);
+        Some(Self {
+            id: id.into(),
+            remote: false,
+            dlc: u8::try_from(data.len()).ok()?,
+            data: buf,
+        })
+    }
+
+    fn new_remote(id: impl Into<Id>, dlc: usize) -> Option<Self> {
+        if dlc > MAX_DLC {
+            return None;
+        }
+        Some(Self {
+            id: id.into(),
+            remote: true,
+            dlc: u8::try_from(dlc).ok()?,
+            data: [0; MAX_DLC],
+        })
+    }
+
+    fn is_extended(&self) -> bool {
+        matches!(self.id, Id::Extended(_))
+    }
+
+    fn is_remote_frame(&self) -> bool {
+        self.remote
+    }
+
+    fn id(&self) -> Id {
+        self.id
+    }
+
+    fn dlc(&self) -> usize {
+        usize::from(self.dlc)
+    }
+
+    fn data(&self) -> &[u8] {
+        if self.remote {
+            &[]
+        } else {
+            self.data.get(..usize::from(self.dlc)).unwrap_or(&[])
+        }
+    }
+}
+
+/// The raw 29-bit value of an extended id (for error reports).
+pub(crate) fn extended_raw(id: ExtendedId) -> u32 {
+    id.as_raw()
+}

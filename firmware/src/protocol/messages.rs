@@ -1,0 +1,420 @@
+//! Typed messages, one struct per table row, and the [`Message`] sum type.
+//!
+//! Each struct lists its fields in the order of its row's signals; the generic codec in
+//! [`super::spec`] does all bit work, range and version checks.
+use super::enums::{FaultCode, ForceStatus, LambdaSource, ModeRequest, NodeState, ParamResult};
+use super::error::{DecodeError, ErrorCounters, ValueError};
+use super::spec::{decode_payload, encode_payload, MessageSpec, Payload, Values, MAX_SIGNALS};
+use super::table;
+use super::PROTOCOL_VERSION;
+
+/// Number of joints a torque command carries (the RRP arm has three, the RP arm two).
+pub const MAX_JOINTS: usize = 3;
+
+/// A value already checked to be an integer in `0..=255` by the codec.
+// Values reaching here passed the row's raw-range check, so the cast is exact.
+#[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+fn small(v: f32) -> u8 {
+    v as u8
+}
+
+// As `small`, for 16-bit ids.
+#[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+fn word(v: f32) -> u16 {
+    v as u16
+}
+
+fn pick<E>(
+    spec: &MessageSpec,
+    index: usize,
+    v: f32,
+    from_code: fn(u8) -> Option<E>,
+) -> Result<E, ValueError> {
+    let code = small(v);
+    from_code(code).ok_or(ValueError::InvalidChoice {
+        message: spec.name,
+        signal: spec.signals.get(index).map_or("?", |s| s.name),
+        raw: u32::from(code),
+    })
+}
+
+/// Builds a [`Values`] array from up to [`MAX_SIGNALS`] leading values.
+fn values<const N: usize>(head: [f32; N]) -> Values {
+    let mut v = [0.0; MAX_SIGNALS];
+    for (slot, x) in v.iter_mut().zip(head) {
+        *slot = x;
+    }
+    v
+}
+
+/// Controller status and heartbeat (sent at 10 Hz; the version byte is always
+/// [`PROTOCOL_VERSION`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Heartbeat {
+    /// Node state.
+    pub state: NodeState,
+    /// Latched fault cause.
+    pub fault: FaultCode,
+    /// Refused-frame counters by kind.
+    pub errors: ErrorCounters,
+    /// Heartbeat counter (wraps at 255).
+    pub seq: u8,
+}
+
+impl Payload for Heartbeat {
+    const SPEC: &'static MessageSpec = &table::HEARTBEAT;
+    fn to_values(&self) -> Values {
+        let e = &self.errors;
+        values([
+            f32::from(PROTOCOL_VERSION),
+            f32::from(self.state.code()),
+            f32::from(self.fault.code()),
+            f32::from(e.length),
+            f32::from(e.unknown_id),
+            f32::from(e.version),
+            f32::from(e.value),
+            f32::from(self.seq),
+        ])
+    }
+    fn from_values(v: &Values) -> Result<Self, ValueError> {
+        let [_, state, fault, length, unknown_id, version, value, seq] = *v;
+        Ok(Self {
+            state: pick(Self::SPEC, 1, state, NodeState::from_code)?,
+            fault: pick(Self::SPEC, 2, fault, FaultCode::from_code)?,
+            errors: ErrorCounters {
+                length: small(length),
+                unknown_id: small(unknown_id),
+                version: small(version),
+                value: small(value),
+            },
+            seq: small(seq),
+        })
+    }
+}
+
+/// Mode command: a requested state transition (carries the sender's protocol version).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ModeCommand {
+    /// The transition.
+    pub request: ModeRequest,
+}
+
+impl Payload for ModeCommand {
+    const SPEC: &'static MessageSpec = &table::MODE_COMMAND;
+    fn to_values(&self) -> Values {
+        values([f32::from(PROTOCOL_VERSION), f32::from(self.request.code())])
+    }
+    fn from_values(v: &Values) -> Result<Self, ValueError> {
+        Ok(Self {
+            request: pick(Self::SPEC, 1, v[1], ModeRequest::from_code)?,
+        })
+    }
+}
+
+/// Task set-point of the hybrid law: desired reduced velocity u_d (14) and constraint force
+/// lambda_d, seed (19)/(24).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Setpoint {
+    /// u_d, m/s.
+    pub u_d: f32,
+    /// lambda_d, N.
+    pub lambda_d: f32,
+}
+
+impl Payload for Setpoint {
+    const SPEC: &'static MessageSpec = &table::SETPOINT;
+    fn to_values(&self) -> Values {
+        values([self.u_d, self.lambda_d])
+    }
+    fn from_values(v: &Values) -> Result<Self, ValueError> {
+        Ok(Self {
+            u_d: v[0],
+            lambda_d: v[1],
+        })
+    }
+}
+
+/// Feedback gains of seed (24).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gains {
+    /// k_u, 1/s.
+    pub k_u: f32,
+    /// k_lambda, 1/s.
+    pub k_lambda: f32,
+}
+
+impl Payload for Gains {
+    const SPEC: &'static MessageSpec = &table::GAINS;
+    fn to_values(&self) -> Values {
+        values([self.k_u, self.k_lambda])
+    }
+    fn from_values(v: &Values) -> Result<Self, ValueError> {
+        Ok(Self {
+            k_u: v[0],
+            k_lambda: v[1],
+        })
+    }
+}
+
+/// Selects where (24) takes lambda from (seed Ex. 3 c).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LambdaSourceSelect {
+    /// The source.
+    pub source: LambdaSource,
+}
+
+impl Payload for LambdaSourceSelect {
+    const SPEC: &'static MessageSpec = &table::LAMBDA_SOURCE;
+    fn to_values(&self) -> Values {
+        values([f32::from(self.source.code())])
+    }
+    fn from_values(v: &Values) -> Result<Self, ValueError> {
+        Ok(Self {
+            source: pick(Self::SPEC, 0, v[0], LambdaSource::from_code)?,
+        })
+    }
+}
+
+/// Packed joint torque command, one frame per tick; `tau[i]` is seed joint `i + 1`
+/// (N·m, or N for a prismatic joint; unused joints 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TorqueCommand {
+    /// Joint torques, quantum 1 mN·m, range ±32.767.
+    pub tau: [f32; MAX_JOINTS],
+    /// Tick counter (wraps at 255).
+    pub seq: u8,
+}
+
+impl Payload for TorqueCommand {
+    const SPEC: &'static MessageSpec = &table::TORQUE_COMMAND;
+    fn to_values(&self) -> Values {
+        let [t1, t2, t3] = self.tau;
+        values([t1, t2, t3, f32::from(self.seq)])
+    }
+    fn from_values(v: &Values) -> Result<Self, ValueError> {
+        Ok(Self {
+            tau: [v[0], v[1], v[2]],
+            seq: small(v[3]),
+        })
+    }
+}
+
+/// Task-space telemetry (100 Hz): u (14), lambda, e_u = u_d - u, e_lambda = lambda_d - lambda
+/// of seed (24). The torques of the same tick are the `TorqueCommand` frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Telemetry {
+    /// u, m/s (quantum 0.1 mm/s, range ±3.2767).
+    pub u: f32,
+    /// e_u, m/s (as u).
+    pub e_u: f32,
+    /// lambda, N (quantum 0.01 N, range ±327.67).
+    pub lambda: f32,
+    /// e_lambda, N (as lambda).
+    pub e_lambda: f32,
+}
+
+impl Payload for Telemetry {
+    const SPEC: &'static MessageSpec = &table::TELEMETRY;
+    fn to_values(&self) -> Values {
+        values([self.u, self.e_u, self.lambda, self.e_lambda])
+    }
+    fn from_values(v: &Values) -> Result<Self, ValueError> {
+        Ok(Self {
+            u: v[0],
+            e_u: v[1],
+            lambda: v[2],
+            e_lambda: v[3],
+        })
+    }
+}
+
+/// Parameter write (the node defines the ids and answers with [`ParamAck`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParamSet {
+    /// Parameter id.
+    pub param_id: u16,
+    /// New value (SI), finite, |value| <= 1e6.
+    pub value: f32,
+}
+
+impl Payload for ParamSet {
+    const SPEC: &'static MessageSpec = &table::PARAM_SET;
+    fn to_values(&self) -> Values {
+        values([f32::from(self.param_id), self.value])
+    }
+    fn from_values(v: &Values) -> Result<Self, ValueError> {
+        Ok(Self {
+            param_id: word(v[0]),
+            value: v[1],
+        })
+    }
+}
+
+/// Parameter read (answered with [`ParamAck`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ParamGet {
+    /// Parameter id.
+    pub param_id: u16,
+}
+
+impl Payload for ParamGet {
+    const SPEC: &'static MessageSpec = &table::PARAM_GET;
+    fn to_values(&self) -> Values {
+        values([f32::from(self.param_id)])
+    }
+    fn from_values(v: &Values) -> Result<Self, ValueError> {
+        Ok(Self {
+            param_id: word(v[0]),
+        })
+    }
+}
+
+/// Answer to a parameter get or set.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParamAck {
+    /// Parameter id.
+    pub param_id: u16,
+    /// Current value (SI); 0 on error.
+    pub value: f32,
+    /// Result code.
+    pub result: ParamResult,
+}
+
+impl Payload for ParamAck {
+    const SPEC: &'static MessageSpec = &table::PARAM_ACK;
+    fn to_values(&self) -> Values {
+        values([
+            f32::from(self.param_id),
+            self.value,
+            f32::from(self.result.code()),
+        ])
+    }
+    fn from_values(v: &Values) -> Result<Self, ValueError> {
+        Ok(Self {
+            param_id: word(v[0]),
+            value: v[1],
+            result: pick(Self::SPEC, 2, v[2], ParamResult::from_code)?,
+        })
+    }
+}
+
+/// State of one joint (which joint follows from the sender's node id, see `Topology`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointState {
+    /// q, rad (revolute) or m (prismatic); quantum 1e-6, range ±8.388607.
+    pub q: f32,
+    /// qdot, rad/s or m/s; quantum 1e-4, range ±52.4287.
+    pub qdot: f32,
+    /// Sample counter mod 16 (0..=15; the sender wraps it).
+    pub seq: u8,
+}
+
+impl Payload for JointState {
+    const SPEC: &'static MessageSpec = &table::JOINT_STATE;
+    fn to_values(&self) -> Values {
+        values([self.q, self.qdot, f32::from(self.seq)])
+    }
+    fn from_values(v: &Values) -> Result<Self, ValueError> {
+        Ok(Self {
+            q: v[0],
+            qdot: v[1],
+            seq: small(v[2]),
+        })
+    }
+}
+
+/// Force-sensor reading: lambda_meas with the sign of seed (12) (`M qdd + c = tau + A^T lambda`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForceReading {
+    /// lambda_meas, N; quantum 1 mN, range ±8388.607.
+    pub lambda_meas: f32,
+    /// Reading status.
+    pub status: ForceStatus,
+    /// Sample counter mod 16 (0..=15; the sender wraps it).
+    pub seq: u8,
+}
+
+impl Payload for ForceReading {
+    const SPEC: &'static MessageSpec = &table::FORCE_READING;
+    fn to_values(&self) -> Values {
+        values([
+            self.lambda_meas,
+            f32::from(self.status.code()),
+            f32::from(self.seq),
+        ])
+    }
+    fn from_values(v: &Values) -> Result<Self, ValueError> {
+        Ok(Self {
+            lambda_meas: v[0],
+            status: pick(Self::SPEC, 1, v[1], ForceStatus::from_code)?,
+            seq: small(v[2]),
+        })
+    }
+}
+
+/// Declares [`Message`] over the payload types, with table lookup and dispatch.
+macro_rules! message_set {
+    ($($(#[$m:meta])* $var:ident($ty:ty)),+ $(,)?) => {
+        /// Any message of the protocol (without its address; see `Topology`).
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub enum Message {
+            $($(#[$m])* $var($ty)),+
+        }
+
+        /// The table rows that have a `Message` variant (checked against `MESSAGES` in tests).
+        pub const VARIANT_SPECS: &[&MessageSpec] = &[$(<$ty as Payload>::SPEC),+];
+
+        impl Message {
+            /// This message's table row.
+            pub fn spec(&self) -> &'static MessageSpec {
+                match self {
+                    $(Self::$var(_) => <$ty as Payload>::SPEC),+
+                }
+            }
+
+            /// Packs the payload: `(data, dlc)`.
+            pub fn encode_data(&self) -> Result<([u8; 8], u8), ValueError> {
+                match self {
+                    $(Self::$var(p) => encode_payload(p)),+
+                }
+            }
+
+            /// Unpacks the payload of command `cmd`; `None` if no message has that command.
+            pub fn decode_data(cmd: u8, data: &[u8]) -> Option<Result<Self, DecodeError>> {
+                $(
+                    if cmd == <$ty as Payload>::SPEC.cmd {
+                        return Some(decode_payload::<$ty>(data).map(Self::$var));
+                    }
+                )+
+                None
+            }
+        }
+    };
+}
+
+message_set! {
+    /// Controller status and heartbeat.
+    Heartbeat(Heartbeat),
+    /// Mode command.
+    Mode(ModeCommand),
+    /// Task set-point.
+    Setpoint(Setpoint),
+    /// Feedback gains.
+    Gains(Gains),
+    /// Lambda source selection.
+    LambdaSource(LambdaSourceSelect),
+    /// Packed torque command.
+    Torque(TorqueCommand),
+    /// Task-space telemetry.
+    Telemetry(Telemetry),
+    /// Parameter write.
+    ParamSet(ParamSet),
+    /// Parameter read.
+    ParamGet(ParamGet),
+    /// Parameter answer.
+    ParamAck(ParamAck),
+    /// Joint state of one joint.
+    JointState(JointState),
+    /// Force-sensor reading.
+    Force(ForceReading),
+}

@@ -1,0 +1,330 @@
+//! Types of the machine-readable message table, and the one generic codec that packs and
+//! unpacks any row of it (little-endian / Intel bit numbering, as DBC `@1`).
+use super::error::{DecodeError, ValueError};
+use super::PROTOCOL_VERSION;
+
+/// Most signals in one message (one per byte at most in this set).
+pub const MAX_SIGNALS: usize = 8;
+
+/// Physical values of one message's signals, in table order (unused slots 0).
+pub type Values = [f32; MAX_SIGNALS];
+
+/// How a signal's bits map to its physical value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Encoding {
+    /// Scaled integer: `phys = raw * scale + offset`, `raw` in `[raw_min, raw_max]`
+    /// (two's complement when `signed`). The raw bounds are the source of truth; the physical
+    /// range is derived from them, so range checks are exact integer comparisons.
+    Int {
+        /// Two's complement (DBC `-`) or unsigned (DBC `+`).
+        signed: bool,
+        /// Physical units per raw count (the quantum).
+        scale: f32,
+        /// Physical value of raw 0.
+        offset: f32,
+        /// Lowest accepted raw value.
+        raw_min: i32,
+        /// Highest accepted raw value.
+        raw_max: i32,
+    },
+    /// IEEE-754 binary32 carried bit for bit (32 bits; DBC `SIG_VALTYPE_ 1`), finite and in
+    /// `[min, max]`.
+    F32 {
+        /// Lowest accepted value.
+        min: f32,
+        /// Highest accepted value.
+        max: f32,
+    },
+}
+
+/// One signal of a message (a row of the table).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SignalSpec {
+    /// Signal name (a C identifier; the DBC and cantools use it).
+    pub name: &'static str,
+    /// Bit position of the least significant bit (Intel numbering: byte * 8 + bit).
+    pub start: u8,
+    /// Width in bits (1..=32).
+    pub len: u8,
+    /// Integer or float encoding, with its range.
+    pub encoding: Encoding,
+    /// SI unit (`rad|m` where a joint may be revolute or prismatic).
+    pub unit: &'static str,
+    /// For enumerated signals, the valid codes and their names (DBC `VAL_`); empty otherwise.
+    pub choices: &'static [(u8, &'static str)],
+    /// This signal carries the protocol version and must equal [`PROTOCOL_VERSION`].
+    pub is_version: bool,
+    /// One-line description (DBC comment).
+    pub comment: &'static str,
+}
+
+/// The node whose id addresses a message (`id = node_id << 5 | cmd`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Role {
+    /// The control node running `firmware::node` (commands to it and its outputs).
+    Controller,
+    /// A joint device (one node id per joint).
+    Joint,
+    /// The force/torque sensor at the tip.
+    ForceSensor,
+}
+
+/// A bus participant, for the DBC's sender and receiver lists.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Endpoint {
+    /// The supervising computer (set-points, gains, mode, parameters; reads telemetry).
+    Host,
+    /// The control node.
+    Controller,
+    /// Every joint device.
+    Joints,
+    /// The force/torque sensor.
+    ForceSensor,
+}
+
+/// One message of the set (a row of the table).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MessageSpec {
+    /// Message name (a C identifier; joint messages get the joint index appended in the DBC).
+    pub name: &'static str,
+    /// Command number, 0..=31 (lower 5 bits of the id).
+    pub cmd: u8,
+    /// Fixed data length, bytes.
+    pub dlc: u8,
+    /// Whose node id addresses the frame.
+    pub role: Role,
+    /// Who sends it.
+    pub sender: Endpoint,
+    /// Who reads it.
+    pub receivers: &'static [Endpoint],
+    /// Nominal transmit period in the control schedule, s (0 = on event only).
+    pub period_s: f32,
+    /// One-line description (DBC comment).
+    pub comment: &'static str,
+    /// The signals, in the order of the typed struct's fields.
+    pub signals: &'static [SignalSpec],
+}
+
+/// A typed message whose wire form is one row of the table.
+pub trait Payload: Sized {
+    /// Its table row.
+    const SPEC: &'static MessageSpec;
+    /// Physical values in the row's signal order.
+    fn to_values(&self) -> Values;
+    /// Builds the message from values already checked against the row.
+    fn from_values(v: &Values) -> Result<Self, ValueError>;
+}
+
+fn mask(len: u8) -> u64 {
+    if len >= 64 {
+        u64::MAX
+    } else {
+        (1u64 << len) - 1
+    }
+}
+
+impl Encoding {
+    /// Physical range `[min, max]` (for an integer, computed from the raw bounds exactly as a
+    /// decode computes a value, so a decoded value always lies inside it).
+    pub fn range(&self) -> (f32, f32) {
+        match *self {
+            Self::Int {
+                scale,
+                offset,
+                raw_min,
+                raw_max,
+                ..
+            } => (
+                raw_to_phys(raw_min, scale, offset),
+                raw_to_phys(raw_max, scale, offset),
+            ),
+            Self::F32 { min, max } => (min, max),
+        }
+    }
+
+    /// Scale and offset as written in the DBC (1 and 0 for a float).
+    pub fn scale_offset(&self) -> (f32, f32) {
+        match *self {
+            Self::Int { scale, offset, .. } => (scale, offset),
+            Self::F32 { .. } => (1.0, 0.0),
+        }
+    }
+}
+
+// Raw counts here are at most 24 bits wide, so `raw as f32` is exact.
+#[allow(clippy::cast_precision_loss)]
+fn raw_to_phys(raw: i32, scale: f32, offset: f32) -> f32 {
+    raw as f32 * scale + offset
+}
+
+impl SignalSpec {
+    /// Physical value -> raw bits (right-aligned, masked to `len`). Refuses non-finite and
+    /// out-of-range values; rounds to the nearest quantum.
+    pub fn to_raw(&self, message: &'static str, value: f32) -> Result<u64, ValueError> {
+        if !value.is_finite() {
+            return Err(ValueError::NonFinite {
+                message,
+                signal: self.name,
+            });
+        }
+        let (min, max) = self.encoding.range();
+        if !(min..=max).contains(&value) {
+            return Err(ValueError::OutOfRange {
+                message,
+                signal: self.name,
+                value,
+                min,
+                max,
+            });
+        }
+        let bits = match self.encoding {
+            Encoding::F32 { .. } => u64::from(value.to_bits()),
+            Encoding::Int {
+                scale,
+                offset,
+                raw_min,
+                raw_max,
+                ..
+            } => {
+                // In range and finite, so the quotient is finite and within the raw bounds up
+                // to f32 rounding; the clamp removes that rounding. The cast saturates.
+                #[allow(clippy::cast_possible_truncation)]
+                let raw = (libm::roundf((value - offset) / scale) as i32).clamp(raw_min, raw_max);
+                // Two's complement, truncated to the field.
+                #[allow(clippy::cast_sign_loss)]
+                let bits = i64::from(raw) as u64;
+                bits & mask(self.len)
+            }
+        };
+        if !self.choices.is_empty() && !self.choices.iter().any(|&(c, _)| u64::from(c) == bits) {
+            #[allow(clippy::cast_possible_truncation)]
+            return Err(ValueError::InvalidChoice {
+                message,
+                signal: self.name,
+                raw: bits as u32,
+            });
+        }
+        Ok(bits)
+    }
+
+    /// Raw bits (right-aligned) -> physical value, with the version, choice and range checks.
+    pub fn from_raw(&self, message: &'static str, bits: u64) -> Result<f32, DecodeError> {
+        let bits = bits & mask(self.len);
+        let value = match self.encoding {
+            Encoding::F32 { min, max } => {
+                // 32-bit field: the mask above keeps 32 bits, the cast is lossless.
+                #[allow(clippy::cast_possible_truncation)]
+                let v = f32::from_bits(bits as u32);
+                if !v.is_finite() {
+                    return Err(ValueError::NonFinite {
+                        message,
+                        signal: self.name,
+                    }
+                    .into());
+                }
+                if !(min..=max).contains(&v) {
+                    return Err(ValueError::OutOfRange {
+                        message,
+                        signal: self.name,
+                        value: v,
+                        min,
+                        max,
+                    }
+                    .into());
+                }
+                v
+            }
+            Encoding::Int {
+                signed,
+                scale,
+                offset,
+                raw_min,
+                raw_max,
+            } => {
+                let raw: i64 = if signed && self.len > 0 && bits >> (self.len - 1) & 1 == 1 {
+                    // Sign-extend: set every bit above the field.
+                    #[allow(clippy::cast_possible_wrap)]
+                    let v = (bits | !mask(self.len)) as i64;
+                    v
+                } else {
+                    #[allow(clippy::cast_possible_wrap)]
+                    let v = bits as i64;
+                    v
+                };
+                if self.is_version {
+                    if raw != i64::from(PROTOCOL_VERSION) {
+                        return Err(DecodeError::WrongVersion {
+                            message,
+                            expected: PROTOCOL_VERSION,
+                            seen: u8::try_from(raw).unwrap_or(u8::MAX),
+                        });
+                    }
+                } else if !self.choices.is_empty()
+                    && !self.choices.iter().any(|&(c, _)| i64::from(c) == raw)
+                {
+                    return Err(ValueError::InvalidChoice {
+                        message,
+                        signal: self.name,
+                        raw: u32::try_from(raw).unwrap_or(u32::MAX),
+                    }
+                    .into());
+                }
+                if raw < i64::from(raw_min) || raw > i64::from(raw_max) {
+                    let (min, max) = self.encoding.range();
+                    #[allow(clippy::cast_precision_loss)]
+                    return Err(ValueError::OutOfRange {
+                        message,
+                        signal: self.name,
+                        value: raw as f32 * scale + offset,
+                        min,
+                        max,
+                    }
+                    .into());
+                }
+                // Checked against i32 bounds just above.
+                #[allow(clippy::cast_possible_truncation)]
+                raw_to_phys(raw as i32, scale, offset)
+            }
+        };
+        Ok(value)
+    }
+}
+
+/// Packs a typed message into `(data, dlc)` using its table row.
+pub fn encode_payload<P: Payload>(p: &P) -> Result<([u8; 8], u8), ValueError> {
+    let spec = P::SPEC;
+    let values = p.to_values();
+    let mut word = 0u64;
+    for (sig, &v) in spec.signals.iter().zip(values.iter()) {
+        let bits = sig.to_raw(spec.name, v)?;
+        word |= bits.checked_shl(u32::from(sig.start)).unwrap_or(0);
+    }
+    Ok((word.to_le_bytes(), spec.dlc))
+}
+
+/// Unpacks a typed message from a frame's data using its table row (length checked first).
+pub fn decode_payload<P: Payload>(data: &[u8]) -> Result<P, DecodeError> {
+    let spec = P::SPEC;
+    if data.len() != usize::from(spec.dlc) {
+        return Err(DecodeError::WrongLength {
+            message: spec.name,
+            expected: spec.dlc,
+            seen: data.len(),
+        });
+    }
+    let mut buf = [0u8; 8];
+    buf.get_mut(..data.len())
+        .ok_or(DecodeError::WrongLength {
+            message: spec.name,
+            expected: spec.dlc,
+            seen: data.len(),
+        })?
+        .copy_from_slice(data);
+    let word = u64::from_le_bytes(buf);
+    let mut values: Values = [0.0; MAX_SIGNALS];
+    for (sig, slot) in spec.signals.iter().zip(values.iter_mut()) {
+        let bits = word.checked_shr(u32::from(sig.start)).unwrap_or(0);
+        *slot = sig.from_raw(spec.name, bits)?;
+    }
+    Ok(P::from_values(&values)?)
+}

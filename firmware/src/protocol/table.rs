@@ -1,0 +1,443 @@
+//! THE message table: every message and signal of the protocol (name, command, DLC, bit
+//! position, width, scale, offset, range, unit, choices). Encode/decode ([`super::spec`]), the
+//! DBC ([`super::dbc`]), the doc table and the bus-load figures are all driven by these rows.
+//!
+//! Encoding choices (8-byte budget, 1 kHz tick on 1 Mbit/s): the per-tick frames use scaled
+//! integers sized to the physics (joint position 1 urad in 24 bits, velocity 0.1 mrad/s in 20
+//! bits, a 4-bit sequence; force 1 mN in 24 bits; three torques 1 mNm in 16 bits each) so the
+//! tick stays under half the bus; the rare configuration frames (set-point, gains, parameters)
+//! carry raw `f32`, lossless and with a wide range.
+use super::enums::{FaultCode, ForceStatus, LambdaSource, ModeRequest, NodeState, ParamResult};
+use super::spec::{Encoding, Endpoint, MessageSpec, Role, SignalSpec};
+
+/// Command numbers (lower 5 bits of the id).
+pub mod cmd {
+    /// Controller status and heartbeat.
+    pub const HEARTBEAT: u8 = 0x00;
+    /// Mode (state-transition) command.
+    pub const MODE: u8 = 0x01;
+    /// Task set-point (u_d, lambda_d).
+    pub const SETPOINT: u8 = 0x02;
+    /// Feedback gains (k_u, k_lambda).
+    pub const GAINS: u8 = 0x03;
+    /// Lambda source selection.
+    pub const LAMBDA_SOURCE: u8 = 0x04;
+    /// Packed joint torque command.
+    pub const TORQUE: u8 = 0x05;
+    /// Task-space telemetry.
+    pub const TELEMETRY: u8 = 0x06;
+    /// Parameter write.
+    pub const PARAM_SET: u8 = 0x07;
+    /// Parameter read.
+    pub const PARAM_GET: u8 = 0x08;
+    /// Parameter get/set answer.
+    pub const PARAM_ACK: u8 = 0x09;
+    /// Joint state of one joint (under the joint's node id).
+    pub const JOINT_STATE: u8 = 0x10;
+    /// Force-sensor reading.
+    pub const FORCE: u8 = 0x11;
+}
+
+/// Unsigned integer, scale 1, raw `0..=raw_max`.
+const fn uint(
+    name: &'static str,
+    start: u8,
+    len: u8,
+    raw_max: i32,
+    comment: &'static str,
+) -> SignalSpec {
+    SignalSpec {
+        name,
+        start,
+        len,
+        encoding: Encoding::Int {
+            signed: false,
+            scale: 1.0,
+            offset: 0.0,
+            raw_min: 0,
+            raw_max,
+        },
+        unit: "",
+        choices: &[],
+        is_version: false,
+        comment,
+    }
+}
+
+/// Signed scaled integer with the symmetric range `-(2^(len-1) - 1)..=2^(len-1) - 1` (the most
+/// negative code is refused, so the range is symmetric about 0).
+const fn sint(
+    name: &'static str,
+    start: u8,
+    len: u8,
+    scale: f32,
+    unit: &'static str,
+    comment: &'static str,
+) -> SignalSpec {
+    let raw_max = (1 << (len - 1)) - 1;
+    SignalSpec {
+        encoding: Encoding::Int {
+            signed: true,
+            scale,
+            offset: 0.0,
+            raw_min: -raw_max,
+            raw_max,
+        },
+        unit,
+        ..uint(name, start, len, raw_max, comment)
+    }
+}
+
+/// Unsigned counter or id with the full range of `len` bits, scale 1.
+const fn count(name: &'static str, start: u8, len: u8, comment: &'static str) -> SignalSpec {
+    uint(name, start, len, (1 << len) - 1, comment)
+}
+
+/// Enumerated signal; `choices` ascending, so the last code is the raw maximum.
+const fn choice(
+    name: &'static str,
+    start: u8,
+    len: u8,
+    choices: &'static [(u8, &'static str)],
+    comment: &'static str,
+) -> SignalSpec {
+    let raw_max = match choices {
+        [.., (last, _)] => *last as i32,
+        [] => 0,
+    };
+    SignalSpec {
+        choices,
+        ..uint(name, start, len, raw_max, comment)
+    }
+}
+
+const fn version(start: u8) -> SignalSpec {
+    SignalSpec {
+        is_version: true,
+        ..count(
+            "version",
+            start,
+            8,
+            "Protocol version; frames of another version are refused",
+        )
+    }
+}
+
+const fn float(
+    name: &'static str,
+    start: u8,
+    min: f32,
+    max: f32,
+    unit: &'static str,
+    comment: &'static str,
+) -> SignalSpec {
+    SignalSpec {
+        name,
+        start,
+        len: 32,
+        encoding: Encoding::F32 { min, max },
+        unit,
+        choices: &[],
+        is_version: false,
+        comment,
+    }
+}
+
+const CONTROLLER_AND_HOST: &[Endpoint] = &[Endpoint::Host, Endpoint::Controller];
+const TO_CONTROLLER: &[Endpoint] = &[Endpoint::Controller];
+const TO_HOST: &[Endpoint] = &[Endpoint::Host];
+
+/// Controller status and heartbeat, 10 Hz.
+pub static HEARTBEAT: MessageSpec = MessageSpec {
+    name: "Heartbeat",
+    cmd: cmd::HEARTBEAT,
+    dlc: 8,
+    role: Role::Controller,
+    sender: Endpoint::Controller,
+    receivers: &[Endpoint::Host, Endpoint::Joints],
+    period_s: 0.1,
+    comment: "Controller state, latched fault, refused-frame counters by kind, protocol version",
+    signals: &[
+        version(0),
+        choice("state", 8, 8, NodeState::CHOICES, "Node state"),
+        choice("fault", 16, 8, FaultCode::CHOICES, "Latched fault cause"),
+        count(
+            "err_length",
+            24,
+            8,
+            "Frames refused for their length (saturating)",
+        ),
+        count(
+            "err_unknown_id",
+            32,
+            8,
+            "Frames refused for their identifier (saturating)",
+        ),
+        count(
+            "err_version",
+            40,
+            8,
+            "Frames refused for their version (saturating)",
+        ),
+        count(
+            "err_value",
+            48,
+            8,
+            "Frames refused for a value (saturating)",
+        ),
+        count("seq", 56, 8, "Heartbeat counter (wraps)"),
+    ],
+};
+
+/// Mode command (state transition), on event.
+pub static MODE_COMMAND: MessageSpec = MessageSpec {
+    name: "ModeCommand",
+    cmd: cmd::MODE,
+    dlc: 2,
+    role: Role::Controller,
+    sender: Endpoint::Host,
+    receivers: TO_CONTROLLER,
+    period_s: 0.0,
+    comment: "State transition request; carries the sender's protocol version",
+    signals: &[
+        version(0),
+        choice(
+            "request",
+            8,
+            8,
+            ModeRequest::CHOICES,
+            "Requested transition",
+        ),
+    ],
+};
+
+/// Task set-point of the hybrid law (seed (19)/(24)), on event.
+pub static SETPOINT: MessageSpec = MessageSpec {
+    name: "Setpoint",
+    cmd: cmd::SETPOINT,
+    dlc: 8,
+    role: Role::Controller,
+    sender: Endpoint::Host,
+    receivers: TO_CONTROLLER,
+    period_s: 0.0,
+    comment: "Desired tangent velocity u_d and normal force lambda_d, seed (19)/(24)",
+    signals: &[
+        float("u_d", 0, -10.0, 10.0, "m/s", "Desired reduced velocity u_d"),
+        float(
+            "lambda_d",
+            32,
+            -1000.0,
+            1000.0,
+            "N",
+            "Desired constraint force lambda_d",
+        ),
+    ],
+};
+
+/// Feedback gains of (24), on event.
+pub static GAINS: MessageSpec = MessageSpec {
+    name: "Gains",
+    cmd: cmd::GAINS,
+    dlc: 8,
+    role: Role::Controller,
+    sender: Endpoint::Host,
+    receivers: TO_CONTROLLER,
+    period_s: 0.0,
+    comment: "Feedback gains of seed (24); 0 disables that feedback term",
+    signals: &[
+        float("k_u", 0, 0.0, 10000.0, "1/s", "Velocity-error gain k_u"),
+        float(
+            "k_lambda",
+            32,
+            0.0,
+            10000.0,
+            "1/s",
+            "Force-error integral gain k_lambda",
+        ),
+    ],
+};
+
+/// Lambda source selection (seed Ex. 3 c), on event.
+pub static LAMBDA_SOURCE: MessageSpec = MessageSpec {
+    name: "LambdaSourceSelect",
+    cmd: cmd::LAMBDA_SOURCE,
+    dlc: 1,
+    role: Role::Controller,
+    sender: Endpoint::Host,
+    receivers: TO_CONTROLLER,
+    period_s: 0.0,
+    comment: "Lambda for (24): model (18) with one-step delay, or the F/T sensor",
+    signals: &[choice(
+        "source",
+        0,
+        8,
+        LambdaSource::CHOICES,
+        "Lambda source",
+    )],
+};
+
+/// Packed torque command for up to three joints, every tick.
+pub static TORQUE_COMMAND: MessageSpec = MessageSpec {
+    name: "TorqueCommand",
+    cmd: cmd::TORQUE,
+    dlc: 7,
+    role: Role::Controller,
+    sender: Endpoint::Controller,
+    receivers: &[Endpoint::Joints, Endpoint::Host],
+    period_s: 0.001,
+    comment: "Joint torques (N for a prismatic joint) of all joints, one frame per tick",
+    signals: &[
+        sint("tau_1", 0, 16, 0.001, "Nm|N", "Joint 1 torque"),
+        sint("tau_2", 16, 16, 0.001, "Nm|N", "Joint 2 torque"),
+        sint("tau_3", 32, 16, 0.001, "Nm|N", "Joint 3 torque"),
+        count(
+            "seq",
+            48,
+            8,
+            "Tick counter (wraps); drives detect missed ticks",
+        ),
+    ],
+};
+
+/// Task-space telemetry, 100 Hz (the torques are on `TorqueCommand`, every tick).
+pub static TELEMETRY: MessageSpec = MessageSpec {
+    name: "Telemetry",
+    cmd: cmd::TELEMETRY,
+    dlc: 8,
+    role: Role::Controller,
+    sender: Endpoint::Controller,
+    receivers: TO_HOST,
+    period_s: 0.01,
+    comment: "Reduced velocity u (14), lambda, and the errors e_u, e_lambda of (24)",
+    signals: &[
+        sint("u", 0, 16, 1e-4, "m/s", "Reduced velocity u, (14)"),
+        sint("e_u", 16, 16, 1e-4, "m/s", "e_u = u_d - u"),
+        sint("lambda", 32, 16, 0.01, "N", "Constraint force lambda"),
+        sint(
+            "e_lambda",
+            48,
+            16,
+            0.01,
+            "N",
+            "e_lambda = lambda_d - lambda",
+        ),
+    ],
+};
+
+/// Parameter write, on event (answered by `ParamAck`).
+pub static PARAM_SET: MessageSpec = MessageSpec {
+    name: "ParamSet",
+    cmd: cmd::PARAM_SET,
+    dlc: 6,
+    role: Role::Controller,
+    sender: Endpoint::Host,
+    receivers: TO_CONTROLLER,
+    period_s: 0.0,
+    comment: "Write a parameter by id (ids are defined by the node)",
+    signals: &[
+        count("param_id", 0, 16, "Parameter id"),
+        float("value", 16, -1.0e6, 1.0e6, "", "New value (SI)"),
+    ],
+};
+
+/// Parameter read, on event (answered by `ParamAck`).
+pub static PARAM_GET: MessageSpec = MessageSpec {
+    name: "ParamGet",
+    cmd: cmd::PARAM_GET,
+    dlc: 2,
+    role: Role::Controller,
+    sender: Endpoint::Host,
+    receivers: TO_CONTROLLER,
+    period_s: 0.0,
+    comment: "Read a parameter by id",
+    signals: &[count("param_id", 0, 16, "Parameter id")],
+};
+
+/// Answer to a parameter get or set.
+pub static PARAM_ACK: MessageSpec = MessageSpec {
+    name: "ParamAck",
+    cmd: cmd::PARAM_ACK,
+    dlc: 7,
+    role: Role::Controller,
+    sender: Endpoint::Controller,
+    receivers: TO_HOST,
+    period_s: 0.0,
+    comment: "Parameter value after a get or set, and the result code",
+    signals: &[
+        count("param_id", 0, 16, "Parameter id"),
+        float(
+            "value",
+            16,
+            -1.0e6,
+            1.0e6,
+            "",
+            "Current value (SI); 0 on error",
+        ),
+        choice("result", 48, 8, ParamResult::CHOICES, "Result code"),
+    ],
+};
+
+/// State of one joint, every tick, under that joint's node id.
+pub static JOINT_STATE: MessageSpec = MessageSpec {
+    name: "JointState",
+    cmd: cmd::JOINT_STATE,
+    dlc: 6,
+    role: Role::Joint,
+    sender: Endpoint::Joints,
+    receivers: CONTROLLER_AND_HOST,
+    period_s: 0.001,
+    comment: "Position and velocity of one joint (rad or m), one frame per joint per tick",
+    signals: &[
+        sint("q", 0, 24, 1e-6, "rad|m", "Joint position q"),
+        sint("qdot", 24, 20, 1e-4, "rad/s|m/s", "Joint velocity qdot"),
+        count(
+            "seq",
+            44,
+            4,
+            "Sample counter mod 16; a repeat means a stale sample",
+        ),
+    ],
+};
+
+/// Force-sensor reading, every tick.
+pub static FORCE_READING: MessageSpec = MessageSpec {
+    name: "ForceReading",
+    cmd: cmd::FORCE,
+    dlc: 4,
+    role: Role::ForceSensor,
+    sender: Endpoint::ForceSensor,
+    receivers: CONTROLLER_AND_HOST,
+    period_s: 0.001,
+    comment: "Measured constraint force lambda_meas (sign of seed (12)), status, sequence",
+    signals: &[
+        sint("lambda_meas", 0, 24, 1e-3, "N", "Measured lambda"),
+        choice("status", 24, 4, ForceStatus::CHOICES, "Reading status"),
+        count(
+            "seq",
+            28,
+            4,
+            "Sample counter mod 16; a repeat means a stale sample",
+        ),
+    ],
+};
+
+/// Every message of the protocol, in command order.
+pub static MESSAGES: [&MessageSpec; 12] = [
+    &HEARTBEAT,
+    &MODE_COMMAND,
+    &SETPOINT,
+    &GAINS,
+    &LAMBDA_SOURCE,
+    &TORQUE_COMMAND,
+    &TELEMETRY,
+    &PARAM_SET,
+    &PARAM_GET,
+    &PARAM_ACK,
+    &JOINT_STATE,
+    &FORCE_READING,
+];
+
+/// The table row of a command number.
+pub fn spec_of(cmd: u8) -> Option<&'static MessageSpec> {
+    MESSAGES.iter().copied().find(|m| m.cmd == cmd)
+}

@@ -1,0 +1,173 @@
+//! Who is who on the bus: the node ids of the controller, the joints and the force sensor,
+//! and the addressed encode/decode that every transport uses.
+use embedded_can::{Frame, Id};
+
+use super::error::{DecodeError, EncodeError};
+use super::frame::{compose_id, extended_raw, split_id, NodeId};
+use super::messages::{Message, MAX_JOINTS};
+use super::spec::Role;
+use super::table::spec_of;
+
+/// A bus participant with a node id.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Node {
+    /// The control node.
+    Controller,
+    /// Joint device `i` (0-based: `Joint(0)` is seed joint 1, DBC `JointState_1`).
+    Joint(u8),
+    /// The tip force/torque sensor.
+    ForceSensor,
+}
+
+impl Node {
+    /// The role whose messages this node carries.
+    pub const fn role(self) -> Role {
+        match self {
+            Self::Controller => Role::Controller,
+            Self::Joint(_) => Role::Joint,
+            Self::ForceSensor => Role::ForceSensor,
+        }
+    }
+}
+
+/// Why a topology was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TopologyError {
+    /// Two nodes share this id.
+    DuplicateId(u8),
+}
+
+impl core::fmt::Display for TopologyError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::DuplicateId(id) => write!(f, "node id {id} is used twice"),
+        }
+    }
+}
+
+/// Node ids of the bus (all distinct).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Topology {
+    controller: NodeId,
+    joints: [NodeId; MAX_JOINTS],
+    force_sensor: NodeId,
+}
+
+// Literal ids below 64 (masking changes nothing).
+const fn nid(id: u8) -> NodeId {
+    NodeId::masked(id)
+}
+
+impl Default for Topology {
+    /// Controller 1, joints 8, 9, 10, force sensor 16 (the ids of `docs/robot.dbc`).
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+impl Topology {
+    /// Controller 1, joints 8, 9, 10, force sensor 16.
+    pub const DEFAULT: Topology = Topology {
+        controller: nid(1),
+        joints: [nid(8), nid(9), nid(10)],
+        force_sensor: nid(16),
+    };
+
+    /// A topology with these ids; refuses duplicates.
+    pub fn new(
+        controller: NodeId,
+        joints: [NodeId; MAX_JOINTS],
+        force_sensor: NodeId,
+    ) -> Result<Self, TopologyError> {
+        let t = Self {
+            controller,
+            joints,
+            force_sensor,
+        };
+        let ids = t.all();
+        for (i, a) in ids.iter().enumerate() {
+            if ids.iter().skip(i + 1).any(|b| b == a) {
+                return Err(TopologyError::DuplicateId(a.get()));
+            }
+        }
+        Ok(t)
+    }
+
+    fn all(&self) -> [NodeId; MAX_JOINTS + 2] {
+        let [j0, j1, j2] = self.joints;
+        [self.controller, j0, j1, j2, self.force_sensor]
+    }
+
+    /// The node id of a node; `None` for a joint index >= [`MAX_JOINTS`].
+    pub fn node_id(&self, node: Node) -> Option<NodeId> {
+        match node {
+            Node::Controller => Some(self.controller),
+            Node::Joint(i) => self.joints.get(usize::from(i)).copied(),
+            Node::ForceSensor => Some(self.force_sensor),
+        }
+    }
+
+    /// The node that has this id, if any.
+    pub fn node(&self, id: NodeId) -> Option<Node> {
+        if id == self.controller {
+            return Some(Node::Controller);
+        }
+        if id == self.force_sensor {
+            return Some(Node::ForceSensor);
+        }
+        let i = self.joints.iter().position(|&j| j == id)?;
+        u8::try_from(i).ok().map(Node::Joint)
+    }
+
+    /// Encodes `msg` addressed with `node`'s id (`id = node_id << 5 | cmd`). Refuses a message
+    /// whose role is not `node`'s, an unknown joint, and any non-finite or out-of-range field.
+    pub fn encode<F: Frame>(&self, node: Node, msg: &Message) -> Result<F, EncodeError> {
+        let spec = msg.spec();
+        if spec.role != node.role() {
+            return Err(EncodeError::WrongNode { message: spec.name });
+        }
+        let node_id = self.node_id(node).ok_or(match node {
+            Node::Joint(joint) => EncodeError::NoSuchJoint { joint },
+            _ => EncodeError::WrongNode { message: spec.name },
+        })?;
+        let (data, dlc) = msg.encode_data()?;
+        let id = compose_id(node_id, spec.cmd).ok_or(EncodeError::Frame)?;
+        let bytes = data.get(..usize::from(dlc)).ok_or(EncodeError::Frame)?;
+        F::new(id, bytes).ok_or(EncodeError::Frame)
+    }
+
+    /// Decodes a received frame into the node it concerns and its message. Extended ids,
+    /// remote frames, unknown commands or nodes, a wrong length or version, and non-finite,
+    /// out-of-range or unknown enumerated values are refused with a typed error.
+    pub fn decode<F: Frame>(&self, frame: &F) -> Result<(Node, Message), DecodeError> {
+        let id = match frame.id() {
+            Id::Standard(id) => id,
+            Id::Extended(id) => {
+                return Err(DecodeError::ExtendedId {
+                    raw: extended_raw(id),
+                })
+            }
+        };
+        if frame.is_remote_frame() {
+            return Err(DecodeError::RemoteFrame { id: id.as_raw() });
+        }
+        let (node_id, cmd) = split_id(id);
+        let spec = spec_of(cmd).ok_or(DecodeError::UnknownCmd {
+            node_id: node_id.get(),
+            cmd,
+        })?;
+        let unknown_node = DecodeError::UnknownNode {
+            node_id: node_id.get(),
+            cmd,
+        };
+        let node = self.node(node_id).ok_or(unknown_node)?;
+        if node.role() != spec.role {
+            return Err(unknown_node);
+        }
+        let msg = Message::decode_data(cmd, frame.data()).ok_or(DecodeError::UnknownCmd {
+            node_id: node_id.get(),
+            cmd,
+        })??;
+        Ok((node, msg))
+    }
+}

@@ -1,0 +1,258 @@
+//! Consistency of the message table, and known-answer frames worked out by hand from the
+//! documented layout (not from the code's output).
+use embedded_can::{Frame, Id, StandardId};
+use firmware::protocol::messages::VARIANT_SPECS;
+use firmware::protocol::spec::{Encoding, MAX_SIGNALS};
+use firmware::protocol::{
+    CanFrame, ErrorCounters, FaultCode, ForceReading, ForceStatus, Heartbeat, JointState, Message,
+    ModeCommand, ModeRequest, Node, NodeState, Setpoint, Topology, TorqueCommand, MESSAGES,
+    PROTOCOL_VERSION,
+};
+
+fn is_c_ident(s: &str) -> bool {
+    let mut c = s.chars();
+    matches!(c.next(), Some(ch) if ch.is_ascii_alphabetic())
+        && c.all(|ch| ch.is_ascii_alphanumeric() || ch == '_')
+}
+
+#[test]
+fn commands_and_names_are_unique_and_fit_the_id() {
+    for (i, a) in MESSAGES.iter().enumerate() {
+        assert!(a.cmd <= 31, "{} cmd {}", a.name, a.cmd);
+        assert!(is_c_ident(a.name), "{}", a.name);
+        for b in MESSAGES.iter().skip(i + 1) {
+            assert_ne!(a.cmd, b.cmd, "{} and {} share a command", a.name, b.name);
+            assert_ne!(a.name, b.name);
+        }
+    }
+}
+
+#[test]
+fn every_message_variant_has_exactly_its_table_row() {
+    assert_eq!(VARIANT_SPECS.len(), MESSAGES.len());
+    for spec in MESSAGES {
+        assert_eq!(
+            VARIANT_SPECS
+                .iter()
+                .filter(|v| core::ptr::eq(**v, spec))
+                .count(),
+            1,
+            "{}",
+            spec.name
+        );
+    }
+}
+
+#[test]
+fn signals_fit_their_frame_without_overlap_and_their_raw_range_fits_their_width() {
+    for m in MESSAGES {
+        assert!(m.dlc <= 8 && !m.signals.is_empty() && m.signals.len() <= MAX_SIGNALS);
+        let mut used = 0u64;
+        for (i, s) in m.signals.iter().enumerate() {
+            assert!(is_c_ident(s.name), "{}.{}", m.name, s.name);
+            assert!(
+                m.signals.iter().skip(i + 1).all(|t| t.name != s.name),
+                "{}.{} twice",
+                m.name,
+                s.name
+            );
+            assert!((1..=32).contains(&s.len));
+            let end = u32::from(s.start) + u32::from(s.len);
+            assert!(
+                end <= 8 * u32::from(m.dlc),
+                "{}.{} past the DLC",
+                m.name,
+                s.name
+            );
+            let bits = ((1u128 << s.len) - 1) << s.start;
+            let bits = u64::try_from(bits).unwrap();
+            assert_eq!(used & bits, 0, "{}.{} overlaps", m.name, s.name);
+            used |= bits;
+            assert!(!s.comment.contains('"') && !s.unit.contains('"'));
+            match s.encoding {
+                Encoding::F32 { min, max } => {
+                    assert_eq!(s.len, 32);
+                    assert!(min.is_finite() && max.is_finite() && min < max);
+                }
+                Encoding::Int {
+                    signed,
+                    scale,
+                    raw_min,
+                    raw_max,
+                    ..
+                } => {
+                    assert!(scale > 0.0 && raw_min <= raw_max);
+                    let (lo, hi) = if signed {
+                        (-(1i64 << (s.len - 1)), (1i64 << (s.len - 1)) - 1)
+                    } else {
+                        (0, (1i64 << s.len) - 1)
+                    };
+                    assert!(i64::from(raw_min) >= lo && i64::from(raw_max) <= hi);
+                    for &(code, _) in s.choices {
+                        assert!(i32::from(code) <= raw_max);
+                    }
+                }
+            }
+        }
+        assert!(!m.comment.contains('"'));
+    }
+}
+
+#[test]
+fn version_byte_opens_heartbeat_and_mode_command() {
+    for name in ["Heartbeat", "ModeCommand"] {
+        let m = MESSAGES.iter().find(|m| m.name == name).unwrap();
+        let s = m.signals.first().unwrap();
+        assert!(s.is_version && s.start == 0 && s.len == 8, "{name}");
+    }
+    let versioned = MESSAGES
+        .iter()
+        .flat_map(|m| m.signals.iter())
+        .filter(|s| s.is_version)
+        .count();
+    assert_eq!(versioned, 2);
+}
+
+#[test]
+fn wire_enums_round_trip_their_codes() {
+    for &s in NodeState::ALL {
+        assert_eq!(NodeState::from_code(s.code()), Some(s));
+    }
+    for &(code, name) in FaultCode::CHOICES {
+        assert_eq!(format!("{:?}", FaultCode::from_code(code).unwrap()), name);
+    }
+    assert_eq!(ForceStatus::from_code(3), None);
+    assert_eq!(ModeRequest::from_code(4), None);
+}
+
+fn frame(id: u16, data: &[u8]) -> CanFrame {
+    CanFrame::new(StandardId::new(id).unwrap(), data).unwrap()
+}
+
+fn encode(node: Node, msg: Message) -> CanFrame {
+    Topology::DEFAULT.encode(node, &msg).unwrap()
+}
+
+fn raw_id(f: &CanFrame) -> u32 {
+    match f.id() {
+        Id::Standard(s) => u32::from(s.as_raw()),
+        Id::Extended(e) => e.as_raw(),
+    }
+}
+
+// Joint 1 is node 8: id = 8 << 5 | 0x10 = 0x110. q = 1.0 rad -> 1_000_000 = 0x0F4240;
+// qdot = -0.5 rad/s -> -5000 in 20 bits = 0xFEC78 at bit 24; seq 3 in bits 44..48.
+#[test]
+fn joint_state_known_answer() {
+    let f = encode(
+        Node::Joint(0),
+        Message::JointState(JointState {
+            q: 1.0,
+            qdot: -0.5,
+            seq: 3,
+        }),
+    );
+    assert_eq!(raw_id(&f), 0x110);
+    assert_eq!(f.data(), &[0x40, 0x42, 0x0F, 0x78, 0xEC, 0x3F]);
+    // Third joint: node 10 -> 0x150.
+    let f3 = encode(
+        Node::Joint(2),
+        Message::JointState(JointState {
+            q: 0.0,
+            qdot: 0.0,
+            seq: 0,
+        }),
+    );
+    assert_eq!(raw_id(&f3), 0x150);
+}
+
+// Controller node 1, cmd 5: id 0x25. 1.0 N m -> 1000 = 0x03E8; -1.0 -> 0xFC18; seq 7.
+#[test]
+fn torque_command_known_answer() {
+    let f = encode(
+        Node::Controller,
+        Message::Torque(TorqueCommand {
+            tau: [1.0, -1.0, 0.0],
+            seq: 7,
+        }),
+    );
+    assert_eq!(raw_id(&f), 0x25);
+    assert_eq!(f.data(), &[0xE8, 0x03, 0x18, 0xFC, 0x00, 0x00, 0x07]);
+}
+
+// Force sensor node 16, cmd 0x11: id 0x211. -2.5 N -> -2500 = 0xFFF63C (24 bits);
+// status Saturated (1) in bits 24..28, seq 9 in bits 28..32 -> byte 3 = 0x91.
+#[test]
+fn force_reading_known_answer() {
+    let f = encode(
+        Node::ForceSensor,
+        Message::Force(ForceReading {
+            lambda_meas: -2.5,
+            status: ForceStatus::Saturated,
+            seq: 9,
+        }),
+    );
+    assert_eq!(raw_id(&f), 0x211);
+    assert_eq!(f.data(), &[0x3C, 0xF6, 0xFF, 0x91]);
+}
+
+// 0.5f32 = 0x3F000000, -2.0f32 = 0xC0000000, little-endian.
+#[test]
+fn setpoint_known_answer() {
+    let f = encode(
+        Node::Controller,
+        Message::Setpoint(Setpoint {
+            u_d: 0.5,
+            lambda_d: -2.0,
+        }),
+    );
+    assert_eq!(raw_id(&f), 0x22);
+    assert_eq!(f.data(), &[0, 0, 0, 0x3F, 0, 0, 0, 0xC0]);
+}
+
+#[test]
+fn heartbeat_and_mode_known_answer() {
+    let f = encode(
+        Node::Controller,
+        Message::Heartbeat(Heartbeat {
+            state: NodeState::Run,
+            fault: FaultCode::Watchdog,
+            errors: ErrorCounters {
+                length: 1,
+                unknown_id: 2,
+                version: 3,
+                value: 4,
+            },
+            seq: 200,
+        }),
+    );
+    assert_eq!(raw_id(&f), 0x20);
+    assert_eq!(f.data(), &[PROTOCOL_VERSION, 2, 1, 1, 2, 3, 4, 200]);
+    let m = encode(
+        Node::Controller,
+        Message::Mode(ModeCommand {
+            request: ModeRequest::ClearFault,
+        }),
+    );
+    assert_eq!(raw_id(&m), 0x21);
+    assert_eq!(m.data(), &[PROTOCOL_VERSION, 3]);
+}
+
+#[test]
+fn hand_built_frames_decode_to_the_documented_values() {
+    let t = Topology::DEFAULT;
+    let (node, msg) = t
+        .decode(&frame(0x130, &[0x40, 0x42, 0x0F, 0x78, 0xEC, 0x3F]))
+        .unwrap();
+    assert_eq!(node, Node::Joint(1));
+    let Message::JointState(js) = msg else {
+        panic!("{msg:?}")
+    };
+    assert!((js.q - 1.0).abs() < 1e-6 && (js.qdot + 0.5).abs() < 1e-6 && js.seq == 3);
+    let (_, msg) = t.decode(&frame(0x211, &[0x3C, 0xF6, 0xFF, 0x91])).unwrap();
+    let Message::Force(fr) = msg else {
+        panic!("{msg:?}")
+    };
+    assert!((fr.lambda_meas + 2.5).abs() < 1e-6);
+    assert_eq!((fr.status, fr.seq), (ForceStatus::Saturated, 9));
+}
