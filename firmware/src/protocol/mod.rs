@@ -30,6 +30,8 @@ pub mod spec;
 pub mod table;
 pub mod topology;
 
+/// The frame-type boundary crate, re-exported so users name the same `Frame` trait.
+pub use embedded_can;
 pub use enums::{FaultCode, ForceStatus, LambdaSource, ModeRequest, NodeState, ParamResult};
 pub use error::{DecodeError, EncodeError, ErrorCounters, ErrorKind, ValueError};
 pub use frame::{compose_id, split_id, CanFrame, NodeId};
