@@ -1,0 +1,200 @@
+//! Gravity compensation of the RRP arm (seed Ex. 1) with the linear parametrisation
+//! g(q) = Y_g(q) rho_g of seed eq. (4), and the identification of rho_g from static poses.
+//!
+//! At rest (qdot = qddot = 0) the joint torques balance gravity exactly, tau = Y_g(q) rho_g, so
+//! every static pose gives three scalar equations linear in rho_g. They are fed, row by row,
+//! into the firmware's recursive least squares ([`crate::ident::Rls`], forgetting factor 1:
+//! plain least squares with a weak prior), and the rank of the information matrix says whether
+//! the chosen poses determine all three coefficients.
+use nalgebra::{SymmetricEigen, Vector3};
+
+use super::limits::TorqueLimit;
+use crate::error::ModelError;
+use crate::ident::{IdentError, Rls, RlsConfig};
+use crate::model::rrp::RrpArm;
+
+/// Proportional and derivative joint gains (N m/rad, N m s/rad; N/m, N s/m for the prismatic joint).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PdGains<const N: usize> {
+    /// Proportional gains K_p (diagonal).
+    pub kp: nalgebra::SVector<f32, N>,
+    /// Derivative gains K_d (diagonal).
+    pub kd: nalgebra::SVector<f32, N>,
+}
+
+impl<const N: usize> PdGains<N> {
+    /// Checks that every gain is finite and >= 0.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        self.kp
+            .iter()
+            .try_for_each(|&k| crate::error::non_negative("kp", k).map(|_| ()))?;
+        self.kd
+            .iter()
+            .try_for_each(|&k| crate::error::non_negative("kd", k).map(|_| ()))
+    }
+}
+
+/// Gravity compensation plus PD: tau = Y_g(q) rho_g_hat + K_p (q_d - q) + K_d (qdot_d - qdot),
+/// with Y_g of seed eq. (4) and rho_g_hat from parameters ([`RrpArm::rho_g`]) or from
+/// [`RhoGIdentifier`]. Output saturated by the torque limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GravityHold {
+    rho_g_hat: Vector3<f32>,
+    gains: PdGains<3>,
+    limit: TorqueLimit<3>,
+}
+
+impl GravityHold {
+    /// Validates the coefficients (finite), the gains and builds the controller.
+    pub fn new(
+        rho_g_hat: Vector3<f32>,
+        gains: PdGains<3>,
+        limit: TorqueLimit<3>,
+    ) -> Result<Self, ModelError> {
+        rho_g_hat
+            .iter()
+            .try_for_each(|&r| crate::error::finite("rho_g", r).map(|_| ()))?;
+        gains.validate()?;
+        Ok(Self {
+            rho_g_hat,
+            gains,
+            limit,
+        })
+    }
+
+    /// The coefficients rho_g_hat in use (seed eq. (4)).
+    pub fn rho_g_hat(&self) -> &Vector3<f32> {
+        &self.rho_g_hat
+    }
+
+    /// One control step at measured (q, qdot) towards the target (q_d, qdot_d): the torque and,
+    /// per joint, whether it was limited. Non-finite input is an error (the caller applies zero
+    /// torque and reports the fault); the torque is always finite.
+    pub fn step(
+        &self,
+        arm: &RrpArm,
+        q: &Vector3<f32>,
+        qd: &Vector3<f32>,
+        q_d: &Vector3<f32>,
+        qd_d: &Vector3<f32>,
+    ) -> Result<(Vector3<f32>, [bool; 3]), ModelError> {
+        crate::model::check("qd", qd)?;
+        crate::model::check("q_d", q_d)?;
+        crate::model::check("qd_d", qd_d)?;
+        let g_hat = arm.y_g(q)? * self.rho_g_hat;
+        let pd =
+            self.gains.kp.component_mul(&(q_d - q)) + self.gains.kd.component_mul(&(qd_d - qd));
+        Ok(self.limit.clamp(&(g_hat + pd)))
+    }
+}
+
+/// Outcome of [`RhoGIdentifier::estimate`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RhoGEstimate {
+    /// The poses determine all three coefficients: rho_g_hat of seed eq. (4).
+    Ready(Vector3<f32>),
+    /// The poses leave some combination of rho_g undetermined.
+    RankDeficient {
+        /// Numerical rank of the stacked regressor (0..=2).
+        rank: usize,
+        /// Eigenvalues of the information matrix Y^T Y (plus the weak prior), ascending.
+        info: Vector3<f32>,
+    },
+}
+
+/// Identifies rho_g of seed eq. (4) from static poses (q_k, tau_k), measured at rest.
+#[derive(Debug, Clone)]
+pub struct RhoGIdentifier {
+    rls: Rls<3>,
+    rank_tol: f32,
+    poses: u32,
+}
+
+impl RhoGIdentifier {
+    /// Relative tolerance of the rank test: an eigenvalue of the information matrix below
+    /// `RANK_TOL` times the largest one counts as zero. The weak prior of the RLS adds 1/p0 =
+    /// 1e-3 to each, so an undetermined direction sits far below this line.
+    pub const RANK_TOL: f32 = 1.0e-4;
+
+    /// A fresh identifier (prior rho_g = 0 with a weak covariance p0 I, p0 = 1e3).
+    pub fn new() -> Result<Self, IdentError> {
+        let cfg = RlsConfig {
+            lambda: 1.0,
+            ..RlsConfig::default()
+        };
+        Ok(Self {
+            rls: Rls::new(cfg, Vector3::zeros())?,
+            rank_tol: Self::RANK_TOL,
+            poses: 0,
+        })
+    }
+
+    /// Number of poses accepted so far.
+    pub fn poses(&self) -> u32 {
+        self.poses
+    }
+
+    /// Adds one static pose: the three rows of Y_g(q) (4) against the measured torques. A pose
+    /// with non-finite data is refused as a whole (nothing is changed).
+    pub fn add_pose(
+        &mut self,
+        arm: &RrpArm,
+        q: &Vector3<f32>,
+        tau: &Vector3<f32>,
+    ) -> Result<(), RhoGError> {
+        crate::model::check("tau", tau).map_err(RhoGError::Model)?;
+        let y_g = arm.y_g(q).map_err(RhoGError::Model)?;
+        let saved = self.rls.clone();
+        for (row, &t) in y_g.row_iter().zip(tau.iter()) {
+            if let Err(e) = self.rls.update(&row.transpose(), t) {
+                self.rls = saved;
+                return Err(RhoGError::Ident(e));
+            }
+        }
+        self.poses = self.poses.saturating_add(1);
+        Ok(())
+    }
+
+    /// The estimate when the poses determine rho_g, else the rank they reach.
+    pub fn estimate(&self) -> RhoGEstimate {
+        let p = self.rls.covariance();
+        let mut info: [f32; 3] = match SymmetricEigen::try_new(p, f32::EPSILON, 256) {
+            Some(e) => e
+                .eigenvalues
+                .map(|x| if x > 0.0 { 1.0 / x } else { 0.0 })
+                .into(),
+            None => [0.0; 3],
+        };
+        info.sort_unstable_by(f32::total_cmp);
+        let max = info.iter().copied().fold(0.0_f32, f32::max);
+        let rank = info.iter().filter(|&&x| x > self.rank_tol * max).count();
+        if rank == 3 && max.is_finite() {
+            RhoGEstimate::Ready(*self.rls.theta())
+        } else {
+            RhoGEstimate::RankDeficient {
+                rank: rank.min(2),
+                info: Vector3::from(info),
+            }
+        }
+    }
+}
+
+/// Why a static pose was refused by [`RhoGIdentifier::add_pose`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RhoGError {
+    /// The configuration or torque is not a valid input of the model.
+    Model(ModelError),
+    /// The least-squares update refused the sample.
+    Ident(IdentError),
+}
+
+impl core::fmt::Display for RhoGError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Model(e) => write!(f, "static pose refused: {e}"),
+            Self::Ident(e) => write!(f, "static pose refused: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for RhoGError {}

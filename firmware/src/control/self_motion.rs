@@ -1,0 +1,191 @@
+//! Self-motion of the RRP arm towards the constrained minimum of U (seed Ex. 1 d), and the
+//! joint-space loop that turns the velocity command into torques.
+//!
+//! Seed eq. (5): qdot = -alpha (I - J^#(q) J(q)) g(q), J of eq. (6), J^# its pseudoinverse.
+//!
+//! Extension of the seed (stated here, not in the exam): discrete-time integration of (5) lets P
+//! drift off p0 (the null space is only tangent to the self-motion manifold), so the command adds
+//! a task-space correction, qdot = -alpha (I - J^# J) g + J^# k_p (p0 - k(q)), which makes
+//! p - p0 decay at rate k_p. Near a singularity of J (det(J J^T) below a threshold) J^# is the
+//! damped least-squares inverse J^T (J J^T + mu^2 I)^-1 with mu^2 growing as det(J J^T) falls, so
+//! no vanishing determinant is ever divided by.
+use nalgebra::{Matrix2, Matrix3, Matrix3x2, Vector2, Vector3};
+
+use super::gravity::PdGains;
+use super::limits::TorqueLimit;
+use crate::error::{self, ModelError};
+use crate::model::rrp::RrpArm;
+
+/// Settings of [`SelfMotion`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SelfMotionConfig {
+    /// Step size alpha > 0 of the projected anti-gradient (5), in rad/(N m s) (m/(N s) for q3).
+    pub alpha: f32,
+    /// Task-space correction gain k_p >= 0 (1/s); 0 gives the seed's (5) alone.
+    pub k_p: f32,
+    /// Below this value of det(J J^T) (m^4) the pseudoinverse is damped.
+    pub det_min: f32,
+    /// Largest damping mu^2 (m^2), reached when det(J J^T) = 0.
+    pub mu2_max: f32,
+}
+
+impl Default for SelfMotionConfig {
+    /// alpha = 2e-3, k_p = 50 1/s, det_min = 1e-4 m^4, mu2_max = 1e-2 m^2.
+    fn default() -> Self {
+        Self {
+            alpha: 2.0e-3,
+            k_p: 50.0,
+            det_min: 1.0e-4,
+            mu2_max: 1.0e-2,
+        }
+    }
+}
+
+impl SelfMotionConfig {
+    /// Checks alpha, det_min, mu2_max > 0 and k_p >= 0 (finite).
+    pub fn validate(&self) -> Result<(), ModelError> {
+        error::positive("alpha", self.alpha)?;
+        error::non_negative("k_p", self.k_p)?;
+        error::positive("det_min", self.det_min)?;
+        error::positive("mu2_max", self.mu2_max)?;
+        Ok(())
+    }
+}
+
+/// One self-motion command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SelfMotionOutput {
+    /// Joint velocity command qdot (rad/s, rad/s, m/s).
+    pub qdot: Vector3<f32>,
+    /// det(J J^T) at q (m^4): the squared manipulability.
+    pub det_jjt: f32,
+    /// Whether the damped pseudoinverse was used (near a singularity).
+    pub damped: bool,
+}
+
+/// Null-space (self-motion) velocity command of seed eq. (5) with the task-space correction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SelfMotion {
+    cfg: SelfMotionConfig,
+    p0: Vector2<f32>,
+}
+
+impl SelfMotion {
+    /// Validates the settings and the held position p0 (finite, m).
+    pub fn new(cfg: SelfMotionConfig, p0: Vector2<f32>) -> Result<Self, ModelError> {
+        cfg.validate()?;
+        crate::model::check("p0", &p0)?;
+        Ok(Self { cfg, p0 })
+    }
+
+    /// The held end-effector position p0.
+    pub fn p0(&self) -> &Vector2<f32> {
+        &self.p0
+    }
+
+    /// The velocity command at q (seed eq. (5) plus the correction, module doc).
+    pub fn command(&self, arm: &RrpArm, q: &Vector3<f32>) -> Result<SelfMotionOutput, ModelError> {
+        let j = arm.j(q)?;
+        let g = arm.g(q)?;
+        let p = arm.k(q)?;
+        let jjt: Matrix2<f32> = j * j.transpose();
+        let det = jjt.determinant();
+        let damped = !(det >= self.cfg.det_min);
+        let mu2 = if damped {
+            let ratio = (det / self.cfg.det_min).clamp(0.0, 1.0);
+            self.cfg.mu2_max * (1.0 - ratio)
+        } else {
+            0.0
+        };
+        let a = jjt + Matrix2::identity() * mu2;
+        let det_a = a.determinant();
+        if !(det_a > 0.0 && det_a.is_finite()) {
+            return Err(ModelError::Singular {
+                what: "J J^T + mu^2 I",
+                value: det_a,
+            });
+        }
+        // Closed-form 2x2 inverse: no pivoting needed for a symmetric positive definite matrix.
+        let inv = Matrix2::new(a.m22, -a.m12, -a.m21, a.m11) / det_a;
+        let j_pinv: Matrix3x2<f32> = j.transpose() * inv;
+        let null = Matrix3::identity() - j_pinv * j;
+        let qdot = -(null * g) * self.cfg.alpha + j_pinv * ((self.p0 - p) * self.cfg.k_p);
+        Ok(SelfMotionOutput {
+            qdot: crate::model::output("qdot", qdot)?,
+            det_jjt: det,
+            damped,
+        })
+    }
+}
+
+/// Joint-space loop that follows a velocity command: it integrates the reference
+/// q_ref += qdot_ref T_c and applies the computed torque
+/// tau = M(q) (qddot_ref + K_p (q_ref - q) + K_d (qdot_ref - qdot)) + c(q, qdot) + Y_g(q) rho_g_hat,
+/// with qddot_ref the backward difference of qdot_ref (0 on the first tick), M and c of the RRP model and Y_g of (4).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointTracker {
+    t_c: f32,
+    gains: PdGains<3>,
+    limit: TorqueLimit<3>,
+    rho_g_hat: Vector3<f32>,
+    q_ref: Vector3<f32>,
+    qd_ref_prev: Option<Vector3<f32>>,
+}
+
+impl JointTracker {
+    /// Validates the period T_c > 0 (s), the gains and rho_g_hat, and starts the reference at q0.
+    pub fn new(
+        t_c: f32,
+        gains: PdGains<3>,
+        limit: TorqueLimit<3>,
+        rho_g_hat: Vector3<f32>,
+        q0: &Vector3<f32>,
+    ) -> Result<Self, ModelError> {
+        error::positive("t_c", t_c)?;
+        gains.validate()?;
+        rho_g_hat
+            .iter()
+            .try_for_each(|&r| error::finite("rho_g", r).map(|_| ()))?;
+        crate::model::check("q0", q0)?;
+        Ok(Self {
+            t_c,
+            gains,
+            limit,
+            rho_g_hat,
+            q_ref: *q0,
+            qd_ref_prev: None,
+        })
+    }
+
+    /// The current joint reference q_ref.
+    pub fn q_ref(&self) -> &Vector3<f32> {
+        &self.q_ref
+    }
+
+    /// One tick: advances the reference by `qd_ref` and returns the (limited) torque and which
+    /// joints saturated. On an error nothing is advanced; the caller applies zero torque.
+    pub fn step(
+        &mut self,
+        arm: &RrpArm,
+        q: &Vector3<f32>,
+        qd: &Vector3<f32>,
+        qd_ref: &Vector3<f32>,
+    ) -> Result<(Vector3<f32>, [bool; 3]), ModelError> {
+        crate::model::check("qd_ref", qd_ref)?;
+        let m = arm.m(q)?;
+        let c = arm.c(q, qd)?;
+        let g = arm.y_g(q)? * self.rho_g_hat;
+        let q_ref = self.q_ref + qd_ref * self.t_c;
+        // The first command has no predecessor: no acceleration feedforward (no jump).
+        let qdd_ref = self
+            .qd_ref_prev
+            .map_or_else(Vector3::zeros, |prev| (qd_ref - prev) / self.t_c);
+        let v = qdd_ref
+            + self.gains.kp.component_mul(&(q_ref - q))
+            + self.gains.kd.component_mul(&(qd_ref - qd));
+        let tau = crate::model::output("tau", m * v + c + g)?;
+        self.q_ref = q_ref;
+        self.qd_ref_prev = Some(*qd_ref);
+        Ok(self.limit.clamp(&tau))
+    }
+}
