@@ -44,7 +44,10 @@ impl<'a> Bench<'a> {
         let t0 = SYST::get_current();
         nops_4000();
         let ticks = elapsed(t0, SYST::get_current());
-        let _ = writeln!(out, "calibration 4000-nop {ticks} ticks");
+        let _ = writeln!(
+            out,
+            "calibration 4000 nops: {ticks} SysTick ticks (expected 100)"
+        );
         if !(100..=101).contains(&ticks) {
             return Err(ticks);
         }
@@ -55,7 +58,10 @@ impl<'a> Bench<'a> {
                 .map(|&x| u32::from(x))
                 .sum::<u32>()
         });
-        let _ = writeln!(out, "calibration 1024-byte-buffer {stack} stack bytes");
+        let _ = writeln!(
+            out,
+            "calibration 1 KiB buffer: {stack} stack bytes (expected 1024..=1152)"
+        );
         if !(1024..=1024 + 128).contains(&stack) {
             return Err(stack);
         }
@@ -66,7 +72,11 @@ impl<'a> Bench<'a> {
             overhead: 0,
         };
         b.overhead = b.ticks(0_u32, |x| x);
-        let _ = writeln!(b.out, "overhead {} ticks / {reps} reps", b.overhead);
+        let _ = writeln!(
+            b.out,
+            "overhead {} ticks per {reps} empty iterations (subtracted)",
+            b.overhead
+        );
         Ok(b)
     }
 
@@ -112,6 +122,16 @@ impl Bench<'_> {
     /// Reports a benchmark that could not be set up (a `bench-error` line fails the scripts).
     pub fn missing(&mut self, what: &str) {
         let _ = writeln!(self.out, "bench-error {what}");
+    }
+
+    /// Reports a benchmark whose call left its nominal path (a `bench-error` line).
+    pub fn expect_ok(&mut self, name: &str, ok: bool) {
+        if !ok {
+            let _ = writeln!(
+                self.out,
+                "bench-error {name}: left the nominal path (fault/reject)"
+            );
+        }
     }
 }
 

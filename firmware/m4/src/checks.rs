@@ -1,14 +1,23 @@
 //! The on-target checks: one function each, listed in [`ALL`]. To add one, write
 //! `fn name(ctx: &mut Ctx<'_>) -> Outcome` comparing firmware results with references through
 //! `ctx`, and add `name` to [`ALL`].
+use firmware::control::hybrid::{HybridConfig, HybridController, HybridInput, Law};
 use firmware::model::{rp, rrp};
+use firmware::protocol::{CanFrame, JointState, Message, Node, Topology, TorqueCommand};
 use nalgebra::{Vector2, Vector3};
 
 use crate::check::{Check, Ctx, Outcome, Tol};
 use crate::reference;
 
 /// Every check, in the order the test image runs them.
-pub const ALL: &[Check] = crate::checks![sin_cos, rrp_m_c_g, rp_lambda, rp_tau_d];
+pub const ALL: &[Check] = crate::checks![
+    sin_cos,
+    rrp_m_c_g,
+    rp_lambda,
+    rp_tau_d,
+    hybrid_feedforward,
+    protocol_round_trip,
+];
 
 /// Tolerance of the f32 models against the f64 references: 1e-5 of the largest entry of each
 /// compared vector or matrix (f32 rounding through a few dozen operations stays below 1e-6; a wrong
@@ -98,6 +107,89 @@ fn rp_tau_d(ctx: &mut Ctx<'_>) -> Outcome {
         ctx.close(case, "tau_d", tau_d.as_slice(), &r.tau_d, MODEL_TOL)?;
     }
     Ok(())
+}
+
+/// The hybrid controller's feedforward law at lambda_d = 0 is the nominal torque (19): its first
+/// step on every reference state must give the KKT torque of `rp_tau_d` (limits set out of reach).
+fn hybrid_feedforward(ctx: &mut Ctx<'_>) -> Outcome {
+    let cfg = HybridConfig {
+        law: Law::Feedforward,
+        tau_max_1: 1.0e6,
+        tau_max_2: 1.0e6,
+        ..HybridConfig::default()
+    };
+    for (case, r) in reference::RP.iter().enumerate() {
+        let arm = ctx.ok(case, "RpArm::new", rp::RpArm::new(rp_arm(&r.params)))?;
+        let mut ctrl = ctx.ok(
+            case,
+            "HybridController::new",
+            HybridController::new(arm, cfg),
+        )?;
+        let out = ctrl.step(&HybridInput {
+            q: Vector2::from(r.q),
+            qd: Vector2::from(r.qd),
+            joint_seq: 1,
+            u_d: r.u_d,
+            lambda_d: 0.0,
+            force: None,
+        });
+        ctx.ensure(case, "no fault", out.fault.is_none())?;
+        ctx.ensure(case, "not saturated", out.saturated == [false; 2])?;
+        ctx.close(case, "tau", out.tau.as_slice(), &r.tau_d, MODEL_TOL)?;
+    }
+    Ok(())
+}
+
+/// CAN frames round-trip through the message set: a joint state and a torque command encoded and
+/// decoded come back from the same node with every field within half its quantum (1e-6 rad,
+/// 1e-4 rad/s, 1 mN m) plus f32 rounding, and the sequence counters exactly.
+fn protocol_round_trip(ctx: &mut Ctx<'_>) -> Outcome {
+    let topo = Topology::DEFAULT;
+    let states = [
+        (0.123_456_7_f32, -1.234_5_f32, 3_u8),
+        (-3.1, 40.0, 15),
+        (8.0, -52.0, 0),
+    ];
+    for (case, &(q, qdot, seq)) in states.iter().enumerate() {
+        let msg = Message::JointState(JointState { q, qdot, seq });
+        let frame = ctx.ok(
+            case,
+            "encode",
+            topo.encode::<CanFrame>(Node::Joint(1), &msg),
+        )?;
+        let back = ctx.ok(case, "decode", topo.decode(&frame))?;
+        let (Node::Joint(1), Message::JointState(s)) = back else {
+            return ctx.ensure(case, "decoded as JointState of joint 1", false);
+        };
+        let quantum = |half: f64, v: f32| Tol {
+            abs: half + 2.0 * f64::from(f32::EPSILON) * f64::from(v.abs()),
+            rel: 0.0,
+        };
+        ctx.close(case, "q", &[s.q], &[f64::from(q)], quantum(0.5e-6, q))?;
+        ctx.close(
+            case,
+            "qdot",
+            &[s.qdot],
+            &[f64::from(qdot)],
+            quantum(0.5e-4, qdot),
+        )?;
+        ctx.ensure(case, "seq", s.seq == seq)?;
+    }
+    let tau = [1.2345_f32, -32.0, 0.0004];
+    let msg = Message::Torque(TorqueCommand { tau, seq: 200 });
+    let frame = ctx.ok(3, "encode", topo.encode::<CanFrame>(Node::Controller, &msg))?;
+    let back = ctx.ok(3, "decode", topo.decode(&frame))?;
+    let (Node::Controller, Message::Torque(t)) = back else {
+        return ctx.ensure(3, "decoded as the controller's TorqueCommand", false);
+    };
+    for (i, (&got, &sent)) in t.tau.iter().zip(&tau).enumerate() {
+        let tol = Tol {
+            abs: 0.5e-3 + 2.0 * f64::from(f32::EPSILON) * f64::from(sent.abs()),
+            rel: 0.0,
+        };
+        ctx.close(3 + i, "tau", &[got], &[f64::from(sent)], tol)?;
+    }
+    ctx.ensure(3, "seq", t.seq == 200)
 }
 
 #[cfg(test)]

@@ -41,7 +41,11 @@ pub struct RpRef {
 }
 
 /// The generated tables (exact decimal images of f32/f64 values, some of which are close to pi).
-#[allow(clippy::approx_constant, clippy::excessive_precision, clippy::unreadable_literal)]
+#[allow(
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::unreadable_literal
+)]
 mod generated {
     use super::{RpRef, RrpRef};
     include!(concat!(env!("OUT_DIR"), "/reference.rs"));

@@ -1,6 +1,7 @@
-//! Board-like image: only the control path (`firmware_m4::board::tick`), run for a number of ticks.
-//! Its size is the flash/RAM budget figure and its symbol table must hold no f64 routine
-//! (`scripts/m4-memory`, `scripts/m4-symbols`). On the host it builds as an empty program.
+//! Board-like image: only the control path (`firmware_m4::board::Board::tick`), run for a number
+//! of periods. Its size is the flash/RAM budget figure and its symbol table must hold no f64
+//! routine (`scripts/m4-memory`, `scripts/test.d/26-m4-symbols`). On the host it builds as an
+//! empty program.
 #![cfg_attr(target_os = "none", no_std, no_main)]
 
 #[cfg(target_os = "none")]
@@ -13,31 +14,20 @@ fn main() -> ! {
 
     const TICKS: u32 = 1000;
     let mut out = rt::Out::stdout();
-    let run = || -> Result<bool, firmware::ModelError> {
-        let robots = board::Robots::with_defaults()?;
-        let mut s = board::Sensors::sample(&robots.rp)?;
-        let mut finite = true;
+    let run = || -> Result<(), board::TickError> {
+        let mut node = board::Board::with_defaults()?;
+        let mut s = node.sample_sensors()?;
         for k in 0..TICKS {
-            s.t = k as f32 * 1e-3;
-            let o = board::tick(&robots, black_box(&s))?;
-            finite &= o
-                .rrp_tau
-                .iter()
-                .chain(o.rp_tau.iter())
-                .all(|x| x.is_finite())
-                && o.rp_lambda.is_finite();
-            s.rp_tau_prev = o.rp_tau;
+            s.joint_seq = k;
+            let o = node.tick(black_box(&s))?;
+            black_box(o);
         }
-        Ok(finite)
+        Ok(())
     };
     let ok = match run() {
-        Ok(true) => {
-            let _ = writeln!(out, "m4-board: {TICKS} control ticks, all outputs finite");
+        Ok(()) => {
+            let _ = writeln!(out, "m4-board: {TICKS} control ticks without error");
             true
-        }
-        Ok(false) => {
-            let _ = writeln!(out, "m4-board: a non-finite output");
-            false
         }
         Err(e) => {
             let _ = writeln!(out, "m4-board: tick failed: {e}");
