@@ -243,11 +243,12 @@ CLI_QD = np.array([0.2, 0.1, -0.4])
 
 
 def firmware_default_rrp_params():
-    """Defaults of `firmware::model::rrp::RrpParams::default()` (= host-sim/src/params.rs).
+    """Defaults of `firmware::model::rrp::RrpParams::default()` (the host-sim CLI's defaults too).
 
-    Copied here by hand from the firmware source so that the CLI test needs no Python; if the
-    defaults change, update this dict and re-run the script (the CLI test then fails loudly until
-    the JSON is regenerated, because it checks that the CLI echoes these params).
+    Copied here by hand from firmware/src/model/rrp.rs so that the CLI test needs no Python. If
+    the defaults change, update FIRMWARE_RRP_DEFAULTS and re-run this script: until then
+    host-sim/tests/cli_model_refs.rs fails, as it checks RrpParams::default() against the
+    `defaults` case.
     """
     return dict(FIRMWARE_RRP_DEFAULTS)
 
