@@ -2,4 +2,5 @@
 //! forms), sensor models, scenarios, and the command-line tool's subcommands.
 pub mod cmd;
 pub mod output;
+pub mod params;
 pub mod plant;
