@@ -78,11 +78,18 @@ pub fn write_message_table<W: Write>(w: &mut W, topology: &Topology) -> fmt::Res
             write_signal_number(w, sig, Num::Min)?;
             w.write_str(" | ")?;
             write_signal_number(w, sig, Num::Max)?;
-            writeln!(
-                w,
-                " | {} |",
-                if sig.unit.is_empty() { "-" } else { sig.unit }
-            )?;
+            w.write_str(" | ")?;
+            if sig.unit.is_empty() {
+                w.write_char('-')?;
+            }
+            // A '|' inside a cell would split the Markdown table: escape it.
+            for (k, part) in sig.unit.split('|').enumerate() {
+                if k > 0 {
+                    w.write_str("\\|")?;
+                }
+                w.write_str(part)?;
+            }
+            writeln!(w, " |")?;
         }
     }
     Ok(())

@@ -1,0 +1,75 @@
+#!/usr/bin/env python3
+"""Independent decoder for the cross-check in tests/tests/protocol_cantools.rs.
+
+usage: cantools_decode.py DBC FRAMES
+
+FRAMES holds JSON lines {"id": <11-bit id>, "data": "<hex>"}. Prints one JSON object:
+{"messages": [<each DBC message's definition as cantools parsed it>],
+ "decoded": [{"id", "name", "signals": {name: physical value}} for each frame, in order]}.
+Exit status 3 if cantools is not installed (install it with scripts/setup).
+"""
+import json
+import sys
+
+try:
+    import cantools
+except ImportError as e:  # the Rust test turns this into a failure naming scripts/setup
+    print(f"cantools is not installed ({e}); run scripts/setup", file=sys.stderr)
+    sys.exit(3)
+
+
+def signal_def(s):
+    return {
+        "name": s.name,
+        "start": s.start,
+        "length": s.length,
+        "byte_order": s.byte_order,
+        "is_signed": s.is_signed,
+        "is_float": s.is_float,
+        "scale": s.scale,
+        "offset": s.offset,
+        "minimum": s.minimum,
+        "maximum": s.maximum,
+        "unit": s.unit,
+        "choices": {str(int(k)): str(v) for k, v in (s.choices or {}).items()},
+    }
+
+
+def main():
+    if len(sys.argv) != 3:
+        print(__doc__, file=sys.stderr)
+        return 2
+    db = cantools.database.load_file(sys.argv[1], database_format="dbc", strict=True)
+    messages = [
+        {
+            "id": m.frame_id,
+            "name": m.name,
+            "length": m.length,
+            "senders": list(m.senders),
+            "cycle_time": m.cycle_time,
+            "signals": [signal_def(s) for s in m.signals],
+        }
+        for m in db.messages
+    ]
+    decoded = []
+    with open(sys.argv[2], encoding="utf-8") as f:
+        for line in f:
+            if not line.strip():
+                continue
+            frame = json.loads(line)
+            data = bytes.fromhex(frame["data"])
+            msg = db.get_message_by_frame_id(frame["id"])
+            values = msg.decode(data, decode_choices=False, scaling=True)
+            decoded.append(
+                {
+                    "id": frame["id"],
+                    "name": msg.name,
+                    "signals": {k: float(v) for k, v in values.items()},
+                }
+            )
+    json.dump({"messages": messages, "decoded": decoded}, sys.stdout)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
