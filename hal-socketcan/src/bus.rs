@@ -1,0 +1,262 @@
+//! A classic-CAN raw socket with receive timeouts, bounded transmit retry and statistics.
+use std::io;
+use std::marker::PhantomData;
+use std::os::fd::AsFd;
+use std::thread;
+use std::time::{Duration, Instant, SystemTime};
+
+use embedded_can::Frame;
+use nix::errno::Errno;
+use nix::poll::{poll, PollFd, PollFlags, PollTimeout};
+use socketcan::{CanSocket, Socket, SocketOptions};
+
+use crate::convert::{from_socketcan, to_socketcan};
+use crate::Error;
+
+/// Transmit retry policy for a full queue (ENOBUFS, or EAGAIN on the non-blocking socket).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TxRetry {
+    /// Extra attempts after the first (0 = no retry).
+    pub retries: u32,
+    /// Sleep between attempts.
+    pub sleep: Duration,
+}
+
+impl Default for TxRetry {
+    /// 20 retries 50 us apart: at most ~1 ms, one control tick.
+    fn default() -> Self {
+        Self {
+            retries: 20,
+            sleep: Duration::from_micros(50),
+        }
+    }
+}
+
+/// Counters of one bus handle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Stats {
+    /// Frames written.
+    pub tx_frames: u64,
+    /// Write attempts that met a full queue and were retried.
+    pub tx_queue_full_retries: u64,
+    /// Frames given up after every retry met a full queue.
+    pub tx_dropped: u64,
+    /// Data or remote frames received.
+    pub rx_frames: u64,
+    /// Error frames received.
+    pub rx_error_frames: u64,
+    /// Receive calls that ended at their timeout with nothing.
+    pub rx_timeouts: u64,
+    /// Received frames the caller's frame type refused.
+    pub rx_unconvertible: u64,
+}
+
+/// A received frame with its kernel arrival time (when timestamps are on).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Received<F> {
+    /// The frame.
+    pub frame: F,
+    /// Kernel receive time (`SO_TIMESTAMPNS`), `None` when timestamps are off.
+    pub timestamp: Option<SystemTime>,
+}
+
+/// A SocketCAN raw socket on one interface, handing frames of type `F` (any
+/// `embedded_can::Frame`, e.g. `firmware::protocol::CanFrame`). Non-blocking underneath.
+#[derive(Debug)]
+pub struct CanBus<F> {
+    socket: CanSocket,
+    iface: String,
+    retry: TxRetry,
+    timestamps: bool,
+    stats: Stats,
+    _frame: PhantomData<fn() -> F>,
+}
+
+fn is_queue_full(e: &io::Error) -> bool {
+    e.kind() == io::ErrorKind::WouldBlock || e.raw_os_error() == Some(Errno::ENOBUFS as i32)
+}
+
+/// Runs `write` until it succeeds, retrying a full queue `retry.retries` times with a sleep;
+/// counts retries and drops in `stats`.
+pub fn write_with_retry(
+    mut write: impl FnMut() -> io::Result<()>,
+    retry: TxRetry,
+    stats: &mut Stats,
+) -> Result<(), Error> {
+    let mut attempts = 0;
+    loop {
+        attempts += 1;
+        match write() {
+            Ok(()) => {
+                stats.tx_frames += 1;
+                return Ok(());
+            }
+            Err(e) if is_queue_full(&e) => {
+                if attempts > retry.retries {
+                    stats.tx_dropped += 1;
+                    return Err(Error::TxQueueFull { attempts });
+                }
+                stats.tx_queue_full_retries += 1;
+                thread::sleep(retry.sleep);
+            }
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(Error::Io(e)),
+        }
+    }
+}
+
+impl<F: Frame> CanBus<F> {
+    /// Opens `iface` (e.g. "vcan0", "can0"), non-blocking, error frames delivered, default
+    /// transmit retry, timestamps off.
+    pub fn open(iface: &str) -> Result<Self, Error> {
+        let open_err = |source| Error::Open {
+            iface: iface.to_owned(),
+            source,
+        };
+        let socket = CanSocket::open(iface).map_err(open_err)?;
+        socket.set_nonblocking(true).map_err(open_err)?;
+        socket.set_error_filter_accept_all().map_err(open_err)?;
+        Ok(Self {
+            socket,
+            iface: iface.to_owned(),
+            retry: TxRetry::default(),
+            timestamps: false,
+            stats: Stats::default(),
+            _frame: PhantomData,
+        })
+    }
+
+    /// The interface name.
+    pub fn iface(&self) -> &str {
+        &self.iface
+    }
+
+    /// Sets the transmit retry policy.
+    pub fn set_tx_retry(&mut self, retry: TxRetry) {
+        self.retry = retry;
+    }
+
+    /// Turns kernel receive timestamps (`SO_TIMESTAMPNS`) on or off.
+    pub fn set_rx_timestamps(&mut self, on: bool) -> Result<(), Error> {
+        self.socket.set_recv_timestamp(on)?;
+        self.timestamps = on;
+        Ok(())
+    }
+
+    /// Also receive the frames this socket sends (off by default).
+    pub fn set_receive_own(&self, on: bool) -> Result<(), Error> {
+        Ok(self.socket.set_recv_own_msgs(on)?)
+    }
+
+    /// The counters so far.
+    pub fn stats(&self) -> Stats {
+        self.stats
+    }
+
+    /// The underlying socket, for options this type does not wrap (filters, ...).
+    pub fn socket(&self) -> &CanSocket {
+        &self.socket
+    }
+
+    /// Writes one frame; a full queue is retried per [`TxRetry`] and counted in [`Stats`].
+    pub fn transmit(&mut self, frame: &F) -> Result<(), Error> {
+        let raw = to_socketcan(frame)?;
+        let socket = &self.socket;
+        write_with_retry(|| socket.write_frame(&raw), self.retry, &mut self.stats)
+    }
+
+    /// Reads one frame if one is queued, without waiting.
+    pub fn try_receive(&mut self) -> Result<Option<Received<F>>, Error> {
+        let read = if self.timestamps {
+            self.socket
+                .read_frame_with_timestamp()
+                .map(|(f, t)| (f, Some(t)))
+        } else {
+            self.socket.read_frame().map(|f| (f, None))
+        };
+        let (raw, timestamp) = match read {
+            Ok(x) => x,
+            Err(e) if e.kind() == io::ErrorKind::WouldBlock => return Ok(None),
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => return Ok(None),
+            Err(e) => return Err(Error::Io(e)),
+        };
+        match from_socketcan(raw) {
+            Ok(frame) => {
+                self.stats.rx_frames += 1;
+                Ok(Some(Received { frame, timestamp }))
+            }
+            Err(e) => {
+                match e {
+                    Error::Bus(_) => self.stats.rx_error_frames += 1,
+                    _ => self.stats.rx_unconvertible += 1,
+                }
+                Err(e)
+            }
+        }
+    }
+
+    /// Waits up to `timeout` for a frame: `Ok(None)` when none came (counted as a timeout).
+    /// An error frame returns [`Error::Bus`] at once.
+    pub fn receive_timeout(&mut self, timeout: Duration) -> Result<Option<Received<F>>, Error> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(r) = self.try_receive()? {
+                return Ok(Some(r));
+            }
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                self.stats.rx_timeouts += 1;
+                return Ok(None);
+            }
+            self.wait_readable(left)?;
+        }
+    }
+
+    /// Blocks in poll(2) until the socket is readable or `left` has passed.
+    fn wait_readable(&self, left: Duration) -> Result<(), Error> {
+        // Round up to whole milliseconds so a sub-millisecond rest does not spin.
+        let ms = left.as_micros().div_ceil(1000);
+        let ms = u16::try_from(ms).unwrap_or(u16::MAX);
+        let mut fds = [PollFd::new(self.socket.as_fd(), PollFlags::POLLIN)];
+        match poll(&mut fds, PollTimeout::from(ms)) {
+            Ok(_) | Err(Errno::EINTR) => Ok(()),
+            Err(e) => Err(Error::Io(e.into())),
+        }
+    }
+}
+
+impl<F: Frame> embedded_can::nb::Can for CanBus<F> {
+    type Frame = F;
+    type Error = Error;
+
+    fn transmit(&mut self, frame: &F) -> nb::Result<Option<F>, Error> {
+        CanBus::transmit(self, frame)
+            .map(|()| None)
+            .map_err(nb::Error::Other)
+    }
+
+    fn receive(&mut self) -> nb::Result<F, Error> {
+        match self.try_receive() {
+            Ok(Some(r)) => Ok(r.frame),
+            Ok(None) => Err(nb::Error::WouldBlock),
+            Err(e) => Err(nb::Error::Other(e)),
+        }
+    }
+}
+
+impl<F: Frame> embedded_can::blocking::Can for CanBus<F> {
+    type Frame = F;
+    type Error = Error;
+
+    fn transmit(&mut self, frame: &F) -> Result<(), Error> {
+        CanBus::transmit(self, frame)
+    }
+
+    fn receive(&mut self) -> Result<F, Error> {
+        loop {
+            if let Some(r) = self.receive_timeout(Duration::from_secs(3600))? {
+                return Ok(r.frame);
+            }
+        }
+    }
+}
