@@ -4,3 +4,4 @@ pub mod cmd;
 pub mod output;
 pub mod params;
 pub mod plant;
+pub mod scenario;

@@ -71,10 +71,13 @@ impl Table {
 
     /// Largest |value| of a column (0 for an empty column; NaN if any value is NaN).
     pub fn max_abs(&self, name: &str) -> Result<f64> {
-        Ok(self
-            .require(name)?
-            .iter()
-            .fold(0.0_f64, |m, v| if v.is_nan() { f64::NAN } else { m.max(v.abs()) }))
+        Ok(self.require(name)?.iter().fold(0.0_f64, |m, v| {
+            if v.is_nan() {
+                f64::NAN
+            } else {
+                m.max(v.abs())
+            }
+        }))
     }
 
     /// Writes the table as CSV: a header row with the column names, then one row per tick.
@@ -160,12 +163,8 @@ fn register_font() -> Result<()> {
     static ONCE: Once = Once::new();
     let mut ok = true;
     ONCE.call_once(|| {
-        ok = plotters::style::register_font(
-            FONT,
-            FontStyle::Normal,
-            dejavu::sans::regular(),
-        )
-        .is_ok();
+        ok = plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular())
+            .is_ok();
     });
     if ok {
         Ok(())
@@ -228,7 +227,11 @@ pub fn plot(table: &Table, spec: &PlotSpec, path: &Path) -> Result<()> {
             .build_cartesian_2d(x0..x1, y0..y1)?;
         chart
             .configure_mesh()
-            .x_desc(spec.x.as_str())
+            .x_desc(if spec.x == "t" {
+                "t [s]"
+            } else {
+                spec.x.as_str()
+            })
             .y_desc(y_label.as_str())
             .label_style((FONT, 14))
             .draw()?;
