@@ -159,8 +159,10 @@ fn run_rp_guide(a: &RpGuideArgs) -> Result<()> {
                 let (fitted, status) = match (r.accepted, r.factor) {
                     (false, _) => ("-".to_owned(), "refused by the controller (diverges)"),
                     (true, None) => ("-".to_owned(), "error gone within a step"),
-                    (true, Some(f)) if f < 0.98 => (format!("{f:.4}"), "stable"),
-                    (true, Some(f)) if f < 1.0 => (format!("{f:.4}"), "barely stable"),
+                    (true, Some(f)) if f < 1.0 && r.k_lambda_t_c > 1.0 => {
+                        (format!("{f:.4}"), "stable, sign alternates")
+                    }
+                    (true, Some(f)) if f < 1.0 => (format!("{f:.4}"), "stable"),
                     (true, Some(f)) => (format!("{f:.4}"), "UNSTABLE"),
                 };
                 println!(
