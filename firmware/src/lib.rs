@@ -17,6 +17,7 @@
 pub mod control;
 pub mod error;
 pub mod ident;
+pub mod io;
 pub mod math;
 pub mod model;
 pub mod node;
