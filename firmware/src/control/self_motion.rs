@@ -90,7 +90,7 @@ impl SelfMotion {
         let p = arm.k(q)?;
         let jjt: Matrix2<f32> = j * j.transpose();
         let det = jjt.determinant();
-        let damped = !(det >= self.cfg.det_min);
+        let damped = det.is_nan() || det < self.cfg.det_min;
         let mu2 = if damped {
             let ratio = (det / self.cfg.det_min).clamp(0.0, 1.0);
             self.cfg.mu2_max * (1.0 - ratio)
@@ -99,7 +99,7 @@ impl SelfMotion {
         };
         let a = jjt + Matrix2::identity() * mu2;
         let det_a = a.determinant();
-        if !(det_a > 0.0 && det_a.is_finite()) {
+        if det_a.is_nan() || det_a <= 0.0 || det_a.is_infinite() {
             return Err(ModelError::Singular {
                 what: "J J^T + mu^2 I",
                 value: det_a,
