@@ -1,1 +1,475 @@
-//! (in progress)
+//! The controller node: the glue between the CAN bus and a robot's control law, the same code
+//! on the MCU and behind `hal-socketcan` on the host (`no_std`, no heap).
+//!
+//! [`Node`] is generic over the bus (`embedded_can::nb::Can`: non-blocking transmit and
+//! receive, any frame type), a [`Clock`] (monotonic microseconds) and a [`Robot`] (parameters
+//! and control law; [`RpRobot`] drives the RP hybrid controller of seed Ex. 3).
+//!
+//! - **State machine** ([`state::transition`]): Init -> Config -> Run <-> Fault, plus Stopped.
+//!   Faults are latched until `ClearFault` (moteus/ODrive style); the torque is zero outside Run.
+//! - **Tick** ([`Node::tick`]), called at least once per control period: drains up to
+//!   [`MAX_RX_PER_TICK`] received frames; in Run, runs one control step per complete, fresh
+//!   joint sample set and sends one `TorqueCommand` (seq = the joint samples' sequence number,
+//!   so a drive can match the answer to its sample); telemetry every `telemetry_divider` steps,
+//!   the heartbeat (state, fault, refused-frame counters) every `heartbeat_period_s`.
+//! - **Watchdog**: in Run, no fresh joint sample set for `watchdog_periods` control periods
+//!   (default 3) latches [`FaultCode::Watchdog`], sends zero torque at once, and drops the
+//!   set-point: set-points that arrive while faulted are ignored (counted), and Run needs a new
+//!   one after `ClearFault`.
+//! - **Parameters** (ids in [`params`] and [`rp::param`]), gains and lambda source are writable
+//!   in Config only and validated (all or none); every write or read is answered with a
+//!   `ParamAck` (`WrongState`, `OutOfRange`, `UnknownParam` on refusal; value 0 then).
+//! - **Bad frames**: anything [`Topology::decode`] refuses (wrong length, unknown id, wrong
+//!   version, non-finite or out-of-range values, extended or remote frames, frames for other
+//!   nodes) and valid messages the node does not receive (its own outputs, a joint the robot
+//!   lacks) are counted by kind ([`NodeStats::errors`], heartbeat) and never acted on.
+//!
+//! Cost: the tick does no allocation and no formatting; one control step is one
+//! [`Robot::step`] plus two or three frame encodings.
+pub mod clock;
+pub mod membus;
+pub mod params;
+pub mod robot;
+pub mod rp;
+pub mod sample;
+pub mod state;
+pub mod stats;
+
+pub use clock::{Clock, ManualClock};
+pub use membus::MemBus;
+pub use params::NodeConfig;
+pub use robot::{Robot, RobotInput, RobotOutput};
+pub use rp::RpRobot;
+pub use stats::{ErrorTotals, NodeStats};
+
+use embedded_can::nb::Can;
+
+use crate::protocol::table::{TELEMETRY, TORQUE_COMMAND};
+use crate::protocol::{
+    ErrorKind, FaultCode, Heartbeat, Message, MessageSpec, ModeRequest, Node as BusNode, NodeState,
+    ParamAck, ParamResult, Setpoint, Telemetry, Topology, TorqueCommand, MAX_JOINTS,
+};
+use sample::{Sample, Sampler};
+use stats::bump;
+
+/// Most frames [`Node::tick`] reads from the bus in one call (bounds the tick's time).
+pub const MAX_RX_PER_TICK: usize = 32;
+
+/// The largest |value| the wire carries for signal `i` of `spec` (0 if there is none).
+fn wire_max(spec: &MessageSpec, i: usize) -> f32 {
+    spec.signals.get(i).map_or(0.0, |s| {
+        let (lo, hi) = s.encoding.range();
+        hi.min(-lo)
+    })
+}
+
+/// What one [`Node::tick`] did (for drivers and tests).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TickReport {
+    /// Frames read from the bus.
+    pub received: u32,
+    /// The torque sent this tick, if any (zero torque after a fault or stop included).
+    pub torque: Option<[f32; MAX_JOINTS]>,
+    /// A fault latched this tick.
+    pub tripped: Option<FaultCode>,
+}
+
+/// The controller node; see the module docs.
+#[derive(Debug)]
+pub struct Node<B, C, R> {
+    bus: B,
+    clock: C,
+    robot: R,
+    topology: Topology,
+    cfg: NodeConfig,
+    state: NodeState,
+    fault: FaultCode,
+    setpoint: Option<Setpoint>,
+    sampler: Sampler,
+    stats: NodeStats,
+    /// Watchdog reference: entry into Run or the last control step (us).
+    last_sample_us: u64,
+    next_heartbeat_us: Option<u64>,
+    heartbeat_seq: u8,
+    telemetry_count: u32,
+    /// A zero-torque frame is owed (after a fault or a stop) and not yet sent.
+    zero_pending: bool,
+    torque_seq: u8,
+    /// Wire limits of the torque signals and of the telemetry signals.
+    tau_wire: [f32; MAX_JOINTS],
+    telemetry_wire: [f32; 4],
+    report: TickReport,
+}
+
+impl<B, C, R> Node<B, C, R>
+where
+    B: Can,
+    C: Clock,
+    R: Robot,
+{
+    /// A node in Init on `bus`, addressed by `topology`, running `robot`.
+    pub fn new(bus: B, clock: C, robot: R, topology: Topology, cfg: NodeConfig) -> Self {
+        Self {
+            bus,
+            clock,
+            robot,
+            topology,
+            cfg,
+            state: NodeState::Init,
+            fault: FaultCode::None,
+            setpoint: None,
+            sampler: Sampler::new(R::JOINTS),
+            stats: NodeStats::default(),
+            last_sample_us: 0,
+            next_heartbeat_us: None,
+            heartbeat_seq: 0,
+            telemetry_count: 0,
+            zero_pending: false,
+            torque_seq: 0,
+            tau_wire: [0, 1, 2].map(|i| wire_max(&TORQUE_COMMAND, i)),
+            telemetry_wire: [0, 1, 2, 3].map(|i| wire_max(&TELEMETRY, i)),
+            report: TickReport::default(),
+        }
+    }
+
+    /// The state.
+    pub fn state(&self) -> NodeState {
+        self.state
+    }
+
+    /// The latched fault (`None` when not faulted).
+    pub fn fault(&self) -> FaultCode {
+        self.fault
+    }
+
+    /// The counters.
+    pub fn stats(&self) -> &NodeStats {
+        &self.stats
+    }
+
+    /// The node settings.
+    pub fn config(&self) -> &NodeConfig {
+        &self.cfg
+    }
+
+    /// The robot.
+    pub fn robot(&self) -> &R {
+        &self.robot
+    }
+
+    /// The set-point in force, if any.
+    pub fn setpoint(&self) -> Option<Setpoint> {
+        self.setpoint
+    }
+
+    /// The bus (for a driver that waits on it between ticks).
+    pub fn bus(&self) -> &B {
+        &self.bus
+    }
+
+    /// The bus, mutably.
+    pub fn bus_mut(&mut self) -> &mut B {
+        &mut self.bus
+    }
+
+    /// Takes the node apart into its bus, clock and robot.
+    pub fn release(self) -> (B, C, R) {
+        (self.bus, self.clock, self.robot)
+    }
+
+    /// One service pass; call it at least once per control period (more often is harmless:
+    /// control steps follow the joint samples, the watchdog and the heartbeat the clock).
+    pub fn tick(&mut self) -> TickReport {
+        self.report = TickReport::default();
+        let now = self.clock.now_us();
+        for _ in 0..MAX_RX_PER_TICK {
+            match self.bus.receive() {
+                Ok(frame) => {
+                    self.report.received += 1;
+                    self.on_frame(&frame, now);
+                }
+                Err(nb::Error::WouldBlock) => break,
+                Err(nb::Error::Other(_)) => {
+                    bump(&mut self.stats.rx_bus_errors);
+                    break;
+                }
+            }
+        }
+        if self.state == NodeState::Run {
+            match self.sampler.take() {
+                Some(s) => self.control(&s, now),
+                None => {
+                    if now.saturating_sub(self.last_sample_us) >= self.watchdog_us() {
+                        bump(&mut self.stats.watchdog_trips);
+                        self.trip(FaultCode::Watchdog);
+                    }
+                }
+            }
+        }
+        if self.zero_pending && self.send_torque([0.0; MAX_JOINTS]) {
+            self.zero_pending = false;
+        }
+        self.heartbeat(now);
+        self.report
+    }
+
+    /// Watchdog timeout, us.
+    fn watchdog_us(&self) -> u64 {
+        // T_c <= 1 s and N <= 10000: the product fits easily, rounding to 1 us.
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let period_us = libm::roundf(self.robot.period_s() * 1.0e6) as u64;
+        period_us.saturating_mul(u64::from(self.cfg.watchdog_periods))
+    }
+
+    fn heartbeat(&mut self, now: u64) {
+        let due = self.next_heartbeat_us.is_none_or(|t| now >= t);
+        if !due {
+            return;
+        }
+        // heartbeat_period_s in [0.01, 10]: exact enough in us.
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let period = libm::roundf(self.cfg.heartbeat_period_s * 1.0e6) as u64;
+        self.next_heartbeat_us = Some(now.saturating_add(period.max(1)));
+        let hb = Heartbeat {
+            state: self.state,
+            fault: self.fault,
+            errors: self.stats.errors.counters(),
+            seq: self.heartbeat_seq,
+        };
+        self.heartbeat_seq = self.heartbeat_seq.wrapping_add(1);
+        self.send(&Message::Heartbeat(hb));
+    }
+
+    fn on_frame(&mut self, frame: &B::Frame, now: u64) {
+        bump(&mut self.stats.rx_frames);
+        let (node, msg) = match self.topology.decode(frame) {
+            Ok(x) => x,
+            Err(e) => {
+                self.stats.errors.record(e.kind());
+                return;
+            }
+        };
+        let ours = match (node, msg) {
+            (BusNode::Joint(i), Message::JointState(_)) => usize::from(i) < R::JOINTS,
+            (BusNode::ForceSensor, Message::Force(_)) => true,
+            (
+                BusNode::Controller,
+                Message::Mode(_)
+                | Message::Setpoint(_)
+                | Message::Gains(_)
+                | Message::LambdaSource(_)
+                | Message::ParamSet(_)
+                | Message::ParamGet(_),
+            ) => true,
+            _ => false,
+        };
+        if !ours {
+            // Valid, but not a message this node receives (its own outputs under its id from
+            // someone else, a joint the robot lacks): never acted on.
+            self.stats.errors.record(ErrorKind::UnknownId);
+            return;
+        }
+        bump(&mut self.stats.accepted);
+        match (node, msg) {
+            (BusNode::Joint(i), Message::JointState(js)) => {
+                self.sampler.joint(usize::from(i), &js);
+            }
+            (BusNode::ForceSensor, Message::Force(f)) => self.sampler.force(&f),
+            (BusNode::Controller, Message::Mode(m)) => self.on_mode(m.request, now),
+            (BusNode::Controller, Message::Setpoint(sp)) => {
+                if self.state == NodeState::Fault {
+                    bump(&mut self.stats.ignored);
+                } else {
+                    self.setpoint = Some(sp);
+                }
+            }
+            (BusNode::Controller, Message::Gains(g)) => match R::GAIN_IDS {
+                Some([ku, kl]) => self.set_params(&[(ku, g.k_u), (kl, g.k_lambda)]),
+                None => self.ack(0, 0.0, ParamResult::UnknownParam),
+            },
+            (BusNode::Controller, Message::LambdaSource(s)) => match R::LAMBDA_SOURCE_ID {
+                Some(id) => self.set_params(&[(id, f32::from(s.source.code()))]),
+                None => self.ack(0, 0.0, ParamResult::UnknownParam),
+            },
+            (BusNode::Controller, Message::ParamSet(p)) => {
+                self.set_params(&[(p.param_id, p.value)])
+            }
+            (BusNode::Controller, Message::ParamGet(p)) => match self.param(p.param_id) {
+                Some(v) => self.ack(p.param_id, v, ParamResult::Ok),
+                None => self.ack(p.param_id, 0.0, ParamResult::UnknownParam),
+            },
+            _ => {}
+        }
+    }
+
+    fn param(&self, id: u16) -> Option<f32> {
+        self.cfg.get(id).or_else(|| self.robot.param(id))
+    }
+
+    /// Sets node or robot parameters (Config only; node items one by one, the robot's all or
+    /// none) and answers each with a `ParamAck`.
+    fn set_params(&mut self, items: &[(u16, f32)]) {
+        let result = if self.state != NodeState::Config {
+            Err(ParamResult::WrongState)
+        } else if let [(id, v)] = items {
+            if NodeConfig::has(*id) {
+                self.cfg.set(*id, *v)
+            } else {
+                self.robot.set_params(items).map_err(|(_, e)| e)
+            }
+        } else {
+            self.robot.set_params(items).map_err(|(_, e)| e)
+        };
+        for &(id, _) in items {
+            match result {
+                Ok(()) => {
+                    let v = self.param(id).unwrap_or(0.0);
+                    self.ack(id, v, ParamResult::Ok);
+                }
+                Err(e) => self.ack(id, 0.0, e),
+            }
+        }
+    }
+
+    fn ack(&mut self, param_id: u16, value: f32, result: ParamResult) {
+        // a value outside the wire range (|v| > 1e6) cannot be acknowledged as such
+        let value = if value.is_finite() && value.abs() <= 1.0e6 {
+            value
+        } else {
+            0.0
+        };
+        self.send(&Message::ParamAck(ParamAck {
+            param_id,
+            value,
+            result,
+        }));
+    }
+
+    fn on_mode(&mut self, request: ModeRequest, now: u64) {
+        let next = match state::transition(self.state, request) {
+            Some(NodeState::Run) if self.setpoint.is_none() => None,
+            other => other,
+        };
+        let Some(next) = next else {
+            bump(&mut self.stats.refused_requests);
+            return;
+        };
+        if next == NodeState::Run && self.state != NodeState::Run {
+            self.robot.start();
+            self.last_sample_us = now;
+            self.telemetry_count = 0;
+        }
+        if self.state == NodeState::Run && next != NodeState::Run {
+            self.zero_pending = true;
+        }
+        if next != NodeState::Fault {
+            self.fault = FaultCode::None;
+        }
+        self.state = next;
+    }
+
+    /// Latches `fault`: zero torque now, the set-point dropped.
+    fn trip(&mut self, fault: FaultCode) {
+        self.state = NodeState::Fault;
+        self.fault = fault;
+        self.setpoint = None;
+        self.zero_pending = true;
+        self.report.tripped = Some(fault);
+    }
+
+    fn control(&mut self, s: &Sample, now: u64) {
+        let Some(setpoint) = self.setpoint else {
+            self.trip(FaultCode::Config);
+            return;
+        };
+        self.last_sample_us = now;
+        self.stats.samples_missed = self.stats.samples_missed.saturating_add(s.missed);
+        self.torque_seq = s.seq;
+        let out = self.robot.step(&RobotInput {
+            q: s.q,
+            qd: s.qd,
+            sample: s.count,
+            setpoint,
+            force: self.sampler.latest_force(),
+        });
+        if let Some(f) = out.fault {
+            self.trip(f);
+            return;
+        }
+        let limits = self.robot.tau_max();
+        let mut tau = [0.0; MAX_JOINTS];
+        for (((t, &raw), &max), &wire) in tau
+            .iter_mut()
+            .zip(&out.tau)
+            .zip(&limits)
+            .zip(&self.tau_wire)
+        {
+            if !raw.is_finite() {
+                self.trip(FaultCode::NonFinite);
+                return;
+            }
+            let m = max.min(wire).max(0.0);
+            *t = raw.clamp(-m, m);
+        }
+        bump(&mut self.stats.steps);
+        self.send_torque(tau);
+        if self.cfg.telemetry_divider > 0 {
+            self.telemetry_count += 1;
+            if self.telemetry_count >= self.cfg.telemetry_divider {
+                self.telemetry_count = 0;
+                if let Some(t) = out.telemetry {
+                    self.send_telemetry(t);
+                }
+            }
+        }
+    }
+
+    fn send_telemetry(&mut self, t: [f32; 4]) {
+        let mut v = [0.0; 4];
+        for ((o, &x), &m) in v.iter_mut().zip(&t).zip(&self.telemetry_wire) {
+            // out-of-range values are shown at the bound, a non-finite one as 0
+            *o = if x.is_finite() { x.clamp(-m, m) } else { 0.0 };
+        }
+        let [u, e_u, lambda, e_lambda] = v;
+        self.send(&Message::Telemetry(Telemetry {
+            u,
+            e_u,
+            lambda,
+            e_lambda,
+        }));
+    }
+
+    fn send_torque(&mut self, tau: [f32; MAX_JOINTS]) -> bool {
+        let sent = self.send(&Message::Torque(TorqueCommand {
+            tau,
+            seq: self.torque_seq,
+        }));
+        if sent {
+            self.report.torque = Some(tau);
+        }
+        sent
+    }
+
+    /// Encodes and transmits; counts and drops what the bus refuses.
+    fn send(&mut self, msg: &Message) -> bool {
+        let frame: B::Frame = match self.topology.encode(BusNode::Controller, msg) {
+            Ok(f) => f,
+            Err(_) => {
+                bump(&mut self.stats.tx_dropped);
+                return false;
+            }
+        };
+        match self.bus.transmit(&frame) {
+            Ok(None) => true,
+            Ok(Some(_replaced)) => {
+                // a lower-priority frame was pushed out of the mailbox for this one
+                bump(&mut self.stats.tx_dropped);
+                true
+            }
+            Err(_) => {
+                bump(&mut self.stats.tx_dropped);
+                false
+            }
+        }
+    }
+}

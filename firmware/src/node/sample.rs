@@ -1,0 +1,129 @@
+//! Assembly of one sample set from the per-joint state frames and the force reading.
+//!
+//! Each joint device sends its own `JointState` every sensor period with a 4-bit sequence
+//! number; a set is complete when every joint's latest frame carries the same sequence number
+//! and that number has not been used yet. Gaps in the numbers are lost samples: the running
+//! sample number advances by the gap, so the law's backward differences use the right time.
+use crate::protocol::{ForceReading, ForceStatus, JointState, MAX_JOINTS};
+
+/// Width of the joint-state and force sequence numbers (bits).
+const SEQ_MASK: u8 = 0x0F;
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Slot {
+    q: f32,
+    qd: f32,
+    seq: Option<u8>,
+}
+
+/// A complete sample set.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Positions.
+    pub q: [f32; MAX_JOINTS],
+    /// Velocities.
+    pub qd: [f32; MAX_JOINTS],
+    /// Wire sequence number (0..=15).
+    pub seq: u8,
+    /// Running sample number.
+    pub count: u32,
+    /// Samples lost just before this one.
+    pub missed: u32,
+}
+
+/// Collects joint states and force readings.
+#[derive(Debug, Clone, Copy)]
+pub struct Sampler {
+    slots: [Slot; MAX_JOINTS],
+    joints: usize,
+    used: Option<u8>,
+    count: u32,
+    force: Option<(f32, u32)>,
+    force_seq: Option<u8>,
+}
+
+impl Sampler {
+    /// A sampler waiting for `joints` joints (clamped to 1..=`MAX_JOINTS`).
+    pub fn new(joints: usize) -> Self {
+        Self {
+            slots: [Slot::default(); MAX_JOINTS],
+            joints: joints.clamp(1, MAX_JOINTS),
+            used: None,
+            count: 0,
+            force: None,
+            force_seq: None,
+        }
+    }
+
+    /// Stores joint `i`'s state; `false` if the robot has no joint `i`.
+    pub fn joint(&mut self, i: usize, s: &JointState) -> bool {
+        if i >= self.joints {
+            return false;
+        }
+        match self.slots.get_mut(i) {
+            Some(slot) => {
+                *slot = Slot {
+                    q: s.q,
+                    qd: s.qdot,
+                    seq: Some(s.seq & SEQ_MASK),
+                };
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Stores a force reading (a `Fault` reading is dropped: its value must not be used).
+    pub fn force(&mut self, f: &ForceReading) {
+        if f.status == ForceStatus::Fault {
+            return;
+        }
+        let seq = f.seq & SEQ_MASK;
+        if self.force_seq == Some(seq) {
+            return;
+        }
+        let gap = self
+            .force_seq
+            .map_or(1, |p| u32::from(seq.wrapping_sub(p) & SEQ_MASK));
+        let n = self.force.map_or(0, |(_, n)| n).wrapping_add(gap);
+        self.force = Some((f.lambda_meas, n));
+        self.force_seq = Some(seq);
+    }
+
+    /// The latest force reading and its running number.
+    pub fn latest_force(&self) -> Option<(f32, u32)> {
+        self.force
+    }
+
+    /// The complete, not yet used sample set, if there is one (then marked used).
+    pub fn take(&mut self) -> Option<Sample> {
+        let mut slots = self.slots.iter().take(self.joints);
+        let seq = slots.next()?.seq?;
+        if self.used == Some(seq) || !slots.all(|s| s.seq == Some(seq)) {
+            return None;
+        }
+        let gap = self
+            .used
+            .map_or(1, |u| u32::from(seq.wrapping_sub(u) & SEQ_MASK));
+        self.count = self.count.wrapping_add(gap);
+        self.used = Some(seq);
+        let mut out = Sample {
+            q: [0.0; MAX_JOINTS],
+            qd: [0.0; MAX_JOINTS],
+            seq,
+            count: self.count,
+            missed: gap.saturating_sub(1),
+        };
+        for ((q, qd), s) in out
+            .q
+            .iter_mut()
+            .zip(out.qd.iter_mut())
+            .zip(&self.slots)
+            .take(self.joints)
+        {
+            *q = s.q;
+            *qd = s.qd;
+        }
+        Some(out)
+    }
+}
