@@ -5,3 +5,4 @@ pub mod output;
 pub mod params;
 pub mod plant;
 pub mod scenario;
+pub mod sensors;

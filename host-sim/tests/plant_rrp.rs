@@ -61,6 +61,8 @@ fn work_of_the_torque_equals_the_energy_change() {
         None,
         (Vector3::new(-1.5, 0.2, 1.0), Vector3::zeros()),
     )
+    .unwrap()
+    .with_substeps(4)
     .unwrap();
     let e0 = p.energy().total();
     let mut work = 0.0;

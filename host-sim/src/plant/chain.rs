@@ -151,6 +151,8 @@ pub struct Chain<const N: usize> {
     links: [Link; N],
     sin_alpha: [f64; N],
     cos_alpha: [f64; N],
+    /// `(sin theta, cos theta)` of the constant angle of prismatic rows.
+    fixed_theta: [(f64, f64); N],
     gravity: Vector3<f64>,
     tool: Vector3<f64>,
     limits: [Option<JointLimit>; N],
@@ -187,6 +189,7 @@ impl<const N: usize> Chain<N> {
             links,
             sin_alpha: links.map(|l| l.dh.alpha.sin()),
             cos_alpha: links.map(|l| l.dh.alpha.cos()),
+            fixed_theta: links.map(|l| l.dh.theta.sin_cos()),
             gravity,
             tool,
             limits: [None; N],
@@ -239,6 +242,16 @@ impl<const N: usize> Chain<N> {
 
     /// Forward kinematics without the finiteness check (the caller guarantees finite q).
     pub(crate) fn pose_unchecked(&self, q: &SVector<f64, N>) -> Pose<'_, N> {
+        self.pose_impl::<true>(q)
+    }
+
+    /// Frames and tool only (no COMs or world inertias): enough for the tool position, its
+    /// Jacobian and the constraint, not for dynamics or energies.
+    pub(crate) fn frames_unchecked(&self, q: &SVector<f64, N>) -> Pose<'_, N> {
+        self.pose_impl::<false>(q)
+    }
+
+    fn pose_impl<const INERTIAL: bool>(&self, q: &SVector<f64, N>) -> Pose<'_, N> {
         let mut pose = Pose {
             chain: self,
             axis: [Vector3::z(); N],
@@ -252,11 +265,10 @@ impl<const N: usize> Chain<N> {
         let mut org = Vector3::zeros();
         for i in 0..N {
             let link = &self.links[i];
-            let (theta, d) = match link.dh.kind {
-                JointKind::Revolute => (q[i] + link.dh.theta, link.dh.d),
-                JointKind::Prismatic => (link.dh.theta, q[i] + link.dh.d),
+            let ((st, ct), d) = match link.dh.kind {
+                JointKind::Revolute => ((q[i] + link.dh.theta).sin_cos(), link.dh.d),
+                JointKind::Prismatic => (self.fixed_theta[i], q[i] + link.dh.d),
             };
-            let (st, ct) = theta.sin_cos();
             let (sa, ca) = (self.sin_alpha[i], self.cos_alpha[i]);
             pose.axis[i] = rot.column(2).into_owned();
             pose.axis_origin[i] = org;
@@ -269,8 +281,10 @@ impl<const N: usize> Chain<N> {
             org += rot * Vector3::new(link.dh.a * ct, link.dh.a * st, d);
             rot *= local;
             pose.origin[i] = org;
-            pose.com[i] = org + rot * link.body.com;
-            pose.inertia[i] = rot * link.body.inertia * rot.transpose();
+            if INERTIAL {
+                pose.com[i] = org + rot * link.body.com;
+                pose.inertia[i] = rot * link.body.inertia * rot.transpose();
+            }
         }
         pose.rot_n = rot;
         pose

@@ -71,13 +71,14 @@ pub struct Plant<const N: usize> {
     t: f64,
     substeps: usize,
     tau: SVector<f64, N>,
-    lambda: Option<f64>,
     contact: [Contact; N],
 }
 
 impl<const N: usize> Plant<N> {
-    /// Default number of RK4 sub-steps per [`Self::step`].
-    pub const DEFAULT_SUBSTEPS: usize = 4;
+    /// Default number of RK4 sub-steps per [`Self::step`]: one per 1 ms control period keeps the
+    /// RP plant's energy to ~1e-13 over 10 s (tests/plant_rp.rs); raise it for faster motion or
+    /// finer stop timing.
+    pub const DEFAULT_SUBSTEPS: usize = 1;
 
     /// A plant at `state = (q, qd)`. With a constraint, q is first projected onto h(q) = 0 (Newton
     /// along A^T) and qd onto A qd = 0; the state must lie within the joint strokes.
@@ -94,7 +95,6 @@ impl<const N: usize> Plant<N> {
             t: 0.0,
             substeps: Self::DEFAULT_SUBSTEPS,
             tau: SVector::zeros(),
-            lambda: None,
             contact: [Contact::Free; N],
         };
         plant.set_state(state.0, state.1)?;
@@ -131,10 +131,10 @@ impl<const N: usize> Plant<N> {
         }
         let (mut q, mut qd) = (q, qd);
         self.project(&mut q, &mut qd, &SVector::repeat(1.0))?;
-        let acc = forward_dynamics(&self.chain, self.constraint.as_ref(), &q, &qd, &self.tau)?;
+        // Fails on a state where M is singular or the constraint degenerate.
+        forward_dynamics(&self.chain, self.constraint.as_ref(), &q, &qd, &self.tau)?;
         self.q = q;
         self.qd = qd;
-        self.lambda = acc.lambda;
         self.contact = [Contact::Free; N];
         Ok(())
     }
@@ -157,12 +157,10 @@ impl<const N: usize> Plant<N> {
         }
         check_finite("joint position q", q.iter())?;
         check_finite("joint velocity qd", qd.iter())?;
-        let acc = forward_dynamics(&self.chain, self.constraint.as_ref(), &q, &qd, tau)?;
         self.q = q;
         self.qd = qd;
         self.t += dt;
         self.tau = *tau;
-        self.lambda = acc.lambda;
         self.contact = contact;
         Ok(())
     }
@@ -233,7 +231,7 @@ impl<const N: usize> Plant<N> {
         };
         let mut residual = f64::INFINITY;
         for _ in 0..=MAX_NEWTON {
-            let pose = self.chain.pose_unchecked(q);
+            let pose = self.chain.frames_unchecked(q);
             let h = c.h(&pose);
             let a = c.a(&pose);
             let wa = a.component_mul(free);
@@ -263,9 +261,17 @@ impl<const N: usize> Plant<N> {
 
     /// The true multiplier lambda of the seed's (12) at the current state under the torque last
     /// applied (held by the zero-order hold): what an ideal force sensor reads at the sampling
-    /// instant. `None` when unconstrained.
+    /// instant. `None` when unconstrained. Computed on demand (one forward-dynamics evaluation).
     pub fn lambda(&self) -> Option<f64> {
-        self.lambda
+        forward_dynamics(
+            &self.chain,
+            self.constraint.as_ref(),
+            &self.q,
+            &self.qd,
+            &self.tau,
+        )
+        .ok()
+        .and_then(|a| a.lambda)
     }
 
     /// Accelerations and multiplier at the current state under an arbitrary torque.
@@ -282,7 +288,7 @@ impl<const N: usize> Plant<N> {
 
     /// Constraint value h(q) (m); `None` when unconstrained.
     pub fn h(&self) -> Option<f64> {
-        let pose = self.chain.pose_unchecked(&self.q);
+        let pose = self.chain.frames_unchecked(&self.q);
         self.constraint.as_ref().map(|c| c.h(&pose))
     }
 
@@ -311,7 +317,7 @@ impl<const N: usize> Plant<N> {
             t: self.t,
             q: self.q,
             qd: self.qd,
-            lambda: self.lambda,
+            lambda: self.lambda(),
             h: self.h(),
             contact: self.contact,
             energy: self.energy(),
