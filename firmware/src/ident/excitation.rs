@@ -47,7 +47,9 @@ impl Excitation {
         if !p.iter().all(|x| x.is_finite()) {
             return not_ok;
         }
-        let Some(eig) = nalgebra::SymmetricEigen::try_new(p, f32::EPSILON, EIGEN_MAX_ITER) else {
+        let Some(eig) =
+            nalgebra::SymmetricEigen::<f32, Const<N>>::try_new(p, f32::EPSILON, EIGEN_MAX_ITER)
+        else {
             return not_ok;
         };
         let ev = eig.eigenvalues;
