@@ -27,16 +27,13 @@ fn rp_plant(substeps: usize) -> Plant<2> {
 fn benches(c: &mut Criterion) {
     let tau = Vector2::new(0.3, -0.2);
     let one = rp_plant(1);
-    c.bench_function(
-        "rp_guide/rk4_step (1 sub-step + projection + lambda)",
-        |b| {
-            b.iter_batched_ref(
-                || one.clone(),
-                |p| p.step(black_box(&tau), DT / 4.0).unwrap(),
-                BatchSize::SmallInput,
-            )
-        },
-    );
+    c.bench_function("rp_guide/rk4_step (one RK4 step + projection)", |b| {
+        b.iter_batched_ref(
+            || one.clone(),
+            |p| p.step(black_box(&tau), DT / 4.0).unwrap(),
+            BatchSize::SmallInput,
+        )
+    });
     let period = rp_plant(Plant::<2>::DEFAULT_SUBSTEPS);
     c.bench_function("rp_guide/1ms_control_period (default sub-steps)", |b| {
         b.iter_batched_ref(

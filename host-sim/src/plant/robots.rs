@@ -6,7 +6,8 @@
 //!   Ic1 = 0.3, Ic2 = 0.05, Ic3 = 0.02, g0 = 9.81`, off-plane inertias `I_off = 0.01`, stroke of
 //!   q3 `[q3_min, q3_max] = [0.05, 3]` m.
 //! - RP (Ex. 3): `I1 = 0.5, I2 = 0.1, m2 = 2, d = 0.2, L = 1`.
-//! - Link (Ex. 2): `I = 0.5, m = 2, dc = 0.25, l = 0.5, m_p = 0.5, I_p = 0.01, g0 = 9.81`.
+//! - Link (Ex. 2): the firmware's uniform rod `m = 2, l = 0.5, dc = l / 2, I = m l^2 / 3`, with
+//!   `m_p = 0.5, I_p = 0.01, g0 = 9.81`.
 use core::f64::consts::FRAC_PI_2;
 
 use nalgebra::Vector3;
@@ -270,7 +271,7 @@ pub struct LinkDescription {
 impl Default for LinkDescription {
     fn default() -> Self {
         Self {
-            i: 0.5,
+            i: 2.0 * 0.5 * 0.5 / 3.0,
             m: 2.0,
             dc: 0.25,
             l: 0.5,
