@@ -18,6 +18,12 @@ enum Command {
     Run(cmd::run::Args),
     /// Identify a tip payload (Exercise 2) from simulated, noisy data.
     Ident(cmd::ident::Args),
+    /// Run the firmware controller node on a SocketCAN interface.
+    Controller(cmd::controller::Args),
+    /// Run the plant as a CAN device against a controller node on the bus.
+    Plant(cmd::plant::Args),
+    /// Hardware-in-the-loop run over SocketCAN: controller node and plant on one interface.
+    Hil(cmd::hil::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -26,6 +32,9 @@ fn main() -> std::process::ExitCode {
         Command::Model(a) => cmd::model::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Ident(a) => cmd::ident::run(a),
+        Command::Controller(a) => cmd::controller::run(a),
+        Command::Plant(a) => cmd::plant::run(a),
+        Command::Hil(a) => cmd::hil::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

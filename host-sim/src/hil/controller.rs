@@ -1,0 +1,49 @@
+//! The firmware node on a SocketCAN interface: `hal_socketcan::CanBus` as its bus, the wall
+//! clock, the RP hybrid controller ([`RpRobot`]) with the firmware's defaults. It waits for
+//! frames with poll(2) and ticks at least every quarter period, so control steps follow the
+//! joint samples within microseconds and the watchdog runs on time.
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use firmware::control::hybrid::HybridConfig;
+use firmware::model::rp::RpParams;
+use firmware::node::{Node, NodeConfig, NodeStats, RpRobot};
+use firmware::protocol::{NodeId, Topology};
+
+use super::{open, wait_readable, WallClock};
+
+/// The default topology with the controller at `node_id`.
+pub fn topology(node_id: u8) -> Result<Topology> {
+    let d = Topology::DEFAULT;
+    let id = NodeId::new(node_id).with_context(|| format!("node id {node_id} > 63"))?;
+    let joint = |i| {
+        d.node_id(firmware::protocol::Node::Joint(i))
+            .context("joint id")
+    };
+    let force = d
+        .node_id(firmware::protocol::Node::ForceSensor)
+        .context("force id")?;
+    Topology::new(id, [joint(0)?, joint(1)?, joint(2)?], force)
+        .map_err(|e| anyhow::anyhow!("node id {node_id}: {e}"))
+}
+
+/// Runs the node on `iface` until `stop` is set; returns its counters.
+pub fn run(iface: &str, node_id: u8, stop: &AtomicBool) -> Result<NodeStats> {
+    let bus = open(iface)?;
+    let robot = RpRobot::new(RpParams::default(), HybridConfig::default())
+        .map_err(|e| anyhow::anyhow!("default RP robot: {e}"))?;
+    let mut node = Node::new(
+        bus,
+        WallClock::new(),
+        robot,
+        topology(node_id)?,
+        NodeConfig::default(),
+    );
+    while !stop.load(Ordering::Relaxed) {
+        let period = f64::from(firmware::node::Robot::period_s(node.robot()));
+        wait_readable(node.bus(), Duration::from_secs_f64(period / 4.0))?;
+        node.tick();
+    }
+    Ok(*node.stats())
+}

@@ -1,0 +1,328 @@
+//! One HIL run: the host side configures the node over the bus (`ParamSet`, answered by
+//! `ParamAck`), the plant device runs the scenario, and the summary is computed from the
+//! plant's rows as in the in-process run, plus the bus figures (round-trip latency, frames per
+//! tick, worst-case bus load of the schedule).
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use firmware::node::params::id as node_param;
+use firmware::node::rp::param;
+use firmware::node::NodeStats;
+use firmware::protocol::bus_load::{bus_load, rp_hybrid_schedule, BITRATE};
+use firmware::protocol::{
+    CanFrame, Message, ModeCommand, ModeRequest, Node as BusNode, NodeState, ParamResult, ParamSet,
+    Setpoint, Topology,
+};
+use hal_socketcan::CanBus;
+
+use super::device::{DeviceStats, PlantDevice};
+use super::{controller, open, percentile, Mode};
+use crate::output::Table;
+use crate::scenario::rp_guide::{RpGuideConfig, Scenario, Source};
+use crate::scenario::{fit_decay, Summary};
+
+/// Settings of a HIL run besides the scenario's.
+#[derive(Debug, Clone)]
+pub struct HilOptions {
+    /// CAN interface.
+    pub iface: String,
+    /// Plant pacing.
+    pub mode: Mode,
+    /// The controller's node id.
+    pub node_id: u8,
+    /// Watchdog periods set in the node (default: 3 realtime; 1000 lockstep, where the plant's
+    /// compute time, not the bus, sets the pace and the watchdog only guards a dead plant).
+    pub watchdog_periods: Option<u32>,
+    /// Lockstep: longest wait for one torque answer.
+    pub timeout: Duration,
+    /// Start the controller node in this process (a thread on its own socket); otherwise an
+    /// external `host-sim controller` must be on the bus.
+    pub spawn_controller: bool,
+}
+
+/// Result of a HIL run.
+#[derive(Debug)]
+pub struct HilRun {
+    /// The plant's rows (columns of the in-process scenario).
+    pub table: Table,
+    /// The summary (the in-process keys plus the HIL figures).
+    pub summary: Summary,
+    /// The plant device's counters.
+    pub device: DeviceStats,
+    /// The node's counters (when it ran in this process).
+    pub node: Option<NodeStats>,
+}
+
+/// The host's side of the bus: commands to the node, its answers.
+struct Host {
+    bus: CanBus<CanFrame>,
+    topology: Topology,
+}
+
+impl Host {
+    fn send(&mut self, msg: Message) -> Result<()> {
+        let f: CanFrame = self
+            .topology
+            .encode(BusNode::Controller, &msg)
+            .map_err(|e| anyhow::anyhow!("{msg:?}: {e}"))?;
+        Ok(self.bus.transmit(&f)?)
+    }
+
+    /// The next message from the node within `timeout` that `want` accepts.
+    fn expect<T>(
+        &mut self,
+        timeout: Duration,
+        mut want: impl FnMut(&Message) -> Option<T>,
+    ) -> Result<Option<T>> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            let Some(r) = self.bus.receive_timeout(left)? else {
+                return Ok(None);
+            };
+            if let Ok((BusNode::Controller, m)) = self.topology.decode(&r.frame) {
+                if let Some(t) = want(&m) {
+                    return Ok(Some(t));
+                }
+            }
+        }
+    }
+
+    fn heartbeat(&mut self, timeout: Duration) -> Result<Option<NodeState>> {
+        self.expect(timeout, |m| match m {
+            Message::Heartbeat(h) => Some(h.state),
+            _ => None,
+        })
+    }
+
+    fn mode(&mut self, request: ModeRequest) -> Result<()> {
+        self.send(Message::Mode(ModeCommand { request }))
+    }
+
+    /// Writes a parameter and checks the node's answer.
+    fn set(&mut self, id: u16, value: f64) -> Result<()> {
+        #[allow(clippy::cast_possible_truncation)]
+        let value = value as f32;
+        self.send(Message::ParamSet(ParamSet {
+            param_id: id,
+            value,
+        }))?;
+        let ack = self.expect(Duration::from_secs(5), |m| match m {
+            Message::ParamAck(a) if a.param_id == id => Some(*a),
+            _ => None,
+        })?;
+        match ack {
+            Some(a) if a.result == ParamResult::Ok => Ok(()),
+            Some(a) => bail!(
+                "the node refused parameter {id:#06x} = {value}: {:?}",
+                a.result
+            ),
+            None => bail!("no ParamAck for parameter {id:#06x} within 5 s"),
+        }
+    }
+}
+
+/// The parameter writes that make the node's controller the scenario's.
+fn node_params(cfg: &RpGuideConfig, watchdog: u32) -> Vec<(u16, f64)> {
+    let p = &cfg.params;
+    let law = match cfg.scenario {
+        Scenario::Nominal | Scenario::Static => 0.0,
+        Scenario::Feedback | Scenario::Mismatch => 1.0,
+    };
+    let source = match cfg.source {
+        Source::Model => 0.0,
+        Source::Sensor => 1.0,
+    };
+    vec![
+        (param::T_C, cfg.t_c()),
+        (param::K_U, cfg.k_u),
+        (param::K_LAMBDA, cfg.k_lambda),
+        (param::LAW, law),
+        (param::LAMBDA_SOURCE, source),
+        (param::I1, p.i1),
+        (param::I2, p.i2),
+        (param::M2, p.m2),
+        (param::D, p.d),
+        (param::L, p.l),
+        (node_param::WATCHDOG_PERIODS, f64::from(watchdog)),
+    ]
+}
+
+#[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+fn ticks(cfg: &RpGuideConfig) -> Result<usize> {
+    let n = (cfg.duration * cfg.rate).round();
+    if !(n.is_finite() && (1.0..=1e8).contains(&n)) {
+        bail!(
+            "duration {} s at {} Hz gives no usable tick count",
+            cfg.duration,
+            cfg.rate
+        );
+    }
+    Ok(n as usize)
+}
+
+/// Runs the scenario `cfg` over the bus.
+pub fn run(cfg: &RpGuideConfig, opt: &HilOptions) -> Result<HilRun> {
+    let n = ticks(cfg)?;
+    let topology = controller::topology(opt.node_id)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let mut host = Host {
+        bus: open(&opt.iface)?,
+        topology,
+    };
+    let node_thread = if opt.spawn_controller {
+        let (iface, id, stop) = (opt.iface.clone(), opt.node_id, Arc::clone(&stop));
+        Some(std::thread::spawn(move || {
+            controller::run(&iface, id, &stop)
+        }))
+    } else {
+        None
+    };
+    let result = drive(cfg, opt, &mut host, topology, n);
+    // leave the node stopped, then end it
+    let _ = host.mode(ModeRequest::Stop);
+    stop.store(true, Ordering::Relaxed);
+    let node = match node_thread {
+        Some(t) => Some(
+            t.join()
+                .map_err(|_| anyhow::anyhow!("the controller thread panicked"))??,
+        ),
+        None => None,
+    };
+    let (table, h_final, device, wall) = result?;
+    let summary = summarize(cfg, opt, &table, h_final, &device, node.as_ref(), wall, n)?;
+    Ok(HilRun {
+        table,
+        summary,
+        device,
+        node,
+    })
+}
+
+type Driven = (Table, f64, DeviceStats, f64);
+
+fn drive(
+    cfg: &RpGuideConfig,
+    opt: &HilOptions,
+    host: &mut Host,
+    topology: Topology,
+    n: usize,
+) -> Result<Driven> {
+    // the node is up once it sends its heartbeat
+    let state = host
+        .heartbeat(Duration::from_secs(10))?
+        .context("no heartbeat from the controller node within 10 s")?;
+    if state == NodeState::Fault {
+        host.mode(ModeRequest::ClearFault)?;
+    }
+    if state == NodeState::Run {
+        host.mode(ModeRequest::Stop)?;
+    }
+    host.mode(ModeRequest::Config)?;
+    let watchdog = opt.watchdog_periods.unwrap_or(match opt.mode {
+        Mode::Lockstep => 1000,
+        Mode::Realtime => 3,
+    });
+    for (id, v) in node_params(cfg, watchdog) {
+        host.set(id, v)?;
+    }
+    let mut device = PlantDevice::new(open(&opt.iface)?, topology, cfg)?;
+    #[allow(clippy::cast_possible_truncation)]
+    host.send(Message::Setpoint(Setpoint {
+        u_d: cfg.u_d as f32,
+        lambda_d: cfg.lambda_d as f32,
+    }))?;
+    host.mode(ModeRequest::Run)?;
+    let t0 = Instant::now();
+    device.run(opt.mode, n, opt.timeout)?;
+    let wall = t0.elapsed().as_secs_f64();
+    let (table, h, stats) = device.finish();
+    Ok((table, h, stats, wall))
+}
+
+/// The in-process run's summary keys from the plant's rows (same definitions and fit floors
+/// as `scenario::rp_guide`), then the HIL figures.
+#[allow(clippy::too_many_arguments, clippy::cast_precision_loss)]
+fn summarize(
+    cfg: &RpGuideConfig,
+    opt: &HilOptions,
+    table: &Table,
+    h_final: f64,
+    dev: &DeviceStats,
+    node: Option<&NodeStats>,
+    wall: f64,
+    n: usize,
+) -> Result<Summary> {
+    let mut s = Summary::new();
+    let last =
+        |c: &str| -> Result<f64> { Ok(table.require(c)?.last().copied().unwrap_or(f64::NAN)) };
+    let end_err = table
+        .require("lambda_end")?
+        .iter()
+        .fold(0.0_f64, |m, l| m.max((cfg.lambda_d - l).abs()));
+    s.text("scenario", cfg.scenario.name())
+        .text("lambda_source", cfg.source.name())
+        .text("transport", "socketcan")
+        .text("iface", &opt.iface)
+        .text("mode", opt.mode.name())
+        .text(
+            "where",
+            &std::env::var("VCAN_RUN_MODE_USED").unwrap_or_else(|_| "native".into()),
+        )
+        .num("rate_hz", cfg.rate)
+        .num("duration_s", cfg.duration)
+        .num("u_d", cfg.u_d)
+        .num("lambda_d", cfg.lambda_d)
+        .num("mismatch", cfg.mismatch)
+        .num("final_e_u", last("e_u")?)
+        .num("final_e_lambda", last("e_lambda")?)
+        .num("max_abs_e_u", table.max_abs("e_u")?)
+        .num("max_abs_e_lambda", table.max_abs("e_lambda")?.max(end_err))
+        .num("max_abs_h", table.max_abs("h")?.max(h_final))
+        .num("max_abs_tau1", table.max_abs("tau1")?)
+        .num("max_abs_tau2", table.max_abs("tau2")?);
+    if matches!(cfg.scenario, Scenario::Feedback | Scenario::Mismatch) {
+        let t = table.require("t")?;
+        let fit = |col: &str, rel: f64, abs: f64| -> Result<f64> {
+            let e = table.require(col)?;
+            let floor = (rel * e.first().copied().unwrap_or(0.0).abs()).max(abs);
+            Ok(fit_decay(t, e, 0.0, cfg.duration, floor).map_or(f64::NAN, |f| f.rate))
+        };
+        let (fu, fl) = if cfg.scenario == Scenario::Mismatch {
+            (0.1, 0.05)
+        } else {
+            (1e-2, 1e-3)
+        };
+        s.num("k_u", cfg.k_u)
+            .num("rate_u", fit("e_u", fu, 1e-6)?)
+            .num("k_lambda", cfg.k_lambda)
+            .num("rate_lambda", fit("e_lambda", fl, 1e-3)?);
+    }
+    let mut lat = dev.latency_us.clone();
+    lat.sort_by(f64::total_cmp);
+    s.num("ticks", n as f64)
+        .num("wall_s", wall)
+        .num("latency_p50_us", percentile(&lat, 50.0))
+        .num("latency_p99_us", percentile(&lat, 99.0))
+        .num("latency_max_us", lat.last().copied().unwrap_or(f64::NAN))
+        .num(
+            "frames_per_tick",
+            (dev.tx_frames + dev.rx_frames) as f64 / n as f64,
+        )
+        .num(
+            "bus_load_1mbit_1khz",
+            bus_load(&rp_hybrid_schedule(), BITRATE).into(),
+        )
+        .num("missed_deadlines", dev.missed_deadlines as f64)
+        .num("stale_torques", dev.stale_torques as f64);
+    if let Some(ns) = node {
+        s.num("node_steps", f64::from(ns.steps))
+            .num("node_refused_frames", ns.errors.total() as f64)
+            .num("node_samples_missed", f64::from(ns.samples_missed))
+            .num("node_tx_dropped", f64::from(ns.tx_dropped))
+            .num("node_watchdog_trips", f64::from(ns.watchdog_trips));
+    }
+    Ok(s)
+}
