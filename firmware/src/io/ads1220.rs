@@ -348,6 +348,7 @@ impl Calibration {
 
     /// Two-point calibration: codes `code_0`, `code_1` read under known forces `f_0`, `f_1` (N)
     /// (e.g. no load and a reference weight). Refuses equal codes or non-finite forces.
+    /// Computes in f64 (soft-float on the M4F): a commissioning step, not for the control path.
     pub fn from_two_points(
         code_0: i32,
         f_0: f32,
