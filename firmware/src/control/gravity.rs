@@ -116,6 +116,10 @@ impl RhoGIdentifier {
     /// 1e-3 to each, so an undetermined direction sits far below this line.
     pub const RANK_TOL: f32 = 1.0e-4;
 
+    /// A direction is determined only when the data give it at least this many times the
+    /// information of the prior (1/p0): with no data (or data blind to it) it stays undetermined.
+    pub const PRIOR_MARGIN: f32 = 1.0e3;
+
     /// A fresh identifier (prior rho_g = 0 with a weak covariance p0 I, p0 = 1e3).
     pub fn new() -> Result<Self, IdentError> {
         let cfg = RlsConfig {
@@ -167,7 +171,10 @@ impl RhoGIdentifier {
         };
         info.sort_unstable_by(f32::total_cmp);
         let max = info.iter().copied().fold(0.0_f32, f32::max);
-        let rank = info.iter().filter(|&&x| x > self.rank_tol * max).count();
+        // A direction counts when it carries information well above the weak prior's (1/p0)
+        // and is not negligible next to the best-determined one.
+        let floor = (self.rank_tol * max).max(Self::PRIOR_MARGIN / self.rls.config().p0);
+        let rank = info.iter().filter(|&&x| x > floor).count();
         if rank == 3 && max.is_finite() {
             RhoGEstimate::Ready(*self.rls.theta())
         } else {

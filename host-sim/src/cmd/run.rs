@@ -6,11 +6,12 @@
 //! with one variant of [`Robot`] and one match arm in [`run`].
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Subcommand;
 
 use crate::output;
 use crate::scenario::rp_guide::{self, RpGuideConfig, Scenario, Source, SWEEP_KT};
+use crate::scenario::rrp;
 
 /// Arguments of `host-sim run`.
 #[derive(Debug, clap::Args)]
@@ -26,6 +27,100 @@ pub enum Robot {
     /// RP arm with its end-effector on the guide x + y = L (seed Ex. 3): hybrid force/velocity
     /// control (19), (23), (24).
     RpGuide(Box<RpGuideArgs>),
+    /// RRP arm in the vertical plane (seed Ex. 1): gravity compensation Y_g rho_g (4), the
+    /// self-motion (5) towards the constrained minimum of U, and the analysis of parts b), d).
+    Rrp(Box<RrpArgs>),
+}
+
+/// Options of `host-sim run rrp`; an option left out takes the scenario's default.
+#[derive(Debug, clap::Args)]
+pub struct RrpArgs {
+    /// Scenario to run.
+    #[arg(long, value_enum, default_value = "self-motion")]
+    pub scenario: rrp::Scenario,
+    /// TOML file with the arm's parameters (keys L, m1, m2, m3, dc1, dc2, dc3, Ic1, Ic2, Ic3,
+    /// g0, q3_min, q3_max); the scenario's defaults otherwise.
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// x of the held point p0 = (px, 0) (m).
+    #[arg(long, allow_negative_numbers = true)]
+    pub px: Option<f64>,
+    /// Initial q1 of the self-motion (rad).
+    #[arg(long, allow_negative_numbers = true)]
+    pub q1: Option<f64>,
+    /// Step size alpha of (5).
+    #[arg(long)]
+    pub alpha: Option<f64>,
+    /// Gain of the task-space correction (1/s); 0 = the seed's (5) alone.
+    #[arg(long)]
+    pub k_p: Option<f64>,
+    /// gravity-hold: where rho_g_hat comes from.
+    #[arg(long, value_enum)]
+    pub rho_source: Option<rrp::RhoSource>,
+    /// gravity-hold: relative torque noise of the static poses (0.01 = 1 %).
+    #[arg(long)]
+    pub torque_noise: Option<f64>,
+    /// gravity-hold: number of random static poses for the identification.
+    #[arg(long)]
+    pub poses: Option<usize>,
+    /// gravity-hold: the pose held, q1,q2,q3.
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    pub q_hold: Option<Vec<f64>>,
+    /// Simulated time (s).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Control rate 1/T_c (Hz).
+    #[arg(long)]
+    pub rate: Option<f64>,
+    /// Seed of the noise and of the pose draw.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Write run.csv (every tick) and PNG plots into this directory.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+impl RrpArgs {
+    /// The scenario defaults with the given options applied.
+    pub fn config(&self) -> Result<rrp::RrpConfig> {
+        let mut c = rrp::RrpConfig::new(self.scenario);
+        if let Some(path) = &self.params {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            c.params =
+                toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+        }
+        let set = |dst: &mut f64, v: Option<f64>| {
+            if let Some(v) = v {
+                *dst = v;
+            }
+        };
+        set(&mut c.px, self.px);
+        set(&mut c.q1_0, self.q1);
+        set(&mut c.alpha, self.alpha);
+        set(&mut c.k_p, self.k_p);
+        set(&mut c.torque_noise, self.torque_noise);
+        set(&mut c.duration, self.duration);
+        set(&mut c.rate, self.rate);
+        if let Some(s) = self.rho_source {
+            c.rho_source = s;
+        }
+        if let Some(s) = self.seed {
+            c.seed = s;
+        }
+        if let Some(n) = self.poses {
+            c.poses = n;
+        }
+        if let Some(q) = &self.q_hold {
+            c.q_hold = <[f64; 3]>::try_from(q.as_slice()).map_err(|_| {
+                anyhow::anyhow!("--q-hold takes 3 values (q1,q2,q3), got {}", q.len())
+            })?;
+        }
+        Ok(c)
+    }
 }
 
 /// Options of `host-sim run rp-guide`; an option left out takes the scenario's default.
@@ -124,6 +219,7 @@ impl RpGuideArgs {
 pub fn run(args: &Args) -> Result<()> {
     match &args.robot {
         Robot::RpGuide(a) => run_rp_guide(a),
+        Robot::Rrp(a) => run_rrp(a),
     }
 }
 
@@ -181,6 +277,42 @@ fn run_rp_guide(a: &RpGuideArgs) -> Result<()> {
     }
     if let Some(dir) = &a.out {
         let files = output::write_run(&result.table, &rp_guide::plots(), dir)?;
+        if !a.json {
+            for f in files {
+                println!("wrote {}", f.display());
+            }
+        }
+    }
+    Ok(())
+}
+
+fn run_rrp(a: &RrpArgs) -> Result<()> {
+    let cfg = a.config()?;
+    let result = rrp::simulate(&cfg)?;
+    if a.json {
+        println!("{}", result.summary.to_json());
+    } else {
+        print!("{}", result.summary.to_table());
+    }
+    if cfg.scenario == rrp::Scenario::Analysis && !a.json {
+        println!("\nseed q_m vs the numerical constrained minimum as m2 = m3 = m1/ratio grow:");
+        println!(
+            "{:>8}  {:>32}  {:>12}  {:>12}",
+            "m1/m2", "numerical q_m", "distance", "U gap [J]"
+        );
+        let rows = rrp::mass_sweep(&cfg.params, cfg.px, &rrp::MASS_RATIOS)?;
+        for r in rows {
+            println!(
+                "{:>8.1}  ({:>8.5}, {:>8.5}, {:>8.5})  {:>12.3e}  {:>12.3e}",
+                r.ratio, r.numeric.x, r.numeric.y, r.numeric.z, r.distance, r.u_gap
+            );
+        }
+    }
+    if let Some(dir) = &a.out {
+        if cfg.scenario == rrp::Scenario::Analysis {
+            anyhow::bail!("--out: the analysis scenario has no time series");
+        }
+        let files = output::write_run(&result.table, &rrp::plots(), dir)?;
         if !a.json {
             for f in files {
                 println!("wrote {}", f.display());

@@ -7,13 +7,14 @@
 //!   as a table or as one JSON object;
 //! - [`fit_decay`]: the exponential decay rate of an error signal by log-linear least squares.
 //!
-//! One module per robot scenario family: [`rp_guide`] (seed Ex. 3).
+//! One module per robot scenario family: [`rp_guide`] (seed Ex. 3), [`rrp`] (seed Ex. 1).
 use anyhow::Result;
 use serde_json::Value;
 
 use crate::output::Table;
 
 pub mod rp_guide;
+pub mod rrp;
 
 /// One closed loop, split into the stages of a control tick.
 pub trait ClosedLoop {
