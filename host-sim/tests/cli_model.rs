@@ -65,9 +65,9 @@ fn rrp_json_has_all_keys() {
         "--json",
     ]);
     let m = matrix(&v["M"], 3, 3);
-    for i in 0..3 {
-        for j in 0..3 {
-            assert_eq!(m[i][j], m[j][i]);
+    for (i, row) in m.iter().enumerate() {
+        for (j, x) in row.iter().enumerate() {
+            assert_eq!(*x, m[j][i], "M symmetric");
         }
     }
     matrix(&v["C"], 3, 3);
