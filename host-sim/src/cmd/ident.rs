@@ -238,16 +238,30 @@ pub fn write_out(o: &Outcome, dir: &std::path::Path) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir)?;
     let csv = dir.join("rls.csv");
     table.write_csv(&csv)?;
+    // The plot shows estimate / true clipped to [0, 2]: the first few samples, while the weak
+    // prior dominates, would otherwise set the scale (the CSV keeps the raw values).
     let rel: Vec<String> = names.iter().map(|n| format!("{}_rel", slug(n))).collect();
+    let mut plot_cols = vec!["t".to_owned()];
+    plot_cols.extend(rel.iter().cloned());
+    let mut clipped = Table::new(&plot_cols);
+    let rel_cols: Vec<&[f64]> = rel
+        .iter()
+        .map(|n| table.require(n))
+        .collect::<Result<_>>()?;
+    for (k, t) in table.require("t")?.iter().enumerate() {
+        let mut row = vec![*t];
+        row.extend(rel_cols.iter().map(|c| c[k].clamp(0.0, 2.0)));
+        clipped.push(&row)?;
+    }
     let rel_refs: Vec<&str> = rel.iter().map(String::as_str).collect();
     let spec = PlotSpec::over_time(
         "rls.png",
-        "f32 RLS estimates / true value (1 = exact)",
+        "f32 RLS estimates / true value (1 = exact; clipped to [0, 2])",
         &rel_refs,
         "estimate / true",
     );
     let png = dir.join(&spec.file);
-    output::plot(&table, &spec, &png)?;
+    output::plot(&clipped, &spec, &png)?;
     Ok(vec![csv, png])
 }
 

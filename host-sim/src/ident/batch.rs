@@ -109,7 +109,7 @@ pub fn fit(y: &DMatrix<f64>, tau: &DVector<f64>, names: &[&str]) -> Result<Batch
     // Minimum-norm solution on the identifiable subspace: V_r Sigma_r^-1 U_r^T tau.
     let ut_tau = u.columns(0, rank).tr_mul(tau);
     let coef = DVector::from_iterator(rank, (0..rank).map(|i| ut_tau[i] / s[i]));
-    let theta = &v_r * &coef;
+    let theta = v_r * &coef;
     let resid = tau - y * &theta;
     let dof = (rows - rank) as f64;
     let sigma2 = resid.norm_squared() / dof;
@@ -117,7 +117,7 @@ pub fn fit(y: &DMatrix<f64>, tau: &DVector<f64>, names: &[&str]) -> Result<Batch
         rank,
         (0..rank).map(|i| 1.0 / (s[i] * s[i])),
     ));
-    let cov = &v_r * inv_s2 * v_r.transpose() * sigma2;
+    let cov = v_r * inv_s2 * v_r.transpose() * sigma2;
     let s_min = s.min();
     let cond = if rank == cols {
         s_max / s_min
