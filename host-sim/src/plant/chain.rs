@@ -242,24 +242,22 @@ impl<const N: usize> Chain<N> {
 
     /// Forward kinematics without the finiteness check (the caller guarantees finite q).
     pub(crate) fn pose_unchecked(&self, q: &SVector<f64, N>) -> Pose<'_, N> {
-        self.pose_impl::<true>(q)
+        self.frames_unchecked(q).with_inertia()
     }
 
     /// Frames and tool only (no COMs or world inertias): enough for the tool position, its
-    /// Jacobian and the constraint, not for dynamics or energies.
+    /// Jacobian and the constraint; [`Pose::with_inertia`] adds the rest for the dynamics.
     pub(crate) fn frames_unchecked(&self, q: &SVector<f64, N>) -> Pose<'_, N> {
-        self.pose_impl::<false>(q)
-    }
-
-    fn pose_impl<const INERTIAL: bool>(&self, q: &SVector<f64, N>) -> Pose<'_, N> {
         let mut pose = Pose {
             chain: self,
             axis: [Vector3::z(); N],
             axis_origin: [Vector3::zeros(); N],
             origin: [Vector3::zeros(); N],
+            rot: [Matrix3::identity(); N],
             com: [Vector3::zeros(); N],
             inertia: [Matrix3::zeros(); N],
             rot_n: Matrix3::identity(),
+            inertial: false,
         };
         let mut rot = Matrix3::identity();
         let mut org = Vector3::zeros();
@@ -281,10 +279,7 @@ impl<const N: usize> Chain<N> {
             org += rot * Vector3::new(link.dh.a * ct, link.dh.a * st, d);
             rot *= local;
             pose.origin[i] = org;
-            if INERTIAL {
-                pose.com[i] = org + rot * link.body.com;
-                pose.inertia[i] = rot * link.body.inertia * rot.transpose();
-            }
+            pose.rot[i] = rot;
         }
         pose.rot_n = rot;
         pose
@@ -305,8 +300,12 @@ pub struct Pose<'a, const N: usize> {
     com: [Vector3<f64>; N],
     /// Barycentric inertia of link i in frame 0, `R_i I_i R_i^T`.
     inertia: [Matrix3<f64>; N],
+    /// Rotation `R_i` of frame i.
+    rot: [Matrix3<f64>; N],
     /// Rotation of frame N.
     rot_n: Matrix3<f64>,
+    /// Whether `com` and `inertia` are filled in.
+    inertial: bool,
 }
 
 /// Velocities and accelerations of every link from the forward Newton-Euler pass.
@@ -319,6 +318,20 @@ struct Motion<const N: usize> {
 }
 
 impl<const N: usize> Pose<'_, N> {
+    /// Adds the world COMs `o_i + R_i ^i r_ci` and inertias `R_i I_i R_i^T` to kinematics-only
+    /// frames (idempotent).
+    pub(crate) fn with_inertia(mut self) -> Self {
+        if !self.inertial {
+            for i in 0..N {
+                let (body, rot) = (&self.chain.links[i].body, &self.rot[i]);
+                self.com[i] = self.origin[i] + rot * body.com;
+                self.inertia[i] = rot * body.inertia * rot.transpose();
+            }
+            self.inertial = true;
+        }
+        self
+    }
+
     fn is_revolute(&self, i: usize) -> bool {
         self.chain.links[i].dh.kind == JointKind::Revolute
     }

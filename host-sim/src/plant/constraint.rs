@@ -1,6 +1,6 @@
 //! Holonomic scalar constraint on the tool point: `h(q) = n . p(q) - L = 0` (a plane in
 //! space, a line in the plane; the seed's guide `x + y = L` of Ex. 3 is `n = (1, 1, 0)`).
-use nalgebra::{SVector, Vector3};
+use nalgebra::{SMatrix, SVector, Vector3};
 
 use super::chain::Pose;
 use super::error::{check_finite, PlantError};
@@ -45,7 +45,12 @@ impl Constraint {
 
     /// Constraint Jacobian `A(q) = dh/dq = n^T J_p(q)` as a column (seed, A after (12)).
     pub fn a<const N: usize>(&self, pose: &Pose<'_, N>) -> SVector<f64, N> {
-        pose.tool_jacobian().tr_mul(&self.normal)
+        self.a_of(&pose.tool_jacobian())
+    }
+
+    /// `A = n^T J_p` from an already computed tool Jacobian J_p (3 x N).
+    pub fn a_of<const N: usize>(&self, jp: &SMatrix<f64, 3, N>) -> SVector<f64, N> {
+        jp.tr_mul(&self.normal)
     }
 
     /// `Adot(q, qd) qd = n^T Jdot qd`, from the tool's velocity-product acceleration.

@@ -11,11 +11,15 @@
 //! - [`Constraint`]: `h(q) = n . p(q) - L` on the tool point, with `A(q) = n^T J_p` and
 //!   `Adot qd = n^T Jdot qd`.
 //! - [`forward_dynamics`]: unconstrained (Cholesky of M) or constrained (KKT of the seed's (12),
-//!   `M qdd + c + g = tau + A^T lambda`), returning [`Accel`] `{ qdd, lambda }`.
+//!   `M qdd + c + g = tau + A^T lambda`), returning [`Accel`] `{ qdd, lambda }`;
+//!   [`StateDynamics`] is the same factored once per state (Cholesky of M, bias, `M^-1 A^T`,
+//!   tool Jacobian, h) so that any number of torques cost one triangular solve each.
 //! - [`Plant<N>`]: `new(chain, constraint, (q, qd))`, `with_substeps(n)`,
 //!   `step(&tau, dt)` (RK4, zero-order-hold torque, `n` sub-steps, each followed by the hard
 //!   stops and the projection that keeps `|h(q)| <= 1e-9` m), `state()`, `lambda()`, `h()`,
-//!   `energy()`, `contact()`, `telemetry()`, `accel(&tau)`.
+//!   `energy()`, `contact()`, `telemetry()`, `accel(&tau)`, `dynamics()`; the plant keeps the
+//!   [`StateDynamics`] of its current state, so lambda, h, accel and the next step's first RK4
+//!   stage cost no further evaluation.
 //! - [`robots`]: `rrp(&RrpDescription)`, `rp(&RpDescription)` + `rp_guide`,
 //!   `link(&LinkDescription)`; descriptions deserialize from TOML with the seed's keys;
 //!   `perturb`/`scale` build mismatched plants.
@@ -30,6 +34,6 @@ mod sim;
 
 pub use chain::{Body, Chain, DhRow, JointKind, JointLimit, Link, Pose};
 pub use constraint::Constraint;
-pub use dynamics::{forward_dynamics, Accel};
+pub use dynamics::{forward_dynamics, Accel, StateDynamics};
 pub use error::PlantError;
 pub use sim::{Contact, Energy, Plant, Telemetry, H_BOUND};

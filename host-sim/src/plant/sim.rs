@@ -4,7 +4,7 @@ use nalgebra::SVector;
 
 use super::chain::Chain;
 use super::constraint::Constraint;
-use super::dynamics::{forward_dynamics, Accel};
+use super::dynamics::{forward_dynamics, Accel, StateDynamics};
 use super::error::{check_finite, PlantError};
 
 /// Newton iterations allowed for the position projection.
@@ -72,6 +72,9 @@ pub struct Plant<const N: usize> {
     substeps: usize,
     tau: SVector<f64, N>,
     contact: [Contact; N],
+    /// The dynamics factored at the current (q, qd): lambda, h, accel and the first RK4 stage
+    /// of the next step come from it without another evaluation.
+    dynamics: StateDynamics<N>,
 }
 
 impl<const N: usize> Plant<N> {
@@ -87,18 +90,18 @@ impl<const N: usize> Plant<N> {
         constraint: Option<Constraint>,
         state: (SVector<f64, N>, SVector<f64, N>),
     ) -> Result<Self, PlantError> {
-        let mut plant = Self {
+        let (q, qd, dynamics) = Self::admit(&chain, constraint.as_ref(), state.0, state.1)?;
+        Ok(Self {
             chain,
             constraint,
-            q: SVector::zeros(),
-            qd: SVector::zeros(),
+            q,
+            qd,
             t: 0.0,
             substeps: Self::DEFAULT_SUBSTEPS,
             tau: SVector::zeros(),
             contact: [Contact::Free; N],
-        };
-        plant.set_state(state.0, state.1)?;
-        Ok(plant)
+            dynamics,
+        })
     }
 
     /// Sets the number of RK4 sub-steps per [`Self::step`] (>= 1).
@@ -116,9 +119,25 @@ impl<const N: usize> Plant<N> {
 
     /// Replaces the state (projected onto the constraint as in [`Self::new`]); keeps the time.
     pub fn set_state(&mut self, q: SVector<f64, N>, qd: SVector<f64, N>) -> Result<(), PlantError> {
+        let (q, qd, dynamics) = Self::admit(&self.chain, self.constraint.as_ref(), q, qd)?;
+        self.q = q;
+        self.qd = qd;
+        self.dynamics = dynamics;
+        self.contact = [Contact::Free; N];
+        Ok(())
+    }
+
+    /// Checks a new state (finite, within the strokes), projects it onto the constraint and
+    /// factors its dynamics (which fails where M is singular or the constraint degenerate).
+    fn admit(
+        chain: &Chain<N>,
+        constraint: Option<&Constraint>,
+        q: SVector<f64, N>,
+        qd: SVector<f64, N>,
+    ) -> Result<(SVector<f64, N>, SVector<f64, N>, StateDynamics<N>), PlantError> {
         check_finite("joint position q", q.iter())?;
         check_finite("joint velocity qd", qd.iter())?;
-        for (i, lim) in self.chain.limits().iter().enumerate() {
+        for (i, lim) in chain.limits().iter().enumerate() {
             if let Some(l) = lim {
                 if q[i] < l.lower || q[i] > l.upper {
                     return Err(PlantError::InvalidParameter {
@@ -130,13 +149,8 @@ impl<const N: usize> Plant<N> {
             }
         }
         let (mut q, mut qd) = (q, qd);
-        self.project(&mut q, &mut qd, &SVector::repeat(1.0))?;
-        // Fails on a state where M is singular or the constraint degenerate.
-        forward_dynamics(&self.chain, self.constraint.as_ref(), &q, &qd, &self.tau)?;
-        self.q = q;
-        self.qd = qd;
-        self.contact = [Contact::Free; N];
-        Ok(())
+        let dynamics = project(chain, constraint, &mut q, &mut qd, &SVector::repeat(1.0))?;
+        Ok((q, qd, dynamics))
     }
 
     /// Advances by `dt` (s) holding `tau` constant (zero-order hold), with the configured number
@@ -150,13 +164,24 @@ impl<const N: usize> Plant<N> {
         let h = dt / self.substeps as f64;
         let (mut q, mut qd) = (self.q, self.qd);
         let mut contact = [Contact::Free; N];
+        let mut dynamics = None;
         for _ in 0..self.substeps {
-            self.rk4(&mut q, &mut qd, tau, h)?;
+            let start = dynamics.as_ref().unwrap_or(&self.dynamics);
+            self.rk4(start, &mut q, &mut qd, tau, h)?;
             let free = self.stops(&mut q, &mut qd, &mut contact);
-            self.project(&mut q, &mut qd, &free)?;
+            dynamics = Some(project(
+                &self.chain,
+                self.constraint.as_ref(),
+                &mut q,
+                &mut qd,
+                &free,
+            )?);
         }
         check_finite("joint position q", q.iter())?;
         check_finite("joint velocity qd", qd.iter())?;
+        if let Some(d) = dynamics {
+            self.dynamics = d;
+        }
         self.q = q;
         self.qd = qd;
         self.t += dt;
@@ -165,9 +190,11 @@ impl<const N: usize> Plant<N> {
         Ok(())
     }
 
-    /// One classical RK4 step of length h of `(q, qd)' = (qd, qdd(q, qd, tau))`.
+    /// One classical RK4 step of length h of `(q, qd)' = (qd, qdd(q, qd, tau))`; the first
+    /// stage comes from `start`, the dynamics already factored at (q, qd).
     fn rk4(
         &self,
+        start: &StateDynamics<N>,
         q: &mut SVector<f64, N>,
         qd: &mut SVector<f64, N>,
         tau: &SVector<f64, N>,
@@ -178,7 +205,7 @@ impl<const N: usize> Plant<N> {
             forward_dynamics(&self.chain, c, q, qd, tau).map(|a| a.qdd)
         };
         let k1q = *qd;
-        let k1v = f(q, qd)?;
+        let k1v = start.accel(tau).qdd;
         let k2q = *qd + k1v * (0.5 * h);
         let k2v = f(&(*q + k1q * (0.5 * h)), &k2q)?;
         let k3q = *qd + k2v * (0.5 * h);
@@ -218,37 +245,6 @@ impl<const N: usize> Plant<N> {
         free
     }
 
-    /// Projects q onto h(q) = 0 by Newton steps along `W A^T` and qd onto `A qd = 0` along
-    /// `W A^T` (W = diag(free): joints held by a stop do not move).
-    fn project(
-        &self,
-        q: &mut SVector<f64, N>,
-        qd: &mut SVector<f64, N>,
-        free: &SVector<f64, N>,
-    ) -> Result<(), PlantError> {
-        let Some(c) = &self.constraint else {
-            return Ok(());
-        };
-        let mut residual = f64::INFINITY;
-        for _ in 0..=MAX_NEWTON {
-            let pose = self.chain.frames_unchecked(q);
-            let h = c.h(&pose);
-            let a = c.a(&pose);
-            let wa = a.component_mul(free);
-            let s = a.dot(&wa);
-            if !(s > 0.0 && s.is_finite()) {
-                return Err(PlantError::DegenerateConstraint { value: s });
-            }
-            if h.abs() <= H_TOL {
-                *qd -= wa * (a.dot(qd) / s);
-                return Ok(());
-            }
-            residual = h.abs();
-            *q -= wa * (h / s);
-        }
-        Err(PlantError::ProjectionFailed { residual })
-    }
-
     /// `(q, qd)`.
     pub fn state(&self) -> (SVector<f64, N>, SVector<f64, N>) {
         (self.q, self.qd)
@@ -261,35 +257,26 @@ impl<const N: usize> Plant<N> {
 
     /// The true multiplier lambda of the seed's (12) at the current state under the torque last
     /// applied (held by the zero-order hold): what an ideal force sensor reads at the sampling
-    /// instant. `None` when unconstrained. Computed on demand (one forward-dynamics evaluation).
+    /// instant. `None` when unconstrained. From the dynamics factored at the end of the last step.
     pub fn lambda(&self) -> Option<f64> {
-        forward_dynamics(
-            &self.chain,
-            self.constraint.as_ref(),
-            &self.q,
-            &self.qd,
-            &self.tau,
-        )
-        .ok()
-        .and_then(|a| a.lambda)
+        self.dynamics.accel(&self.tau).lambda
     }
 
     /// Accelerations and multiplier at the current state under an arbitrary torque.
     pub fn accel(&self, tau: &SVector<f64, N>) -> Result<Accel<N>, PlantError> {
         check_finite("joint torque tau", tau.iter())?;
-        forward_dynamics(
-            &self.chain,
-            self.constraint.as_ref(),
-            &self.q,
-            &self.qd,
-            tau,
-        )
+        Ok(self.dynamics.accel(tau))
     }
 
     /// Constraint value h(q) (m); `None` when unconstrained.
     pub fn h(&self) -> Option<f64> {
-        let pose = self.chain.frames_unchecked(&self.q);
-        self.constraint.as_ref().map(|c| c.h(&pose))
+        self.dynamics.h()
+    }
+
+    /// The dynamics factored at the current state (M's Cholesky factor, bias, tool Jacobian,
+    /// constraint terms), as used by [`Self::lambda`], [`Self::accel`] and [`Self::h`].
+    pub fn dynamics(&self) -> &StateDynamics<N> {
+        &self.dynamics
     }
 
     /// Mechanical energy at the current state.
@@ -338,4 +325,37 @@ impl<const N: usize> Plant<N> {
     pub fn substeps(&self) -> usize {
         self.substeps
     }
+}
+
+/// Projects q onto h(q) = 0 by Newton steps along `W A^T` and qd onto `A qd = 0` along `W A^T`
+/// (W = diag(free): joints held by a stop do not move), then factors the dynamics at the result
+/// from the projection's last kinematics. Without a constraint only the factoring is done.
+fn project<const N: usize>(
+    chain: &Chain<N>,
+    constraint: Option<&Constraint>,
+    q: &mut SVector<f64, N>,
+    qd: &mut SVector<f64, N>,
+    free: &SVector<f64, N>,
+) -> Result<StateDynamics<N>, PlantError> {
+    let mut residual = f64::INFINITY;
+    for _ in 0..=MAX_NEWTON {
+        let pose = chain.frames_unchecked(q);
+        if let Some(c) = constraint {
+            let h = c.h(&pose);
+            let a = c.a(&pose);
+            let wa = a.component_mul(free);
+            let s = a.dot(&wa);
+            if !(s > 0.0 && s.is_finite()) {
+                return Err(PlantError::DegenerateConstraint { value: s });
+            }
+            if h.abs() > H_TOL {
+                residual = h.abs();
+                *q -= wa * (h / s);
+                continue;
+            }
+            *qd -= wa * (a.dot(qd) / s);
+        }
+        return StateDynamics::from_pose(pose, constraint, qd);
+    }
+    Err(PlantError::ProjectionFailed { residual })
 }

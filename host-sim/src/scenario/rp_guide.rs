@@ -277,12 +277,13 @@ pub fn plots() -> Vec<PlotSpec> {
     ]
 }
 
-/// The tool's velocity decomposed along the guide: returns (A qdot, u) with A qdot = xdot + ydot
-/// (normal) and u = (xdot - ydot) / 2 (= D(q) qdot of (14)), from the plant's Jacobian.
-fn guide_rates(plant: &Plant<2>, q: &Vector2<f64>, qd: &Vector2<f64>) -> Result<(f64, f64)> {
-    let j = plant.chain().at(q)?.tool_jacobian();
-    let pd: Vector3<f64> = j * qd;
-    Ok((pd.x + pd.y, 0.5 * (pd.x - pd.y)))
+/// The tool's velocity decomposed along the guide at the plant's current state: returns
+/// (A qdot, u) with A qdot = xdot + ydot (normal) and u = (xdot - ydot) / 2 (= D(q) qdot of
+/// (14)), from the plant's tool Jacobian (already evaluated at the end of the last step).
+fn guide_rates(plant: &Plant<2>) -> (f64, f64) {
+    let (_, qd) = plant.state();
+    let pd: Vector3<f64> = plant.dynamics().tool_jacobian() * qd;
+    (pd.x + pd.y, 0.5 * (pd.x - pd.y))
 }
 
 /// Joint velocity with A qdot = 0 and u = u0 at q, from the plant's Jacobian ((21), (22)).
@@ -420,7 +421,7 @@ impl ClosedLoop for RpLoop {
             .accel(&tau)?
             .lambda
             .context("the plant has no constraint")?;
-        let (_, u) = guide_rates(&self.plant, &q, &qd)?;
+        let (_, u) = guide_rates(&self.plant);
         let h = self.plant.h().unwrap_or(f64::NAN);
         let t = self.plant.time();
         self.plant.step(&tau, self.cfg.t_c())?;
