@@ -54,8 +54,8 @@ pub fn sin_cos(x: f32) -> (f32, f32) {
     // k = nearest integer to x * 2/pi (exact for |x * 2/pi| < 2^22; NaN/inf propagate into r).
     let kf = (x * core::f32::consts::FRAC_2_PI + ROUND_MAGIC) - ROUND_MAGIC;
     let r = (((x - kf * PIO2_1) - kf * PIO2_2) - kf * PIO2_3) - kf * PIO2_4;
-    // `clamp` keeps NaN as NaN.
-    let r = r.clamp(-R_MAX, R_MAX);
+    // Clamp to [-R_MAX, R_MAX] (NaN stays NaN), out of line: only huge |x| get there.
+    let r = if r.abs() > R_MAX { clamp_reduced(r) } else { r };
     let z = r * r;
     let sin_r = r + r * z * (S1 + z * (S2 + z * S3));
     let cos_r = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * C3));
@@ -70,6 +70,28 @@ pub fn sin_cos(x: f32) -> (f32, f32) {
         f32::from_bits(s.to_bits() ^ s_sign),
         f32::from_bits(c.to_bits() ^ c_sign),
     )
+}
+
+/// `x` clamped into [-max, max] for a `max` >= 0; NaN stays NaN (as `f32::clamp`).
+///
+/// By comparisons: `f32::clamp` asserts `min <= max`, which links a panic with float formatting
+/// (~20 KiB) into the image, and `f32::min`/`max` are libm calls on the Cortex-M4F.
+#[inline]
+pub fn clamp_abs(x: f32, max: f32) -> f32 {
+    if x > max {
+        max
+    } else if x < -max {
+        -max
+    } else {
+        x
+    }
+}
+
+/// `r` clamped to [-R_MAX, R_MAX]: the reduced argument of a huge |x| in [`sin_cos`].
+#[cold]
+#[inline(never)]
+fn clamp_reduced(r: f32) -> f32 {
+    R_MAX.copysign(r)
 }
 
 #[cfg(test)]

@@ -1,15 +1,25 @@
 //! The benchmark list. To add one, add a line to [`run_all`]:
 //! `b.run("name", input, |x| firmware_call(x));` — `input` is black-boxed before every call and
 //! the result after it; build what the call needs (models, controllers, states) before the line.
-//! Calls that keep state (controllers, RLS) take `&mut` captures; they must stay on their
-//! nominal path for the whole run (e.g. advance the sequence counters), which `expect_ok` checks.
-use firmware::control::hybrid::HybridInput;
+//! Calls that keep state (controllers, RLS, the node) take `&mut` captures; they must stay on
+//! their nominal path for the whole run (e.g. advance the sequence counters), which `expect_ok`
+//! checks.
+//!
+//! The rows follow issue 7, item 3: the hybrid step (24) with model-based lambda, M + c + g of
+//! the RRP arm, one self-motion step (5), one RLS update (N = 2, the payload link, and N = 3),
+//! decoding a tick's input frames and encoding its output frame, the whole node tick.
+use firmware::control::gravity::{GravityHold, PdGains};
+use firmware::control::hybrid::{HybridConfig, HybridController, HybridInput};
+use firmware::control::limits::TorqueLimit;
+use firmware::control::self_motion::{SelfMotion, SelfMotionConfig};
 use firmware::ident::rls::{Rls, RlsConfig};
-use firmware::protocol::{CanFrame, Message, Node, TorqueCommand};
+use firmware::model::{rp, rrp};
+use firmware::node::ManualClock;
+use firmware::protocol::{CanFrame, Message, Node, Topology, TorqueCommand};
 use nalgebra::{Vector2, Vector3};
 
 use crate::bench::Bench;
-use crate::board::Board;
+use crate::board::{Rig, SETPOINT};
 
 /// Runs every benchmark once, in table order. Parameters and settings are the documented defaults.
 pub fn run_all(b: &mut Bench<'_>) {
@@ -18,47 +28,65 @@ pub fn run_all(b: &mut Bench<'_>) {
         (libm::sinf(x), libm::cosf(x))
     });
 
-    let Ok(mut node) = Board::with_defaults() else {
-        return b.missing("Board::with_defaults");
+    let Ok(arm) = rrp::RrpArm::new(rrp::RrpParams::default()) else {
+        return b.missing("RrpArm::new");
     };
-    let Ok(s) = node.sample_sensors() else {
-        return b.missing("Board::sample_sensors");
+    let Ok(rp_arm) = rp::RpArm::new(rp::RpParams::default()) else {
+        return b.missing("RpArm::new");
     };
-    let arm = node.rrp;
-    let rp_arm = *node.hybrid.arm();
-    let (q, qd) = (s.rrp_q, s.rrp_qd);
-    let Ok((rp_q, rp_qd)) = rp_arm.initial_state(0.4, s.u_d) else {
+    let (q, qd) = (
+        Vector3::new(0.3_f32, -0.7, 0.9),
+        Vector3::new(0.2_f32, 0.1, -0.4),
+    );
+    let u_d = SETPOINT.u_d;
+    let Ok((rp_q, rp_qd)) = rp_arm.initial_state(0.4, u_d) else {
         return b.missing("RpArm::initial_state");
     };
     let tau = Vector2::new(0.5_f32, -0.2);
 
-    b.run("rrp m+c+g", (q, qd), |(q, qd)| {
+    b.run("rrp m+c+g (RrpArm::dynamics)", (q, qd), |(q, qd)| {
+        arm.dynamics(&q, &qd)
+    });
+    b.run("rrp m, c, g (three calls)", (q, qd), |(q, qd)| {
         (arm.m(&q), arm.c(&q, &qd), arm.g(&q))
     });
     b.run("rp lambda", (rp_q, rp_qd, tau), |(q, qd, tau)| {
         rp_arm.lambda(&q, &qd, &tau)
     });
-    b.run("rp tau_d", (rp_q, rp_qd, s.u_d), |(q, qd, u_d)| {
+    b.run("rp tau_d", (rp_q, rp_qd, u_d), |(q, qd, u_d)| {
         rp_arm.tau_d(&q, &qd, u_d)
     });
 
-    let mut hybrid = node.hybrid.clone();
+    let Ok(mut hybrid) = HybridController::new(rp_arm, HybridConfig::default()) else {
+        return b.missing("HybridController::new");
+    };
     let mut seq = 0_u32;
-    b.run("hybrid step (24)", (rp_q, rp_qd), |(q, qd)| {
-        seq = seq.wrapping_add(1);
-        let input = HybridInput {
-            q,
-            qd,
-            joint_seq: seq,
-            u_d: s.u_d,
-            lambda_d: 0.0,
-            force: None,
-        };
-        hybrid.step(&input)
-    });
+    b.run(
+        "hybrid step (24), model lambda",
+        (rp_q, rp_qd),
+        |(q, qd)| {
+            seq = seq.wrapping_add(1);
+            hybrid.step(&HybridInput {
+                q,
+                qd,
+                joint_seq: seq,
+                u_d,
+                lambda_d: 0.0,
+                force: None,
+            })
+        },
+    );
     b.expect_ok("hybrid step (24)", hybrid.fault().is_none());
 
-    let (gravity, self_motion) = (node.gravity, node.self_motion);
+    let gains = PdGains {
+        kp: Vector3::new(50.0, 50.0, 200.0),
+        kd: Vector3::new(5.0, 5.0, 20.0),
+    };
+    let gravity = TorqueLimit::new("tau_rrp", Vector3::new(50.0, 50.0, 200.0))
+        .and_then(|limit| GravityHold::new(arm.rho_g(), gains, limit));
+    let Ok(gravity) = gravity else {
+        return b.missing("GravityHold::new");
+    };
     b.run("gravity hold step", (q, qd), |(q, qd)| {
         gravity.step(
             &arm,
@@ -68,33 +96,62 @@ pub fn run_all(b: &mut Bench<'_>) {
             &Vector3::zeros(),
         )
     });
-    b.run("self-motion (5)", q, |q| self_motion.command(&arm, &q));
+    let Ok(self_motion) = arm
+        .k(&q)
+        .and_then(|p0| SelfMotion::new(SelfMotionConfig::default(), p0))
+    else {
+        return b.missing("SelfMotion::new");
+    };
+    b.run("self-motion step (5)", q, |q| self_motion.command(&arm, &q));
 
-    if let Ok(mut rls) = Rls::<3>::new(RlsConfig::default(), Vector3::zeros()) {
-        let phi = Vector3::new(0.8_f32, -0.3, 0.5);
-        b.run("rls update (3 params)", (phi, 1.2_f32), |(phi, y)| {
+    if let Ok(mut rls) = Rls::<2>::new(RlsConfig::default(), Vector2::zeros()) {
+        let phi = Vector2::new(0.8_f32, -0.3);
+        b.run("rls update (N = 2)", (phi, 1.2_f32), |(phi, y)| {
             rls.update(&phi, y)
         });
-        b.expect_ok("rls update (3 params)", rls.stats().rejected == 0);
+        b.expect_ok("rls update (N = 2)", rls.stats().rejected == 0);
     } else {
-        b.missing("Rls::new");
+        b.missing("Rls::<2>::new");
+    }
+    if let Ok(mut rls) = Rls::<3>::new(RlsConfig::default(), Vector3::zeros()) {
+        let phi = Vector3::new(0.8_f32, -0.3, 0.5);
+        b.run("rls update (N = 3)", (phi, 1.2_f32), |(phi, y)| {
+            rls.update(&phi, y)
+        });
+        b.expect_ok("rls update (N = 3)", rls.stats().rejected == 0);
+    } else {
+        b.missing("Rls::<3>::new");
     }
 
-    let topo = node.topology;
+    let clock = ManualClock::new(0);
+    let mut rig = match Rig::new(&clock) {
+        Ok(r) => r,
+        Err(_) => return b.missing("board::Rig::new"),
+    };
+    let topo = Topology::DEFAULT;
     let cmd = Message::Torque(TorqueCommand {
-        tau: [1.25, -0.5, 3.0],
+        tau: [1.25, -0.5, 0.0],
         seq: 7,
     });
+    let frames = *rig.frames(3);
+    let [frame, _] = frames;
+    b.run("joint frame decode", frame, |f| topo.decode(&f));
     b.run("torque frame encode", cmd, |m| {
         topo.encode::<CanFrame>(Node::Controller, &m)
     });
-    let [frame, _] = s.rp_frames;
-    b.run("joint frame decode", frame, |f| topo.decode(&f));
+    b.run(
+        "tick frames: decode 2 joint + encode torque",
+        (frames, cmd),
+        |([a, b], m)| {
+            (
+                topo.decode(&a),
+                topo.decode(&b),
+                topo.encode::<CanFrame>(Node::Controller, &m),
+            )
+        },
+    );
 
-    let mut seq = 0_u32;
-    b.run("board tick", s, |mut s| {
-        seq = seq.wrapping_add(1);
-        s.joint_seq = seq;
-        node.tick(&s)
-    });
+    b.run("node tick (Node::tick)", (), |()| rig.tick());
+    let steps_ok = rig.node().stats().steps > b.reps() && rig.node().stats().errors.total() == 0;
+    b.expect_ok("node tick (Node::tick)", steps_ok);
 }

@@ -1,184 +1,174 @@
 //! The control path the board-like image `m4-board` links, and nothing else, so that its
 //! flash/RAM figures and its symbol table (no f64 routine) are those of the firmware proper.
 //!
-//! Until `firmware::node` lands, one [`Board::tick`] is what a control node does each period:
-//! decode the joint-state frames, run the RP hybrid force/velocity controller (19)/(24) and the
-//! RRP gravity hold with Y_g rho_g (4) plus the self-motion command (5), and encode the torque
-//! command frame. Replace the body with the node's tick when it exists.
+//! It is the real controller node, `firmware::node::Node` with the RP hybrid robot
+//! ([`RpRobot`], seed Ex. 3, model-based lambda, default parameters and settings), as
+//! `firmware/board-g4` runs it, on the in-memory bus [`MemBus`] with a hand-driven clock.
+//! [`Rig`] plays the other side of the bus: it configures the node (Config, set-point, Run),
+//! and each [`Rig::tick`] queues one joint sample set (the `JointState` frames of joints 1 and 2,
+//! sequence numbers advancing), advances the clock by one control period, runs
+//! [`Node::tick`] and takes the frames the node sent (a `TorqueCommand` every tick, `Telemetry`
+//! every 10th, a `Heartbeat` every 100th at the default rates).
 use core::fmt;
 
-use firmware::control::gravity::{GravityHold, PdGains};
-use firmware::control::hybrid::{HybridConfig, HybridController, HybridInput};
-use firmware::control::limits::TorqueLimit;
-use firmware::control::self_motion::{SelfMotion, SelfMotionConfig};
-use firmware::model::{rp, rrp};
+use firmware::control::hybrid::HybridConfig;
+use firmware::model::rp::{RpArm, RpParams};
+use firmware::node::{ManualClock, MemBus, Node, NodeConfig, RpRobot, TickReport};
 use firmware::protocol::{
-    CanFrame, DecodeError, EncodeError, JointState, Message, Node, Topology, TorqueCommand,
+    CanFrame, EncodeError, FaultCode, JointState, Message, ModeCommand, ModeRequest,
+    Node as BusNode, NodeState, Setpoint, Topology,
 };
 use firmware::ModelError;
-use nalgebra::{Vector2, Vector3};
 
-/// Why a tick failed.
+/// Queue depth of the in-memory bus (a tick receives 2 frames and sends at most 3).
+pub const BUS_DEPTH: usize = 8;
+
+/// Control period of the rig (the default T_c = 1 ms), us.
+pub const T_US: u64 = 1000;
+
+/// Desired tangent speed u_d (m/s) and normal force lambda_d (N) of the set-point.
+pub const SETPOINT: Setpoint = Setpoint {
+    u_d: 0.2,
+    lambda_d: 0.0,
+};
+
+/// The node the board runs: RP hybrid controller on the in-memory bus.
+pub type BoardNode<'c> = Node<MemBus<BUS_DEPTH>, &'c ManualClock, RpRobot>;
+
+/// Why the rig could not run a tick on the node's nominal path.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum TickError {
-    /// A model or controller refused its input.
+pub enum RigError {
+    /// The model refused the rig's sample state.
     Model(ModelError),
-    /// A received frame was refused.
-    Decode(DecodeError),
-    /// The torque command could not be encoded.
+    /// A frame of the rig could not be encoded.
     Encode(EncodeError),
-    /// A joint frame carried another message, or came from another node.
-    UnexpectedFrame,
-    /// The hybrid controller latched a fault (its code).
-    Fault(u8),
+    /// The bus queue was full.
+    BusFull,
+    /// The node is not running (its state and latched fault).
+    NotRunning(NodeState, FaultCode),
+    /// The tick sent no torque command.
+    NoTorque,
 }
 
-impl fmt::Display for TickError {
+impl RigError {
+    /// What went wrong, without the values (printing an `f32` would link `core::fmt`'s float
+    /// formatting, ~20 KiB, into the board image; a board reports codes, not text).
+    pub fn what(&self) -> &'static str {
+        match self {
+            Self::Model(_) => "the model refused the sample state",
+            Self::Encode(_) => "a rig frame could not be encoded",
+            Self::BusFull => "in-memory bus full",
+            Self::NotRunning(..) => "node not running (fault or wrong state)",
+            Self::NoTorque => "no torque command this tick",
+        }
+    }
+}
+
+impl fmt::Display for RigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::Model(e) => write!(f, "model: {e}"),
-            Self::Decode(e) => write!(f, "decode: {e}"),
             Self::Encode(e) => write!(f, "encode: {e}"),
-            Self::UnexpectedFrame => write!(f, "unexpected joint frame"),
-            Self::Fault(code) => write!(f, "hybrid controller fault {code}"),
+            Self::BusFull => write!(f, "in-memory bus full"),
+            Self::NotRunning(s, c) => write!(f, "node not running: state {s:?}, fault {c:?}"),
+            Self::NoTorque => write!(f, "no torque command this tick"),
         }
     }
 }
 
-impl From<ModelError> for TickError {
-    fn from(e: ModelError) -> Self {
-        Self::Model(e)
-    }
-}
-
-/// The control node: both robots' controllers and the bus addresses.
-#[derive(Debug, Clone)]
-pub struct Board {
-    /// RRP arm (Ex. 1), default parameters.
-    pub rrp: rrp::RrpArm,
-    /// RP hybrid controller (Ex. 3), default arm and settings.
-    pub hybrid: HybridController,
-    /// RRP gravity hold with the model's rho_g.
-    pub gravity: GravityHold,
-    /// RRP self-motion command around the current tip position.
-    pub self_motion: SelfMotion,
-    /// Node ids.
-    pub topology: Topology,
+/// The node plus the joint devices' side of the bus (see the module doc).
+pub struct Rig<'c> {
+    node: BoardNode<'c>,
+    clock: &'c ManualClock,
+    /// The two joint-state frames of the sample state, for each 4-bit sequence number.
+    frames: [[CanFrame; 2]; 16],
     seq: u8,
 }
 
-/// One period's inputs: the RP joint frames and the RRP state.
-#[derive(Debug, Clone, Copy)]
-pub struct Sensors {
-    /// JointState frames of RP joints 1 and 2.
-    pub rp_frames: [CanFrame; 2],
-    /// Sample counter of the RP joints (advances every tick).
-    pub joint_seq: u32,
-    /// RRP joint positions.
-    pub rrp_q: Vector3<f32>,
-    /// RRP joint velocities.
-    pub rrp_qd: Vector3<f32>,
-    /// Desired RP tangent speed u_d (m/s).
-    pub u_d: f32,
-}
-
-/// One period's outputs.
-#[derive(Debug, Clone, Copy)]
-pub struct Outputs {
-    /// The encoded RP torque command.
-    pub rp_frame: CanFrame,
-    /// RRP joint torques (gravity hold).
-    pub rrp_tau: Vector3<f32>,
-    /// RRP self-motion joint velocity command.
-    pub rrp_qdot: Vector3<f32>,
-}
-
-impl Board {
-    /// The node with every documented default (parameters, gains, limits, ids).
-    pub fn with_defaults() -> Result<Self, ModelError> {
-        let rrp = rrp::RrpArm::new(rrp::RrpParams::default())?;
-        let hybrid = HybridController::new(
-            rp::RpArm::new(rp::RpParams::default())?,
-            HybridConfig::default(),
-        )?;
-        let gains = PdGains {
-            kp: Vector3::new(50.0, 50.0, 200.0),
-            kd: Vector3::new(5.0, 5.0, 20.0),
+impl<'c> Rig<'c> {
+    /// A node with every documented default, configured and running (Config, set-point
+    /// [`SETPOINT`], Run), on the state of the RP arm on the guide at q1 = 0.4 rad moving with
+    /// u_d (qdot = G u_d, seed (20)-(22)).
+    pub fn new(clock: &'c ManualClock) -> Result<Self, RigError> {
+        let params = RpParams::default();
+        let arm = RpArm::new(params).map_err(RigError::Model)?;
+        let (q, qd) = arm
+            .initial_state(0.4, SETPOINT.u_d)
+            .map_err(RigError::Model)?;
+        let robot = RpRobot::new(params, HybridConfig::default()).map_err(RigError::Model)?;
+        let topo = Topology::DEFAULT;
+        let encode = |from: BusNode, msg: Message| {
+            topo.encode::<CanFrame>(from, &msg)
+                .map_err(RigError::Encode)
         };
-        let limit = TorqueLimit::new("tau_rrp", Vector3::new(50.0, 50.0, 200.0))?;
-        let gravity = GravityHold::new(rrp.rho_g(), gains, limit)?;
-        let q0 = Vector3::new(0.3, -0.7, 0.9);
-        let self_motion = SelfMotion::new(SelfMotionConfig::default(), rrp.k(&q0)?)?;
-        Ok(Self {
-            rrp,
-            hybrid,
-            gravity,
-            self_motion,
-            topology: Topology::DEFAULT,
+        let joint = |i: u8, q: f32, qdot: f32, seq: u8| {
+            encode(
+                BusNode::Joint(i),
+                Message::JointState(JointState { q, qdot, seq }),
+            )
+        };
+        let mut frames = [[encode(BusNode::Controller, Message::Setpoint(SETPOINT))?; 2]; 16];
+        for (seq, pair) in (0_u8..).zip(frames.iter_mut()) {
+            *pair = [joint(0, q.x, qd.x, seq)?, joint(1, q.y, qd.y, seq)?];
+        }
+        let mut node = Node::new(MemBus::new(), clock, robot, topo, NodeConfig::default());
+        let mode = |request| encode(BusNode::Controller, Message::Mode(ModeCommand { request }));
+        for f in [
+            mode(ModeRequest::Config)?,
+            encode(BusNode::Controller, Message::Setpoint(SETPOINT))?,
+            mode(ModeRequest::Run)?,
+        ] {
+            if !node.bus_mut().inject(f) {
+                return Err(RigError::BusFull);
+            }
+        }
+        node.tick();
+        while node.bus_mut().pop_sent().is_some() {}
+        let rig = Self {
+            node,
+            clock,
+            frames,
             seq: 0,
-        })
-    }
-
-    /// Sensors of a plausible state: RP on the guide with qdot = G u_d, RRP at q0.
-    pub fn sample_sensors(&self) -> Result<Sensors, TickError> {
-        let u_d = 0.2;
-        let (q, qd) = self.hybrid.arm().initial_state(0.4, u_d)?;
-        let frame = |joint: u8, q: f32, qdot: f32| {
-            let msg = Message::JointState(JointState { q, qdot, seq: 0 });
-            self.topology
-                .encode::<CanFrame>(Node::Joint(joint), &msg)
-                .map_err(TickError::Encode)
         };
-        Ok(Sensors {
-            rp_frames: [frame(0, q.x, qd.x)?, frame(1, q.y, qd.y)?],
-            joint_seq: 0,
-            rrp_q: Vector3::new(0.3, -0.7, 0.9),
-            rrp_qd: Vector3::new(0.2, 0.1, -0.4),
-            u_d,
-        })
+        rig.running()?;
+        Ok(rig)
     }
 
-    fn joint(&self, frame: &CanFrame, joint: u8) -> Result<JointState, TickError> {
-        match self.topology.decode(frame).map_err(TickError::Decode)? {
-            (Node::Joint(j), Message::JointState(s)) if j == joint => Ok(s),
-            _ => Err(TickError::UnexpectedFrame),
+    fn running(&self) -> Result<(), RigError> {
+        match self.node.state() {
+            NodeState::Run => Ok(()),
+            s => Err(RigError::NotRunning(s, self.node.fault())),
         }
     }
 
-    /// One control period (see the module doc).
-    pub fn tick(&mut self, s: &Sensors) -> Result<Outputs, TickError> {
-        let [f1, f2] = &s.rp_frames;
-        let (j1, j2) = (self.joint(f1, 0)?, self.joint(f2, 1)?);
-        let out = self.hybrid.step(&HybridInput {
-            q: Vector2::new(j1.q, j2.q),
-            qd: Vector2::new(j1.qdot, j2.qdot),
-            joint_seq: s.joint_seq,
-            u_d: s.u_d,
-            lambda_d: 0.0,
-            force: None,
-        });
-        if let Some(fault) = out.fault {
-            return Err(TickError::Fault(fault.code()));
+    /// The node.
+    pub fn node(&self) -> &BoardNode<'c> {
+        &self.node
+    }
+
+    /// The joint-state frames (joints 1, 2) of the sample state with sequence number `seq` mod 16.
+    pub fn frames(&self, seq: u8) -> &[CanFrame; 2] {
+        let [first, ..] = &self.frames;
+        self.frames.get(usize::from(seq & 15)).unwrap_or(first)
+    }
+
+    /// One control period: queue the next joint sample set, advance the clock by [`T_US`], run
+    /// [`Node::tick`], take what it sent. Returns the node's report.
+    #[inline]
+    pub fn tick(&mut self) -> Result<TickReport, RigError> {
+        self.seq = self.seq.wrapping_add(1) & 15;
+        let [a, b] = *self.frames(self.seq);
+        if !(self.node.bus_mut().inject(a) && self.node.bus_mut().inject(b)) {
+            return Err(RigError::BusFull);
         }
-        self.seq = self.seq.wrapping_add(1);
-        let cmd = Message::Torque(TorqueCommand {
-            tau: [out.tau.x, out.tau.y, 0.0],
-            seq: self.seq,
-        });
-        let rp_frame = self
-            .topology
-            .encode(Node::Controller, &cmd)
-            .map_err(TickError::Encode)?;
-        let q_hold = Vector3::new(0.3, -0.7, 0.9);
-        let (rrp_tau, _) =
-            self.gravity
-                .step(&self.rrp, &s.rrp_q, &s.rrp_qd, &q_hold, &Vector3::zeros())?;
-        let rrp_qdot = self.self_motion.command(&self.rrp, &s.rrp_q)?.qdot;
-        Ok(Outputs {
-            rp_frame,
-            rrp_tau,
-            rrp_qdot,
-        })
+        self.clock.advance(T_US);
+        let report = self.node.tick();
+        while self.node.bus_mut().pop_sent().is_some() {}
+        self.running()?;
+        if report.torque.is_none() {
+            return Err(RigError::NoTorque);
+        }
+        Ok(report)
     }
 }
 
@@ -187,17 +177,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn sample_ticks_are_finite_and_fault_free() {
-        let mut board = Board::with_defaults().unwrap();
-        let mut s = board.sample_sensors().unwrap();
-        for k in 0..10 {
-            s.joint_seq = k;
-            let o = board.tick(&s).unwrap();
-            assert!(o
-                .rrp_tau
-                .iter()
-                .chain(o.rrp_qdot.iter())
-                .all(|x| x.is_finite()));
+    fn the_rig_runs_the_node_on_its_nominal_path() {
+        let clock = ManualClock::new(0);
+        let mut rig = Rig::new(&clock).unwrap();
+        for _ in 0..250 {
+            let r = rig.tick().unwrap();
+            assert_eq!(r.received, 2);
+            let tau = r.torque.unwrap();
+            assert!(tau.iter().all(|t| t.is_finite()) && tau[0] != 0.0);
         }
+        let s = rig.node().stats();
+        assert_eq!((s.steps, s.errors.total(), s.tx_dropped), (250, 0, 0));
     }
 }

@@ -38,7 +38,7 @@
 use nalgebra::Vector2;
 
 use crate::error::{finite, positive, ModelError};
-use crate::math::sin_cos;
+use crate::math::{clamp_abs, sin_cos};
 use crate::model::rp::{RpArm, RpParams, Q2_MIN};
 
 /// Which torque law the controller applies.
@@ -248,7 +248,7 @@ impl HybridOutput {
 ///
 /// Written out here because the model's per-quantity methods ([`RpArm::a`], [`RpArm::e`],
 /// [`RpArm::g`], [`RpArm::gdot_u`], ...) each evaluate sin/cos again; the controller tests check
-/// every field against those methods.
+/// the laws built from it against those methods.
 #[derive(Debug, Clone, Copy)]
 struct Frame {
     /// A(q) = (q2 delta, sigma).
@@ -268,7 +268,7 @@ struct Frame {
 }
 
 impl Frame {
-    #[inline]
+    #[inline(always)]
     fn new(p: &RpParams, q: &Vector2<f32>, qd: &Vector2<f32>) -> Self {
         let (s, c) = sin_cos(q.x);
         let sigma = s + c;
@@ -289,15 +289,34 @@ impl Frame {
     }
 
     /// M v for M = diag(M11, m2).
-    #[inline]
+    #[inline(always)]
     fn m_times(&self, m2: f32, v: Vector2<f32>) -> Vector2<f32> {
         Vector2::new(self.m11 * v.x, m2 * v.y)
     }
 
-    /// E^T (M qdd + c - tau): seed (12) premultiplied by E^T.
-    #[inline]
-    fn lambda(&self, m2: f32, qdd: Vector2<f32>, tau: &Vector2<f32>) -> f32 {
-        self.e.dot(&(self.m_times(m2, qdd) + self.c - tau))
+    /// E^T (M qdd + c - tau) = k . qdd + k0 as a linear function of qdd: seed (12)
+    /// premultiplied by E^T, with k = (E1 M11, E2 m2) and k0 = E^T (c - tau).
+    #[inline(always)]
+    fn lambda_form(&self, m2: f32, tau: &Vector2<f32>) -> LambdaForm {
+        LambdaForm {
+            k: Vector2::new(self.e.x * self.m11, self.e.y * m2),
+            k0: self.e.dot(&(self.c - tau)),
+        }
+    }
+}
+
+/// lambda = k . qdd + k0: seed (12) premultiplied by E^T at one state and torque, as a linear
+/// function of the acceleration (see [`Frame::lambda_form`]).
+#[derive(Debug, Clone, Copy)]
+struct LambdaForm {
+    k: Vector2<f32>,
+    k0: f32,
+}
+
+impl LambdaForm {
+    #[inline(always)]
+    fn at(&self, qdd: &Vector2<f32>) -> f32 {
+        self.k.dot(qdd) + self.k0
     }
 }
 
@@ -306,9 +325,10 @@ impl Frame {
 struct Previous {
     joint_seq: u32,
     qd: Vector2<f32>,
-    frame: Frame,
     /// Torque applied over the last period (after saturation).
     tau: Vector2<f32>,
+    /// lambda at the previous state under that torque, as a function of the acceleration.
+    lambda: LambdaForm,
 }
 
 /// The hybrid force/velocity controller (seed (19), (23), (24)); see the module docs.
@@ -316,6 +336,8 @@ struct Previous {
 pub struct HybridController {
     arm: RpArm,
     cfg: HybridConfig,
+    /// 1 / T_c (s^-1), for the backward difference of qdot.
+    inv_t_c: f32,
     /// lambda(0^-) for the first step with the model source (default: lambda_d).
     lambda_init: Option<f32>,
     prev: Option<Previous>,
@@ -333,6 +355,7 @@ impl HybridController {
         Ok(Self {
             arm,
             cfg,
+            inv_t_c: 1.0 / cfg.t_c,
             lambda_init: None,
             prev: None,
             z: 0.0,
@@ -417,10 +440,15 @@ impl HybridController {
         if let Some(f) = self.fault {
             return HybridOutput::zero(f);
         }
-        let finite_in = input.q.iter().chain(input.qd.iter()).all(|x| x.is_finite())
-            && input.u_d.is_finite()
-            && input.lambda_d.is_finite()
-            && input.force.is_none_or(|f| f.lambda.is_finite());
+        let finite_in = crate::model::all_finite(&[
+            input.q.x,
+            input.q.y,
+            input.qd.x,
+            input.qd.y,
+            input.u_d,
+            input.lambda_d,
+            input.force.map_or(0.0, |f| f.lambda),
+        ]);
         if !finite_in {
             return self.trip(Fault::NonFiniteInput);
         }
@@ -442,28 +470,33 @@ impl HybridController {
             return self.trip(Fault::Singular);
         }
 
-        let p = *self.arm.params();
-        let fr = Frame::new(&p, &input.q, &input.qd);
+        let p = self.arm.params();
+        let fr = Frame::new(p, &input.q, &input.qd);
         // lambda_{k-1}: the one-step delay that breaks the algebraic loop.
         let lambda_fb = match (sensor_lambda, &self.prev) {
             (Some(l), _) => l,
             (None, Some(prev)) => {
-                #[allow(clippy::cast_precision_loss)] // sample gaps are small integers
-                let dt = self.cfg.t_c * dt_samples as f32;
-                let qdd = (input.qd - prev.qd) / dt;
-                0.5 * (prev.frame.lambda(p.m2, qdd, &prev.tau) + fr.lambda(p.m2, qdd, &prev.tau))
+                let inv_dt = if dt_samples == 1 {
+                    self.inv_t_c
+                } else {
+                    #[allow(clippy::cast_precision_loss)] // sample gaps are small integers
+                    let dt = self.cfg.t_c * dt_samples as f32;
+                    1.0 / dt
+                };
+                let qdd = (input.qd - prev.qd) * inv_dt;
+                let now = fr.lambda_form(p.m2, &prev.tau);
+                0.5 * (prev.lambda.at(&qdd) + now.at(&qdd))
             }
             (None, None) => self.lambda_init.unwrap_or(input.lambda_d),
         };
         let e_u = input.u_d - fr.u;
         let e_lambda = input.lambda_d - lambda_fb;
 
-        let (tau, z, saturated, windup_hold) = match self.cfg.law {
+        let (tau, z, windup_hold) = match self.cfg.law {
             Law::Feedforward => {
                 // (19) - A^T lambda_d; (23) at rest.
                 let tau = fr.m_times(p.m2, fr.gdot * input.u_d) + fr.c - fr.a * input.lambda_d;
-                let (tau, sat) = self.clamp(tau);
-                (tau, 0.0, sat, false)
+                (tau, 0.0, false)
             }
             Law::Feedback => {
                 // (24) without the integral term.
@@ -481,19 +514,19 @@ impl HybridController {
                         (z_new, false)
                     }
                 };
-                let (tau, sat) = self.clamp(base - ka * z);
-                (tau, z, sat, hold)
+                (base - ka * z, z, hold)
             }
         };
-        if !(tau.iter().all(|x| x.is_finite()) && z.is_finite()) {
+        let (tau, saturated) = self.clamp(tau);
+        if !crate::model::all_finite(&[tau.x, tau.y, z]) {
             return self.trip(Fault::NonFiniteOutput);
         }
         self.z = z;
         self.prev = Some(Previous {
             joint_seq: input.joint_seq,
             qd: input.qd,
-            frame: fr,
             tau,
+            lambda: fr.lambda_form(p.m2, &tau),
         });
         HybridOutput {
             tau,
@@ -519,7 +552,7 @@ impl HybridController {
     #[inline]
     fn clamp(&self, tau: Vector2<f32>) -> (Vector2<f32>, [bool; 2]) {
         let (m1, m2) = (self.cfg.tau_max_1, self.cfg.tau_max_2);
-        let t = Vector2::new(tau.x.clamp(-m1, m1), tau.y.clamp(-m2, m2));
+        let t = Vector2::new(clamp_abs(tau.x, m1), clamp_abs(tau.y, m2));
         (t, [t.x != tau.x, t.y != tau.y])
     }
 }

@@ -9,7 +9,7 @@
 //! p - p0 decay at rate k_p. Near a singularity of J (det(J J^T) below a threshold) J^# is the
 //! damped least-squares inverse J^T (J J^T + mu^2 I)^-1 with mu^2 growing as det(J J^T) falls, so
 //! no vanishing determinant is ever divided by.
-use nalgebra::{Matrix2, Matrix3, Matrix3x2, Vector2, Vector3};
+use nalgebra::{Matrix2, Vector2, Vector3};
 
 use super::gravity::PdGains;
 use super::limits::TorqueLimit;
@@ -85,9 +85,11 @@ impl SelfMotion {
 
     /// The velocity command at q (seed eq. (5) plus the correction, module doc).
     pub fn command(&self, arm: &RrpArm, q: &Vector3<f32>) -> Result<SelfMotionOutput, ModelError> {
-        let j = arm.j(q)?;
-        let g = arm.g(q)?;
-        let p = arm.k(q)?;
+        // One evaluation of the sines and cosines for J, g and k.
+        let terms = arm.terms(q)?;
+        let j = terms.j()?;
+        let g = terms.g()?;
+        let p = terms.k()?;
         let jjt: Matrix2<f32> = j * j.transpose();
         let det = jjt.determinant();
         let damped = det.is_nan() || det < self.cfg.det_min;
@@ -107,9 +109,10 @@ impl SelfMotion {
         }
         // Closed-form 2x2 inverse: no pivoting needed for a symmetric positive definite matrix.
         let inv = Matrix2::new(a.m22, -a.m12, -a.m21, a.m11) / det_a;
-        let j_pinv: Matrix3x2<f32> = j.transpose() * inv;
-        let null = Matrix3::identity() - j_pinv * j;
-        let qdot = -(null * g) * self.cfg.alpha + j_pinv * ((self.p0 - p) * self.cfg.k_p);
+        // With J+ = J^T inv: -alpha (I - J+ J) g + J+ k_p (p0 - p)
+        //   = J^T inv (alpha J g + k_p (p0 - p)) - alpha g  (no 3x3 product formed).
+        let w = (j * g) * self.cfg.alpha + (self.p0 - p) * self.cfg.k_p;
+        let qdot = j.transpose() * (inv * w) - g * self.cfg.alpha;
         Ok(SelfMotionOutput {
             qdot: crate::model::output("qdot", qdot)?,
             det_jjt: det,

@@ -29,6 +29,9 @@ pub(crate) fn check<const N: usize>(
     name: &'static str,
     v: &SVector<f32, N>,
 ) -> Result<(), ModelError> {
+    if all_finite(v.as_slice()) {
+        return Ok(());
+    }
     v.iter()
         .try_for_each(|&x| error::finite_state(name, x).map(|_| ()))
 }
@@ -40,10 +43,21 @@ pub(crate) fn output<const R: usize, const C: usize>(
     name: &'static str,
     m: SMatrix<f32, R, C>,
 ) -> Result<SMatrix<f32, R, C>, ModelError> {
+    if all_finite(m.as_slice()) {
+        return Ok(m);
+    }
     match m.iter().find(|x| !x.is_finite()) {
         Some(&value) => Err(ModelError::NonFiniteState { name, value }),
         None => Ok(m),
     }
+}
+
+/// Whether every entry is finite, with one comparison for the lot: `x * 0` is +-0 for a finite
+/// `x` and NaN for an infinite or NaN one, so the sum is 0 exactly when all are finite (one
+/// multiply-accumulate per entry on the Cortex-M4F).
+#[inline]
+pub(crate) fn all_finite(xs: &[f32]) -> bool {
+    xs.iter().fold(0.0_f32, |acc, &x| acc + x * 0.0) == 0.0
 }
 
 /// Passes a computed scalar on only when it is finite.

@@ -130,7 +130,10 @@ pub struct Equilibrium {
     pub kind: EquilibriumKind,
 }
 
-/// Sines and cosines of one configuration, computed once per call with [`sin_cos`].
+/// Sines and cosines of one configuration: one [`sin_cos`] per joint angle, and sin/cos of
+/// q1 + q2 from the angle-sum formulas (a few ulp, as a third `sin_cos` would be, at a tenth of
+/// its cost).
+#[derive(Debug, Clone, Copy)]
 struct Trig {
     s1: f32,
     c1: f32,
@@ -145,16 +148,110 @@ impl Trig {
     fn of(q: &Vector3<f32>) -> Self {
         let (s1, c1) = sin_cos(q.x);
         let (s2, c2) = sin_cos(q.y);
-        let (s12, c12) = sin_cos(q.x + q.y);
         Self {
             s1,
             c1,
             s2,
             c2,
-            s12,
-            c12,
+            s12: s1 * c2 + c1 * s2,
+            c12: c1 * c2 - s1 * s2,
         }
     }
+}
+
+/// The RRP arm at one (finite) configuration q, from [`RrpArm::terms`]: the sines and cosines
+/// are computed once (one [`sin_cos`] per joint angle) and shared by M, c, g (3), Y_g (4),
+/// k and J (6), which one control tick evaluates together at the same q. Each method gives
+/// exactly what the [`RrpArm`] method of the same name gives at q.
+#[derive(Debug, Clone, Copy)]
+pub struct RrpTerms<'a> {
+    arm: &'a RrpArm,
+    q: Vector3<f32>,
+    t: Trig,
+}
+
+impl RrpTerms<'_> {
+    /// The configuration q.
+    #[inline]
+    pub fn q(&self) -> &Vector3<f32> {
+        &self.q
+    }
+
+    /// Inertia matrix M(q), seed Ex. 1 part a) (see [`RrpArm::m`]).
+    #[inline]
+    pub fn m(&self) -> Result<Matrix3<f32>, ModelError> {
+        output("M(q)", self.arm.m_at(self.t.s2, self.t.c2, self.q.z))
+    }
+
+    /// Coriolis and centrifugal vector c(q, qdot) (see [`RrpArm::c`]).
+    #[inline]
+    pub fn c(&self, qd: &Vector3<f32>) -> Result<Vector3<f32>, ModelError> {
+        check("qdot", qd)?;
+        output(
+            "c(q, qdot)",
+            self.arm.c_at(self.t.s2, self.t.c2, self.q.z, qd),
+        )
+    }
+
+    /// M(q), c(q, qdot) and g(q) together (seed Ex. 1 a), Christoffel c, (3)), as
+    /// [`RrpTerms::m`], [`RrpTerms::c`] and [`RrpTerms::g`] give them, with one finiteness test
+    /// for the lot. Errors, in this order: a non-finite qdot, then the first non-finite output.
+    #[inline]
+    pub fn dynamics(&self, qd: &Vector3<f32>) -> Result<RrpDynamics, ModelError> {
+        let (t, q3) = (&self.t, self.q.z);
+        let m = self.arm.m_at(t.s2, t.c2, q3);
+        let c = self.arm.c_at(t.s2, t.c2, q3, qd);
+        let g = self.arm.g_at(t, q3);
+        // M holds 4 distinct computed entries (M21 = M12, M31 = M13, M23 = 0, M33 = m3).
+        let all = [
+            qd.x, qd.y, qd.z, m.m11, m.m12, m.m13, m.m22, c.x, c.y, c.z, g.x, g.y, g.z,
+        ];
+        if super::all_finite(&all) {
+            return Ok(RrpDynamics { m, c, g });
+        }
+        check("qdot", qd)?;
+        Ok(RrpDynamics {
+            m: output("M(q)", m)?,
+            c: output("c(q, qdot)", c)?,
+            g: output("g(q)", g)?,
+        })
+    }
+
+    /// Gravity vector g(q), seed eq. (3) (see [`RrpArm::g`]).
+    #[inline]
+    pub fn g(&self) -> Result<Vector3<f32>, ModelError> {
+        output("g(q)", self.arm.g_at(&self.t, self.q.z))
+    }
+
+    /// Gravity regressor Y_g(q), seed eq. (4) (see [`RrpArm::y_g`]).
+    #[inline]
+    pub fn y_g(&self) -> Result<Matrix3<f32>, ModelError> {
+        output("Y_g(q)", self.arm.y_g_at(&self.t, self.q.z))
+    }
+
+    /// Direct kinematics p = k(q), part d) (see [`RrpArm::k`]).
+    #[inline]
+    pub fn k(&self) -> Result<Vector2<f32>, ModelError> {
+        output("k(q)", self.arm.k_at(&self.t, self.q.z))
+    }
+
+    /// Jacobian J(q), seed eq. (6) (see [`RrpArm::j`]).
+    #[inline]
+    pub fn j(&self) -> Result<Matrix2x3<f32>, ModelError> {
+        output("J(q)", self.arm.j_at(&self.t, self.q.z))
+    }
+}
+
+/// M(q), c(q, qdot) and g(q) of the RRP arm at one state (see [`RrpTerms::dynamics`]): the
+/// terms of the equations of motion M qdd + c + g = tau.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RrpDynamics {
+    /// Inertia matrix M(q), seed Ex. 1 part a).
+    pub m: Matrix3<f32>,
+    /// Coriolis and centrifugal vector c(q, qdot).
+    pub c: Vector3<f32>,
+    /// Gravity vector g(q), seed eq. (3).
+    pub g: Vector3<f32>,
 }
 
 /// The RRP arm with validated parameters: evaluates the seed's closed forms.
@@ -187,6 +284,25 @@ impl RrpArm {
         &self.p
     }
 
+    /// The arm at configuration q (refused when not finite): M, c, g, Y_g, k and J there from
+    /// one evaluation of the sines and cosines (see [`RrpTerms`]).
+    #[inline]
+    pub fn terms(&self, q: &Vector3<f32>) -> Result<RrpTerms<'_>, ModelError> {
+        check("q", q)?;
+        Ok(RrpTerms {
+            arm: self,
+            q: *q,
+            t: Trig::of(q),
+        })
+    }
+
+    /// M(q), c(q, qdot) and g(q) at one state from one evaluation of the sines and cosines
+    /// (see [`RrpTerms::dynamics`]; errors: non-finite q, non-finite qdot, non-finite output).
+    #[inline]
+    pub fn dynamics(&self, q: &Vector3<f32>, qd: &Vector3<f32>) -> Result<RrpDynamics, ModelError> {
+        self.terms(q)?.dynamics(qd)
+    }
+
     /// b = m3 (q3 - dc3) - m2 dc2, the coefficient of s12 in g1, g2 (3).
     #[inline]
     fn b(&self, q3: f32) -> f32 {
@@ -199,18 +315,20 @@ impl RrpArm {
     #[inline]
     pub fn m(&self, q: &Vector3<f32>) -> Result<Matrix3<f32>, ModelError> {
         check("q", q)?;
-        let t = Trig::of(q);
+        let (s2, c2) = sin_cos(q.y);
+        output("M(q)", self.m_at(s2, c2, q.z))
+    }
+
+    #[inline]
+    fn m_at(&self, s2: f32, c2: f32, q3: f32) -> Matrix3<f32> {
         let p = &self.p;
-        let e = q.z - p.dc3;
-        let lbs2 = p.l * self.b(q.z) * t.s2;
+        let e = q3 - p.dc3;
+        let lbs2 = p.l * self.b(q3) * s2;
         let m22 = self.k22 + p.m3 * e * e;
         let m12 = m22 + lbs2;
         let m11 = m22 + self.k11 + 2.0 * lbs2;
-        let m13 = -p.m3 * p.l * t.c2;
-        output(
-            "M(q)",
-            Matrix3::new(m11, m12, m13, m12, m22, 0.0, m13, 0.0, p.m3),
-        )
+        let m13 = -p.m3 * p.l * c2;
+        Matrix3::new(m11, m12, m13, m12, m22, 0.0, m13, 0.0, p.m3)
     }
 
     /// Partial derivatives (dM/dq1, dM/dq2, dM/dq3) of M(q) (dM/dq1 = 0: M does not depend on q1).
@@ -251,14 +369,19 @@ impl RrpArm {
         check("q", q)?;
         check("qdot", qd)?;
         let (s2, c2) = sin_cos(q.y);
+        output("c(q, qdot)", self.c_at(s2, c2, q.z, qd))
+    }
+
+    #[inline]
+    fn c_at(&self, s2: f32, c2: f32, q3: f32, qd: &Vector3<f32>) -> Vector3<f32> {
         let p = &self.p;
-        let e = q.z - p.dc3;
-        let lbc2 = p.l * self.b(q.z) * c2;
+        let e = q3 - p.dc3;
+        let lbc2 = p.l * self.b(q3) * c2;
         let w = qd.x + qd.y;
         let c1 = lbc2 * qd.y * (2.0 * qd.x + qd.y) + 2.0 * p.m3 * qd.z * (p.l * s2 + e) * w;
         let c2v = -lbc2 * qd.x * qd.x + 2.0 * p.m3 * e * qd.z * w;
         let c3 = -p.m3 * (p.l * s2 * qd.x * qd.x + e * w * w);
-        output("c(q, qdot)", Vector3::new(c1, c2v, c3))
+        Vector3::new(c1, c2v, c3)
     }
 
     /// Coriolis matrix C(q, qdot) of the Christoffel symbols, with C qdot = c(q, qdot) and
@@ -278,9 +401,7 @@ impl RrpArm {
     /// g = g0 (rho3 c1 + b s12, b s12, -m3 c12).
     #[inline]
     pub fn g(&self, q: &Vector3<f32>) -> Result<Vector3<f32>, ModelError> {
-        check("q", q)?;
-        let t = Trig::of(q);
-        output("g(q)", self.g_at(&t, q.z))
+        self.terms(q)?.g()
     }
 
     #[inline]
@@ -307,15 +428,15 @@ impl RrpArm {
     /// Y_g = g0 ((q3 s12, -s12, c1), (q3 s12, -s12, 0), (-c12, 0, 0)).
     #[inline]
     pub fn y_g(&self, q: &Vector3<f32>) -> Result<Matrix3<f32>, ModelError> {
-        check("q", q)?;
-        let t = Trig::of(q);
+        self.terms(q)?.y_g()
+    }
+
+    #[inline]
+    fn y_g_at(&self, t: &Trig, q3: f32) -> Matrix3<f32> {
         let g0 = self.p.g0;
-        let a = g0 * q.z * t.s12;
+        let a = g0 * q3 * t.s12;
         let s = -g0 * t.s12;
-        output(
-            "Y_g(q)",
-            Matrix3::new(a, s, g0 * t.c1, a, s, 0.0, -g0 * t.c12, 0.0, 0.0),
-        )
+        Matrix3::new(a, s, g0 * t.c1, a, s, 0.0, -g0 * t.c12, 0.0, 0.0)
     }
 
     /// Dynamic coefficients rho_g of seed eq. (4):
@@ -330,28 +451,28 @@ impl RrpArm {
     /// (L c1 + q3 s12, L s1 - q3 c12), in m.
     #[inline]
     pub fn k(&self, q: &Vector3<f32>) -> Result<Vector2<f32>, ModelError> {
-        check("q", q)?;
-        let t = Trig::of(q);
+        self.terms(q)?.k()
+    }
+
+    #[inline]
+    fn k_at(&self, t: &Trig, q3: f32) -> Vector2<f32> {
         let l = self.p.l;
-        output(
-            "k(q)",
-            Vector2::new(l * t.c1 + q.z * t.s12, l * t.s1 - q.z * t.c12),
-        )
+        Vector2::new(l * t.c1 + q3 * t.s12, l * t.s1 - q3 * t.c12)
     }
 
     /// Jacobian J(q) = dk/dq, seed eq. (6):
     /// ((-L s1 + q3 c12, q3 c12, s12), (L c1 + q3 s12, q3 s12, -c12)).
     #[inline]
     pub fn j(&self, q: &Vector3<f32>) -> Result<Matrix2x3<f32>, ModelError> {
-        check("q", q)?;
-        let t = Trig::of(q);
+        self.terms(q)?.j()
+    }
+
+    #[inline]
+    fn j_at(&self, t: &Trig, q3: f32) -> Matrix2x3<f32> {
         let l = self.p.l;
-        let q3c = q.z * t.c12;
-        let q3s = q.z * t.s12;
-        output(
-            "J(q)",
-            Matrix2x3::new(-l * t.s1 + q3c, q3c, t.s12, l * t.c1 + q3s, q3s, -t.c12),
-        )
+        let q3c = q3 * t.c12;
+        let q3s = q3 * t.s12;
+        Matrix2x3::new(-l * t.s1 + q3c, q3c, t.s12, l * t.c1 + q3s, q3s, -t.c12)
     }
 
     /// Hessian of U(q) (part b) = dg/dq:

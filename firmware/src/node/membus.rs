@@ -1,8 +1,7 @@
 //! An in-memory CAN bus implementing `embedded_can::nb::Can` with fixed-size queues
-//! (`heapless`, no heap): a test double of the bus (not of the node) for host tests, the
+//! (ring buffers of `Copy` frames, no heap): a test double of the bus (not of the node) for host tests, the
 //! emulated-MCU benchmarks and in-process drivers.
 use embedded_can::nb::Can;
-use heapless::Deque;
 
 use crate::protocol::CanFrame;
 
@@ -17,11 +16,76 @@ impl embedded_can::Error for MemBusError {
     }
 }
 
+/// A fixed-capacity FIFO of `N` frames (a ring of `Copy` frames: a push or pop is one frame
+/// copy, no `memcpy` call).
+#[derive(Debug, Clone, Copy)]
+struct Queue<const N: usize> {
+    buf: [CanFrame; N],
+    head: usize,
+    len: usize,
+}
+
+impl<const N: usize> Queue<N> {
+    const EMPTY_FRAME: CanFrame = CanFrame::EMPTY;
+
+    const fn new() -> Self {
+        Self {
+            buf: [Self::EMPTY_FRAME; N],
+            head: 0,
+            len: 0,
+        }
+    }
+
+    /// Index of the `k`-th slot after `head` (k < N).
+    #[inline]
+    fn slot(&self, k: usize) -> usize {
+        let i = self.head + k;
+        if i >= N {
+            i - N
+        } else {
+            i
+        }
+    }
+
+    #[inline]
+    fn push(&mut self, frame: CanFrame) -> bool {
+        if self.len >= N {
+            return false;
+        }
+        let i = self.slot(self.len);
+        match self.buf.get_mut(i) {
+            Some(s) => {
+                *s = frame;
+                self.len += 1;
+                true
+            }
+            None => false,
+        }
+    }
+
+    #[inline]
+    fn pop(&mut self) -> Option<CanFrame> {
+        if self.len == 0 {
+            return None;
+        }
+        let frame = *self.buf.get(self.head)?;
+        self.head = self.slot(1);
+        self.len -= 1;
+        Some(frame)
+    }
+}
+
+impl<const N: usize> Default for Queue<N> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 /// Two queues of `N` frames: what the node will receive and what it sent.
 #[derive(Debug, Default)]
 pub struct MemBus<const N: usize> {
-    rx: Deque<CanFrame, N>,
-    tx: Deque<CanFrame, N>,
+    rx: Queue<N>,
+    tx: Queue<N>,
     tx_refused: u32,
 }
 
@@ -29,25 +93,27 @@ impl<const N: usize> MemBus<N> {
     /// Empty queues.
     pub const fn new() -> Self {
         Self {
-            rx: Deque::new(),
-            tx: Deque::new(),
+            rx: Queue::new(),
+            tx: Queue::new(),
             tx_refused: 0,
         }
     }
 
     /// Queues a frame for the node to receive; `false` if the receive queue is full.
+    #[inline]
     pub fn inject(&mut self, frame: CanFrame) -> bool {
-        self.rx.push_back(frame).is_ok()
+        self.rx.push(frame)
     }
 
     /// The oldest frame the node sent, if any.
+    #[inline]
     pub fn pop_sent(&mut self) -> Option<CanFrame> {
-        self.tx.pop_front()
+        self.tx.pop()
     }
 
     /// Frames waiting for the node.
     pub fn pending_rx(&self) -> usize {
-        self.rx.len()
+        self.rx.len
     }
 
     /// Transmissions refused because the sent-queue was full.
@@ -60,14 +126,18 @@ impl<const N: usize> Can for MemBus<N> {
     type Frame = CanFrame;
     type Error = MemBusError;
 
+    #[inline]
     fn transmit(&mut self, frame: &CanFrame) -> nb::Result<Option<CanFrame>, MemBusError> {
-        self.tx.push_back(*frame).map(|()| None).map_err(|_| {
+        if self.tx.push(*frame) {
+            Ok(None)
+        } else {
             self.tx_refused = self.tx_refused.saturating_add(1);
-            nb::Error::WouldBlock
-        })
+            Err(nb::Error::WouldBlock)
+        }
     }
 
+    #[inline]
     fn receive(&mut self) -> nb::Result<CanFrame, MemBusError> {
-        self.rx.pop_front().ok_or(nb::Error::WouldBlock)
+        self.rx.pop().ok_or(nb::Error::WouldBlock)
     }
 }

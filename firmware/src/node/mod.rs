@@ -44,6 +44,8 @@ pub use stats::{ErrorTotals, NodeStats};
 
 use embedded_can::nb::Can;
 
+use crate::math::clamp_abs;
+
 use crate::protocol::table::{TELEMETRY, TORQUE_COMMAND};
 use crate::protocol::{
     ErrorKind, FaultCode, Heartbeat, Message, MessageSpec, ModeRequest, Node as BusNode, NodeState,
@@ -408,8 +410,11 @@ where
                 self.trip(FaultCode::NonFinite);
                 return;
             }
-            let m = max.min(wire).max(0.0);
-            *t = raw.clamp(-m, m);
+            // m = max(min(max, wire), 0) by comparisons (`f32::min`/`max` are libm calls on
+            // the Cortex-M4F; `clamp_abs` links no panic, unlike `f32::clamp`).
+            let m = if max < wire { max } else { wire };
+            let m = if m > 0.0 { m } else { 0.0 };
+            *t = clamp_abs(raw, m);
         }
         bump(&mut self.stats.steps);
         self.send_torque(tau);
@@ -428,7 +433,7 @@ where
         let mut v = [0.0; 4];
         for ((o, &x), &m) in v.iter_mut().zip(&t).zip(&self.telemetry_wire) {
             // out-of-range values are shown at the bound, a non-finite one as 0
-            *o = if x.is_finite() { x.clamp(-m, m) } else { 0.0 };
+            *o = if x.is_finite() { clamp_abs(x, m) } else { 0.0 };
         }
         let [u, e_u, lambda, e_lambda] = v;
         self.send(&Message::Telemetry(Telemetry {

@@ -54,12 +54,29 @@ pub fn split_id(id: StandardId) -> (NodeId, u8) {
 }
 
 /// A classic CAN frame held in a fixed array: 11- or 29-bit id, data or remote, 0..=8 bytes.
+///
+/// 16 bytes (the id packed in one word with the extended flag), so that a copy is four word
+/// moves: an `embedded_can::Id` field would make it 20 bytes, which the Cortex-M4 build copies
+/// with a `memcpy` call.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct CanFrame {
-    id: Id,
+    /// Raw id; bit 31 set for a 29-bit (extended) id.
+    id: u32,
     remote: bool,
     dlc: u8,
     data: [u8; MAX_DLC],
+}
+
+/// Bit of [`CanFrame`]'s packed id that marks an extended id.
+const EXTENDED: u32 = 1 << 31;
+
+/// Packs an id into one word (bit 31: extended).
+#[inline]
+fn pack_id(id: Id) -> u32 {
+    match id {
+        Id::Standard(s) => u32::from(s.as_raw()),
+        Id::Extended(e) => e.as_raw() | EXTENDED,
+    }
 }
 
 impl CanFrame {
@@ -67,14 +84,42 @@ impl CanFrame {
     pub fn standard(id: StandardId, data: &[u8]) -> Option<Self> {
         Self::new(id, data)
     }
+
+    /// The empty data frame with standard id 0 (a placeholder for fixed-size storage).
+    pub const EMPTY: Self = Self {
+        id: 0,
+        remote: false,
+        dlc: 0,
+        data: [0; MAX_DLC],
+    };
+}
+
+/// `data` (at most 8 bytes) left-aligned in a zeroed 8-byte array; `None` if longer. For 4..=8
+/// bytes two overlapping 4-byte copies (no variable-length `memcpy` call).
+#[inline]
+fn payload(data: &[u8]) -> Option<[u8; MAX_DLC]> {
+    let mut buf = [0u8; MAX_DLC];
+    let n = data.len();
+    if (4..=MAX_DLC).contains(&n) {
+        let head = data.get(..4)?;
+        let tail = data.get(n - 4..)?;
+        buf.get_mut(..4)?.copy_from_slice(head);
+        buf.get_mut(n - 4..n)?.copy_from_slice(tail);
+    } else if n < 4 {
+        for (b, &d) in buf.iter_mut().zip(data) {
+            *b = d;
+        }
+    } else {
+        return None;
+    }
+    Some(buf)
 }
 
 impl Frame for CanFrame {
     fn new(id: impl Into<Id>, data: &[u8]) -> Option<Self> {
-        let mut buf = [0u8; MAX_DLC];
-        buf.get_mut(..data.len())?.copy_from_slice(data);
+        let buf = payload(data)?;
         Some(Self {
-            id: id.into(),
+            id: pack_id(id.into()),
             remote: false,
             dlc: u8::try_from(data.len()).ok()?,
             data: buf,
@@ -86,7 +131,7 @@ impl Frame for CanFrame {
             return None;
         }
         Some(Self {
-            id: id.into(),
+            id: pack_id(id.into()),
             remote: true,
             dlc: u8::try_from(dlc).ok()?,
             data: [0; MAX_DLC],
@@ -94,7 +139,7 @@ impl Frame for CanFrame {
     }
 
     fn is_extended(&self) -> bool {
-        matches!(self.id, Id::Extended(_))
+        self.id & EXTENDED != 0
     }
 
     fn is_remote_frame(&self) -> bool {
@@ -102,7 +147,16 @@ impl Frame for CanFrame {
     }
 
     fn id(&self) -> Id {
-        self.id
+        // The packed raw value came from a valid id, so neither constructor refuses it.
+        let raw = self.id & !EXTENDED;
+        if self.is_extended() {
+            ExtendedId::new(raw).map_or(Id::Standard(StandardId::ZERO), Id::Extended)
+        } else {
+            u16::try_from(raw)
+                .ok()
+                .and_then(StandardId::new)
+                .map_or(Id::Standard(StandardId::ZERO), Id::Standard)
+        }
     }
 
     fn dlc(&self) -> usize {

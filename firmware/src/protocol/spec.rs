@@ -160,6 +160,10 @@ fn raw_to_phys(raw: i32, scale: f32, offset: f32) -> f32 {
 impl SignalSpec {
     /// Physical value -> raw bits (right-aligned, masked to `len`). Refuses non-finite and
     /// out-of-range values; rounds to the nearest quantum.
+    ///
+    /// Always inlined: every caller passes a row of the constant table, so each signal's
+    /// checks and scaling fold into a few instructions.
+    #[inline(always)]
     pub fn to_raw(&self, message: &'static str, value: f32) -> Result<u64, ValueError> {
         if !value.is_finite() {
             return Err(ValueError::NonFinite {
@@ -187,9 +191,10 @@ impl SignalSpec {
                 ..
             } => {
                 // In range and finite, so the quotient is finite and within the raw bounds up
-                // to f32 rounding; the clamp removes that rounding. The cast saturates.
-                #[allow(clippy::cast_possible_truncation)]
-                let raw = (libm::roundf((value - offset) / scale) as i32).clamp(raw_min, raw_max);
+                // to f32 rounding; the bounds remove that rounding.
+                let raw = round_half_away((value - offset) / scale)
+                    .max(raw_min)
+                    .min(raw_max);
                 // Two's complement, truncated to the field.
                 #[allow(clippy::cast_sign_loss)]
                 let bits = i64::from(raw) as u64;
@@ -208,6 +213,8 @@ impl SignalSpec {
     }
 
     /// Raw bits (right-aligned) -> physical value, with the version, choice and range checks.
+    /// Always inlined, as [`SignalSpec::to_raw`].
+    #[inline(always)]
     pub fn from_raw(&self, message: &'static str, bits: u64) -> Result<f32, DecodeError> {
         let bits = bits & mask(self.len);
         let value = match self.encoding {
@@ -290,7 +297,27 @@ impl SignalSpec {
     }
 }
 
+/// `x` rounded to the nearest integer, halves away from zero (as C `roundf`), for a finite
+/// |x| < 2^31 (larger magnitudes saturate, as the `as` cast does; NaN gives 0). Without libm:
+/// the truncating cast is one instruction on the Cortex-M4F and, for |x| < 2^24, `x - trunc(x)`
+/// is exact (beyond, `x` is an integer).
+#[inline(always)]
+fn round_half_away(x: f32) -> i32 {
+    #[allow(clippy::cast_possible_truncation)] // saturating by definition of `as`
+    let t = x as i32;
+    #[allow(clippy::cast_precision_loss)] // exact: |t| <= |x| and t is an integer-valued float
+    let frac = x - t as f32;
+    if frac >= 0.5 {
+        t.saturating_add(1)
+    } else if frac <= -0.5 {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
 /// Packs a typed message into `(data, dlc)` using its table row.
+#[inline(always)]
 pub fn encode_payload<P: Payload>(p: &P) -> Result<([u8; 8], u8), ValueError> {
     let spec = P::SPEC;
     let values = p.to_values();
@@ -303,6 +330,7 @@ pub fn encode_payload<P: Payload>(p: &P) -> Result<([u8; 8], u8), ValueError> {
 }
 
 /// Unpacks a typed message from a frame's data using its table row (length checked first).
+#[inline(always)]
 pub fn decode_payload<P: Payload>(data: &[u8]) -> Result<P, DecodeError> {
     let spec = P::SPEC;
     if data.len() != usize::from(spec.dlc) {
@@ -327,4 +355,43 @@ pub fn decode_payload<P: Payload>(data: &[u8]) -> Result<P, DecodeError> {
         *slot = sig.from_raw(spec.name, bits)?;
     }
     Ok(P::from_values(&values)?)
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::round_half_away;
+
+    /// The libm-free rounding equals C `roundf` (halves away from zero) wherever the codec uses
+    /// it: every quarter and its neighbours up to 2^24, and a sweep of arbitrary floats.
+    #[test]
+    fn round_half_away_is_roundf() {
+        let mut xs = std::vec::Vec::new();
+        for k in -40_000_i32..=40_000 {
+            let x = k as f32 * 0.25;
+            xs.extend([
+                x,
+                f32::from_bits(x.to_bits() + 1),
+                f32::from_bits(x.to_bits().wrapping_sub(1)),
+            ]);
+        }
+        let mut state = 0x1234_5678_u32;
+        for _ in 0..200_000 {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            let x = f32::from_bits(state);
+            if x.is_finite() && x.abs() < 8.4e6 {
+                xs.push(x);
+            }
+        }
+        xs.extend([
+            0.499_999_97,
+            -0.499_999_97,
+            8_388_607.5,
+            -8_388_607.5,
+            16_777_215.0,
+        ]);
+        for x in xs {
+            assert_eq!(round_half_away(x), libm::roundf(x) as i32, "x = {x:e}");
+        }
+    }
 }
