@@ -127,6 +127,66 @@ impl Body {
     }
 }
 
+/// Structure of an inertia tensor, found once at construction: `R I R^T` is `I` itself for an
+/// isotropic tensor and `sum_k d_k r_k r_k^T` (columns r_k of R) for a diagonal one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Shape {
+    /// `I = k E`.
+    Isotropic(f64),
+    /// `I = diag(d)`.
+    Diagonal(Vector3<f64>),
+    /// Anything else (symmetric).
+    General,
+}
+
+impl Shape {
+    fn of(i: &Matrix3<f64>) -> Self {
+        let d = i.diagonal();
+        if *i == Matrix3::from_diagonal(&d) {
+            if d.x == d.y && d.y == d.z {
+                Self::Isotropic(d.x)
+            } else {
+                Self::Diagonal(d)
+            }
+        } else {
+            Self::General
+        }
+    }
+
+    /// `R I R^T` of the tensor `i` of this shape, exactly symmetric.
+    fn rotate(&self, r: &Matrix3<f64>, i: &Matrix3<f64>) -> Matrix3<f64> {
+        match self {
+            Self::Isotropic(_) => *i,
+            Self::Diagonal(d) => {
+                let e = |a: usize, b: usize| {
+                    d.x * r[(a, 0)] * r[(b, 0)]
+                        + d.y * r[(a, 1)] * r[(b, 1)]
+                        + d.z * r[(a, 2)] * r[(b, 2)]
+                };
+                symmetric(e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2))
+            }
+            Self::General => {
+                let ri = r * i;
+                let e = |a: usize, b: usize| {
+                    ri[(a, 0)] * r[(b, 0)] + ri[(a, 1)] * r[(b, 1)] + ri[(a, 2)] * r[(b, 2)]
+                };
+                symmetric(e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2))
+            }
+        }
+    }
+}
+
+/// The symmetric 3 x 3 matrix with upper triangle `(xx, xy, xz; yy, yz; zz)`.
+fn symmetric(xx: f64, xy: f64, xz: f64, yy: f64, yz: f64, zz: f64) -> Matrix3<f64> {
+    #[rustfmt::skip]
+    let m = Matrix3::new(
+        xx, xy, xz,
+        xy, yy, yz,
+        xz, yz, zz,
+    );
+    m
+}
+
 /// One link of the chain: the DH row of the joint that moves it, and its body.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Link {
@@ -153,6 +213,10 @@ pub struct Chain<const N: usize> {
     cos_alpha: [f64; N],
     /// `(sin theta, cos theta)` of the constant angle of prismatic rows.
     fixed_theta: [(f64, f64); N],
+    /// Whether joint i is revolute.
+    revolute: [bool; N],
+    /// Structure of each body's inertia tensor (for a cheaper `R I R^T`).
+    shape: [Shape; N],
     gravity: Vector3<f64>,
     tool: Vector3<f64>,
     limits: [Option<JointLimit>; N],
@@ -190,6 +254,8 @@ impl<const N: usize> Chain<N> {
             sin_alpha: links.map(|l| l.dh.alpha.sin()),
             cos_alpha: links.map(|l| l.dh.alpha.cos()),
             fixed_theta: links.map(|l| l.dh.theta.sin_cos()),
+            revolute: links.map(|l| l.dh.kind == JointKind::Revolute),
+            shape: links.map(|l| Shape::of(&l.body.inertia)),
             gravity,
             tool,
             limits: [None; N],
@@ -242,11 +308,17 @@ impl<const N: usize> Chain<N> {
 
     /// Forward kinematics without the finiteness check (the caller guarantees finite q).
     pub(crate) fn pose_unchecked(&self, q: &SVector<f64, N>) -> Pose<'_, N> {
-        self.frames_unchecked(q).with_inertia()
+        let mut pose = self.frames_unchecked(q);
+        pose.add_inertia();
+        pose
     }
 
     /// Frames and tool only (no COMs or world inertias): enough for the tool position, its
-    /// Jacobian and the constraint; [`Pose::with_inertia`] adds the rest for the dynamics.
+    /// Jacobian and the constraint; [`Pose::add_inertia`] adds the rest for the dynamics.
+    ///
+    /// One pass down the chain: `R_i = R_{i-1} RotZ(theta_i) RotX(alpha_i)` as column
+    /// combinations (sin/cos of each joint angle once, of the constant angles never) and
+    /// `o_i = o_{i-1} + a_i x_i + d_i z_{i-1}`.
     pub(crate) fn frames_unchecked(&self, q: &SVector<f64, N>) -> Pose<'_, N> {
         let mut pose = Pose {
             chain: self,
@@ -256,10 +328,10 @@ impl<const N: usize> Chain<N> {
             rot: [Matrix3::identity(); N],
             com: [Vector3::zeros(); N],
             inertia: [Matrix3::zeros(); N],
-            rot_n: Matrix3::identity(),
             inertial: false,
         };
-        let mut rot = Matrix3::identity();
+        // Columns x, y, z of the running rotation, and the running origin.
+        let (mut x, mut y, mut z) = (Vector3::x(), Vector3::y(), Vector3::z());
         let mut org = Vector3::zeros();
         for i in 0..N {
             let link = &self.links[i];
@@ -268,20 +340,18 @@ impl<const N: usize> Chain<N> {
                 JointKind::Prismatic => (self.fixed_theta[i], q[i] + link.dh.d),
             };
             let (sa, ca) = (self.sin_alpha[i], self.cos_alpha[i]);
-            pose.axis[i] = rot.column(2).into_owned();
+            pose.axis[i] = z;
             pose.axis_origin[i] = org;
-            #[rustfmt::skip]
-            let local = Matrix3::new(
-                ct, -st * ca, st * sa,
-                st, ct * ca, -ct * sa,
-                0.0, sa, ca,
-            );
-            org += rot * Vector3::new(link.dh.a * ct, link.dh.a * st, d);
-            rot *= local;
+            // R RotZ(theta): x' = x c + y s, y' = y c - x s; then RotX(alpha) turns (y', z).
+            let xn = x * ct + y * st;
+            let yz = y * ct - x * st;
+            let yn = yz * ca + z * sa;
+            let zn = z * ca - yz * sa;
+            org += xn * link.dh.a + z * d;
+            (x, y, z) = (xn, yn, zn);
             pose.origin[i] = org;
-            pose.rot[i] = rot;
+            pose.rot[i] = Matrix3::from_columns(&[x, y, z]);
         }
-        pose.rot_n = rot;
         pose
     }
 }
@@ -302,17 +372,15 @@ pub struct Pose<'a, const N: usize> {
     inertia: [Matrix3<f64>; N],
     /// Rotation `R_i` of frame i.
     rot: [Matrix3<f64>; N],
-    /// Rotation of frame N.
-    rot_n: Matrix3<f64>,
     /// Whether `com` and `inertia` are filled in.
     inertial: bool,
 }
 
-/// Velocities and accelerations of every link from the forward Newton-Euler pass.
+/// Angular velocities/accelerations and COM accelerations of every link from the forward
+/// Newton-Euler pass, and the tool acceleration.
 struct Motion<const N: usize> {
     omega: [Vector3<f64>; N],
     omega_dot: [Vector3<f64>; N],
-    v_com: [Vector3<f64>; N],
     a_com: [Vector3<f64>; N],
     a_tool: Vector3<f64>,
 }
@@ -320,20 +388,19 @@ struct Motion<const N: usize> {
 impl<const N: usize> Pose<'_, N> {
     /// Adds the world COMs `o_i + R_i ^i r_ci` and inertias `R_i I_i R_i^T` to kinematics-only
     /// frames (idempotent).
-    pub(crate) fn with_inertia(mut self) -> Self {
+    pub(crate) fn add_inertia(&mut self) {
         if !self.inertial {
             for i in 0..N {
                 let (body, rot) = (&self.chain.links[i].body, &self.rot[i]);
                 self.com[i] = self.origin[i] + rot * body.com;
-                self.inertia[i] = rot * body.inertia * rot.transpose();
+                self.inertia[i] = self.chain.shape[i].rotate(rot, &body.inertia);
             }
             self.inertial = true;
         }
-        self
     }
 
     fn is_revolute(&self, i: usize) -> bool {
-        self.chain.links[i].dh.kind == JointKind::Revolute
+        self.chain.revolute[i]
     }
 
     /// Column j of the linear Jacobian of a point p fixed to link i >= j.
@@ -347,9 +414,10 @@ impl<const N: usize> Pose<'_, N> {
 
     /// Position of the tool point in frame 0 (m); for the RRP the seed's k(q) of (6).
     pub fn tool_position(&self) -> Vector3<f64> {
-        self.origin
-            .last()
-            .map_or(Vector3::zeros(), |o| o + self.rot_n * self.chain.tool)
+        match (self.origin.last(), self.rot.last()) {
+            (Some(o), Some(r)) => o + r * self.chain.tool,
+            _ => self.chain.tool,
+        }
     }
 
     /// Linear Jacobian of the tool point, `J_p = d p / d q` (3 x N); seed (6) for the RRP.
@@ -360,58 +428,72 @@ impl<const N: usize> Pose<'_, N> {
 
     /// Inertia matrix `M(q) = sum_i m_i J_vi^T J_vi + J_wi^T R_i I_i R_i^T J_wi` (kg, kg m,
     /// kg m^2), from the per-link Jacobians of the COM; seed Ex. 1 a) and Ex. 3.
+    ///
+    /// Only the columns j <= i of link i's Jacobians are nonzero (`J_vi` column j is
+    /// `z_{j-1} x (r_ci - o_{j-1})` or `z_{j-1}`, `J_wi` column j is `z_{j-1}` for revolute j),
+    /// so the upper triangle is summed entry by entry and mirrored (exactly symmetric).
     pub fn mass_matrix(&self) -> SMatrix<f64, N, N> {
         let mut m = SMatrix::<f64, N, N>::zeros();
         for i in 0..N {
-            let body = &self.chain.links[i].body;
-            let mut jv = SMatrix::<f64, 3, N>::zeros();
-            let mut jw = SMatrix::<f64, 3, N>::zeros();
-            for j in 0..=i {
-                jv.set_column(j, &self.jv_column(j, &self.com[i]));
-                if self.is_revolute(j) {
-                    jw.set_column(j, &self.axis[j]);
+            let mass = self.chain.links[i].body.mass;
+            let iw = &self.inertia[i];
+            let mut jv = [Vector3::zeros(); N];
+            if mass != 0.0 {
+                for (j, col) in jv.iter_mut().enumerate().take(i + 1) {
+                    *col = self.jv_column(j, &self.com[i]);
                 }
             }
-            m += jv.transpose() * jv * body.mass + jw.transpose() * self.inertia[i] * jw;
+            for k in 0..=i {
+                let iz = self.is_revolute(k).then(|| iw * self.axis[k]);
+                for j in 0..=k {
+                    let mut e = mass * jv[j].dot(&jv[k]);
+                    if let (Some(iz), true) = (&iz, self.is_revolute(j)) {
+                        e += self.axis[j].dot(iz);
+                    }
+                    m[(j, k)] += e;
+                }
+            }
         }
-        // Exact symmetry (the two triangles are equal up to rounding).
-        (m + m.transpose()) * 0.5
+        for k in 0..N {
+            for j in 0..k {
+                m[(k, j)] = m[(j, k)];
+            }
+        }
+        m
     }
 
-    /// Forward pass of Newton-Euler: angular velocity/acceleration and COM velocity/acceleration
-    /// of every link, and the tool acceleration, with base acceleration `a0`.
+    /// Forward pass of Newton-Euler: angular velocity/acceleration and COM acceleration of
+    /// every link, and the tool acceleration, with base acceleration `a0`.
     fn motion(&self, qd: &SVector<f64, N>, qdd: &SVector<f64, N>, a0: &Vector3<f64>) -> Motion<N> {
         let mut out = Motion {
             omega: [Vector3::zeros(); N],
             omega_dot: [Vector3::zeros(); N],
-            v_com: [Vector3::zeros(); N],
             a_com: [Vector3::zeros(); N],
             a_tool: *a0,
         };
-        let (mut w, mut wd, mut v, mut a) =
-            (Vector3::zeros(), Vector3::zeros(), Vector3::zeros(), *a0);
+        let (mut w, mut wd, mut a) = (Vector3::zeros(), Vector3::zeros(), *a0);
         for i in 0..N {
-            let z = self.axis[i];
+            let z = &self.axis[i];
             let r = self.origin[i] - self.axis_origin[i];
             if self.is_revolute(i) {
-                wd += z * qdd[i] + w.cross(&z) * qd[i];
+                wd += z * qdd[i] + w.cross(z) * qd[i];
                 w += z * qd[i];
-                v += w.cross(&r);
                 a += wd.cross(&r) + w.cross(&w.cross(&r));
             } else {
-                v += w.cross(&r) + z * qd[i];
-                a +=
-                    wd.cross(&r) + w.cross(&w.cross(&r)) + w.cross(&z) * (2.0 * qd[i]) + z * qdd[i];
+                // w x (w x r) + 2 qd w x z in one cross product
+                a += wd.cross(&r) + w.cross(&(w.cross(&r) + z * (2.0 * qd[i]))) + z * qdd[i];
             }
-            let rc = self.com[i] - self.origin[i];
             out.omega[i] = w;
             out.omega_dot[i] = wd;
-            out.v_com[i] = v + w.cross(&rc);
-            out.a_com[i] = a + wd.cross(&rc) + w.cross(&w.cross(&rc));
-            if i + 1 == N {
-                let rt = self.rot_n * self.chain.tool;
-                out.a_tool = a + wd.cross(&rt) + w.cross(&w.cross(&rt));
+            // a massless link (a pure rotor) needs no COM acceleration
+            if self.chain.links[i].body.mass != 0.0 {
+                let rc = self.com[i] - self.origin[i];
+                out.a_com[i] = a + wd.cross(&rc) + w.cross(&w.cross(&rc));
             }
+        }
+        if let Some(rot) = self.rot.last() {
+            let rt = rot * self.chain.tool;
+            out.a_tool = a + wd.cross(&rt) + w.cross(&w.cross(&rt));
         }
         out
     }
@@ -421,11 +503,11 @@ impl<const N: usize> Pose<'_, N> {
         let mut tau = SVector::<f64, N>::zeros();
         let (mut f, mut mu) = (Vector3::zeros(), Vector3::zeros());
         for i in (0..N).rev() {
-            let body = &self.chain.links[i].body;
+            let mass = self.chain.links[i].body.mass;
             let iw = &self.inertia[i];
             let (w, wd) = (&mo.omega[i], &mo.omega_dot[i]);
             let f_next = f;
-            f = f_next + mo.a_com[i] * body.mass;
+            f = f_next + mo.a_com[i] * mass;
             mu += (self.origin[i] - self.com[i]).cross(&f_next)
                 + (self.com[i] - self.axis_origin[i]).cross(&f)
                 + iw * wd
@@ -467,14 +549,21 @@ impl<const N: usize> Pose<'_, N> {
     /// Kinetic energy `T = sum_i 1/2 m_i |v_ci|^2 + 1/2 w_i^T I_i w_i` (J), from the link
     /// velocities of the Newton-Euler pass (independent of [`Self::mass_matrix`]).
     pub fn kinetic_energy(&self, qd: &SVector<f64, N>) -> f64 {
-        let mo = self.motion(qd, &SVector::zeros(), &Vector3::zeros());
-        (0..N)
-            .map(|i| {
-                let m = self.chain.links[i].body.mass;
-                let w = &mo.omega[i];
-                0.5 * m * mo.v_com[i].norm_squared() + 0.5 * w.dot(&(self.inertia[i] * w))
-            })
-            .sum()
+        let (mut w, mut v, mut t) = (Vector3::zeros(), Vector3::zeros(), 0.0);
+        for i in 0..N {
+            let z = self.axis[i];
+            let r = self.origin[i] - self.axis_origin[i];
+            if self.is_revolute(i) {
+                w += z * qd[i];
+                v += w.cross(&r);
+            } else {
+                v += w.cross(&r) + z * qd[i];
+            }
+            let v_com = v + w.cross(&(self.com[i] - self.origin[i]));
+            let m = self.chain.links[i].body.mass;
+            t += 0.5 * m * v_com.norm_squared() + 0.5 * w.dot(&(self.inertia[i] * w));
+        }
+        t
     }
 
     /// Potential energy of gravity `U = -sum_i m_i g^T r_ci` (J), seed Ex. 1 b).
