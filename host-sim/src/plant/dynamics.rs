@@ -53,16 +53,17 @@ impl<const N: usize> StateDynamics<N> {
         q: &SVector<f64, N>,
         qd: &SVector<f64, N>,
     ) -> Result<Self, PlantError> {
-        Self::from_pose(chain.pose_unchecked(q), constraint, qd)
+        Self::from_pose(&mut chain.frames_unchecked(q), constraint, qd)
     }
 
-    /// Factors the dynamics from the kinematics at q (inertial parts added if missing).
+    /// Factors the dynamics from the kinematics at q (the inertial parts are added if missing).
     pub(crate) fn from_pose(
-        pose: Pose<'_, N>,
+        pose: &mut Pose<'_, N>,
         constraint: Option<&Constraint>,
         qd: &SVector<f64, N>,
     ) -> Result<Self, PlantError> {
-        let pose = pose.with_inertia();
+        pose.add_inertia();
+        let pose = &*pose;
         let m = pose.mass_matrix();
         let (b, jdot_qd) = pose.bias_and_tool_jdot_qd(qd);
         let jp = pose.tool_jacobian();
@@ -83,7 +84,7 @@ impl<const N: usize> StateDynamics<N> {
                     y,
                     s,
                     adot_qd: c.adot_qd(&jdot_qd),
-                    h: c.h(&pose),
+                    h: c.h(pose),
                 })
             }
         };

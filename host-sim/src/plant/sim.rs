@@ -339,7 +339,7 @@ fn project<const N: usize>(
 ) -> Result<StateDynamics<N>, PlantError> {
     let mut residual = f64::INFINITY;
     for _ in 0..=MAX_NEWTON {
-        let pose = chain.frames_unchecked(q);
+        let mut pose = chain.frames_unchecked(q);
         if let Some(c) = constraint {
             let h = c.h(&pose);
             let a = c.a(&pose);
@@ -355,7 +355,7 @@ fn project<const N: usize>(
             }
             *qd -= wa * (a.dot(qd) / s);
         }
-        return StateDynamics::from_pose(pose, constraint, qd);
+        return StateDynamics::from_pose(&mut pose, constraint, qd);
     }
     Err(PlantError::ProjectionFailed { residual })
 }
