@@ -120,7 +120,12 @@ pub struct Rls<const N: usize> {
     stats: RlsStats,
 }
 
+#[inline]
 fn check_finite<const N: usize>(phi: &SVector<f32, N>, y: f32) -> Result<(), IdentError> {
+    // One test for the lot on the nominal path; the loop below only names the culprit.
+    if crate::model::all_finite(phi.as_slice()) && y.is_finite() {
+        return Ok(());
+    }
     for (index, &value) in phi.iter().enumerate() {
         if !value.is_finite() {
             return Err(IdentError::NonFiniteSample {
@@ -223,26 +228,46 @@ impl<const N: usize> Rls<N> {
     fn try_update(&mut self, phi: &SVector<f32, N>, y: f32) -> Result<f32, IdentError> {
         check_finite(phi, y)?;
         let residual = y - phi.dot(&self.theta);
-        // f = U^T phi, v = D f.
-        let f = self.u.tr_mul(phi);
-        let v = self.d.component_mul(&f);
-        let mut u = self.u;
-        let mut d = self.d;
-        let mut b = SVector::<f32, N>::zeros();
+        // Plain arrays (columns of U): the fixed-size loops below unroll completely.
+        let [phi_a] = phi.data.0;
+        let mut u = self.u.data.0;
+        let [mut d] = self.d.data.0;
+        // f = U^T phi (U unit upper triangular: rows 0..=j of column j), v = D f.
+        let mut f = [0.0_f32; N];
+        let mut v = [0.0_f32; N];
+        for (j, ((fj, vj), (col, &dj))) in f
+            .iter_mut()
+            .zip(v.iter_mut())
+            .zip(u.iter().zip(d.iter()))
+            .enumerate()
+        {
+            *fj = col
+                .iter()
+                .zip(phi_a.iter())
+                .take(j + 1)
+                .fold(0.0, |acc, (&uij, &pi)| acc + uij * pi);
+            *vj = dj * *fj;
+        }
+        let mut b = [0.0_f32; N];
         let mut alpha = self.cfg.lambda;
         let mut inv_alpha = self.inv_lambda;
         let mut clamped = false;
-        let cols = u
-            .column_iter_mut()
-            .zip(f.iter().zip(v.iter()))
-            .zip(d.iter_mut());
-        for (j, ((mut col, (&fj, &vj)), dj)) in cols.enumerate() {
+        let cols = u.iter_mut().zip(f.iter().zip(v.iter())).zip(d.iter_mut());
+        for (j, ((col, (&fj, &vj)), dj)) in cols.enumerate() {
             let beta = alpha;
             let inv_beta = inv_alpha;
             alpha = beta + fj * vj; // >= beta > 0 since vj * fj = d_j fj^2 >= 0
             inv_alpha = 1.0 / alpha;
             let dn = *dj * beta * inv_alpha * self.inv_lambda;
-            let dn_c = dn.clamp(self.cfg.d_min, self.cfg.d_max);
+            // d_min <= d_max (validated); comparisons rather than `f32::clamp`, whose
+            // `min <= max` assertion would link a panic. NaN stays NaN (caught below).
+            let dn_c = if dn < self.cfg.d_min {
+                self.cfg.d_min
+            } else if dn > self.cfg.d_max {
+                self.cfg.d_max
+            } else {
+                dn
+            };
             clamped |= dn_c != dn;
             *dj = dn_c;
             let pj = -fj * inv_beta;
@@ -256,18 +281,21 @@ impl<const N: usize> Rls<N> {
                 *bj = vj;
             }
         }
-        let theta = self.theta + b * (inv_alpha * residual);
-        let all_finite = residual.is_finite()
-            && alpha.is_finite()
-            && theta.iter().all(|x| x.is_finite())
-            && d.iter().all(|x| x.is_finite())
-            && u.iter().all(|x| x.is_finite());
+        let k = inv_alpha * residual;
+        let mut theta = self.theta;
+        for (t, &bi) in theta.iter_mut().zip(b.iter()) {
+            *t += bi * k;
+        }
+        let all_finite = crate::model::all_finite(&[residual, alpha])
+            && crate::model::all_finite(theta.as_slice())
+            && crate::model::all_finite(&d)
+            && u.iter().all(|col| crate::model::all_finite(col));
         if !all_finite {
             return Err(IdentError::Overflow);
         }
         self.theta = theta;
-        self.u = u;
-        self.d = d;
+        self.u = SMatrix::from_data(nalgebra::ArrayStorage(u));
+        self.d = SVector::from_data(nalgebra::ArrayStorage([d]));
         if clamped {
             self.stats.clamped = self.stats.clamped.saturating_add(1);
         }
