@@ -8,3 +8,4 @@ pub mod params;
 pub mod plant;
 pub mod scenario;
 pub mod sensors;
+pub mod trace;

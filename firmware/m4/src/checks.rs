@@ -7,6 +7,7 @@ use firmware::protocol::{CanFrame, JointState, Message, Node, Topology, TorqueCo
 use nalgebra::{Vector2, Vector3};
 
 use crate::check::{Check, Ctx, Outcome, Tol};
+use crate::parity::hybrid_parity;
 use crate::reference;
 
 /// Every check, in the order the test image runs them.
@@ -17,6 +18,7 @@ pub const ALL: &[Check] = crate::checks![
     rp_tau_d,
     hybrid_feedforward,
     protocol_round_trip,
+    hybrid_parity,
 ];
 
 /// Tolerance of the f32 models against the f64 references: 1e-5 of the largest entry of each

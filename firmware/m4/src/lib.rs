@@ -2,7 +2,8 @@
 //!
 //! Three images share this library (see `docs/m4.md`):
 //! - `m4-tests`: runs [`checks::ALL`], the firmware's f32 results against the reference vectors of
-//!   [`reference`], and exits non-zero on the first failure;
+//!   [`reference`], and exits non-zero on the first failure; among them [`parity`] replays a
+//!   recorded controller trace and compares its output bits with the host build's;
 //! - `m4-bench`: instruction counts per call ([`bench`], SysTick under `-icount shift=0`) and the
 //!   stack high-water mark of one call ([`stack`]) for every entry of [`benches::run_all`];
 //! - `m4-board`: only the control path ([`board::tick`]), for the flash/RAM budget and the check that
@@ -18,6 +19,7 @@ extern crate std;
 pub mod board;
 pub mod check;
 pub mod checks;
+pub mod parity;
 pub mod reference;
 
 #[cfg(target_os = "none")]
