@@ -3,10 +3,13 @@
 //! `#![no_std]`, no heap, `f32`. Every public item cites the seed equation it implements.
 //! Data flow of one control tick: [`node`] (state machine, watchdog) -> [`control`] (hybrid law
 //! (19)/(24), self-motion (5), gravity compensation) -> [`model`] (pure closed forms).
+//!
+//! No panics on the control path: outside tests, `unwrap`, `expect`, `panic!` and unchecked
+//! slice indexing are compile errors (clippy, below); every fallible step returns a typed error.
 #![no_std]
 #![cfg_attr(
     not(test),
-    warn(
+    deny(
         clippy::unwrap_used,
         clippy::expect_used,
         clippy::panic,
