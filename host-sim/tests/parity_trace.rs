@@ -19,9 +19,12 @@ fn a_recording_round_trips_through_the_file_format() {
 #[test]
 fn a_perturbed_gain_does_not_reproduce_the_run() {
     let mut rec = record(&feedback_config(100)).expect("record");
-    rec.header.cfg.k_u = rec.header.cfg.k_u.next_up();
+    rec.header.cfg.k_u = f32::from_bits(rec.header.cfg.k_u.to_bits() + 1);
     let first = rec.first_torque_mismatch().expect("replay");
-    assert!(first.is_some(), "one ulp of k_u left every torque unchanged");
+    assert!(
+        first.is_some(),
+        "one ulp of k_u left every torque unchanged"
+    );
 }
 
 #[test]

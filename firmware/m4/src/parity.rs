@@ -169,6 +169,19 @@ fn sink() -> impl Write {
     Null
 }
 
+/// What a comparison of `field` asserts, for the failure line.
+fn claim(field: &str) -> &'static str {
+    match field {
+        "tau1" => "tau1 bit-equal to the host build",
+        "tau2" => "tau2 bit-equal to the host build",
+        "lambda_fb" => "lambda_fb bit-equal to the host build",
+        "z" => "z bit-equal to the host build",
+        "e_u" => "e_u bit-equal to the host build",
+        "e_lambda" => "e_lambda bit-equal to the host build",
+        _ => "flags bit-equal to the host build",
+    }
+}
+
 /// The hybrid controller on this build gives the host build's output bits on every tick of the
 /// recorded trace (see the module docs). Each value is one comparison; the first difference
 /// fails the check, the report line gives the counts and the first differing bits.
@@ -177,7 +190,7 @@ pub fn hybrid_parity(ctx: &mut Ctx<'_>) -> Outcome {
     let mut failed = None;
     let report = compare(TRACE, host, |tick, field, equal| {
         if failed.is_none() {
-            failed = ctx.ensure(tick, field, equal).err();
+            failed = ctx.ensure(tick, claim(field), equal).err();
         }
     });
     let report = ctx.ok(0, "replay of the trace", report)?;
