@@ -328,6 +328,7 @@ impl<const N: usize> Chain<N> {
             rot: [Matrix3::identity(); N],
             com: [Vector3::zeros(); N],
             inertia: [Matrix3::zeros(); N],
+            tool: self.tool,
             inertial: false,
         };
         // Columns x, y, z of the running rotation, and the running origin.
@@ -352,6 +353,9 @@ impl<const N: usize> Chain<N> {
             pose.origin[i] = org;
             pose.rot[i] = Matrix3::from_columns(&[x, y, z]);
         }
+        if N > 0 {
+            pose.tool = org + x * self.tool.x + y * self.tool.y + z * self.tool.z;
+        }
         pose
     }
 }
@@ -372,6 +376,8 @@ pub struct Pose<'a, const N: usize> {
     inertia: [Matrix3<f64>; N],
     /// Rotation `R_i` of frame i.
     rot: [Matrix3<f64>; N],
+    /// Tool point in frame 0.
+    tool: Vector3<f64>,
     /// Whether `com` and `inertia` are filled in.
     inertial: bool,
 }
@@ -414,16 +420,24 @@ impl<const N: usize> Pose<'_, N> {
 
     /// Position of the tool point in frame 0 (m); for the RRP the seed's k(q) of (6).
     pub fn tool_position(&self) -> Vector3<f64> {
-        match (self.origin.last(), self.rot.last()) {
-            (Some(o), Some(r)) => o + r * self.chain.tool,
-            _ => self.chain.tool,
+        self.tool
+    }
+
+    /// `I_i^0 v`: the world inertia of link i times v (no product for an isotropic body).
+    fn inertia_mul(&self, i: usize, v: &Vector3<f64>) -> Vector3<f64> {
+        match self.chain.shape[i] {
+            Shape::Isotropic(k) => v * k,
+            _ => self.inertia[i] * v,
         }
     }
 
     /// Linear Jacobian of the tool point, `J_p = d p / d q` (3 x N); seed (6) for the RRP.
     pub fn tool_jacobian(&self) -> SMatrix<f64, 3, N> {
-        let p = self.tool_position();
-        SMatrix::<f64, 3, N>::from_fn(|r, j| self.jv_column(j, &p)[r])
+        let mut jp = SMatrix::<f64, 3, N>::zeros();
+        for j in 0..N {
+            jp.set_column(j, &self.jv_column(j, &self.tool));
+        }
+        jp
     }
 
     /// Inertia matrix `M(q) = sum_i m_i J_vi^T J_vi + J_wi^T R_i I_i R_i^T J_wi` (kg, kg m,
@@ -436,7 +450,6 @@ impl<const N: usize> Pose<'_, N> {
         let mut m = SMatrix::<f64, N, N>::zeros();
         for i in 0..N {
             let mass = self.chain.links[i].body.mass;
-            let iw = &self.inertia[i];
             let mut jv = [Vector3::zeros(); N];
             if mass != 0.0 {
                 for (j, col) in jv.iter_mut().enumerate().take(i + 1) {
@@ -444,7 +457,9 @@ impl<const N: usize> Pose<'_, N> {
                 }
             }
             for k in 0..=i {
-                let iz = self.is_revolute(k).then(|| iw * self.axis[k]);
+                let iz = self
+                    .is_revolute(k)
+                    .then(|| self.inertia_mul(i, &self.axis[k]));
                 for j in 0..=k {
                     let mut e = mass * jv[j].dot(&jv[k]);
                     if let (Some(iz), true) = (&iz, self.is_revolute(j)) {
@@ -491,9 +506,12 @@ impl<const N: usize> Pose<'_, N> {
                 out.a_com[i] = a + wd.cross(&rc) + w.cross(&w.cross(&rc));
             }
         }
-        if let Some(rot) = self.rot.last() {
-            let rt = rot * self.chain.tool;
-            out.a_tool = a + wd.cross(&rt) + w.cross(&w.cross(&rt));
+        out.a_tool = a;
+        if let Some(o) = self.origin.last() {
+            let rt = self.tool - o;
+            if rt != Vector3::zeros() {
+                out.a_tool += wd.cross(&rt) + w.cross(&w.cross(&rt));
+            }
         }
         out
     }
@@ -504,14 +522,20 @@ impl<const N: usize> Pose<'_, N> {
         let (mut f, mut mu) = (Vector3::zeros(), Vector3::zeros());
         for i in (0..N).rev() {
             let mass = self.chain.links[i].body.mass;
-            let iw = &self.inertia[i];
             let (w, wd) = (&mo.omega[i], &mo.omega_dot[i]);
-            let f_next = f;
-            f = f_next + mo.a_com[i] * mass;
-            mu += (self.origin[i] - self.com[i]).cross(&f_next)
-                + (self.com[i] - self.axis_origin[i]).cross(&f)
-                + iw * wd
-                + w.cross(&(iw * w));
+            // moment about o_{i-1}: (o_i - c_i) x f_next + (c_i - o_{i-1}) x f with
+            // f = f_next + m a_c, i.e. (o_i - o_{i-1}) x f_next + (c_i - o_{i-1}) x m a_c
+            mu += (self.origin[i] - self.axis_origin[i]).cross(&f);
+            if mass != 0.0 {
+                let fc = mo.a_com[i] * mass;
+                mu += (self.com[i] - self.axis_origin[i]).cross(&fc);
+                f += fc;
+            }
+            mu += self.inertia_mul(i, wd);
+            if !matches!(self.chain.shape[i], Shape::Isotropic(_)) {
+                // gyroscopic term; zero for an isotropic body (I w parallel to w)
+                mu += w.cross(&(self.inertia[i] * w));
+            }
             tau[i] = self.axis[i].dot(if self.is_revolute(i) { &mu } else { &f });
         }
         tau

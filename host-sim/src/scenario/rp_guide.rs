@@ -15,6 +15,8 @@
 //! Quantities computed on the plant side never use the firmware's closed forms: the tangent
 //! velocity is u = (xdot - ydot) / 2 (which equals D(q) qdot of (14)) from the plant's tool
 //! Jacobian, lambda and h(q) are the plant's own.
+use std::time::Instant;
+
 use anyhow::{bail, Context, Result};
 use firmware::control::hybrid::{
     ForceSample, HybridConfig, HybridController, HybridInput, HybridOutput, LambdaSource, Law,
@@ -506,18 +508,33 @@ fn mean_after(table: &Table, col: &str, t0: f64) -> Result<f64> {
 /// `max_drift_q2`, `max_rel_lambda_error`; for `feedback`/`mismatch` the fitted decay rates
 /// `rate_u`, `rate_lambda` (1/s) with `k_u`, `k_lambda`, the per-step factors `step_factor_u`,
 /// `step_factor_lambda` (= exp(-rate T_c)) against `1 - k T_c`, the tail means
-/// `bias_e_u`, `bias_e_lambda` and `max_abs_e_lambda_after_1s`.
+/// `bias_e_u`, `bias_e_lambda` and `max_abs_e_lambda_after_1s`. Last come the speed of the
+/// closed loop (set-up and ticks, not this summary): `wall_time_s`, `real_time_factor`
+/// (simulated s per wall-clock s) and `real_time`, the same as text
+/// ("1234x (1 s simulated in 0.81 ms)").
 pub fn simulate(cfg: &RpGuideConfig) -> Result<RpGuideRun> {
     let n = ticks(cfg)?;
+    let start = Instant::now();
     let mut lp = RpLoop::new(cfg)?;
     let table = run(&mut lp, n)?;
+    let wall = start.elapsed().as_secs_f64();
     let h_final = lp.plant.h().unwrap_or(f64::NAN).abs();
-    let summary = summarize(cfg, &table, h_final)?;
+    let mut summary = summarize(cfg, &table, h_final)?;
+    let factor = cfg.duration / wall;
+    summary
+        .num("wall_time_s", wall)
+        .num("real_time_factor", factor)
+        .text("real_time", &real_time_text(factor));
     Ok(RpGuideRun {
         table,
         summary,
         h_final,
     })
+}
+
+/// "1234x (1 s simulated in 0.81 ms)" for a real-time factor (simulated s per wall-clock s).
+pub fn real_time_text(factor: f64) -> String {
+    format!("{factor:.0}x (1 s simulated in {:.3} ms)", 1e3 / factor)
 }
 
 fn last(table: &Table, col: &str) -> Result<f64> {
