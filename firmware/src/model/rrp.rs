@@ -198,6 +198,18 @@ impl RrpTerms<'_> {
     /// for the lot. Errors, in this order: a non-finite qdot, then the first non-finite output.
     #[inline]
     pub fn dynamics(&self, qd: &Vector3<f32>) -> Result<RrpDynamics, ModelError> {
+        self.dynamics_checking(None, qd)
+    }
+
+    /// [`RrpTerms::dynamics`]; with `q = Some(..)` (the unchecked configuration of these terms)
+    /// q joins the one finiteness test, and a non-finite q is the first error (sines and
+    /// cosines of a non-finite q are NaN, so the outputs are then non-finite too).
+    #[inline(always)]
+    fn dynamics_checking(
+        &self,
+        q: Option<&Vector3<f32>>,
+        qd: &Vector3<f32>,
+    ) -> Result<RrpDynamics, ModelError> {
         let (t, q3) = (&self.t, self.q.z);
         let m = self.arm.m_at(t.s2, t.c2, q3);
         let c = self.arm.c_at(t.s2, t.c2, q3, qd);
@@ -208,6 +220,9 @@ impl RrpTerms<'_> {
         ];
         if super::all_finite(&all) {
             return Ok(RrpDynamics { m, c, g });
+        }
+        if let Some(q) = q {
+            check("q", q)?;
         }
         check("qdot", qd)?;
         Ok(RrpDynamics {
@@ -300,7 +315,14 @@ impl RrpArm {
     /// (see [`RrpTerms::dynamics`]; errors: non-finite q, non-finite qdot, non-finite output).
     #[inline]
     pub fn dynamics(&self, q: &Vector3<f32>, qd: &Vector3<f32>) -> Result<RrpDynamics, ModelError> {
-        self.terms(q)?.dynamics(qd)
+        // q is checked with the outputs: a non-finite q makes them non-finite (see
+        // `RrpTerms::dynamics_checking`), so one finiteness test covers the lot.
+        RrpTerms {
+            arm: self,
+            q: *q,
+            t: Trig::of(q),
+        }
+        .dynamics_checking(Some(q), qd)
     }
 
     /// b = m3 (q3 - dc3) - m2 dc2, the coefficient of s12 in g1, g2 (3).

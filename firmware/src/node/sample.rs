@@ -97,33 +97,35 @@ impl Sampler {
 
     /// The complete, not yet used sample set, if there is one (then marked used).
     pub fn take(&mut self) -> Option<Sample> {
-        let mut slots = self.slots.iter().take(self.joints);
-        let seq = slots.next()?.seq?;
-        if self.used == Some(seq) || !slots.all(|s| s.seq == Some(seq)) {
+        let [first, ..] = &self.slots;
+        let seq = first.seq?;
+        if self.used == Some(seq) {
             return None;
+        }
+        let mut q = [0.0; MAX_JOINTS];
+        let mut qd = [0.0; MAX_JOINTS];
+        // One pass over the fixed-size slots (unrolled): every joint's latest frame must carry
+        // `seq`; the unused slots stay 0.
+        for (k, ((s, qk), qdk)) in self.slots.iter().zip(&mut q).zip(&mut qd).enumerate() {
+            if k < self.joints {
+                if s.seq != Some(seq) {
+                    return None;
+                }
+                *qk = s.q;
+                *qdk = s.qd;
+            }
         }
         let gap = self
             .used
             .map_or(1, |u| u32::from(seq.wrapping_sub(u) & SEQ_MASK));
         self.count = self.count.wrapping_add(gap);
         self.used = Some(seq);
-        let mut out = Sample {
-            q: [0.0; MAX_JOINTS],
-            qd: [0.0; MAX_JOINTS],
+        Some(Sample {
+            q,
+            qd,
             seq,
             count: self.count,
             missed: gap.saturating_sub(1),
-        };
-        for ((q, qd), s) in out
-            .q
-            .iter_mut()
-            .zip(out.qd.iter_mut())
-            .zip(&self.slots)
-            .take(self.joints)
-        {
-            *q = s.q;
-            *qd = s.qd;
-        }
-        Some(out)
+        })
     }
 }

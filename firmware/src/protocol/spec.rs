@@ -115,11 +115,15 @@ pub trait Payload: Sized {
     fn from_values(v: &Values) -> Result<Self, ValueError>;
 }
 
-fn mask(len: u8) -> u64 {
-    if len >= 64 {
-        u64::MAX
+/// The low `len` bits of a 32-bit word (all of them for `len >= 32`). Signals are at most 32
+/// bits wide (see [`SignalSpec::len`]), so the codec works on `u32`/`i32`: on the Cortex-M4
+/// every 64-bit operation is two or more instructions.
+#[inline(always)]
+fn mask(len: u8) -> u32 {
+    if len >= 32 {
+        u32::MAX
     } else {
-        (1u64 << len) - 1
+        (1u32 << len) - 1
     }
 }
 
@@ -182,7 +186,7 @@ impl SignalSpec {
             });
         }
         let bits = match self.encoding {
-            Encoding::F32 { .. } => u64::from(value.to_bits()),
+            Encoding::F32 { .. } => value.to_bits(),
             Encoding::Int {
                 scale,
                 offset,
@@ -197,31 +201,30 @@ impl SignalSpec {
                     .min(raw_max);
                 // Two's complement, truncated to the field.
                 #[allow(clippy::cast_sign_loss)]
-                let bits = i64::from(raw) as u64;
+                let bits = raw as u32;
                 bits & mask(self.len)
             }
         };
-        if !self.choices.is_empty() && !self.choices.iter().any(|&(c, _)| u64::from(c) == bits) {
-            #[allow(clippy::cast_possible_truncation)]
+        if !self.choices.is_empty() && !self.choices.iter().any(|&(c, _)| u32::from(c) == bits) {
             return Err(ValueError::InvalidChoice {
                 message,
                 signal: self.name,
-                raw: bits as u32,
+                raw: bits,
             });
         }
-        Ok(bits)
+        Ok(u64::from(bits))
     }
 
     /// Raw bits (right-aligned) -> physical value, with the version, choice and range checks.
     /// Always inlined, as [`SignalSpec::to_raw`].
     #[inline(always)]
     pub fn from_raw(&self, message: &'static str, bits: u64) -> Result<f32, DecodeError> {
-        let bits = bits & mask(self.len);
+        // At most 32 bits wide: the truncation keeps the whole field.
+        #[allow(clippy::cast_possible_truncation)]
+        let bits = bits as u32 & mask(self.len);
         let value = match self.encoding {
             Encoding::F32 { min, max } => {
-                // 32-bit field: the mask above keeps 32 bits, the cast is lossless.
-                #[allow(clippy::cast_possible_truncation)]
-                let v = f32::from_bits(bits as u32);
+                let v = f32::from_bits(bits);
                 if !v.is_finite() {
                     return Err(ValueError::NonFinite {
                         message,
@@ -248,18 +251,17 @@ impl SignalSpec {
                 raw_min,
                 raw_max,
             } => {
-                let raw: i64 = if signed && self.len > 0 && bits >> (self.len - 1) & 1 == 1 {
-                    // Sign-extend: set every bit above the field.
-                    #[allow(clippy::cast_possible_wrap)]
-                    let v = (bits | !mask(self.len)) as i64;
-                    v
+                // Sign-extend a negative signed field (set every bit above it). An unsigned
+                // field of 2^31 or more wraps here; it is refused below, before `raw` is used
+                // as a number.
+                #[allow(clippy::cast_possible_wrap)]
+                let raw: i32 = if signed && self.len > 0 && bits >> (self.len - 1) & 1 == 1 {
+                    (bits | !mask(self.len)) as i32
                 } else {
-                    #[allow(clippy::cast_possible_wrap)]
-                    let v = bits as i64;
-                    v
+                    bits as i32
                 };
                 if self.is_version {
-                    if raw != i64::from(PROTOCOL_VERSION) {
+                    if raw != i32::from(PROTOCOL_VERSION) {
                         return Err(DecodeError::WrongVersion {
                             message,
                             expected: PROTOCOL_VERSION,
@@ -267,30 +269,35 @@ impl SignalSpec {
                         });
                     }
                 } else if !self.choices.is_empty()
-                    && !self.choices.iter().any(|&(c, _)| i64::from(c) == raw)
+                    && !self.choices.iter().any(|&(c, _)| i32::from(c) == raw)
                 {
                     return Err(ValueError::InvalidChoice {
                         message,
                         signal: self.name,
-                        raw: u32::try_from(raw).unwrap_or(u32::MAX),
+                        raw: if signed {
+                            u32::try_from(raw).unwrap_or(u32::MAX)
+                        } else {
+                            bits
+                        },
                     }
                     .into());
                 }
-                if raw < i64::from(raw_min) || raw > i64::from(raw_max) {
+                // An unsigned field of 2^31 or more (32 bits wide) is above any i32 bound.
+                let wrapped = !signed && bits > i32::MAX.unsigned_abs();
+                if wrapped || raw < raw_min || raw > raw_max {
                     let (min, max) = self.encoding.range();
                     #[allow(clippy::cast_precision_loss)]
+                    let counts = if signed { raw as f32 } else { bits as f32 };
                     return Err(ValueError::OutOfRange {
                         message,
                         signal: self.name,
-                        value: raw as f32 * scale + offset,
+                        value: counts * scale + offset,
                         min,
                         max,
                     }
                     .into());
                 }
-                // Checked against i32 bounds just above.
-                #[allow(clippy::cast_possible_truncation)]
-                raw_to_phys(raw as i32, scale, offset)
+                raw_to_phys(raw, scale, offset)
             }
         };
         Ok(value)
@@ -361,6 +368,29 @@ pub fn decode_payload<P: Payload>(data: &[u8]) -> Result<P, DecodeError> {
 mod tests {
     extern crate std;
     use super::round_half_away;
+
+    /// The codec works on 32-bit words (`mask`): every signal of the table is 1..=32 bits wide
+    /// and lies inside the 64-bit payload.
+    #[test]
+    fn every_signal_fits_a_32_bit_word() {
+        for m in super::super::table::MESSAGES {
+            for s in m.signals {
+                assert!(
+                    (1..=32).contains(&s.len),
+                    "{}.{}: {} bits",
+                    m.name,
+                    s.name,
+                    s.len
+                );
+                assert!(
+                    u32::from(s.start) + u32::from(s.len) <= 64,
+                    "{}.{}",
+                    m.name,
+                    s.name
+                );
+            }
+        }
+    }
 
     /// The libm-free rounding equals C `roundf` (halves away from zero) wherever the codec uses
     /// it: every quarter and its neighbours up to 2^24, and a sweep of arbitrary floats.
