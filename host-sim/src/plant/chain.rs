@@ -215,6 +215,8 @@ pub struct Chain<const N: usize> {
     fixed_theta: [(f64, f64); N],
     /// Whether joint i is revolute.
     revolute: [bool; N],
+    /// Whether `o_i = o_{i-1}` for every q (revolute row with `a_i = d_i = 0`).
+    coincident: [bool; N],
     /// Structure of each body's inertia tensor (for a cheaper `R I R^T`).
     shape: [Shape; N],
     gravity: Vector3<f64>,
@@ -255,6 +257,8 @@ impl<const N: usize> Chain<N> {
             cos_alpha: links.map(|l| l.dh.alpha.cos()),
             fixed_theta: links.map(|l| l.dh.theta.sin_cos()),
             revolute: links.map(|l| l.dh.kind == JointKind::Revolute),
+            coincident: links
+                .map(|l| l.dh.kind == JointKind::Revolute && l.dh.a == 0.0 && l.dh.d == 0.0),
             shape: links.map(|l| Shape::of(&l.body.inertia)),
             gravity,
             tool,
@@ -493,7 +497,9 @@ impl<const N: usize> Pose<'_, N> {
             if self.is_revolute(i) {
                 wd += z * qdd[i] + w.cross(z) * qd[i];
                 w += z * qd[i];
-                a += wd.cross(&r) + w.cross(&w.cross(&r));
+                if !self.chain.coincident[i] {
+                    a += wd.cross(&r) + w.cross(&w.cross(&r));
+                }
             } else {
                 // w x (w x r) + 2 qd w x z in one cross product
                 a += wd.cross(&r) + w.cross(&(w.cross(&r) + z * (2.0 * qd[i]))) + z * qdd[i];
@@ -525,7 +531,9 @@ impl<const N: usize> Pose<'_, N> {
             let (w, wd) = (&mo.omega[i], &mo.omega_dot[i]);
             // moment about o_{i-1}: (o_i - c_i) x f_next + (c_i - o_{i-1}) x f with
             // f = f_next + m a_c, i.e. (o_i - o_{i-1}) x f_next + (c_i - o_{i-1}) x m a_c
-            mu += (self.origin[i] - self.axis_origin[i]).cross(&f);
+            if !self.chain.coincident[i] {
+                mu += (self.origin[i] - self.axis_origin[i]).cross(&f);
+            }
             if mass != 0.0 {
                 let fc = mo.a_com[i] * mass;
                 mu += (self.com[i] - self.axis_origin[i]).cross(&fc);
