@@ -20,8 +20,8 @@ use hal_socketcan::CanBus;
 use super::device::{DeviceStats, PlantDevice};
 use super::{controller, open, percentile, Mode};
 use crate::output::Table;
-use crate::scenario::rp_guide::{RpGuideConfig, Scenario, Source};
-use crate::scenario::{fit_decay, Summary};
+use crate::scenario::rp_guide::{self, RpGuideConfig, Scenario, Source};
+use crate::scenario::Summary;
 
 /// Settings of a HIL run besides the scenario's.
 #[derive(Debug, Clone)]
@@ -242,8 +242,8 @@ fn drive(
     Ok((table, h, stats, wall))
 }
 
-/// The in-process run's summary keys from the plant's rows (same definitions and fit floors
-/// as `scenario::rp_guide`), then the HIL figures.
+/// The in-process run's summary ([`rp_guide::summarize`], same keys and fit floors) of the
+/// plant's rows, then the HIL figures.
 #[allow(clippy::too_many_arguments, clippy::cast_precision_loss)]
 fn summarize(
     cfg: &RpGuideConfig,
@@ -255,51 +255,14 @@ fn summarize(
     wall: f64,
     n: usize,
 ) -> Result<Summary> {
-    let mut s = Summary::new();
-    let last =
-        |c: &str| -> Result<f64> { Ok(table.require(c)?.last().copied().unwrap_or(f64::NAN)) };
-    let end_err = table
-        .require("lambda_end")?
-        .iter()
-        .fold(0.0_f64, |m, l| m.max((cfg.lambda_d - l).abs()));
-    s.text("scenario", cfg.scenario.name())
-        .text("lambda_source", cfg.source.name())
-        .text("transport", "socketcan")
+    let mut s = rp_guide::summarize(cfg, table, h_final)?;
+    s.text("transport", "socketcan")
         .text("iface", &opt.iface)
         .text("mode", opt.mode.name())
         .text(
             "where",
             &std::env::var("VCAN_RUN_MODE_USED").unwrap_or_else(|_| "native".into()),
-        )
-        .num("rate_hz", cfg.rate)
-        .num("duration_s", cfg.duration)
-        .num("u_d", cfg.u_d)
-        .num("lambda_d", cfg.lambda_d)
-        .num("mismatch", cfg.mismatch)
-        .num("final_e_u", last("e_u")?)
-        .num("final_e_lambda", last("e_lambda")?)
-        .num("max_abs_e_u", table.max_abs("e_u")?)
-        .num("max_abs_e_lambda", table.max_abs("e_lambda")?.max(end_err))
-        .num("max_abs_h", table.max_abs("h")?.max(h_final))
-        .num("max_abs_tau1", table.max_abs("tau1")?)
-        .num("max_abs_tau2", table.max_abs("tau2")?);
-    if matches!(cfg.scenario, Scenario::Feedback | Scenario::Mismatch) {
-        let t = table.require("t")?;
-        let fit = |col: &str, rel: f64, abs: f64| -> Result<f64> {
-            let e = table.require(col)?;
-            let floor = (rel * e.first().copied().unwrap_or(0.0).abs()).max(abs);
-            Ok(fit_decay(t, e, 0.0, cfg.duration, floor).map_or(f64::NAN, |f| f.rate))
-        };
-        let (fu, fl) = if cfg.scenario == Scenario::Mismatch {
-            (0.1, 0.05)
-        } else {
-            (1e-2, 1e-3)
-        };
-        s.num("k_u", cfg.k_u)
-            .num("rate_u", fit("e_u", fu, 1e-6)?)
-            .num("k_lambda", cfg.k_lambda)
-            .num("rate_lambda", fit("e_lambda", fl, 1e-3)?);
-    }
+        );
     let mut lat = dev.latency_us.clone();
     lat.sort_by(f64::total_cmp);
     s.num("ticks", n as f64)

@@ -541,7 +541,9 @@ fn last(table: &Table, col: &str) -> Result<f64> {
     Ok(table.require(col)?.last().copied().unwrap_or(f64::NAN))
 }
 
-fn summarize(cfg: &RpGuideConfig, table: &Table, h_final: f64) -> Result<Summary> {
+/// The summary of a run's table (the keys listed at [`simulate`]); `h_final` is |h| after the
+/// last plant step. Shared by the in-process run and the HIL run over SocketCAN.
+pub fn summarize(cfg: &RpGuideConfig, table: &Table, h_final: f64) -> Result<Summary> {
     let mut s = Summary::new();
     let t_c = cfg.t_c();
     s.text("scenario", cfg.scenario.name())
