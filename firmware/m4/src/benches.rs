@@ -15,7 +15,7 @@ use firmware::control::self_motion::{SelfMotion, SelfMotionConfig};
 use firmware::ident::rls::{Rls, RlsConfig};
 use firmware::model::{rp, rrp};
 use firmware::node::ManualClock;
-use firmware::protocol::{CanFrame, Message, Node, Topology, TorqueCommand};
+use firmware::protocol::{CanFrame, Topology, TorqueCommand};
 use nalgebra::{Vector2, Vector3};
 
 use crate::bench::Bench;
@@ -129,24 +129,24 @@ pub fn run_all(b: &mut Bench<'_>) {
         Err(_) => return b.missing("board::Rig::new"),
     };
     let topo = Topology::DEFAULT;
-    let cmd = Message::Torque(TorqueCommand {
+    let torque = TorqueCommand {
         tau: [1.25, -0.5, 0.0],
         seq: 7,
-    });
+    };
     let frames = *rig.frames(3);
     let [frame, _] = frames;
-    b.run("joint frame decode", frame, |f| topo.decode(&f));
-    b.run("torque frame encode", cmd, |m| {
-        topo.encode::<CanFrame>(Node::Controller, &m)
+    b.run("joint frame decode", frame, |f| topo.decode_joint_state(&f));
+    b.run("torque frame encode", torque, |t| {
+        topo.encode_torque::<CanFrame>(&t)
     });
     b.run(
         "tick frames: decode 2 joint + encode torque",
-        (frames, cmd),
-        |([a, b], m)| {
+        (frames, torque),
+        |([a, b], t)| {
             (
-                topo.decode(&a),
-                topo.decode(&b),
-                topo.encode::<CanFrame>(Node::Controller, &m),
+                topo.decode_joint_state(&a),
+                topo.decode_joint_state(&b),
+                topo.encode_torque::<CanFrame>(&t),
             )
         },
     );

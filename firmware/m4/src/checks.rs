@@ -3,6 +3,7 @@
 //! `ctx`, and add `name` to [`ALL`].
 use firmware::control::hybrid::{HybridConfig, HybridController, HybridInput, Law};
 use firmware::model::{rp, rrp};
+use firmware::protocol::embedded_can::{Frame, StandardId};
 use firmware::protocol::{CanFrame, JointState, Message, Node, Topology, TorqueCommand};
 use nalgebra::{Vector2, Vector3};
 
@@ -18,6 +19,7 @@ pub const ALL: &[Check] = crate::checks![
     rp_tau_d,
     hybrid_feedforward,
     protocol_round_trip,
+    protocol_fast_path,
     hybrid_parity,
 ];
 
@@ -192,6 +194,95 @@ fn protocol_round_trip(ctx: &mut Ctx<'_>) -> Outcome {
         ctx.close(3 + i, "tau", &[got], &[f64::from(sent)], tol)?;
     }
     ctx.ensure(3, "seq", t.seq == 200)
+}
+
+/// The per-tick hot paths on the target FPU: `Topology::decode_joint_state` answers exactly
+/// where `Topology::decode` gives a joint state, bit for bit (joint and other node ids, other
+/// commands, DLCs 5..=7, the refused and extreme codes of q and qdot), and
+/// `Topology::encode_torque` gives the frame or error of `Topology::encode` (range ends, exact
+/// halves of the 1 mN m quantum, NaN, infinities), its raw torques being `libm::roundf` of
+/// `tau / 0.001` (halves away from zero).
+fn protocol_fast_path(ctx: &mut Ctx<'_>) -> Outcome {
+    let topo = Topology::DEFAULT;
+    // q (bits 0..24), qdot (24..44), seq (44..48) as 48-bit words.
+    let payloads: [u64; 8] = [
+        0,
+        0x80_0000,                  // q = -2^23: refused
+        0x80_0001,                  // q = -2^23 + 1
+        0x7F_FFFF | 0x7_FFFF << 24, // q, qdot at their maxima
+        0x8_0000 << 24,             // qdot = -2^19: refused
+        0x8_0001 << 24 | 0xF << 44, // qdot = -2^19 + 1, seq 15
+        0x1234_5678_9ABC,
+        0xFFFF_FFFF_FFFF, // q = qdot = -1, seq 15
+    ];
+    let mut case = 0;
+    for node in [8_u16, 9, 10, 1, 16, 63] {
+        for cmd in [0x10_u16, 0x11] {
+            let Some(id) = StandardId::new(node << 5 | cmd) else {
+                return ctx.ensure(case, "standard id", false);
+            };
+            for &p in &payloads {
+                let bytes = p.to_le_bytes();
+                for dlc in 5..=7 {
+                    let Some(frame) = bytes.get(..dlc).and_then(|d| CanFrame::new(id, d)) else {
+                        return ctx.ensure(case, "frame", false);
+                    };
+                    let generic = match topo.decode(&frame) {
+                        Ok((Node::Joint(i), Message::JointState(s))) => Some((i, s)),
+                        _ => None,
+                    };
+                    let bits = |x: Option<(u8, JointState)>| {
+                        x.map(|(i, s)| (i, s.q.to_bits(), s.qdot.to_bits(), s.seq))
+                    };
+                    let fast = topo.decode_joint_state(&frame);
+                    ctx.ensure(case, "fast decode == decode", bits(fast) == bits(generic))?;
+                    case += 1;
+                }
+            }
+        }
+    }
+    let taus = [
+        0.0_f32,
+        -0.0,
+        1.2345,
+        12.3455,
+        0.0005,
+        -0.0005,
+        0.0015,
+        -0.0025,
+        32.767,
+        -32.767,
+        32.7675,
+        1e-8,
+        f32::NAN,
+        f32::INFINITY,
+    ];
+    for (k, &t) in taus.iter().enumerate() {
+        let cmd = TorqueCommand {
+            tau: [t, -t, 0.5 * t],
+            seq: (k * 37) as u8,
+        };
+        let fast = topo.encode_torque::<CanFrame>(&cmd);
+        let generic = topo.encode::<CanFrame>(Node::Controller, &Message::Torque(cmd));
+        ctx.ensure(case, "fast encode == encode", fast == generic)?;
+        if let Ok(frame) = fast {
+            let d = frame.data();
+            for (i, &tau) in cmd.tau.iter().enumerate() {
+                let raw = match (d.get(2 * i), d.get(2 * i + 1)) {
+                    (Some(&lo), Some(&hi)) => i16::from_le_bytes([lo, hi]),
+                    _ => return ctx.ensure(case, "7 data bytes", false),
+                };
+                let expected = libm::roundf(tau / 0.001) as i32;
+                ctx.ensure(
+                    case,
+                    "raw torque == roundf(tau / 0.001)",
+                    i32::from(raw) == expected,
+                )?;
+            }
+        }
+        case += 1;
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -41,7 +41,8 @@ pub fn compose_id(node: NodeId, cmd: u8) -> Option<StandardId> {
     if cmd > CMD_MAX {
         return None;
     }
-    StandardId::new((u16::from(node.get()) << CMD_BITS) | u16::from(cmd))
+    // A node id is at most 63 (the mask changes nothing; it shows the compiler the id fits).
+    StandardId::new((u16::from(node.get() & NODE_ID_MAX) << CMD_BITS) | u16::from(cmd))
 }
 
 /// Splits an 11-bit identifier into `(node_id, cmd)`.
@@ -116,6 +117,7 @@ fn payload(data: &[u8]) -> Option<[u8; MAX_DLC]> {
 }
 
 impl Frame for CanFrame {
+    #[inline]
     fn new(id: impl Into<Id>, data: &[u8]) -> Option<Self> {
         let buf = payload(data)?;
         Some(Self {
@@ -138,31 +140,36 @@ impl Frame for CanFrame {
         })
     }
 
+    #[inline]
     fn is_extended(&self) -> bool {
         self.id & EXTENDED != 0
     }
 
+    #[inline]
     fn is_remote_frame(&self) -> bool {
         self.remote
     }
 
+    #[inline]
     fn id(&self) -> Id {
-        // The packed raw value came from a valid id, so neither constructor refuses it.
-        let raw = self.id & !EXTENDED;
+        // The packed raw value came from a valid id, so the masks change nothing and neither
+        // constructor refuses it (with the masks the compiler sees that too: no range checks
+        // on the per-tick decode path).
         if self.is_extended() {
-            ExtendedId::new(raw).map_or(Id::Standard(StandardId::ZERO), Id::Extended)
+            ExtendedId::new(self.id & ExtendedId::MAX.as_raw())
+                .map_or(Id::Standard(StandardId::ZERO), Id::Extended)
         } else {
-            u16::try_from(raw)
-                .ok()
-                .and_then(StandardId::new)
+            StandardId::new((self.id & u32::from(StandardId::MAX.as_raw())) as u16)
                 .map_or(Id::Standard(StandardId::ZERO), Id::Standard)
         }
     }
 
+    #[inline]
     fn dlc(&self) -> usize {
         usize::from(self.dlc)
     }
 
+    #[inline]
     fn data(&self) -> &[u8] {
         if self.remote {
             &[]

@@ -12,6 +12,10 @@
 //! It never panics and never returns a partly valid message. Sending: [`Topology::encode`]
 //! refuses non-finite or out-of-range fields ([`EncodeError`]) instead of clamping them.
 //!
+//! Per-tick hot path: [`Topology::decode_joint_state`] and [`Topology::encode_torque`] give
+//! the same answers as `decode`/`encode` for those two frames without the [`Message`] sum type,
+//! through [`fast`]'s layouts, which are computed from the table rows at build time.
+//!
 //! Versioning: [`PROTOCOL_VERSION`] travels in the heartbeat and in every mode command; a frame
 //! of those two with another version is refused, so a node never enters Run for a peer that
 //! speaks another protocol. The per-tick frames carry no version byte (8-byte budget).
@@ -24,6 +28,7 @@ pub mod dbc;
 pub mod doc_table;
 pub mod enums;
 pub mod error;
+pub mod fast;
 pub mod frame;
 pub mod messages;
 pub mod spec;

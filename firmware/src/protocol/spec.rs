@@ -157,7 +157,8 @@ impl Encoding {
 
 // Raw counts here are at most 24 bits wide, so `raw as f32` is exact.
 #[allow(clippy::cast_precision_loss)]
-fn raw_to_phys(raw: i32, scale: f32, offset: f32) -> f32 {
+#[inline(always)]
+pub(crate) const fn raw_to_phys(raw: i32, scale: f32, offset: f32) -> f32 {
     raw as f32 * scale + offset
 }
 
@@ -305,22 +306,21 @@ impl SignalSpec {
 }
 
 /// `x` rounded to the nearest integer, halves away from zero (as C `roundf`), for a finite
-/// |x| < 2^31 (larger magnitudes saturate, as the `as` cast does; NaN gives 0). Without libm:
-/// the truncating cast is one instruction on the Cortex-M4F and, for |x| < 2^24, `x - trunc(x)`
-/// is exact (beyond, `x` is an integer).
+/// |x| < 2^31 (larger magnitudes saturate, as the `as` cast does; NaN gives 0). Without libm,
+/// in three instructions on the Cortex-M4F (`vadd`, `vcvt`; the sign copy folds or is one bit
+/// operation): `trunc(x + copysign(0.5 - 2^-25, x))`. Adding the largest `f32` below one half
+/// carries into the next integer exactly when the fraction is at least 0.5: a fraction just
+/// below a half (at most `0.5 - ulp(x)`) stays below the next integer after rounding, an
+/// exact half reaches it (for |x| < 1 by the tie to even of `1 - 2^-25`), and from 2^23 on
+/// `x` is an integer that the addition leaves alone. The tests compare it with the
+/// `x - trunc(x)` formulation and with `libm::roundf`.
 #[inline(always)]
-fn round_half_away(x: f32) -> i32 {
+pub(crate) const fn round_half_away(x: f32) -> i32 {
+    /// 0.5 - 2^-25, the largest `f32` below one half.
+    const JUST_BELOW_HALF: f32 = 0.499_999_97;
     #[allow(clippy::cast_possible_truncation)] // saturating by definition of `as`
-    let t = x as i32;
-    #[allow(clippy::cast_precision_loss)] // exact: |t| <= |x| and t is an integer-valued float
-    let frac = x - t as f32;
-    if frac >= 0.5 {
-        t.saturating_add(1)
-    } else if frac <= -0.5 {
-        t.saturating_sub(1)
-    } else {
-        t
-    }
+    let r = (x + JUST_BELOW_HALF.copysign(x)) as i32;
+    r
 }
 
 /// Packs a typed message into `(data, dlc)` using its table row.
@@ -368,6 +368,79 @@ pub fn decode_payload<P: Payload>(data: &[u8]) -> Result<P, DecodeError> {
 mod tests {
     extern crate std;
     use super::round_half_away;
+
+    /// The earlier formulation of [`round_half_away`]: `t = trunc(x)`, then `x - t` (exact for
+    /// |x| < 2^24) compared with +-0.5, saturating. The reference of the sweeps below.
+    fn round_half_away_by_fraction(x: f32) -> i32 {
+        let t = x as i32;
+        let frac = x - t as f32;
+        if frac >= 0.5 {
+            t.saturating_add(1)
+        } else if frac <= -0.5 {
+            t.saturating_sub(1)
+        } else {
+            t
+        }
+    }
+
+    /// Every 97th bit pattern of all 2^32 (every exponent, both signs, NaN and infinities),
+    /// every pattern of |x| < 2^16 within 4 ulp of a half or an integer, and the extremes:
+    /// [`round_half_away`] equals the fraction formulation.
+    #[test]
+    fn round_half_away_equals_the_fraction_formulation() {
+        let check = |bits: u32| {
+            let x = f32::from_bits(bits);
+            assert_eq!(
+                round_half_away(x),
+                round_half_away_by_fraction(x),
+                "x = {x:e} ({bits:#010x})"
+            );
+        };
+        for bits in (0..=u32::MAX).step_by(97) {
+            check(bits);
+        }
+        for k in -(1_i32 << 17)..=(1 << 17) {
+            let x = k as f32 * 0.5;
+            for d in 0..=4 {
+                check(x.to_bits().wrapping_add(d));
+                check(x.to_bits().wrapping_sub(d));
+            }
+        }
+        for x in [
+            f32::MAX,
+            f32::MIN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+        ] {
+            check(x.to_bits());
+        }
+        for bits in [
+            0x4f00_0000,
+            0xcf00_0000,
+            0x4eff_ffff,
+            0xceff_ffff,
+            0,
+            0x8000_0000,
+        ] {
+            check(bits);
+        }
+    }
+
+    /// All 2^32 bit patterns (a minute in release: `cargo test -p firmware --release --
+    /// --ignored round_half_away_exhaustive`).
+    #[test]
+    #[ignore = "exhaustive over all 2^32 f32 bit patterns; run by hand"]
+    fn round_half_away_exhaustive() {
+        for bits in 0..=u32::MAX {
+            let x = f32::from_bits(bits);
+            assert_eq!(
+                round_half_away(x),
+                round_half_away_by_fraction(x),
+                "{bits:#010x}"
+            );
+        }
+    }
 
     /// The codec works on 32-bit words (`mask`): every signal of the table is 1..=32 bits wide
     /// and lies inside the 64-bit payload.

@@ -3,8 +3,9 @@
 use embedded_can::{Frame, Id};
 
 use super::error::{DecodeError, EncodeError};
+use super::fast;
 use super::frame::{compose_id, extended_raw, split_id, NodeId};
-use super::messages::{Message, MAX_JOINTS};
+use super::messages::{JointState, Message, TorqueCommand, MAX_JOINTS};
 use super::spec::Role;
 use super::table::spec_of;
 
@@ -169,5 +170,64 @@ impl Topology {
             cmd,
         })??;
         Ok((node, msg))
+    }
+
+    /// The per-tick hot path of [`Topology::decode`] for a joint state (`table::JOINT_STATE`,
+    /// the layout [`fast::JOINT_STATE`] derived from it at build time): `Some((joint, state))`
+    /// exactly when `self.decode(frame)` is `Ok((Node::Joint(joint), Message::JointState(state)))`
+    /// (the same values, bit for bit), `None` for every other frame. A caller falls back to
+    /// [`Topology::decode`] on `None` for the typed error or the other message.
+    ///
+    /// Relies on the topology's ids being distinct ([`Topology::new`]), so a joint's id is
+    /// never the controller's or the force sensor's.
+    #[inline]
+    pub fn decode_joint_state<F: Frame>(&self, frame: &F) -> Option<(u8, JointState)> {
+        let Id::Standard(id) = frame.id() else {
+            return None;
+        };
+        if frame.is_remote_frame() {
+            return None;
+        }
+        let (node_id, cmd) = split_id(id);
+        if cmd != fast::JOINT_STATE.cmd {
+            return None;
+        }
+        let [j0, j1, j2] = self.joints;
+        let joint = if node_id == j0 {
+            0
+        } else if node_id == j1 {
+            1
+        } else if node_id == j2 {
+            2
+        } else {
+            return None;
+        };
+        let state = fast::decode_joint_state(frame.data())?;
+        Some((joint, state))
+    }
+
+    /// The per-tick hot path of [`Topology::encode`] for the torque command
+    /// (`table::TORQUE_COMMAND`, the layout [`fast::TORQUE_COMMAND`] derived from it at build
+    /// time): the same result as `self.encode(Node::Controller, &Message::Torque(*cmd))` for
+    /// every input, frame or error. Fields are rounded with the generic codec's
+    /// `round_half_away`; a non-finite or out-of-range field goes to the generic path, which
+    /// names it in the error.
+    #[inline]
+    pub fn encode_torque<F: Frame>(&self, cmd: &TorqueCommand) -> Result<F, EncodeError> {
+        let Some(data) = fast::encode_torque_command(cmd) else {
+            return self.encode_torque_refused(cmd);
+        };
+        let id = compose_id(self.controller, fast::TORQUE_COMMAND.cmd).ok_or(EncodeError::Frame)?;
+        let bytes = data
+            .get(..usize::from(fast::TORQUE_COMMAND.dlc))
+            .ok_or(EncodeError::Frame)?;
+        F::new(id, bytes).ok_or(EncodeError::Frame)
+    }
+
+    /// The generic encode of a torque command the fast path refused (for its typed error).
+    #[cold]
+    #[inline(never)]
+    fn encode_torque_refused<F: Frame>(&self, cmd: &TorqueCommand) -> Result<F, EncodeError> {
+        self.encode(Node::Controller, &Message::Torque(*cmd))
     }
 }
