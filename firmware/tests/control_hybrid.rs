@@ -119,13 +119,6 @@ fn nan_input_gives_zero_torque_and_a_latched_fault() {
             lambda_d: f32::NEG_INFINITY,
             ..input(q, qd, 1)
         },
-        HybridInput {
-            force: Some(ForceSample {
-                lambda: f32::NAN,
-                seq: 1,
-            }),
-            ..input(q, qd, 1)
-        },
     ] {
         c.reset();
         assert!(c.step(&input(q, qd, 0)).fault.is_none());
@@ -140,6 +133,38 @@ fn nan_input_gives_zero_torque_and_a_latched_fault() {
     }
     c.reset();
     assert!(c.step(&input(q, qd, 3)).fault.is_none());
+
+    // The force sample is an input only with the sensor source: a NaN there faults, with the
+    // model source it is ignored.
+    let nan_force = HybridInput {
+        force: Some(ForceSample {
+            lambda: f32::NAN,
+            seq: 9,
+        }),
+        ..input(q, qd, 4)
+    };
+    let out = c.step(&nan_force);
+    assert_eq!(out.fault, None);
+    assert!(out.tau.iter().all(|x| x.is_finite()));
+    let cfg = HybridConfig {
+        lambda_source: LambdaSource::Sensor,
+        ..HybridConfig::default()
+    };
+    let mut c = HybridController::new(arm(), cfg).unwrap();
+    let good = HybridInput {
+        force: Some(ForceSample {
+            lambda: 1.0,
+            seq: 8,
+        }),
+        ..input(q, qd, 0)
+    };
+    assert!(c.step(&good).fault.is_none());
+    let out = c.step(&HybridInput {
+        joint_seq: 1,
+        ..nan_force
+    });
+    assert_eq!(out.fault, Some(Fault::NonFiniteInput));
+    assert_eq!(out.tau, Vector2::zeros());
 }
 
 #[test]
@@ -372,5 +397,50 @@ proptest! {
         let out2 = c.step(&HybridInput { u_d: u, lambda_d: l0, ..input(q1n, qd1n, 1) });
         prop_assert!((out2.lambda_fb - lambda_true).abs() <= 2e-2 * (1.0 + lambda_true.abs()),
             "estimate {} vs (18) {}", out2.lambda_fb, lambda_true);
+    }
+}
+
+proptest! {
+    /// Any one non-finite q, qdot, u_d or lambda_d, on any state, under either law and either
+    /// lambda source, at the first step or later: the step faults with `NonFiniteInput` and zero
+    /// torque (the controller classifies it off the nominal path, after the torque turned out
+    /// non-finite, so this checks that every such input reaches the torque).
+    #[test]
+    fn any_non_finite_input_is_a_typed_fault(
+        q1 in -0.7f32..2.2, u in -1.0f32..1.0, which in 0usize..6, bad in 0usize..3,
+        feedback in any::<bool>(), sensor in any::<bool>(), later in any::<bool>(),
+        zero_state in any::<bool>(),
+    ) {
+        let (q, qd) = if zero_state {
+            (on_guide(q1, u).0, Vector2::zeros())
+        } else {
+            on_guide(q1, u)
+        };
+        let cfg = HybridConfig {
+            law: if feedback { Law::Feedback } else { Law::Feedforward },
+            lambda_source: if sensor { LambdaSource::Sensor } else { LambdaSource::Model },
+            ..HybridConfig::default()
+        };
+        let mut c = HybridController::new(arm(), cfg).unwrap();
+        let force = |seq| Some(ForceSample { lambda: 0.5, seq });
+        let mut seq = 0;
+        if later {
+            let first = c.step(&HybridInput { force: force(0), ..input(q, qd, 0) });
+            prop_assert!(first.fault.is_none());
+            seq = 1;
+        }
+        let x = [f32::NAN, f32::INFINITY, f32::NEG_INFINITY][bad];
+        let mut inp = HybridInput { u_d: u, force: force(seq), ..input(q, qd, seq) };
+        match which {
+            0 => inp.q.x = x,
+            1 => inp.q.y = x,
+            2 => inp.qd.x = x,
+            3 => inp.qd.y = x,
+            4 => inp.u_d = x,
+            _ => inp.lambda_d = x,
+        }
+        let out = c.step(&inp);
+        prop_assert_eq!(out.fault, Some(Fault::NonFiniteInput));
+        prop_assert_eq!(out.tau, Vector2::zeros());
     }
 }

@@ -94,15 +94,19 @@ impl<'a> Bench<'a> {
     fn ticks<T: Copy, R>(&mut self, input: T, mut f: impl FnMut(T) -> R) -> u32 {
         let t0 = SYST::get_current();
         for _ in 0..self.reps {
-            black_box(f(black_box(input)));
+            // The result is kept by reference: it stays where the call wrote it (a large result
+            // is returned in memory) and is not copied once more.
+            let r = f(black_box(input));
+            black_box(&r);
         }
         elapsed(t0, SYST::get_current())
     }
 
     /// Measures `f(input)`: prints `bench <name> <instructions/call> <stack bytes>`.
     ///
-    /// `input` goes through `black_box` on every call and the result too, so neither the call nor
-    /// its arguments can be hoisted out of the loop. `name` is the table's first column.
+    /// `input` goes through `black_box` on every call and the result too (by reference, so that
+    /// a result returned in memory is not copied again), so neither the call nor its arguments
+    /// can be hoisted out of the loop. `name` is the table's first column.
     pub fn run<T: Copy, R>(&mut self, name: &str, input: T, mut f: impl FnMut(T) -> R) {
         let stack = stack::measure(|| f(black_box(input)));
         let ticks = self.ticks(input, &mut f);

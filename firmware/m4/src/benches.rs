@@ -60,22 +60,20 @@ pub fn run_all(b: &mut Bench<'_>) {
     let Ok(mut hybrid) = HybridController::new(rp_arm, HybridConfig::default()) else {
         return b.missing("HybridController::new");
     };
-    let mut seq = 0_u32;
-    b.run(
-        "hybrid step (24), model lambda",
-        (rp_q, rp_qd),
-        |(q, qd)| {
-            seq = seq.wrapping_add(1);
-            hybrid.step(&HybridInput {
-                q,
-                qd,
-                joint_seq: seq,
-                u_d,
-                lambda_d: 0.0,
-                force: None,
-            })
-        },
-    );
+    // The input lives in memory, as the node's does; each call advances its sequence number
+    // (the step faults on a repeated one) and the step reads it through an opaque reference.
+    let mut input = HybridInput {
+        q: rp_q,
+        qd: rp_qd,
+        joint_seq: 0,
+        u_d,
+        lambda_d: 0.0,
+        force: None,
+    };
+    b.run("hybrid step (24), model lambda", (), |()| {
+        input.joint_seq = input.joint_seq.wrapping_add(1);
+        hybrid.step(core::hint::black_box(&input))
+    });
     b.expect_ok("hybrid step (24)", hybrid.fault().is_none());
 
     let gains = PdGains {

@@ -176,7 +176,8 @@ pub struct HybridInput {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u8)]
 pub enum Fault {
-    /// q, qdot, u_d, lambda_d or the force sample is NaN or infinite.
+    /// q, qdot, u_d, lambda_d or (with [`LambdaSource::Sensor`]) the force sample is NaN or
+    /// infinite. With the model source the force sample is not an input and is ignored.
     NonFiniteInput = 1,
     /// The joint sample's sequence number did not advance.
     StaleJoints = 2,
@@ -209,7 +210,11 @@ impl core::fmt::Display for Fault {
 }
 
 /// Output of one control step.
+///
+/// `repr(C)`: the four flag bytes sit together at the end, so the nominal step writes them with
+/// one store.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
 pub struct HybridOutput {
     /// Joint torque/force to apply (N m, N): saturated, finite; zero under a fault.
     pub tau: Vector2<f32>,
@@ -244,91 +249,168 @@ impl HybridOutput {
     }
 }
 
+/// The parameters and gains one step reads, copied out of [`RpParams`] and [`HybridConfig`] once
+/// (with I1 + I2 and 1 / (4 T_c) precomputed) so that the step loads them from one place.
+#[derive(Debug, Clone, Copy)]
+struct Consts {
+    /// I1 + I2 (kg m^2).
+    i12: f32,
+    /// m2 (kg).
+    m2: f32,
+    /// d (m).
+    d: f32,
+    /// k_u (1/s).
+    k_u: f32,
+    /// k_lambda (1/s).
+    k_lambda: f32,
+    /// T_c (s).
+    t_c: f32,
+    /// 1 / (4 T_c) (1/s): the backward difference, the trapezoid's 1/2 and the 1/2 of E
+    /// (see [`Frame::e2`]) in one factor.
+    quarter_inv_t_c: f32,
+    /// Per-joint limits (N m, N).
+    tau_max: Vector2<f32>,
+}
+
+impl Consts {
+    fn new(p: &RpParams, cfg: &HybridConfig) -> Self {
+        Self {
+            i12: p.i1 + p.i2,
+            m2: p.m2,
+            d: p.d,
+            k_u: cfg.k_u,
+            k_lambda: cfg.k_lambda,
+            t_c: cfg.t_c,
+            quarter_inv_t_c: 0.25 / cfg.t_c,
+            tau_max: Vector2::new(cfg.tau_max_1, cfg.tau_max_2),
+        }
+    }
+}
+
 /// Every term the laws need at one state, from one [`sin_cos`] (seed Ex. 3 a), (13)-(16)).
 ///
 /// Written out here because the model's per-quantity methods ([`RpArm::a`], [`RpArm::e`],
 /// [`RpArm::g`], [`RpArm::gdot_u`], ...) each evaluate sin/cos again; the controller tests check
-/// the laws built from it against those methods.
+/// the laws built from it against those methods. With s = sin q1, c = cos q1, sigma = s + c,
+/// delta = c - s: A = (q2 delta, sigma), E = (delta / q2, sigma) / 2, G = (-sigma / q2, delta),
+/// M = diag(I1 + I2 + m2 (q2 - d)^2, m2), Gdot u = ((sigma qd2 / q2 - delta qd1) / q2,
+/// -sigma qd1) u.
 #[derive(Debug, Clone, Copy)]
 struct Frame {
-    /// A(q) = (q2 delta, sigma).
-    a: Vector2<f32>,
-    /// E(q) = (delta / (2 q2), sigma / 2).
-    e: Vector2<f32>,
-    /// G(q) = (-sigma / q2, delta).
-    g: Vector2<f32>,
-    /// M11 = I1 + I2 + m2 (q2 - d)^2 (M22 = m2).
+    sigma: f32,
+    delta: f32,
+    /// 1 / q2.
+    inv: f32,
+    /// A1 = q2 delta (A2 = sigma).
+    a1: f32,
+    /// 2 E1 = delta / q2 (2 E2 = sigma).
+    e2_1: f32,
+    /// M11 (M22 = m2).
     m11: f32,
-    /// c(q, qdot).
+    /// c(q, qdot) = (2 m2 (q2 - d) qd1 qd2, -m2 (q2 - d) qd1^2).
     c: Vector2<f32>,
-    /// u = D(q) qdot, (14).
+    /// sigma qd1.
+    sigma_qd1: f32,
+    /// q2 Gdot1 / u = sigma qd2 / q2 - delta qd1.
+    gdot1_q2: f32,
+    /// u = D(q) qdot = (delta qd2 - q2 sigma qd1) / 2, (14).
     u: f32,
-    /// Gdot(q, qdot) per unit u, (16): Gdot u = gdot * u.
-    gdot: Vector2<f32>,
 }
 
 impl Frame {
     #[inline(always)]
-    fn new(p: &RpParams, q: &Vector2<f32>, qd: &Vector2<f32>) -> Self {
+    fn new(k: &Consts, q: &Vector2<f32>, qd: &Vector2<f32>) -> Self {
         let (s, c) = sin_cos(q.x);
         let sigma = s + c;
         let delta = c - s;
         let q2 = q.y;
         let inv = 1.0 / q2;
-        let r = q2 - p.d;
-        let mr = p.m2 * r;
+        let r = q2 - k.d;
+        let mr = k.m2 * r;
+        let mrq = mr * qd.x;
+        let sigma_qd1 = sigma * qd.x;
         Self {
-            a: Vector2::new(q2 * delta, sigma),
-            e: Vector2::new(0.5 * delta * inv, 0.5 * sigma),
-            g: Vector2::new(-sigma * inv, delta),
-            m11: p.i1 + p.i2 + mr * r,
-            c: Vector2::new(2.0 * mr * qd.x * qd.y, -mr * qd.x * qd.x),
-            u: 0.5 * (delta * qd.y - q2 * sigma * qd.x),
-            gdot: Vector2::new((sigma * qd.y * inv - delta * qd.x) * inv, -sigma * qd.x),
+            sigma,
+            delta,
+            inv,
+            a1: q2 * delta,
+            e2_1: delta * inv,
+            m11: k.i12 + mr * r,
+            c: Vector2::new((mrq + mrq) * qd.y, -mrq * qd.x),
+            sigma_qd1,
+            gdot1_q2: sigma * qd.y * inv - delta * qd.x,
+            u: 0.5 * (delta * qd.y - q2 * sigma_qd1),
         }
     }
 
-    /// M v for M = diag(M11, m2).
+    /// 2 E.
     #[inline(always)]
-    fn m_times(&self, m2: f32, v: Vector2<f32>) -> Vector2<f32> {
-        Vector2::new(self.m11 * v.x, m2 * v.y)
+    fn e2(&self) -> Vector2<f32> {
+        Vector2::new(self.e2_1, self.sigma)
     }
 
-    /// E^T (M qdd + c - tau) = k . qdd + k0 as a linear function of qdd: seed (12)
-    /// premultiplied by E^T, with k = (E1 M11, E2 m2) and k0 = E^T (c - tau).
+    /// A^T.
     #[inline(always)]
-    fn lambda_form(&self, m2: f32, tau: &Vector2<f32>) -> LambdaForm {
-        LambdaForm {
-            k: Vector2::new(self.e.x * self.m11, self.e.y * m2),
-            k0: self.e.dot(&(self.c - tau)),
-        }
+    fn a(&self) -> Vector2<f32> {
+        Vector2::new(self.a1, self.sigma)
+    }
+
+    /// M (G w + Gdot(q, qdot) v / u): with w = k_u e_u and v = u the velocity part of (24),
+    /// with w = 0 and v = u_d the M Gdot u_d of (19).
+    #[inline(always)]
+    fn m_g_gdot(&self, m2: f32, w: f32, v: f32) -> Vector2<f32> {
+        Vector2::new(
+            self.m11 * (self.inv * (self.gdot1_q2 * v - self.sigma * w)),
+            m2 * (self.delta * w - self.sigma_qd1 * v),
+        )
+    }
+
+    /// 2 lambda = 2 E^T (M qdd + c - tau) = kk . qdd + kk0: seed (12) premultiplied by 2 E^T, as
+    /// a linear function of the acceleration: kk = 2 E^T M (this function) and
+    /// kk0 = 2 E^T c - 2 E^T tau ([`Frame::kk0`]).
+    #[inline(always)]
+    fn kk(&self, m2: f32) -> Vector2<f32> {
+        Vector2::new(self.e2_1 * self.m11, self.sigma * m2)
+    }
+
+    /// kk0 = 2 E^T c - 2 E^T tau, with `ec2` = 2 E^T c.
+    #[inline(always)]
+    fn kk0(&self, ec2: f32, tau: &Vector2<f32>) -> f32 {
+        ec2 - self.e2_1 * tau.x - self.sigma * tau.y
     }
 }
 
-/// lambda = k . qdd + k0: seed (12) premultiplied by E^T at one state and torque, as a linear
-/// function of the acceleration (see [`Frame::lambda_form`]).
+/// The lambda form of one step, handed to the off-nominal end of the step (see
+/// [`HybridController::commit`]).
 #[derive(Debug, Clone, Copy)]
-struct LambdaForm {
-    k: Vector2<f32>,
-    k0: f32,
+struct Lambda {
+    kk: Vector2<f32>,
+    e2: Vector2<f32>,
+    ec2: f32,
 }
 
-impl LambdaForm {
-    #[inline(always)]
-    fn at(&self, qdd: &Vector2<f32>) -> f32 {
-        self.k.dot(qdd) + self.k0
-    }
-}
-
-/// What the previous step left for this one.
+/// What the previous step left for this one (meaningful once `valid`).
 #[derive(Debug, Clone, Copy)]
 struct Previous {
+    valid: bool,
     joint_seq: u32,
     qd: Vector2<f32>,
     /// Torque applied over the last period (after saturation).
     tau: Vector2<f32>,
-    /// lambda at the previous state under that torque, as a function of the acceleration.
-    lambda: LambdaForm,
+    /// 2 lambda at the previous state under that torque as kk . qdd + kk0 ([`Frame::kk`]).
+    kk: Vector2<f32>,
+    kk0: f32,
+}
+
+impl Previous {
+    const NONE: Self = Self {
+        valid: false,
+        joint_seq: 0,
+        qd: Vector2::new(0.0, 0.0),
+        tau: Vector2::new(0.0, 0.0),
+        kk: Vector2::new(0.0, 0.0),
+        kk0: 0.0,
+    };
 }
 
 /// The hybrid force/velocity controller (seed (19), (23), (24)); see the module docs.
@@ -336,11 +418,10 @@ struct Previous {
 pub struct HybridController {
     arm: RpArm,
     cfg: HybridConfig,
-    /// 1 / T_c (s^-1), for the backward difference of qdot.
-    inv_t_c: f32,
+    k: Consts,
     /// lambda(0^-) for the first step with the model source (default: lambda_d).
     lambda_init: Option<f32>,
-    prev: Option<Previous>,
+    prev: Previous,
     z: f32,
     force_seq: Option<u32>,
     force_lambda: f32,
@@ -353,11 +434,11 @@ impl HybridController {
     pub fn new(arm: RpArm, cfg: HybridConfig) -> Result<Self, ModelError> {
         cfg.validate()?;
         Ok(Self {
+            k: Consts::new(arm.params(), &cfg),
             arm,
             cfg,
-            inv_t_c: 1.0 / cfg.t_c,
             lambda_init: None,
-            prev: None,
+            prev: Previous::NONE,
             z: 0.0,
             force_seq: None,
             force_lambda: 0.0,
@@ -406,21 +487,25 @@ impl HybridController {
 
     /// Clears the fault and the history: the next step is a first step again.
     pub fn reset(&mut self) {
-        self.prev = None;
+        self.prev = Previous::NONE;
         self.z = 0.0;
         self.force_seq = None;
         self.force_age = 0;
         self.fault = None;
     }
 
+    #[cold]
+    #[inline(never)]
     fn trip(&mut self, fault: Fault) -> HybridOutput {
         self.fault = Some(fault);
         HybridOutput::zero(fault)
     }
 
-    /// Tracks the force samples; returns the latest lambda or the stale fault.
+    /// Tracks the force samples; returns the latest lambda, or the stale or non-finite fault.
+    #[inline(never)]
     fn force_feedback(&mut self, force: Option<ForceSample>) -> Result<f32, Fault> {
         match force {
+            Some(f) if !f.lambda.is_finite() => return Err(Fault::NonFiniteInput),
             Some(f) if self.force_seq != Some(f.seq) => {
                 self.force_seq = Some(f.seq);
                 self.force_lambda = f.lambda;
@@ -435,124 +520,179 @@ impl HybridController {
         }
     }
 
-    /// One control step at t_k: returns the saturated torque to hold over [t_k, t_k + T_c).
-    pub fn step(&mut self, input: &HybridInput) -> HybridOutput {
-        if let Some(f) = self.fault {
-            return HybridOutput::zero(f);
-        }
-        let finite_in = crate::model::all_finite(&[
+    /// Whether q, qdot, u_d and lambda_d are all finite.
+    #[cold]
+    #[inline(never)]
+    fn finite_input(input: &HybridInput) -> bool {
+        crate::model::all_finite(&[
             input.q.x,
             input.q.y,
             input.qd.x,
             input.qd.y,
             input.u_d,
             input.lambda_d,
-            input.force.map_or(0.0, |f| f.lambda),
-        ]);
-        if !finite_in {
-            return self.trip(Fault::NonFiniteInput);
+        ])
+    }
+
+    /// 1 / (4 n T_c) for a gap of `n` > 1 sample periods (lost samples); see
+    /// `Consts::quarter_inv_t_c`.
+    #[cold]
+    #[inline(never)]
+    fn quarter_inv_gap(&self, n: u32) -> f32 {
+        #[allow(clippy::cast_precision_loss)] // sample gaps are small integers
+        let dt = self.k.t_c * n as f32;
+        0.25 / dt
+    }
+
+    /// One control step at t_k: returns the saturated torque to hold over [t_k, t_k + T_c).
+    ///
+    /// Implements (19) - A^T lambda_d ([`Law::Feedforward`]; (23) at rest) or (24)
+    /// ([`Law::Feedback`]), with lambda_{k-1} from the model ((12) premultiplied by E^T,
+    /// trapezoid over the last interval) or the sensor (see the module docs).
+    pub fn step(&mut self, input: &HybridInput) -> HybridOutput {
+        if let Some(f) = self.fault {
+            return HybridOutput::zero(f);
         }
-        let dt_samples = match &self.prev {
-            Some(p) => match input.joint_seq.wrapping_sub(p.joint_seq) {
-                0 => return self.trip(Fault::StaleJoints),
-                n => n,
-            },
-            None => 1,
-        };
-        let sensor_lambda = match self.cfg.lambda_source {
-            LambdaSource::Sensor => match self.force_feedback(input.force) {
-                Ok(l) => Some(l),
-                Err(f) => return self.trip(f),
-            },
-            LambdaSource::Model => None,
-        };
-        if input.q.y.abs() < Q2_MIN {
+        let (q, qd) = (input.q, input.qd);
+        let first = !self.prev.valid;
+        let gap = input.joint_seq.wrapping_sub(self.prev.joint_seq);
+        if !first && gap == 0 {
+            return self.trip(Fault::StaleJoints);
+        }
+        if q.y.abs() < Q2_MIN {
             return self.trip(Fault::Singular);
         }
 
-        let p = self.arm.params();
-        let fr = Frame::new(p, &input.q, &input.qd);
+        let k = self.k;
+        let fr = Frame::new(&k, &q, &qd);
+        let kk = fr.kk(k.m2);
+        let ec2 = fr.e2().dot(&fr.c);
         // lambda_{k-1}: the one-step delay that breaks the algebraic loop.
-        let lambda_fb = match (sensor_lambda, &self.prev) {
-            (Some(l), _) => l,
-            (None, Some(prev)) => {
-                let inv_dt = if dt_samples == 1 {
-                    self.inv_t_c
+        let lambda_fb = match self.cfg.lambda_source {
+            LambdaSource::Sensor => match self.force_feedback(input.force) {
+                Ok(l) => l,
+                Err(f) => return self.trip(f),
+            },
+            LambdaSource::Model if first => self.lambda_init.unwrap_or(input.lambda_d),
+            LambdaSource::Model => {
+                // mean of lambda at both ends of the interval under the same torque p.tau, with
+                // qdd = (qdot_k - qdot_{k-1}) / T_c: (kk_p + kk) . qdd / 4 + (kk0_p + kk0) / 4
+                let p = &self.prev;
+                let f = if gap == 1 {
+                    k.quarter_inv_t_c
                 } else {
-                    #[allow(clippy::cast_precision_loss)] // sample gaps are small integers
-                    let dt = self.cfg.t_c * dt_samples as f32;
-                    1.0 / dt
+                    self.quarter_inv_gap(gap)
                 };
-                let qdd = (input.qd - prev.qd) * inv_dt;
-                let now = fr.lambda_form(p.m2, &prev.tau);
-                0.5 * (prev.lambda.at(&qdd) + now.at(&qdd))
+                let dqd = qd - p.qd;
+                (p.kk + kk).dot(&dqd) * f + 0.25 * (p.kk0 + fr.kk0(ec2, &p.tau))
             }
-            (None, None) => self.lambda_init.unwrap_or(input.lambda_d),
         };
         let e_u = input.u_d - fr.u;
         let e_lambda = input.lambda_d - lambda_fb;
 
-        let (tau, z, windup_hold) = match self.cfg.law {
-            Law::Feedforward => {
-                // (19) - A^T lambda_d; (23) at rest.
-                let tau = fr.m_times(p.m2, fr.gdot * input.u_d) + fr.c - fr.a * input.lambda_d;
-                (tau, 0.0, false)
+        // tau = M (G w + Gdot v) + c - A^T (lambda_d + k_lambda z): (24) with w = k_u e_u and
+        // v = u; (19) - A^T lambda_d with w = 0, v = u_d and z = 0.
+        let (w, v, z_old, z_new) = match self.cfg.law {
+            Law::Feedforward => (0.0, input.u_d, 0.0, 0.0),
+            Law::Feedback if first => {
+                // z(0) = -e_lambda(0) / k_lambda: the first torque applies lambda_fb.
+                let z0 = -e_lambda / k.k_lambda;
+                (k.k_u * e_u, fr.u, z0, z0)
             }
-            Law::Feedback => {
-                // (24) without the integral term.
-                let base = fr.m_times(p.m2, fr.g * (self.cfg.k_u * e_u) + fr.gdot * fr.u) + fr.c
-                    - fr.a * input.lambda_d;
-                let ka = fr.a * self.cfg.k_lambda;
-                let (z, hold) = if self.prev.is_none() {
-                    // z(0) = -e_lambda(0) / k_lambda: the first torque applies lambda_fb.
-                    (-e_lambda / self.cfg.k_lambda, false)
-                } else {
-                    let z_new = self.z + self.cfg.t_c * e_lambda;
-                    if self.worsens(&(base - ka * self.z), &(base - ka * z_new)) {
-                        (self.z, true)
-                    } else {
-                        (z_new, false)
-                    }
-                };
-                (base - ka * z, z, hold)
-            }
+            Law::Feedback => (k.k_u * e_u, fr.u, self.z, self.z + k.t_c * e_lambda),
         };
-        let (tau, saturated) = self.clamp(tau);
-        if !crate::model::all_finite(&[tau.x, tau.y, z]) {
-            return self.trip(Fault::NonFiniteOutput);
-        }
-        self.z = z;
-        self.prev = Some(Previous {
-            joint_seq: input.joint_seq,
-            qd: input.qd,
-            tau,
-            lambda: fr.lambda_form(p.m2, &tau),
-        });
-        HybridOutput {
-            tau,
+        let base = fr.m_g_gdot(k.m2, w, v) + fr.c;
+        let a = fr.a();
+        let tau_new = base - a * (input.lambda_d + k.k_lambda * z_new);
+        let e2 = fr.e2();
+        let out = HybridOutput {
+            tau: tau_new,
             e_u,
             e_lambda,
             lambda_fb,
-            z,
-            saturated,
-            windup_hold,
+            z: z_new,
+            saturated: [false; 2],
+            windup_hold: false,
             fault: None,
+        };
+        if tau_new.x.abs() <= k.tau_max.x && tau_new.y.abs() <= k.tau_max.y {
+            // inside both limits: finite, nothing to clamp, nothing to hold
+            self.commit(input, &out, kk, e2, ec2);
+            return out;
         }
+        self.step_outside_limits(input, out, z_old, a, Lambda { kk, e2, ec2 })
     }
 
-    /// True when `new` exceeds a joint's limit and lies further past it than `old`
-    /// (conditional-integration anti-windup).
-    #[inline]
-    fn worsens(&self, old: &Vector2<f32>, new: &Vector2<f32>) -> bool {
+    /// The end of a step whose command `out.tau` lies outside a limit (or is not finite): the
+    /// input check, the anti-windup and the clamp ([`HybridController::saturate`]), the output
+    /// check, then [`HybridController::commit`].
+    #[cold]
+    #[inline(never)]
+    fn step_outside_limits(
+        &mut self,
+        input: &HybridInput,
+        mut out: HybridOutput,
+        z_old: f32,
+        a: Vector2<f32>,
+        l: Lambda,
+    ) -> HybridOutput {
+        // A non-finite q, qdot, u_d or lambda_d always reaches the torque (through sin_cos, c,
+        // u or A^T lambda_d), so it is classified here, off the nominal path.
+        if !Self::finite_input(input) {
+            return self.trip(Fault::NonFiniteInput);
+        }
+        // the command with the previous integral: tau_new + A^T k_lambda (z_new - z_old)
+        let tau_old = out.tau + a * (self.k.k_lambda * (out.z - z_old));
+        let (tau, z, saturated, hold) = self.saturate(tau_old, out.tau, z_old, out.z);
+        if !crate::model::all_finite(&[tau.x, tau.y, z]) {
+            return self.trip(Fault::NonFiniteOutput);
+        }
+        out.tau = tau;
+        out.z = z;
+        out.saturated = saturated;
+        out.windup_hold = hold;
+        self.commit(input, &out, l.kk, l.e2, l.ec2);
+        out
+    }
+
+    /// Keeps what the next step needs: z, and the sample, the torque and the lambda form
+    /// kk . qdd + kk0 of this one (kk0 = 2 E^T c - 2 E^T tau, with `ec2` = 2 E^T c).
+    #[inline(always)]
+    fn commit(
+        &mut self,
+        input: &HybridInput,
+        out: &HybridOutput,
+        kk: Vector2<f32>,
+        e2: Vector2<f32>,
+        ec2: f32,
+    ) {
+        self.z = out.z;
+        self.prev.valid = true;
+        self.prev.joint_seq = input.joint_seq;
+        self.prev.qd = input.qd;
+        self.prev.tau = out.tau;
+        self.prev.kk = kk;
+        self.prev.kk0 = ec2 - e2.dot(&out.tau);
+    }
+
+    /// A command `new` (integral z_new) outside a limit: conditional-integration anti-windup
+    /// (keep z_old, and the command `old`, when `new` lies further past a limit than `old`),
+    /// then each joint clamped to its limit. Returns the torque, z, which joints were clamped
+    /// and whether z was held.
+    #[cold]
+    #[inline(never)]
+    fn saturate(
+        &self,
+        old: Vector2<f32>,
+        new: Vector2<f32>,
+        z_old: f32,
+        z_new: f32,
+    ) -> (Vector2<f32>, f32, [bool; 2], bool) {
+        let max = self.k.tau_max;
         let past = |n: f32, o: f32, max: f32| n.abs() > max && n.abs() > o.abs();
-        past(new.x, old.x, self.cfg.tau_max_1) || past(new.y, old.y, self.cfg.tau_max_2)
-    }
-
-    /// Clamps each joint to its limit; reports which were clamped.
-    #[inline]
-    fn clamp(&self, tau: Vector2<f32>) -> (Vector2<f32>, [bool; 2]) {
-        let (m1, m2) = (self.cfg.tau_max_1, self.cfg.tau_max_2);
-        let t = Vector2::new(clamp_abs(tau.x, m1), clamp_abs(tau.y, m2));
-        (t, [t.x != tau.x, t.y != tau.y])
+        let hold = past(new.x, old.x, max.x) || past(new.y, old.y, max.y);
+        let (tau, z) = if hold { (old, z_old) } else { (new, z_new) };
+        let t = Vector2::new(clamp_abs(tau.x, max.x), clamp_abs(tau.y, max.y));
+        (t, z, [t.x != tau.x, t.y != tau.y], hold)
     }
 }
