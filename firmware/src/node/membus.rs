@@ -16,47 +16,46 @@ impl embedded_can::Error for MemBusError {
     }
 }
 
-/// A fixed-capacity FIFO of `N` frames (a ring of `Copy` frames: a push or pop is one frame
-/// copy, no `memcpy` call).
+/// A fixed-capacity FIFO of `N` frames, `N` a power of two (checked at compile time): a ring
+/// of `Copy` frames with free-running read and write counts, so a push or pop is one frame copy
+/// and a masked index (no `memcpy` call, no bounds check).
 #[derive(Debug, Clone, Copy)]
 struct Queue<const N: usize> {
     buf: [CanFrame; N],
-    head: usize,
-    len: usize,
+    /// Frames ever pushed and popped (wrapping); `write - read` is the length.
+    write: usize,
+    read: usize,
 }
 
 impl<const N: usize> Queue<N> {
     const EMPTY_FRAME: CanFrame = CanFrame::EMPTY;
+    const MASK: usize = {
+        assert!(N.is_power_of_two(), "MemBus depth must be a power of two");
+        N - 1
+    };
 
     const fn new() -> Self {
         Self {
             buf: [Self::EMPTY_FRAME; N],
-            head: 0,
-            len: 0,
+            write: 0,
+            read: 0,
         }
     }
 
-    /// Index of the `k`-th slot after `head` (k < N).
-    #[inline]
-    fn slot(&self, k: usize) -> usize {
-        let i = self.head + k;
-        if i >= N {
-            i - N
-        } else {
-            i
-        }
+    #[inline(always)]
+    fn len(&self) -> usize {
+        self.write.wrapping_sub(self.read)
     }
 
     #[inline]
     fn push(&mut self, frame: CanFrame) -> bool {
-        if self.len >= N {
+        if self.len() >= N {
             return false;
         }
-        let i = self.slot(self.len);
-        match self.buf.get_mut(i) {
+        match self.buf.get_mut(self.write & Self::MASK) {
             Some(s) => {
                 *s = frame;
-                self.len += 1;
+                self.write = self.write.wrapping_add(1);
                 true
             }
             None => false,
@@ -65,12 +64,11 @@ impl<const N: usize> Queue<N> {
 
     #[inline]
     fn pop(&mut self) -> Option<CanFrame> {
-        if self.len == 0 {
+        if self.read == self.write {
             return None;
         }
-        let frame = *self.buf.get(self.head)?;
-        self.head = self.slot(1);
-        self.len -= 1;
+        let frame = *self.buf.get(self.read & Self::MASK)?;
+        self.read = self.read.wrapping_add(1);
         Some(frame)
     }
 }
@@ -81,7 +79,7 @@ impl<const N: usize> Default for Queue<N> {
     }
 }
 
-/// Two queues of `N` frames: what the node will receive and what it sent.
+/// Two queues of `N` frames (`N` a power of two): what the node will receive and what it sent.
 #[derive(Debug, Default)]
 pub struct MemBus<const N: usize> {
     rx: Queue<N>,
@@ -113,7 +111,7 @@ impl<const N: usize> MemBus<N> {
 
     /// Frames waiting for the node.
     pub fn pending_rx(&self) -> usize {
-        self.rx.len
+        self.rx.len()
     }
 
     /// Transmissions refused because the sent-queue was full.

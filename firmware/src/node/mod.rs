@@ -48,8 +48,9 @@ use crate::math::clamp_abs;
 
 use crate::protocol::table::{TELEMETRY, TORQUE_COMMAND};
 use crate::protocol::{
-    ErrorKind, FaultCode, Heartbeat, Message, MessageSpec, ModeRequest, Node as BusNode, NodeState,
-    ParamAck, ParamResult, Setpoint, Telemetry, Topology, TorqueCommand, MAX_JOINTS,
+    EncodeError, ErrorKind, FaultCode, Heartbeat, Message, MessageSpec, ModeRequest,
+    Node as BusNode, NodeState, ParamAck, ParamResult, Setpoint, Telemetry, Topology,
+    TorqueCommand, MAX_JOINTS,
 };
 use sample::{Sample, Sampler};
 use stats::bump;
@@ -99,6 +100,9 @@ pub struct Node<B, C, R> {
     torque_seq: u8,
     /// Wire limits of the torque signals and of the telemetry signals.
     tau_wire: [f32; MAX_JOINTS],
+    /// Per joint, max(min(robot limit, wire limit), 0): the torque clamp, set on entering Run
+    /// (the robot's limits change only in Config).
+    tau_limit: [f32; MAX_JOINTS],
     telemetry_wire: [f32; 4],
     report: TickReport,
 }
@@ -120,7 +124,7 @@ where
             state: NodeState::Init,
             fault: FaultCode::None,
             setpoint: None,
-            sampler: Sampler::new(R::JOINTS),
+            sampler: Sampler::new(),
             stats: NodeStats::default(),
             last_sample_us: 0,
             next_heartbeat_us: None,
@@ -129,6 +133,7 @@ where
             zero_pending: false,
             torque_seq: 0,
             tau_wire: [0, 1, 2].map(|i| wire_max(&TORQUE_COMMAND, i)),
+            tau_limit: [0.0; MAX_JOINTS],
             telemetry_wire: [0, 1, 2, 3].map(|i| wire_max(&TELEMETRY, i)),
             report: TickReport::default(),
         }
@@ -184,11 +189,13 @@ where
     pub fn tick(&mut self) -> TickReport {
         self.report = TickReport::default();
         let now = self.clock.now_us();
+        // frames received and accepted this tick, added to the counters once
+        let (mut received, mut accepted) = (0_u32, 0_u32);
         for _ in 0..MAX_RX_PER_TICK {
             match self.bus.receive() {
                 Ok(frame) => {
-                    self.report.received += 1;
-                    self.on_frame(&frame, now);
+                    received += 1;
+                    accepted += u32::from(self.on_frame(&frame, now));
                 }
                 Err(nb::Error::WouldBlock) => break,
                 Err(nb::Error::Other(_)) => {
@@ -197,8 +204,11 @@ where
                 }
             }
         }
+        self.report.received = received;
+        self.stats.rx_frames = self.stats.rx_frames.saturating_add(received);
+        self.stats.accepted = self.stats.accepted.saturating_add(accepted);
         if self.state == NodeState::Run {
-            match self.sampler.take() {
+            match self.sampler.take(R::JOINTS) {
                 Some(s) => self.control(&s, now),
                 None => {
                     if now.saturating_sub(self.last_sample_us) >= self.watchdog_us() {
@@ -242,13 +252,31 @@ where
         self.send(&Message::Heartbeat(hb));
     }
 
-    fn on_frame(&mut self, frame: &B::Frame, now: u64) {
-        bump(&mut self.stats.rx_frames);
+    /// Acts on one received frame; `true` if it was accepted (addressed to this node and
+    /// valid), `false` if it was refused (counted in `stats.errors`).
+    #[inline]
+    fn on_frame(&mut self, frame: &B::Frame, now: u64) -> bool {
+        // The per-tick frames first: a joint state costs a few dozen instructions this way
+        // (`Topology::decode_joint_state`, same result as `decode`), everything else takes the
+        // generic table-driven decode.
+        if let Some((i, js)) = self.topology.decode_joint_state(frame) {
+            if self.sampler.joint(usize::from(i), &js, R::JOINTS) {
+                return true;
+            }
+            self.stats.errors.record(ErrorKind::UnknownId);
+            return false;
+        }
+        self.on_other_frame(frame, now)
+    }
+
+    /// Every frame but a valid joint state: the generic decode and the dispatch.
+    #[inline(never)]
+    fn on_other_frame(&mut self, frame: &B::Frame, now: u64) -> bool {
         let (node, msg) = match self.topology.decode(frame) {
             Ok(x) => x,
             Err(e) => {
                 self.stats.errors.record(e.kind());
-                return;
+                return false;
             }
         };
         let ours = match (node, msg) {
@@ -269,12 +297,11 @@ where
             // Valid, but not a message this node receives (its own outputs under its id from
             // someone else, a joint the robot lacks): never acted on.
             self.stats.errors.record(ErrorKind::UnknownId);
-            return;
+            return false;
         }
-        bump(&mut self.stats.accepted);
         match (node, msg) {
             (BusNode::Joint(i), Message::JointState(js)) => {
-                self.sampler.joint(usize::from(i), &js);
+                self.sampler.joint(usize::from(i), &js, R::JOINTS);
             }
             (BusNode::ForceSensor, Message::Force(f)) => self.sampler.force(&f),
             (BusNode::Controller, Message::Mode(m)) => self.on_mode(m.request, now),
@@ -302,6 +329,7 @@ where
             },
             _ => {}
         }
+        true
     }
 
     fn param(&self, id: u16) -> Option<f32> {
@@ -357,6 +385,7 @@ where
             return;
         };
         if next == NodeState::Run && self.state != NodeState::Run {
+            self.tau_limit = self.torque_limits();
             self.robot.start();
             self.last_sample_us = now;
             self.telemetry_count = 0;
@@ -368,6 +397,17 @@ where
             self.fault = FaultCode::None;
         }
         self.state = next;
+    }
+
+    /// Per joint max(min(robot limit, wire limit), 0), by comparisons (`f32::min`/`max` are
+    /// libm calls on the Cortex-M4F).
+    fn torque_limits(&self) -> [f32; MAX_JOINTS] {
+        let mut lim = self.robot.tau_max();
+        for (m, &wire) in lim.iter_mut().zip(&self.tau_wire) {
+            let x = if *m < wire { *m } else { wire };
+            *m = if x > 0.0 { x } else { 0.0 };
+        }
+        lim
     }
 
     /// Latches `fault`: zero torque now, the set-point dropped.
@@ -398,23 +438,18 @@ where
             self.trip(f);
             return;
         }
-        let limits = self.robot.tau_max();
-        let mut tau = [0.0; MAX_JOINTS];
-        for (((t, &raw), &max), &wire) in tau
-            .iter_mut()
-            .zip(&out.tau)
-            .zip(&limits)
-            .zip(&self.tau_wire)
-        {
-            if !raw.is_finite() {
-                self.trip(FaultCode::NonFinite);
-                return;
+        let mut tau = out.tau;
+        let [l1, l2, l3] = self.tau_limit;
+        let [t1, t2, t3] = tau;
+        // Nominally every torque is inside its limit; otherwise clamp it, or trip on a NaN.
+        if !(t1.abs() <= l1 && t2.abs() <= l2 && t3.abs() <= l3) {
+            for (t, &m) in tau.iter_mut().zip(&self.tau_limit) {
+                if !t.is_finite() {
+                    self.trip(FaultCode::NonFinite);
+                    return;
+                }
+                *t = clamp_abs(*t, m);
             }
-            // m = max(min(max, wire), 0) by comparisons (`f32::min`/`max` are libm calls on
-            // the Cortex-M4F; `clamp_abs` links no panic, unlike `f32::clamp`).
-            let m = if max < wire { max } else { wire };
-            let m = if m > 0.0 { m } else { 0.0 };
-            *t = clamp_abs(raw, m);
         }
         bump(&mut self.stats.steps);
         self.send_torque(tau);
@@ -445,10 +480,12 @@ where
     }
 
     fn send_torque(&mut self, tau: [f32; MAX_JOINTS]) -> bool {
-        let sent = self.send(&Message::Torque(TorqueCommand {
+        let cmd = TorqueCommand {
             tau,
             seq: self.torque_seq,
-        }));
+        };
+        // the per-tick frame: `Topology::encode_torque`, the same frame as `encode`
+        let sent = self.transmit(self.topology.encode_torque(&cmd));
         if sent {
             self.report.torque = Some(tau);
         }
@@ -456,13 +493,18 @@ where
     }
 
     /// Encodes and transmits; counts and drops what the bus refuses.
+    #[inline(never)]
     fn send(&mut self, msg: &Message) -> bool {
-        let frame: B::Frame = match self.topology.encode(BusNode::Controller, msg) {
-            Ok(f) => f,
-            Err(_) => {
-                bump(&mut self.stats.tx_dropped);
-                return false;
-            }
+        self.transmit(self.topology.encode(BusNode::Controller, msg))
+    }
+
+    /// Transmits an encoded frame; counts and drops what the bus refuses or could not be
+    /// encoded.
+    #[inline(always)]
+    fn transmit(&mut self, frame: Result<B::Frame, EncodeError>) -> bool {
+        let Ok(frame) = frame else {
+            bump(&mut self.stats.tx_dropped);
+            return false;
         };
         match self.bus.transmit(&frame) {
             Ok(None) => true,

@@ -31,23 +31,33 @@ pub struct Sample {
     pub missed: u32,
 }
 
-/// Collects joint states and force readings.
+/// Collects joint states and force readings. The number of joints is the robot's constant
+/// ([`super::Robot::JOINTS`]), passed to [`Sampler::joint`] and [`Sampler::take`] so that the
+/// loops over joints unroll.
 #[derive(Debug, Clone, Copy)]
 pub struct Sampler {
     slots: [Slot; MAX_JOINTS],
-    joints: usize,
     used: Option<u8>,
     count: u32,
     force: Option<(f32, u32)>,
     force_seq: Option<u8>,
 }
 
+impl Default for Sampler {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 impl Sampler {
-    /// A sampler waiting for `joints` joints (clamped to 1..=`MAX_JOINTS`).
-    pub fn new(joints: usize) -> Self {
+    /// An empty sampler.
+    pub const fn new() -> Self {
         Self {
-            slots: [Slot::default(); MAX_JOINTS],
-            joints: joints.clamp(1, MAX_JOINTS),
+            slots: [Slot {
+                q: 0.0,
+                qd: 0.0,
+                seq: None,
+            }; MAX_JOINTS],
             used: None,
             count: 0,
             force: None,
@@ -55,9 +65,10 @@ impl Sampler {
         }
     }
 
-    /// Stores joint `i`'s state; `false` if the robot has no joint `i`.
-    pub fn joint(&mut self, i: usize, s: &JointState) -> bool {
-        if i >= self.joints {
+    /// Stores joint `i`'s state; `false` if `i >= joints` (the robot has no joint `i`).
+    #[inline]
+    pub fn joint(&mut self, i: usize, s: &JointState, joints: usize) -> bool {
+        if i >= joints {
             return false;
         }
         match self.slots.get_mut(i) {
@@ -95,8 +106,10 @@ impl Sampler {
         self.force
     }
 
-    /// The complete, not yet used sample set, if there is one (then marked used).
-    pub fn take(&mut self) -> Option<Sample> {
+    /// The complete, not yet used sample set of the first `joints` joints (1..=`MAX_JOINTS`),
+    /// if there is one (then marked used).
+    #[inline]
+    pub fn take(&mut self, joints: usize) -> Option<Sample> {
         let [first, ..] = &self.slots;
         let seq = first.seq?;
         if self.used == Some(seq) {
@@ -107,7 +120,7 @@ impl Sampler {
         // One pass over the fixed-size slots (unrolled): every joint's latest frame must carry
         // `seq`; the unused slots stay 0.
         for (k, ((s, qk), qdk)) in self.slots.iter().zip(&mut q).zip(&mut qd).enumerate() {
-            if k < self.joints {
+            if k < joints {
                 if s.seq != Some(seq) {
                     return None;
                 }

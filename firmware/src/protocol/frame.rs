@@ -59,13 +59,17 @@ pub fn split_id(id: StandardId) -> (NodeId, u8) {
 /// 16 bytes (the id packed in one word with the extended flag), so that a copy is four word
 /// moves: an `embedded_can::Id` field would make it 20 bytes, which the Cortex-M4 build copies
 /// with a `memcpy` call.
+///
+/// `repr(C)` with the data right after the id: a copy is four aligned word moves, and the
+/// payload starts on a word boundary (the decode reads it as two words).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(C)]
 pub struct CanFrame {
     /// Raw id; bit 31 set for a 29-bit (extended) id.
     id: u32,
-    remote: bool,
-    dlc: u8,
     data: [u8; MAX_DLC],
+    dlc: u8,
+    remote: bool,
 }
 
 /// Bit of [`CanFrame`]'s packed id that marks an extended id.
