@@ -19,7 +19,12 @@ use firmware::protocol::{CanFrame, Topology, TorqueCommand};
 use nalgebra::{Vector2, Vector3};
 
 use crate::bench::Bench;
-use crate::board::{Rig, SETPOINT};
+use crate::board::{Preloaded, Rig, SETPOINT};
+
+/// Ticks queued for the preloaded node (the timed calls and the stack measurement), and its
+/// bus depth: three frames a tick (two joint states and the end-of-period marker).
+const PRELOAD_TICKS: usize = 1100;
+const PRELOAD_DEPTH: usize = 4096;
 
 /// Runs every benchmark once, in table order. Parameters and settings are the documented defaults.
 pub fn run_all(b: &mut Bench<'_>) {
@@ -149,7 +154,23 @@ pub fn run_all(b: &mut Bench<'_>) {
         },
     );
 
-    b.run("node tick (Node::tick)", (), |()| rig.tick());
+    // Node::tick alone: the joint frames of every call are queued before the timing, one
+    // period's pair (then a marker) per tick, and the clock advances one period per reading
+    // (board::Preloaded).
+    match Preloaded::<PRELOAD_DEPTH>::new(PRELOAD_TICKS) {
+        Ok(mut node) => {
+            b.run("node tick (Node::tick)", (), |()| node.tick());
+            let s = node.node().stats();
+            let ok = s.steps > b.reps() && s.errors.total() == 0 && s.tx_dropped == 0;
+            b.expect_ok("node tick (Node::tick)", ok);
+        }
+        Err(_) => b.missing("board::Preloaded::new"),
+    }
+    // The same with the rig's own work around it: queue the two joint frames, advance the
+    // clock, drop the sent frames, check the state (board::Rig::tick).
+    b.run("rig tick (frames in, Node::tick, frames out)", (), |()| {
+        rig.tick().is_ok()
+    });
     let steps_ok = rig.node().stats().steps > b.reps() && rig.node().stats().errors.total() == 0;
-    b.expect_ok("node tick (Node::tick)", steps_ok);
+    b.expect_ok("rig tick", steps_ok);
 }

@@ -11,9 +11,12 @@
 //! every 10th, a `Heartbeat` every 100th at the default rates).
 use core::fmt;
 
+use embedded_can::nb::Can;
+use embedded_can::{Frame, StandardId};
+
 use firmware::control::hybrid::HybridConfig;
 use firmware::model::rp::{RpArm, RpParams};
-use firmware::node::{ManualClock, MemBus, Node, NodeConfig, RpRobot, TickReport};
+use firmware::node::{Clock, ManualClock, MemBus, Node, NodeConfig, RpRobot, TickReport};
 use firmware::protocol::{
     CanFrame, EncodeError, FaultCode, JointState, Message, ModeCommand, ModeRequest,
     Node as BusNode, NodeState, Setpoint, Topology,
@@ -85,11 +88,20 @@ pub struct Rig<'c> {
     seq: u8,
 }
 
-impl<'c> Rig<'c> {
-    /// A node with every documented default, configured and running (Config, set-point
-    /// [`SETPOINT`], Run), on the state of the RP arm on the guide at q1 = 0.4 rad moving with
-    /// u_d (qdot = G u_d, seed (20)-(22)).
-    pub fn new(clock: &'c ManualClock) -> Result<Self, RigError> {
+/// The node's parameters, its bus topology and the joint devices' frames of the rig's sample
+/// state (every 4-bit sequence number), shared by [`Rig`] and [`Preloaded`].
+struct Setup {
+    robot: RpRobot,
+    topo: Topology,
+    frames: [[CanFrame; 2]; 16],
+    /// Config, the set-point [`SETPOINT`], Run.
+    start: [CanFrame; 3],
+}
+
+impl Setup {
+    /// Every documented default; the sample state is the RP arm on the guide at q1 = 0.4 rad
+    /// moving with u_d (qdot = G u_d, seed (20)-(22)).
+    fn new() -> Result<Self, RigError> {
         let params = RpParams::default();
         let arm = RpArm::new(params).map_err(RigError::Model)?;
         let (q, qd) = arm
@@ -107,31 +119,76 @@ impl<'c> Rig<'c> {
                 Message::JointState(JointState { q, qdot, seq }),
             )
         };
-        let mut frames = [[encode(BusNode::Controller, Message::Setpoint(SETPOINT))?; 2]; 16];
+        let setpoint = encode(BusNode::Controller, Message::Setpoint(SETPOINT))?;
+        let mut frames = [[setpoint; 2]; 16];
         for (seq, pair) in (0_u8..).zip(frames.iter_mut()) {
             *pair = [joint(0, q.x, qd.x, seq)?, joint(1, q.y, qd.y, seq)?];
         }
-        let mut node = Node::new(MemBus::new(), clock, robot, topo, NodeConfig::default());
         let mode = |request| encode(BusNode::Controller, Message::Mode(ModeCommand { request }));
-        for f in [
-            mode(ModeRequest::Config)?,
-            encode(BusNode::Controller, Message::Setpoint(SETPOINT))?,
-            mode(ModeRequest::Run)?,
-        ] {
+        Ok(Self {
+            robot,
+            topo,
+            frames,
+            start: [
+                mode(ModeRequest::Config)?,
+                setpoint,
+                mode(ModeRequest::Run)?,
+            ],
+        })
+    }
+
+    /// A node on the (empty) bus `bus`, configured and running (its sent frames dropped).
+    fn node<B: RigBus, C: Clock>(&self, bus: B, clock: C) -> Result<Node<B, C, RpRobot>, RigError> {
+        let mut node = Node::new(
+            bus,
+            clock,
+            self.robot.clone(),
+            self.topo,
+            NodeConfig::default(),
+        );
+        for f in self.start {
             if !node.bus_mut().inject(f) {
                 return Err(RigError::BusFull);
             }
         }
         node.tick();
-        while node.bus_mut().pop_sent().is_some() {}
-        let rig = Self {
-            node,
+        node.bus_mut().clear_sent();
+        match node.state() {
+            NodeState::Run => Ok(node),
+            s => Err(RigError::NotRunning(s, node.fault())),
+        }
+    }
+}
+
+/// The other side of a bus the rig drives: queue a frame for the node, drop what it sent.
+pub trait RigBus: Can<Frame = CanFrame> {
+    /// Queues a frame for the node; `false` if the queue is full.
+    fn inject(&mut self, frame: CanFrame) -> bool;
+    /// Drops every frame the node sent.
+    fn clear_sent(&mut self);
+}
+
+impl<const D: usize> RigBus for MemBus<D> {
+    fn inject(&mut self, frame: CanFrame) -> bool {
+        MemBus::inject(self, frame)
+    }
+    fn clear_sent(&mut self) {
+        MemBus::clear_sent(self);
+    }
+}
+
+impl<'c> Rig<'c> {
+    /// A node with every documented default, configured and running (Config, set-point
+    /// [`SETPOINT`], Run), on the state of the RP arm on the guide at q1 = 0.4 rad moving with
+    /// u_d (qdot = G u_d, seed (20)-(22)).
+    pub fn new(clock: &'c ManualClock) -> Result<Self, RigError> {
+        let setup = Setup::new()?;
+        Ok(Self {
+            node: setup.node(MemBus::new(), clock)?,
             clock,
-            frames,
+            frames: setup.frames,
             seq: 0,
-        };
-        rig.running()?;
-        Ok(rig)
+        })
     }
 
     fn running(&self) -> Result<(), RigError> {
@@ -163,12 +220,116 @@ impl<'c> Rig<'c> {
         }
         self.clock.advance(T_US);
         let report = self.node.tick();
-        while self.node.bus_mut().pop_sent().is_some() {}
+        self.node.bus_mut().clear_sent();
         self.running()?;
         if report.torque.is_none() {
             return Err(RigError::NoTorque);
         }
         Ok(report)
+    }
+}
+
+/// A clock that advances by one control period ([`T_US`]) at every reading: the node reads the
+/// clock once per [`Node::tick`], so each tick sees the next period with no driver code between
+/// ticks (for [`Preloaded`]).
+#[derive(Debug, Default)]
+pub struct SteppingClock(core::cell::Cell<u64>);
+
+impl Clock for SteppingClock {
+    #[inline]
+    fn now_us(&self) -> u64 {
+        let t = self.0.get().wrapping_add(T_US);
+        self.0.set(t);
+        t
+    }
+}
+
+/// An in-memory bus holding a whole run's frames, one control period after another, each
+/// period's frames followed by a marker (any remote frame: the rig queues no other) that the
+/// bus consumes and answers with `WouldBlock`:
+/// the node receives one sample set per tick, as from the joint devices, and nothing needs to
+/// run between ticks (for [`Preloaded`]).
+#[derive(Debug)]
+pub struct PacedBus<const D: usize> {
+    bus: MemBus<D>,
+}
+
+impl<const D: usize> PacedBus<D> {
+    /// The end-of-period marker: a remote frame with id 0.
+    fn marker() -> CanFrame {
+        CanFrame::new_remote(StandardId::ZERO, 0).unwrap_or(CanFrame::EMPTY)
+    }
+}
+
+impl<const D: usize> Can for PacedBus<D> {
+    type Frame = CanFrame;
+    type Error = <MemBus<D> as Can>::Error;
+
+    #[inline]
+    fn transmit(&mut self, frame: &CanFrame) -> nb::Result<Option<CanFrame>, Self::Error> {
+        self.bus.transmit(frame)
+    }
+
+    #[inline]
+    fn receive(&mut self) -> nb::Result<CanFrame, Self::Error> {
+        let frame = self.bus.receive()?;
+        if frame.is_remote_frame() {
+            return Err(nb::Error::WouldBlock);
+        }
+        Ok(frame)
+    }
+}
+
+impl<const D: usize> RigBus for PacedBus<D> {
+    fn inject(&mut self, frame: CanFrame) -> bool {
+        self.bus.inject(frame)
+    }
+    fn clear_sent(&mut self) {
+        self.bus.clear_sent();
+    }
+}
+
+/// The preloaded node: [`Node`] on a [`PacedBus`] of depth `D` and a [`SteppingClock`].
+pub type PreloadedNode<const D: usize> = Node<PacedBus<D>, SteppingClock, RpRobot>;
+
+/// The rig's node with the joint frames of `ticks` control periods queued up front on a
+/// [`PacedBus`] (three frames a period with the marker): [`Preloaded::tick`] is exactly
+/// [`Node::tick`] (two joint states from the bus, one control step, the torque command and, at
+/// their rates, telemetry and heartbeat into the bus) with no test-bench work around it; what
+/// the `node tick (Node::tick)` benchmark times.
+pub struct Preloaded<const D: usize> {
+    node: PreloadedNode<D>,
+}
+
+impl<const D: usize> Preloaded<D> {
+    /// The running node with the sample sets of `ticks` periods queued (sequence numbers
+    /// 1, 2, ...); `BusFull` if they do not fit in `D` frames.
+    pub fn new(ticks: usize) -> Result<Self, RigError> {
+        let setup = Setup::new()?;
+        let bus = PacedBus { bus: MemBus::new() };
+        let mut node = setup.node(bus, SteppingClock::default())?;
+        let [first, ..] = setup.frames;
+        let marker = PacedBus::<D>::marker();
+        for k in 1..=ticks {
+            let [a, b] = setup.frames.get(k % 16).copied().unwrap_or(first);
+            for f in [a, b, marker] {
+                if !node.bus_mut().inject(f) {
+                    return Err(RigError::BusFull);
+                }
+            }
+        }
+        Ok(Self { node })
+    }
+
+    /// One [`Node::tick`] on the next period's sample set.
+    #[inline]
+    pub fn tick(&mut self) -> TickReport {
+        self.node.tick()
+    }
+
+    /// The node.
+    pub fn node(&self) -> &PreloadedNode<D> {
+        &self.node
     }
 }
 
@@ -188,5 +349,18 @@ mod tests {
         }
         let s = rig.node().stats();
         assert_eq!((s.steps, s.errors.total(), s.tx_dropped), (250, 0, 0));
+    }
+
+    #[test]
+    fn the_preloaded_node_runs_every_queued_tick_on_its_nominal_path() {
+        let mut p = Preloaded::<4096>::new(1024).unwrap();
+        for k in 0..1024 {
+            let r = p.tick();
+            assert_eq!(r.received, 2, "tick {k}");
+            assert!(r.torque.is_some() && r.tripped.is_none(), "tick {k}: {r:?}");
+        }
+        let s = p.node().stats();
+        assert_eq!((s.steps, s.errors.total(), s.tx_dropped), (1024, 0, 0));
+        assert_eq!(p.node().state(), NodeState::Run);
     }
 }

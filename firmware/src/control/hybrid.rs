@@ -550,6 +550,14 @@ impl HybridController {
     /// ([`Law::Feedback`]), with lambda_{k-1} from the model ((12) premultiplied by E^T,
     /// trapezoid over the last interval) or the sensor (see the module docs).
     pub fn step(&mut self, input: &HybridInput) -> HybridOutput {
+        self.step_inlined(input)
+    }
+
+    /// [`HybridController::step`], always inlined into the caller: the node's robot
+    /// ([`crate::node::RpRobot`]) calls it so that the step's input never goes through memory
+    /// and the board image has one copy of the law inside the node tick.
+    #[inline(always)]
+    pub fn step_inlined(&mut self, input: &HybridInput) -> HybridOutput {
         if let Some(f) = self.fault {
             return HybridOutput::zero(f);
         }

@@ -109,6 +109,12 @@ impl<const N: usize> MemBus<N> {
         self.tx.pop()
     }
 
+    /// Drops every frame the node sent (O(1); for drivers that do not read them).
+    #[inline]
+    pub fn clear_sent(&mut self) {
+        self.tx.read = self.tx.write;
+    }
+
     /// Frames waiting for the node.
     pub fn pending_rx(&self) -> usize {
         self.rx.len()

@@ -92,9 +92,11 @@ pub struct Node<B, C, R> {
     stats: NodeStats,
     /// Watchdog reference: entry into Run or the last control step (us).
     last_sample_us: u64,
-    next_heartbeat_us: Option<u64>,
+    /// When the next heartbeat is due (us); 0 at start: at once.
+    next_heartbeat_us: u64,
     heartbeat_seq: u8,
-    telemetry_count: u32,
+    /// Control steps left until the next telemetry frame (reloaded from `telemetry_divider`).
+    telemetry_left: u32,
     /// A zero-torque frame is owed (after a fault or a stop) and not yet sent.
     zero_pending: bool,
     torque_seq: u8,
@@ -127,9 +129,9 @@ where
             sampler: Sampler::new(),
             stats: NodeStats::default(),
             last_sample_us: 0,
-            next_heartbeat_us: None,
+            next_heartbeat_us: 0,
             heartbeat_seq: 0,
-            telemetry_count: 0,
+            telemetry_left: 0,
             zero_pending: false,
             torque_seq: 0,
             tau_wire: [0, 1, 2].map(|i| wire_max(&TORQUE_COMMAND, i)),
@@ -186,6 +188,9 @@ where
 
     /// One service pass; call it at least once per control period (more often is harmless:
     /// control steps follow the joint samples, the watchdog and the heartbeat the clock).
+    ///
+    /// Not inlined: the node is reached through `self` (small field offsets) wherever it lives.
+    #[inline(never)]
     pub fn tick(&mut self) -> TickReport {
         self.report = TickReport::default();
         let now = self.clock.now_us();
@@ -234,14 +239,13 @@ where
     }
 
     fn heartbeat(&mut self, now: u64) {
-        let due = self.next_heartbeat_us.is_none_or(|t| now >= t);
-        if !due {
+        if now < self.next_heartbeat_us {
             return;
         }
         // heartbeat_period_s in [0.01, 10]: exact enough in us.
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let period = libm::roundf(self.cfg.heartbeat_period_s * 1.0e6) as u64;
-        self.next_heartbeat_us = Some(now.saturating_add(period.max(1)));
+        self.next_heartbeat_us = now.saturating_add(period.max(1));
         let hb = Heartbeat {
             state: self.state,
             fault: self.fault,
@@ -388,7 +392,7 @@ where
             self.tau_limit = self.torque_limits();
             self.robot.start();
             self.last_sample_us = now;
-            self.telemetry_count = 0;
+            self.telemetry_left = self.cfg.telemetry_divider;
         }
         if self.state == NodeState::Run && next != NodeState::Run {
             self.zero_pending = true;
@@ -453,13 +457,13 @@ where
         }
         bump(&mut self.stats.steps);
         self.send_torque(tau);
-        if self.cfg.telemetry_divider > 0 {
-            self.telemetry_count += 1;
-            if self.telemetry_count >= self.cfg.telemetry_divider {
-                self.telemetry_count = 0;
-                if let Some(t) = out.telemetry {
-                    self.send_telemetry(t);
-                }
+        // every `telemetry_divider`-th step (never with 0)
+        if self.telemetry_left > 1 {
+            self.telemetry_left -= 1;
+        } else if self.cfg.telemetry_divider > 0 {
+            self.telemetry_left = self.cfg.telemetry_divider;
+            if let Some(t) = self.robot.telemetry() {
+                self.send_telemetry(t);
             }
         }
     }

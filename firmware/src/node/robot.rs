@@ -24,8 +24,6 @@ pub struct RobotInput {
 pub struct RobotOutput {
     /// Joint torques (N m, N) for every joint; within [`Robot::tau_max`], finite.
     pub tau: [f32; MAX_JOINTS],
-    /// Task telemetry of this step, if the robot has any: (u, e_u, lambda, e_lambda).
-    pub telemetry: Option<[f32; 4]>,
     /// A fault the law detected (the node latches it and sends zero torque).
     pub fault: Option<FaultCode>,
 }
@@ -58,6 +56,12 @@ pub trait Robot {
 
     /// One control step on a fresh sample set.
     fn step(&mut self, input: &RobotInput) -> RobotOutput;
+
+    /// Task telemetry of the last step, if the robot has any: (u, e_u, lambda, e_lambda) of seed
+    /// (24). The node asks for it only on the steps it sends a `Telemetry` frame.
+    fn telemetry(&self) -> Option<[f32; 4]> {
+        None
+    }
 
     /// Per-joint torque limits (N m, N) in force; entries past `JOINTS` are 0.
     fn tau_max(&self) -> [f32; MAX_JOINTS];

@@ -53,6 +53,8 @@ pub struct RpRobot {
     cfg: HybridConfig,
     ctl: HybridController,
     first: bool,
+    /// (u, e_u, lambda, e_lambda) of the last step.
+    telemetry: [f32; 4],
 }
 
 fn source_code(s: LambdaSource) -> f32 {
@@ -78,6 +80,7 @@ impl RpRobot {
             cfg,
             ctl,
             first: true,
+            telemetry: [0.0; 4],
         })
     }
 
@@ -177,6 +180,7 @@ impl Robot for RpRobot {
             cfg: c,
             ctl,
             first: true,
+            telemetry: [0.0; 4],
         };
         Ok(())
     }
@@ -186,6 +190,8 @@ impl Robot for RpRobot {
         self.first = true;
     }
 
+    /// Inlined into the node tick (with the law, [`HybridController::step_inlined`]).
+    #[inline(always)]
     fn step(&mut self, input: &RobotInput) -> RobotOutput {
         let [q1, q2, _] = input.q;
         let [qd1, qd2, _] = input.qd;
@@ -198,7 +204,7 @@ impl Robot for RpRobot {
             }
             self.first = false;
         }
-        let out = self.ctl.step(&HybridInput {
+        let out = self.ctl.step_inlined(&HybridInput {
             q,
             qd,
             joint_seq: input.sample,
@@ -206,12 +212,20 @@ impl Robot for RpRobot {
             lambda_d: input.setpoint.lambda_d,
             force: input.force.map(|(lambda, seq)| ForceSample { lambda, seq }),
         });
-        let u = input.setpoint.u_d - out.e_u;
+        self.telemetry = [
+            input.setpoint.u_d - out.e_u,
+            out.e_u,
+            out.lambda_fb,
+            out.e_lambda,
+        ];
         RobotOutput {
             tau: [out.tau.x, out.tau.y, 0.0],
-            telemetry: Some([u, out.e_u, out.lambda_fb, out.e_lambda]),
             fault: out.fault.map(fault_code),
         }
+    }
+
+    fn telemetry(&self) -> Option<[f32; 4]> {
+        Some(self.telemetry)
     }
 
     fn tau_max(&self) -> [f32; MAX_JOINTS] {

@@ -1,5 +1,7 @@
 //! The protocol's own classic-CAN frame (array based, `Copy`) and the identifier layout
 //! `id = node_id << 5 | cmd` (as ODrive's CANSimple).
+use core::num::NonZeroU32;
+
 use embedded_can::{ExtendedId, Frame, Id, StandardId};
 
 /// Bits of the command field in an 11-bit identifier.
@@ -61,26 +63,42 @@ pub fn split_id(id: StandardId) -> (NodeId, u8) {
 /// with a `memcpy` call.
 ///
 /// `repr(C)` with the data right after the id: a copy is four aligned word moves, and the
-/// payload starts on a word boundary (the decode reads it as two words).
+/// payload starts on a word boundary. The id word is never zero (bit 30 is always set) and the
+/// remote flag is a plain byte, so the only niche is the id word: an `Option<CanFrame>` or the
+/// bus's `nb::Result<CanFrame, _>` is still 16 bytes, tested by one word compare, and copied as
+/// whole words.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[repr(C)]
 pub struct CanFrame {
-    /// Raw id; bit 31 set for a 29-bit (extended) id.
-    id: u32,
+    /// Raw id | [`VALID`]; bit 31 set for a 29-bit (extended) id.
+    id: NonZeroU32,
     data: [u8; MAX_DLC],
     dlc: u8,
-    remote: bool,
+    /// 1 for a remote frame, else 0.
+    remote: u8,
 }
 
 /// Bit of [`CanFrame`]'s packed id that marks an extended id.
 const EXTENDED: u32 = 1 << 31;
 
-/// Packs an id into one word (bit 31: extended).
+/// Bit of [`CanFrame`]'s packed id that is always set (no raw id reaches it).
+const VALID: u32 = 1 << 30;
+
+/// Packs an id into one non-zero word (bit 31: extended, bit 30: always set).
 #[inline]
-fn pack_id(id: Id) -> u32 {
+const fn pack_raw(raw: u32) -> NonZeroU32 {
+    match NonZeroU32::new(raw | VALID) {
+        Some(x) => x,
+        None => NonZeroU32::MAX,
+    }
+}
+
+/// Packs an id into one word.
+#[inline]
+fn pack_id(id: Id) -> NonZeroU32 {
     match id {
-        Id::Standard(s) => u32::from(s.as_raw()),
-        Id::Extended(e) => e.as_raw() | EXTENDED,
+        Id::Standard(s) => pack_raw(u32::from(s.as_raw())),
+        Id::Extended(e) => pack_raw(e.as_raw() | EXTENDED),
     }
 }
 
@@ -92,8 +110,8 @@ impl CanFrame {
 
     /// The empty data frame with standard id 0 (a placeholder for fixed-size storage).
     pub const EMPTY: Self = Self {
-        id: 0,
-        remote: false,
+        id: pack_raw(0),
+        remote: 0,
         dlc: 0,
         data: [0; MAX_DLC],
     };
@@ -126,7 +144,7 @@ impl Frame for CanFrame {
         let buf = payload(data)?;
         Some(Self {
             id: pack_id(id.into()),
-            remote: false,
+            remote: 0,
             dlc: u8::try_from(data.len()).ok()?,
             data: buf,
         })
@@ -138,7 +156,7 @@ impl Frame for CanFrame {
         }
         Some(Self {
             id: pack_id(id.into()),
-            remote: true,
+            remote: 1,
             dlc: u8::try_from(dlc).ok()?,
             data: [0; MAX_DLC],
         })
@@ -146,12 +164,12 @@ impl Frame for CanFrame {
 
     #[inline]
     fn is_extended(&self) -> bool {
-        self.id & EXTENDED != 0
+        self.id.get() & EXTENDED != 0
     }
 
     #[inline]
     fn is_remote_frame(&self) -> bool {
-        self.remote
+        self.remote != 0
     }
 
     #[inline]
@@ -160,10 +178,10 @@ impl Frame for CanFrame {
         // constructor refuses it (with the masks the compiler sees that too: no range checks
         // on the per-tick decode path).
         if self.is_extended() {
-            ExtendedId::new(self.id & ExtendedId::MAX.as_raw())
+            ExtendedId::new(self.id.get() & ExtendedId::MAX.as_raw())
                 .map_or(Id::Standard(StandardId::ZERO), Id::Extended)
         } else {
-            StandardId::new((self.id & u32::from(StandardId::MAX.as_raw())) as u16)
+            StandardId::new((self.id.get() & u32::from(StandardId::MAX.as_raw())) as u16)
                 .map_or(Id::Standard(StandardId::ZERO), Id::Standard)
         }
     }
@@ -175,7 +193,7 @@ impl Frame for CanFrame {
 
     #[inline]
     fn data(&self) -> &[u8] {
-        if self.remote {
+        if self.remote != 0 {
             &[]
         } else {
             self.data.get(..usize::from(self.dlc)).unwrap_or(&[])
