@@ -19,12 +19,11 @@ use firmware::protocol::{CanFrame, Topology, TorqueCommand};
 use nalgebra::{Vector2, Vector3};
 
 use crate::bench::Bench;
-use crate::board::{Preloaded, Rig, SETPOINT};
+use crate::board::{Preloaded, Rig, Schedule, SETPOINT};
 
-/// Ticks queued for the preloaded node (the timed calls and the stack measurement), and its
-/// bus depth: three frames a tick (two joint states and the end-of-period marker).
-const PRELOAD_TICKS: usize = 1100;
-const PRELOAD_DEPTH: usize = 4096;
+/// Frames of the preloaded node's schedule: the start frames and the joint frames of 1100
+/// periods (the timed calls and the stack measurement), and as many to send.
+const PRELOAD_FRAMES: usize = 3 + 2 * 1100;
 
 /// Runs every benchmark once, in table order. Parameters and settings are the documented defaults.
 pub fn run_all(b: &mut Bench<'_>) {
@@ -154,17 +153,20 @@ pub fn run_all(b: &mut Bench<'_>) {
         },
     );
 
-    // Node::tick alone: the joint frames of every call are queued before the timing, one
-    // period's pair (then a marker) per tick, and the clock advances one period per reading
+    // Node::tick alone: the bus plays a schedule of the joint frames of every call, one
+    // period's pair released per tick as the clock advances one period per reading
     // (board::Preloaded).
-    match Preloaded::<PRELOAD_DEPTH>::new(PRELOAD_TICKS) {
-        Ok(mut node) => {
-            b.run("node tick (Node::tick)", (), |()| node.tick());
-            let s = node.node().stats();
-            let ok = s.steps > b.reps() && s.errors.total() == 0 && s.tx_dropped == 0;
-            b.expect_ok("node tick (Node::tick)", ok);
-        }
-        Err(_) => b.missing("board::Preloaded::new"),
+    match Schedule::<PRELOAD_FRAMES>::new() {
+        Ok(mut schedule) => match Preloaded::new(&mut schedule) {
+            Ok(mut node) => {
+                b.run("node tick (Node::tick)", (), |()| node.tick());
+                let s = node.node().stats();
+                let ok = s.steps > b.reps() && s.errors.total() == 0 && s.tx_dropped == 0;
+                b.expect_ok("node tick (Node::tick)", ok);
+            }
+            Err(_) => b.missing("board::Preloaded::new"),
+        },
+        Err(_) => b.missing("board::Schedule::new"),
     }
     // The same with the rig's own work around it: queue the two joint frames, advance the
     // clock, drop the sent frames, check the state (board::Rig::tick).

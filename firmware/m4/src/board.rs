@@ -12,7 +12,6 @@
 use core::fmt;
 
 use embedded_can::nb::Can;
-use embedded_can::{Frame, StandardId};
 
 use firmware::control::hybrid::HybridConfig;
 use firmware::model::rp::{RpArm, RpParams};
@@ -229,96 +228,138 @@ impl<'c> Rig<'c> {
     }
 }
 
-/// A clock that advances by one control period ([`T_US`]) at every reading: the node reads the
-/// clock once per [`Node::tick`], so each tick sees the next period with no driver code between
-/// ticks (for [`Preloaded`]).
+/// Frames of the joint devices released to the node so far: the first `released` frames of
+/// the schedule (shared by [`ScheduleClock`] and [`ScheduledBus`]).
 #[derive(Debug, Default)]
-pub struct SteppingClock(core::cell::Cell<u64>);
+pub struct Released(core::cell::Cell<usize>);
 
-impl Clock for SteppingClock {
+/// A clock that starts the next control period ([`T_US`] later) at every reading and releases
+/// that period's two joint-state frames: the node reads the clock once per [`Node::tick`],
+/// before it reads the bus.
+#[derive(Debug)]
+pub struct ScheduleClock<'a> {
+    t_us: core::cell::Cell<u64>,
+    released: &'a Released,
+}
+
+impl Clock for ScheduleClock<'_> {
     #[inline]
     fn now_us(&self) -> u64 {
-        let t = self.0.get().wrapping_add(T_US);
-        self.0.set(t);
+        let t = self.t_us.get().wrapping_add(T_US);
+        self.t_us.set(t);
+        self.released.0.set(self.released.0.get().wrapping_add(2));
         t
     }
 }
 
-/// An in-memory bus holding a whole run's frames, one control period after another, each
-/// period's frames followed by a marker (any remote frame: the rig queues no other) that the
-/// bus consumes and answers with `WouldBlock`:
-/// the node receives one sample set per tick, as from the joint devices, and nothing needs to
-/// run between ticks (for [`Preloaded`]).
+/// A bus that plays a schedule of received frames (a slice, read in order up to what the clock
+/// released) and records what the node sends into a slice (refusing with `WouldBlock` once it
+/// is full), with nothing to run between ticks (for [`Preloaded`]).
 #[derive(Debug)]
-pub struct PacedBus<const D: usize> {
-    bus: MemBus<D>,
+pub struct ScheduledBus<'a> {
+    rx: &'a [CanFrame],
+    read: usize,
+    released: &'a Released,
+    tx: &'a mut [CanFrame],
+    sent: usize,
 }
 
-impl<const D: usize> PacedBus<D> {
-    /// The end-of-period marker: a remote frame with id 0.
-    fn marker() -> CanFrame {
-        CanFrame::new_remote(StandardId::ZERO, 0).unwrap_or(CanFrame::EMPTY)
-    }
-}
-
-impl<const D: usize> Can for PacedBus<D> {
+impl Can for ScheduledBus<'_> {
     type Frame = CanFrame;
-    type Error = <MemBus<D> as Can>::Error;
+    type Error = <MemBus<1> as Can>::Error;
 
     #[inline]
     fn transmit(&mut self, frame: &CanFrame) -> nb::Result<Option<CanFrame>, Self::Error> {
-        self.bus.transmit(frame)
+        let Some(slot) = self.tx.get_mut(self.sent) else {
+            return Err(nb::Error::WouldBlock);
+        };
+        *slot = *frame;
+        self.sent += 1;
+        Ok(None)
     }
 
     #[inline]
     fn receive(&mut self) -> nb::Result<CanFrame, Self::Error> {
-        let frame = self.bus.receive()?;
-        if frame.is_remote_frame() {
+        if self.read >= self.released.0.get() {
             return Err(nb::Error::WouldBlock);
         }
+        let frame = *self.rx.get(self.read).ok_or(nb::Error::WouldBlock)?;
+        self.read += 1;
         Ok(frame)
     }
 }
 
-impl<const D: usize> RigBus for PacedBus<D> {
-    fn inject(&mut self, frame: CanFrame) -> bool {
-        self.bus.inject(frame)
-    }
-    fn clear_sent(&mut self) {
-        self.bus.clear_sent();
-    }
+/// The schedule of a [`Preloaded`] run: the frames the node receives and room for what it sends.
+pub struct Schedule<const N: usize> {
+    rx: [CanFrame; N],
+    tx: [CanFrame; N],
+    released: Released,
 }
 
-/// The preloaded node: [`Node`] on a [`PacedBus`] of depth `D` and a [`SteppingClock`].
-pub type PreloadedNode<const D: usize> = Node<PacedBus<D>, SteppingClock, RpRobot>;
-
-/// The rig's node with the joint frames of `ticks` control periods queued up front on a
-/// [`PacedBus`] (three frames a period with the marker): [`Preloaded::tick`] is exactly
-/// [`Node::tick`] (two joint states from the bus, one control step, the torque command and, at
-/// their rates, telemetry and heartbeat into the bus) with no test-bench work around it; what
-/// the `node tick (Node::tick)` benchmark times.
-pub struct Preloaded<const D: usize> {
-    node: PreloadedNode<D>,
-}
-
-impl<const D: usize> Preloaded<D> {
-    /// The running node with the sample sets of `ticks` periods queued (sequence numbers
-    /// 1, 2, ...); `BusFull` if they do not fit in `D` frames.
-    pub fn new(ticks: usize) -> Result<Self, RigError> {
+impl<const N: usize> Schedule<N> {
+    /// The start frames (Config, set-point, Run), then the joint frames of the sample sets
+    /// with sequence numbers 1, 2, ... (two per period) until `N` frames; `N` frames of room to send.
+    pub fn new() -> Result<Self, RigError> {
         let setup = Setup::new()?;
-        let bus = PacedBus { bus: MemBus::new() };
-        let mut node = setup.node(bus, SteppingClock::default())?;
+        let mut rx = [CanFrame::EMPTY; N];
+        let (start, joints) = rx.split_at_mut(setup.start.len().min(N));
+        start.copy_from_slice(setup.start.get(..start.len()).unwrap_or(&[]));
         let [first, ..] = setup.frames;
-        let marker = PacedBus::<D>::marker();
-        for k in 1..=ticks {
-            let [a, b] = setup.frames.get(k % 16).copied().unwrap_or(first);
-            for f in [a, b, marker] {
-                if !node.bus_mut().inject(f) {
-                    return Err(RigError::BusFull);
-                }
+        for (k, pair) in (1..).zip(joints.chunks_mut(2)) {
+            let frames = setup.frames.get(k % 16).copied().unwrap_or(first);
+            for (slot, f) in pair.iter_mut().zip(frames) {
+                *slot = f;
             }
         }
-        Ok(Self { node })
+        Ok(Self {
+            rx,
+            tx: [CanFrame::EMPTY; N],
+            released: Released::default(),
+        })
+    }
+
+    /// Control periods the schedule holds after the start frames.
+    pub const fn ticks(&self) -> usize {
+        (N - 3) / 2
+    }
+}
+
+/// The preloaded node: [`Node`] on a [`ScheduledBus`] and a [`ScheduleClock`].
+pub type PreloadedNode<'a> = Node<ScheduledBus<'a>, ScheduleClock<'a>, RpRobot>;
+
+/// The rig's node on a [`Schedule`]: [`Preloaded::tick`] is exactly [`Node::tick`] (two joint
+/// states from the bus, one control step, the torque command and, at their rates, telemetry
+/// and heartbeat into the bus) with no test-bench work around it; what the
+/// `node tick (Node::tick)` benchmark times.
+pub struct Preloaded<'a> {
+    node: PreloadedNode<'a>,
+}
+
+impl<'a> Preloaded<'a> {
+    /// The node configured and running on `schedule` (its start frames received).
+    pub fn new<const N: usize>(schedule: &'a mut Schedule<N>) -> Result<Self, RigError> {
+        let setup = Setup::new()?;
+        let released = &schedule.released;
+        // the first reading of the clock (the start tick) releases 2 frames more: exactly the
+        // start frames then
+        released.0.set(setup.start.len().saturating_sub(2));
+        let bus = ScheduledBus {
+            rx: &schedule.rx,
+            read: 0,
+            released,
+            tx: &mut schedule.tx,
+            sent: 0,
+        };
+        let clock = ScheduleClock {
+            t_us: core::cell::Cell::new(0),
+            released,
+        };
+        let mut node = Node::new(bus, clock, setup.robot, setup.topo, NodeConfig::default());
+        node.tick();
+        match node.state() {
+            NodeState::Run => Ok(Self { node }),
+            s => Err(RigError::NotRunning(s, node.fault())),
+        }
     }
 
     /// One [`Node::tick`] on the next period's sample set.
@@ -328,7 +369,7 @@ impl<const D: usize> Preloaded<D> {
     }
 
     /// The node.
-    pub fn node(&self) -> &PreloadedNode<D> {
+    pub fn node(&self) -> &PreloadedNode<'a> {
         &self.node
     }
 }
@@ -353,7 +394,9 @@ mod tests {
 
     #[test]
     fn the_preloaded_node_runs_every_queued_tick_on_its_nominal_path() {
-        let mut p = Preloaded::<4096>::new(1024).unwrap();
+        let mut schedule = Schedule::<2051>::new().unwrap();
+        assert_eq!(schedule.ticks(), 1024);
+        let mut p = Preloaded::new(&mut schedule).unwrap();
         for k in 0..1024 {
             let r = p.tick();
             assert_eq!(r.received, 2, "tick {k}");

@@ -89,6 +89,8 @@ pub struct Node<B, C, R> {
     fault: FaultCode,
     setpoint: Option<Setpoint>,
     sampler: Sampler,
+    /// The robot's input, filled by the sampler (q, qdot) and the control step.
+    input: RobotInput,
     stats: NodeStats,
     /// Watchdog reference: entry into Run or the last control step (us).
     last_sample_us: u64,
@@ -127,6 +129,16 @@ where
             fault: FaultCode::None,
             setpoint: None,
             sampler: Sampler::new(),
+            input: RobotInput {
+                q: [0.0; MAX_JOINTS],
+                qd: [0.0; MAX_JOINTS],
+                sample: 0,
+                setpoint: Setpoint {
+                    u_d: 0.0,
+                    lambda_d: 0.0,
+                },
+                force: None,
+            },
             stats: NodeStats::default(),
             last_sample_us: 0,
             next_heartbeat_us: 0,
@@ -213,7 +225,10 @@ where
         self.stats.rx_frames = self.stats.rx_frames.saturating_add(received);
         self.stats.accepted = self.stats.accepted.saturating_add(accepted);
         if self.state == NodeState::Run {
-            match self.sampler.take(R::JOINTS) {
+            match self
+                .sampler
+                .take(R::JOINTS, &mut self.input.q, &mut self.input.qd)
+            {
                 Some(s) => self.control(&s, now),
                 None => {
                     if now.saturating_sub(self.last_sample_us) >= self.watchdog_us() {
@@ -431,13 +446,11 @@ where
         self.last_sample_us = now;
         self.stats.samples_missed = self.stats.samples_missed.saturating_add(s.missed);
         self.torque_seq = s.seq;
-        let out = self.robot.step(&RobotInput {
-            q: s.q,
-            qd: s.qd,
-            sample: s.count,
-            setpoint,
-            force: self.sampler.latest_force(),
-        });
+        // q and qdot are in `self.input` already (`Sampler::take`)
+        self.input.sample = s.count;
+        self.input.setpoint = setpoint;
+        self.input.force = self.sampler.latest_force();
+        let out = self.robot.step(&self.input);
         if let Some(f) = out.fault {
             self.trip(f);
             return;
@@ -475,12 +488,13 @@ where
             *o = if x.is_finite() { clamp_abs(x, m) } else { 0.0 };
         }
         let [u, e_u, lambda, e_lambda] = v;
-        self.send(&Message::Telemetry(Telemetry {
+        let t = Telemetry {
             u,
             e_u,
             lambda,
             e_lambda,
-        }));
+        };
+        self.transmit(self.topology.encode_telemetry(&t));
     }
 
     fn send_torque(&mut self, tau: [f32; MAX_JOINTS]) -> bool {

@@ -9,20 +9,22 @@ use crate::protocol::{ForceReading, ForceStatus, JointState, MAX_JOINTS};
 /// Width of the joint-state and force sequence numbers (bits).
 const SEQ_MASK: u8 = 0x0F;
 
-#[derive(Debug, Clone, Copy, Default)]
+/// `seq` of a slot that holds no frame yet, and of `used` before the first set (a wire
+/// sequence number is 0..=15).
+const NONE: u8 = 0xFF;
+
+#[derive(Debug, Clone, Copy)]
 struct Slot {
     q: f32,
     qd: f32,
-    seq: Option<u8>,
+    /// Sequence number of the latest frame, or [`NONE`].
+    seq: u8,
 }
 
-/// A complete sample set.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// What [`Sampler::take`] reports of the sample set it completed (its positions and
+/// velocities go straight into the caller's arrays).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Sample {
-    /// Positions.
-    pub q: [f32; MAX_JOINTS],
-    /// Velocities.
-    pub qd: [f32; MAX_JOINTS],
     /// Wire sequence number (0..=15).
     pub seq: u8,
     /// Running sample number.
@@ -37,7 +39,8 @@ pub struct Sample {
 #[derive(Debug, Clone, Copy)]
 pub struct Sampler {
     slots: [Slot; MAX_JOINTS],
-    used: Option<u8>,
+    /// Sequence number of the last set taken, or [`NONE`].
+    used: u8,
     count: u32,
     force: Option<(f32, u32)>,
     force_seq: Option<u8>,
@@ -56,9 +59,9 @@ impl Sampler {
             slots: [Slot {
                 q: 0.0,
                 qd: 0.0,
-                seq: None,
+                seq: NONE,
             }; MAX_JOINTS],
-            used: None,
+            used: NONE,
             count: 0,
             force: None,
             force_seq: None,
@@ -76,7 +79,7 @@ impl Sampler {
                 *slot = Slot {
                     q: s.q,
                     qd: s.qdot,
-                    seq: Some(s.seq & SEQ_MASK),
+                    seq: s.seq & SEQ_MASK,
                 };
                 true
             }
@@ -107,35 +110,44 @@ impl Sampler {
     }
 
     /// The complete, not yet used sample set of the first `joints` joints (1..=`MAX_JOINTS`),
-    /// if there is one (then marked used).
+    /// if there is one (then marked used): its positions and velocities are written to `q`
+    /// and `qd` (the other entries are left as they are).
     #[inline]
-    pub fn take(&mut self, joints: usize) -> Option<Sample> {
+    pub fn take(
+        &mut self,
+        joints: usize,
+        q: &mut [f32; MAX_JOINTS],
+        qd: &mut [f32; MAX_JOINTS],
+    ) -> Option<Sample> {
         let [first, ..] = &self.slots;
-        let seq = first.seq?;
-        if self.used == Some(seq) {
+        let seq = first.seq;
+        if seq == NONE || seq == self.used {
             return None;
         }
-        let mut q = [0.0; MAX_JOINTS];
-        let mut qd = [0.0; MAX_JOINTS];
-        // One pass over the fixed-size slots (unrolled): every joint's latest frame must carry
-        // `seq`; the unused slots stay 0.
-        for (k, ((s, qk), qdk)) in self.slots.iter().zip(&mut q).zip(&mut qd).enumerate() {
-            if k < joints {
-                if s.seq != Some(seq) {
-                    return None;
-                }
-                *qk = s.q;
-                *qdk = s.qd;
+        // every joint's latest frame must carry `seq` (unrolled over the constant `joints`)
+        for s in self.slots.iter().take(joints) {
+            if s.seq != seq {
+                return None;
             }
         }
-        let gap = self
-            .used
-            .map_or(1, |u| u32::from(seq.wrapping_sub(u) & SEQ_MASK));
+        for ((s, qk), qdk) in self
+            .slots
+            .iter()
+            .zip(q.iter_mut())
+            .zip(qd.iter_mut())
+            .take(joints)
+        {
+            *qk = s.q;
+            *qdk = s.qd;
+        }
+        let gap = if self.used == NONE {
+            1
+        } else {
+            u32::from(seq.wrapping_sub(self.used) & SEQ_MASK)
+        };
         self.count = self.count.wrapping_add(gap);
-        self.used = Some(seq);
+        self.used = seq;
         Some(Sample {
-            q,
-            qd,
             seq,
             count: self.count,
             missed: gap.saturating_sub(1),

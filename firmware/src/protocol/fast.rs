@@ -12,7 +12,7 @@
 //! Equivalence with the generic codec, value for value and error for error, is what the tests
 //! of this module check; [`super::Topology::decode_joint_state`] and
 //! [`super::Topology::encode_torque`] are the entry points.
-use super::messages::{JointState, TorqueCommand};
+use super::messages::{JointState, Telemetry, TorqueCommand};
 use super::spec::{raw_to_phys, round_half_away, Encoding, MessageSpec, Payload, Role};
 use super::spec::{SignalSpec, MAX_SIGNALS};
 #[cfg(doc)]
@@ -276,6 +276,9 @@ pub const JOINT_STATE: Layout<3> = Layout::of(<JointState as Payload>::SPEC);
 /// The `TorqueCommand` row ([`table::TORQUE_COMMAND`]), as [`super::Topology::encode_torque`]
 /// writes it.
 pub const TORQUE_COMMAND: Layout<4> = Layout::of(<TorqueCommand as Payload>::SPEC);
+/// The `Telemetry` row ([`table::TELEMETRY`]), as [`super::Topology::encode_telemetry`] writes
+/// it.
+pub const TELEMETRY: Layout<4> = Layout::of(<Telemetry as Payload>::SPEC);
 
 // The addressing the entry points assume: a joint state under a joint's id, a torque command
 // under the controller's.
@@ -293,6 +296,14 @@ const _: () = assert!(
     TORQUE_COMMAND.usable,
     "TorqueCommand row: a signal the fast encode cannot handle"
 );
+const _: () = assert!(
+    TELEMETRY.usable,
+    "Telemetry row: a signal the fast encode cannot handle"
+);
+const _: () = assert!(matches!(
+    <Telemetry as Payload>::SPEC.role,
+    Role::Controller
+));
 
 /// `a == b`, in const context.
 const fn same_name(a: &str, b: &str) -> bool {
@@ -362,6 +373,29 @@ pub fn decode_joint_state(data: &[u8]) -> Option<JointState> {
     })
 }
 
+impl<const N: usize> Layout<N> {
+    /// Encodes the physical values `v` (in the row's signal order) of a row of numeric
+    /// signals: the 8 data bytes (the first `dlc` sent), `Some` exactly where
+    /// [`super::spec::encode_payload`] gives `Ok`, with the same bytes.
+    #[inline(always)]
+    pub fn encode(&self, v: &[f32; N]) -> Option<[u8; 8]> {
+        let (mut lo, mut hi) = (0u32, 0u32);
+        for (f, &x) in self.fields.iter().zip(v) {
+            f.place(f.encode(x)?, &mut lo, &mut hi);
+        }
+        let [a, b, c, d] = lo.to_le_bytes();
+        let [e, f, g, h] = hi.to_le_bytes();
+        Some([a, b, c, d, e, f, g, h])
+    }
+}
+
+/// Encodes a `Telemetry` payload ([`TELEMETRY`]): `Some` exactly where
+/// [`super::spec::encode_payload`] gives `Ok`, with the same bytes.
+#[inline(always)]
+pub fn encode_telemetry(t: &Telemetry) -> Option<[u8; 8]> {
+    TELEMETRY.encode(&[t.u, t.e_u, t.lambda, t.e_lambda])
+}
+
 /// Encodes a `TorqueCommand` payload: the 8 data bytes (the first [`TORQUE_COMMAND`]`.dlc`
 /// sent), `Some` exactly where [`super::spec::encode_payload`] gives `Ok`, with the same bytes.
 #[inline(always)]
@@ -382,12 +416,14 @@ pub fn encode_torque_command(cmd: &TorqueCommand) -> Option<[u8; 8]> {
 mod tests {
     extern crate std;
     use std::format;
+    use std::vec;
     use std::vec::Vec;
 
     use embedded_can::{ExtendedId, Frame, Id, StandardId};
     use proptest::prelude::*;
 
     use super::{Field, Layout, JOINT_STATE, TORQUE_COMMAND};
+    use crate::protocol::Telemetry;
     use crate::protocol::frame::NodeId;
     use crate::protocol::spec::{Encoding, Payload, SignalSpec};
     use crate::protocol::table;
@@ -423,6 +459,13 @@ mod tests {
             "frame {f:?}: decode {:?}",
             t.decode(f)
         );
+    }
+
+    fn assert_telemetry_agrees(t: &Topology, m: &Telemetry) {
+        let fast = t.encode_telemetry::<CanFrame>(m);
+        let generic = t.encode::<CanFrame>(Node::Controller, &Message::Telemetry(*m));
+        assert_eq!(fast, generic, "{m:?}");
+        assert_eq!(format!("{fast:?}"), format!("{generic:?}"), "{m:?}");
     }
 
     fn assert_encode_agrees(t: &Topology, cmd: &TorqueCommand) {
@@ -623,6 +666,23 @@ mod tests {
 
     /// Floats: any bit pattern, values of the range and a bit beyond, near +-32.767, near exact
     /// halves of the quantum, and the specials.
+    /// Values for a 16-bit signed telemetry signal of quantum `q`: anything, the range, its
+    /// edges and neighbours, halves of the quantum and their neighbours, non-finite values.
+    fn telemetry_value(q: f32) -> impl Strategy<Value = f32> {
+        let edge = 32_767.0 * q;
+        prop_oneof![
+            any::<u32>().prop_map(f32::from_bits),
+            -1.1 * edge..1.1 * edge,
+            (proptest::sample::select(vec![edge, -edge]), -64_i32..=64)
+                .prop_map(|(e, d)| f32::from_bits(e.to_bits().wrapping_add_signed(d))),
+            (-32_768_i32..32_768, -3_i32..=3).prop_map(move |(k, d)| {
+                let x = (k as f32 + 0.5) * q;
+                f32::from_bits(x.to_bits().wrapping_add_signed(d))
+            }),
+            proptest::sample::select(vec![f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 0.0, -0.0]),
+        ]
+    }
+
     fn tau() -> impl Strategy<Value = f32> {
         prop_oneof![
             any::<u32>().prop_map(f32::from_bits),
@@ -676,6 +736,19 @@ mod tests {
         ) {
             let t = topologies()[which];
             assert_encode_agrees(&t, &TorqueCommand { tau, seq });
+        }
+
+        /// Arbitrary telemetry (values of every size, the range edges +-3.2767 and +-327.67,
+        /// halves of the quanta, NaN, infinities): the fast encode gives the same frame or the
+        /// same error.
+        #[test]
+        fn fast_telemetry_agrees_with_encode(
+            v in [telemetry_value(1e-4), telemetry_value(1e-4), telemetry_value(0.01), telemetry_value(0.01)],
+            which in 0_usize..2,
+        ) {
+            let t = topologies()[which];
+            let [u, e_u, lambda, e_lambda] = v;
+            assert_telemetry_agrees(&t, &Telemetry { u, e_u, lambda, e_lambda });
         }
 
         /// The field machinery against the generic `SignalSpec` codec for arbitrary integer

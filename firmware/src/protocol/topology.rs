@@ -5,7 +5,7 @@ use embedded_can::{Frame, Id};
 use super::error::{DecodeError, EncodeError};
 use super::fast;
 use super::frame::{compose_id, extended_raw, split_id, NodeId};
-use super::messages::{JointState, Message, TorqueCommand, MAX_JOINTS};
+use super::messages::{JointState, Message, Telemetry, TorqueCommand, MAX_JOINTS};
 use super::spec::Role;
 use super::table::spec_of;
 
@@ -214,20 +214,43 @@ impl Topology {
     /// names it in the error.
     #[inline]
     pub fn encode_torque<F: Frame>(&self, cmd: &TorqueCommand) -> Result<F, EncodeError> {
-        let Some(data) = fast::encode_torque_command(cmd) else {
-            return self.encode_torque_refused(cmd);
-        };
-        let id = compose_id(self.controller, fast::TORQUE_COMMAND.cmd).ok_or(EncodeError::Frame)?;
-        let bytes = data
-            .get(..usize::from(fast::TORQUE_COMMAND.dlc))
-            .ok_or(EncodeError::Frame)?;
+        match fast::encode_torque_command(cmd) {
+            Some(data) => {
+                self.controller_frame(fast::TORQUE_COMMAND.cmd, fast::TORQUE_COMMAND.dlc, &data)
+            }
+            None => self.encode_refused(&Message::Torque(*cmd)),
+        }
+    }
+
+    /// The hot path of [`Topology::encode`] for the telemetry frame (`table::TELEMETRY`, layout
+    /// [`fast::TELEMETRY`]): the same result as `self.encode(Node::Controller,
+    /// &Message::Telemetry(*t))` for every input, frame or error (as
+    /// [`Topology::encode_torque`]).
+    #[inline]
+    pub fn encode_telemetry<F: Frame>(&self, t: &Telemetry) -> Result<F, EncodeError> {
+        match fast::encode_telemetry(t) {
+            Some(data) => self.controller_frame(fast::TELEMETRY.cmd, fast::TELEMETRY.dlc, &data),
+            None => self.encode_refused(&Message::Telemetry(*t)),
+        }
+    }
+
+    /// The frame `cmd` under the controller's id with the first `dlc` bytes of `data`.
+    #[inline(always)]
+    fn controller_frame<F: Frame>(
+        &self,
+        cmd: u8,
+        dlc: u8,
+        data: &[u8; 8],
+    ) -> Result<F, EncodeError> {
+        let id = compose_id(self.controller, cmd).ok_or(EncodeError::Frame)?;
+        let bytes = data.get(..usize::from(dlc)).ok_or(EncodeError::Frame)?;
         F::new(id, bytes).ok_or(EncodeError::Frame)
     }
 
-    /// The generic encode of a torque command the fast path refused (for its typed error).
+    /// The generic encode of a controller message a fast path refused (for its typed error).
     #[cold]
     #[inline(never)]
-    fn encode_torque_refused<F: Frame>(&self, cmd: &TorqueCommand) -> Result<F, EncodeError> {
-        self.encode(Node::Controller, &Message::Torque(*cmd))
+    fn encode_refused<F: Frame>(&self, msg: &Message) -> Result<F, EncodeError> {
+        self.encode(Node::Controller, msg)
     }
 }
