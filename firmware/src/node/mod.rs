@@ -204,7 +204,9 @@ where
     /// Not inlined: the node is reached through `self` (small field offsets) wherever it lives.
     #[inline(never)]
     pub fn tick(&mut self) -> TickReport {
-        self.report = TickReport::default();
+        // (`received` is set below)
+        self.report.torque = None;
+        self.report.tripped = None;
         let now = self.clock.now_us();
         // frames received and accepted this tick, added to the counters once
         let (mut received, mut accepted) = (0_u32, 0_u32);
@@ -497,6 +499,7 @@ where
         self.transmit(self.topology.encode_telemetry(&t));
     }
 
+    #[inline(always)]
     fn send_torque(&mut self, tau: [f32; MAX_JOINTS]) -> bool {
         let cmd = TorqueCommand {
             tau,

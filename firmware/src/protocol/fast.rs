@@ -423,10 +423,10 @@ mod tests {
     use proptest::prelude::*;
 
     use super::{Field, Layout, JOINT_STATE, TORQUE_COMMAND};
-    use crate::protocol::Telemetry;
     use crate::protocol::frame::NodeId;
     use crate::protocol::spec::{Encoding, Payload, SignalSpec};
     use crate::protocol::table;
+    use crate::protocol::Telemetry;
     use crate::protocol::{CanFrame, JointState, Message, Node, Topology, TorqueCommand};
 
     /// Node ids 8, 9, 10 of the default topology plus a second topology with other ids, so a

@@ -52,6 +52,35 @@ pub struct Topology {
     controller: NodeId,
     joints: [NodeId; MAX_JOINTS],
     force_sensor: NodeId,
+    /// Joint index of each node id (`NO_JOINT` where none): the per-tick joint-state decode
+    /// finds the joint with one load.
+    joint_of: [u8; 64],
+}
+
+/// [`Topology::joint_of`] of an id that is no joint's.
+const NO_JOINT: u8 = u8::MAX;
+
+/// The joint index of every node id.
+const fn joint_table(joints: [NodeId; MAX_JOINTS]) -> [u8; 64] {
+    let mut t = [NO_JOINT; 64];
+    let [j0, j1, j2] = joints;
+    let mut rest: &mut [u8] = &mut t;
+    let mut id = 0_u8;
+    // the first joint wins if two share an id (refused by `Topology::new` anyway)
+    while let Some((slot, more)) = rest.split_first_mut() {
+        *slot = if id == j0.get() {
+            0
+        } else if id == j1.get() {
+            1
+        } else if id == j2.get() {
+            2
+        } else {
+            NO_JOINT
+        };
+        rest = more;
+        id += 1;
+    }
+    t
 }
 
 // Literal ids below 64 (masking changes nothing).
@@ -72,6 +101,7 @@ impl Topology {
         controller: nid(1),
         joints: [nid(8), nid(9), nid(10)],
         force_sensor: nid(16),
+        joint_of: joint_table([nid(8), nid(9), nid(10)]),
     };
 
     /// A topology with these ids; refuses duplicates.
@@ -84,6 +114,7 @@ impl Topology {
             controller,
             joints,
             force_sensor,
+            joint_of: joint_table(joints),
         };
         let ids = t.all();
         for (i, a) in ids.iter().enumerate() {
@@ -192,15 +223,9 @@ impl Topology {
         if cmd != fast::JOINT_STATE.cmd {
             return None;
         }
-        let [j0, j1, j2] = self.joints;
-        let joint = if node_id == j0 {
-            0
-        } else if node_id == j1 {
-            1
-        } else if node_id == j2 {
-            2
-        } else {
-            return None;
+        let joint = match self.joint_of.get(usize::from(node_id.get())) {
+            Some(&j) if j != NO_JOINT => j,
+            _ => return None,
         };
         let state = fast::decode_joint_state(frame.data())?;
         Some((joint, state))
