@@ -6,7 +6,7 @@
 //!   recorded controller trace and compares its output bits with the host build's;
 //! - `m4-bench`: instruction counts per call ([`bench`], SysTick under `-icount shift=0`) and the
 //!   stack high-water mark of one call ([`stack`]) for every entry of [`benches::run_all`];
-//! - `m4-board`: only the control path ([`board::tick`]), for the flash/RAM budget and the check that
+//! - `m4-board`: only the control path ([`board::Rig`]), for the flash/RAM budget and the check that
 //!   no double-precision routine is linked.
 //!
 //! On the host the same checks run as a unit test (`cargo test -p firmware-m4`), so a broken check
