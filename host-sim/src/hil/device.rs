@@ -13,13 +13,12 @@ use firmware::protocol::{
     CanFrame, ForceReading, ForceStatus, JointState, Message, Node as BusNode, Topology,
 };
 use hal_socketcan::CanBus;
-use nalgebra::{Matrix2, Vector2, Vector3};
+use nalgebra::Vector2;
 
 use super::Mode;
 use crate::output::Table;
-use crate::plant::robots;
 use crate::plant::Plant;
-use crate::scenario::rp_guide::{RpGuideConfig, Scenario, COLUMNS};
+use crate::scenario::rp_guide::{self, RpGuideConfig, COLUMNS};
 use crate::sensors::{Noise, Stage};
 
 /// Counters of the plant device.
@@ -54,48 +53,11 @@ pub struct PlantDevice {
     last_meas: f64,
 }
 
-/// The tool's velocity along the guide: (A qdot, u) with A qdot = xdot + ydot and
-/// u = (xdot - ydot) / 2 (= D(q) qdot of (14)), from the plant's own Jacobian.
-fn guide_rates(plant: &Plant<2>, q: &Vector2<f64>, qd: &Vector2<f64>) -> Result<(f64, f64)> {
-    let j = plant.chain().at(q)?.tool_jacobian();
-    let pd: Vector3<f64> = j * qd;
-    Ok((pd.x + pd.y, 0.5 * (pd.x - pd.y)))
-}
-
 impl PlantDevice {
     /// The plant of `cfg` (its parameters with the mismatch) at q1(0) on the guide, with the
     /// scenario's initial tangent velocity, on `bus`.
     pub fn new(bus: CanBus<CanFrame>, topology: Topology, cfg: &RpGuideConfig) -> Result<Self> {
-        let pp = cfg.plant_params()?;
-        let sigma = cfg.q1_0.sin() + cfg.q1_0.cos();
-        if sigma.is_nan() || sigma <= 1e-3 {
-            bail!("q1(0) = {} rad has no point on the guide", cfg.q1_0);
-        }
-        let q0 = Vector2::new(cfg.q1_0, pp.l / sigma);
-        let mut plant = Plant::new(
-            robots::rp(&pp)?,
-            Some(robots::rp_guide(&pp)?),
-            (q0, Vector2::zeros()),
-        )?
-        .with_substeps(cfg.substeps)?;
-        let u0 = match cfg.scenario {
-            Scenario::Nominal => cfg.u_d,
-            Scenario::Static => 0.0,
-            Scenario::Feedback | Scenario::Mismatch => cfg.u_0,
-        };
-        // qdot(0) with A qdot = 0 and u = u0 ((21), (22)) from the plant's Jacobian
-        let j = plant.chain().at(&q0)?.tool_jacobian();
-        let rows = Matrix2::new(
-            j[(0, 0)] + j[(1, 0)],
-            j[(0, 1)] + j[(1, 1)],
-            j[(0, 0)] - j[(1, 0)],
-            j[(0, 1)] - j[(1, 1)],
-        );
-        let qd0 = rows
-            .lu()
-            .solve(&Vector2::new(0.0, 2.0 * u0))
-            .context("the guide's velocity map is singular at q(0)")?;
-        plant.set_state(q0, qd0)?;
+        let plant = rp_guide::initial_plant(cfg)?;
         let force = if cfg.force_noise > 0.0 || cfg.force_bias != 0.0 {
             Some(Noise::new(cfg.force_noise, cfg.force_bias, cfg.seed)?)
         } else {
@@ -189,7 +151,7 @@ impl PlantDevice {
     pub fn advance(&mut self, tau: &Vector2<f64>) -> Result<()> {
         let (q, qd) = self.plant.state();
         let lambda = self.plant.accel(tau)?.lambda.context("no constraint")?;
-        let (_, u) = guide_rates(&self.plant, &q, &qd)?;
+        let (_, u) = rp_guide::guide_rates_at(&self.plant, &q, &qd)?;
         let h = self.plant.h().unwrap_or(f64::NAN);
         let t = self.plant.time();
         self.plant.step(tau, self.cfg.t_c())?;

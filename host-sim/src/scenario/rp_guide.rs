@@ -279,6 +279,39 @@ pub fn plots() -> Vec<PlotSpec> {
     ]
 }
 
+/// The plant of `cfg` (its parameters with the mismatch, the guide as constraint, its
+/// substeps) at q1(0) on the guide, q2(0) = L / (sin q1 + cos q1), moving with the scenario's
+/// initial tangent velocity (qdot(0) with A qdot = 0 and u = u(0), (21), (22), from the plant's
+/// own Jacobian). Shared by the in-process loop and the HIL plant device.
+pub(crate) fn initial_plant(cfg: &RpGuideConfig) -> Result<Plant<2>> {
+    let pp = cfg.plant_params()?;
+    let chain = robots::rp(&pp)?;
+    let guide = robots::rp_guide(&pp)?;
+    let sigma = cfg.q1_0.sin() + cfg.q1_0.cos();
+    if sigma.is_nan() || sigma <= 1e-3 {
+        bail!("q1(0) = {} rad has no point on the guide", cfg.q1_0);
+    }
+    let q0 = Vector2::new(cfg.q1_0, pp.l / sigma);
+    // build once at rest to get the Jacobian, then set the guide velocity
+    let mut plant =
+        Plant::new(chain, Some(guide), (q0, Vector2::zeros()))?.with_substeps(cfg.substeps)?;
+    let qd0 = guide_velocity(&plant, &q0, cfg.initial_u())?;
+    plant.set_state(q0, qd0)?;
+    Ok(plant)
+}
+
+/// The tool's velocity decomposed along the guide at (q, qdot): (A qdot, u) with
+/// A qdot = xdot + ydot and u = (xdot - ydot) / 2 (= D(q) qdot of (14)), from the plant's
+/// own Jacobian evaluated there.
+pub(crate) fn guide_rates_at(
+    plant: &Plant<2>,
+    q: &Vector2<f64>,
+    qd: &Vector2<f64>,
+) -> Result<(f64, f64)> {
+    let pd: Vector3<f64> = plant.chain().at(q)?.tool_jacobian() * qd;
+    Ok((pd.x + pd.y, 0.5 * (pd.x - pd.y)))
+}
+
 /// The tool's velocity decomposed along the guide at the plant's current state: returns
 /// (A qdot, u) with A qdot = xdot + ydot (normal) and u = (xdot - ydot) / 2 (= D(q) qdot of
 /// (14)), from the plant's tool Jacobian (already evaluated at the end of the last step).
@@ -348,19 +381,8 @@ struct RpLoop {
 
 impl RpLoop {
     fn new(cfg: &RpGuideConfig) -> Result<Self> {
-        let pp = cfg.plant_params()?;
-        let chain = robots::rp(&pp)?;
-        let guide = robots::rp_guide(&pp)?;
-        let sigma = cfg.q1_0.sin() + cfg.q1_0.cos();
-        if sigma.is_nan() || sigma <= 1e-3 {
-            bail!("q1(0) = {} rad has no point on the guide", cfg.q1_0);
-        }
-        let q0 = Vector2::new(cfg.q1_0, pp.l / sigma);
-        // build once at rest to get the Jacobian, then set the guide velocity
-        let mut plant =
-            Plant::new(chain, Some(guide), (q0, Vector2::zeros()))?.with_substeps(cfg.substeps)?;
-        let qd0 = guide_velocity(&plant, &q0, cfg.initial_u())?;
-        plant.set_state(q0, qd0)?;
+        let plant = initial_plant(cfg)?;
+        let (q0, qd0) = plant.state();
         let mut controller = cfg.controller()?;
         // lambda(0^-): before the first step the drives apply no torque; what the controller's
         // model says about that state (for the model source).
