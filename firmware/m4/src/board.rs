@@ -136,10 +136,13 @@ impl Setup {
         })
     }
 
-    /// A node on the (empty) bus `bus`, configured and running (its sent frames dropped).
-    fn node<B: RigBus, C: Clock>(&self, bus: B, clock: C) -> Result<Node<B, C, RpRobot>, RigError> {
+    /// A node on an empty in-memory bus, configured and running (its sent frames dropped).
+    fn node<const D: usize, C: Clock>(
+        &self,
+        clock: C,
+    ) -> Result<Node<MemBus<D>, C, RpRobot>, RigError> {
         let mut node = Node::new(
-            bus,
+            MemBus::new(),
             clock,
             self.robot.clone(),
             self.topo,
@@ -159,23 +162,6 @@ impl Setup {
     }
 }
 
-/// The other side of a bus the rig drives: queue a frame for the node, drop what it sent.
-pub trait RigBus: Can<Frame = CanFrame> {
-    /// Queues a frame for the node; `false` if the queue is full.
-    fn inject(&mut self, frame: CanFrame) -> bool;
-    /// Drops every frame the node sent.
-    fn clear_sent(&mut self);
-}
-
-impl<const D: usize> RigBus for MemBus<D> {
-    fn inject(&mut self, frame: CanFrame) -> bool {
-        MemBus::inject(self, frame)
-    }
-    fn clear_sent(&mut self) {
-        MemBus::clear_sent(self);
-    }
-}
-
 impl<'c> Rig<'c> {
     /// A node with every documented default, configured and running (Config, set-point
     /// [`SETPOINT`], Run), on the state of the RP arm on the guide at q1 = 0.4 rad moving with
@@ -183,7 +169,7 @@ impl<'c> Rig<'c> {
     pub fn new(clock: &'c ManualClock) -> Result<Self, RigError> {
         let setup = Setup::new()?;
         Ok(Self {
-            node: setup.node(MemBus::new(), clock)?,
+            node: setup.node(clock)?,
             clock,
             frames: setup.frames,
             seq: 0,

@@ -149,33 +149,14 @@ impl PlantDevice {
     /// Records the row of this period (as the in-process scenario does) and advances the
     /// plant by one control period under `tau` (zero-order hold); the next sample's seq.
     pub fn advance(&mut self, tau: &Vector2<f64>) -> Result<()> {
-        let (q, qd) = self.plant.state();
-        let lambda = self.plant.accel(tau)?.lambda.context("no constraint")?;
-        let (_, u) = rp_guide::guide_rates_at(&self.plant, &q, &qd)?;
-        let h = self.plant.h().unwrap_or(f64::NAN);
-        let t = self.plant.time();
-        self.plant.step(tau, self.cfg.t_c())?;
-        let lambda_end = self.plant.lambda().unwrap_or(f64::NAN);
-        let c = &self.cfg;
-        self.table.push(&[
-            t,
-            q.x,
-            q.y,
-            qd.x,
-            qd.y,
-            u,
-            lambda,
-            lambda_end,
-            c.u_d - u,
-            c.lambda_d - lambda,
-            tau.x,
-            tau.y,
-            h,
-            self.last_meas,
-            f64::NAN,
-            f64::NAN,
-            f64::NAN,
-        ])?;
+        let mut row = [f64::NAN; COLUMNS.len()];
+        let (plant_part, controller_part) = row.split_at_mut(13);
+        plant_part.copy_from_slice(&rp_guide::step_plant(&mut self.plant, &self.cfg, tau)?);
+        // the controller's internals are not on the bus: lambda_meas only
+        if let Some(m) = controller_part.first_mut() {
+            *m = self.last_meas;
+        }
+        self.table.push(&row)?;
         self.seq = firmware::protocol::next_seq(self.seq, 4);
         Ok(())
     }

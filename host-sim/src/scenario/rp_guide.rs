@@ -300,16 +300,40 @@ pub(crate) fn initial_plant(cfg: &RpGuideConfig) -> Result<Plant<2>> {
     Ok(plant)
 }
 
-/// The tool's velocity decomposed along the guide at (q, qdot): (A qdot, u) with
-/// A qdot = xdot + ydot and u = (xdot - ydot) / 2 (= D(q) qdot of (14)), from the plant's
-/// own Jacobian evaluated there.
-pub(crate) fn guide_rates_at(
-    plant: &Plant<2>,
-    q: &Vector2<f64>,
-    qd: &Vector2<f64>,
-) -> Result<(f64, f64)> {
-    let pd: Vector3<f64> = plant.chain().at(q)?.tool_jacobian() * qd;
-    Ok((pd.x + pd.y, 0.5 * (pd.x - pd.y)))
+/// Advances the plant by one control period under `tau` (zero-order hold) and returns the
+/// plant's columns of that period (the first 13 of [`COLUMNS`], t to h, at its start; lambda
+/// also at its end). Shared by the in-process loop and the HIL plant device, which add the
+/// controller's 4 columns.
+pub(crate) fn step_plant(
+    plant: &mut Plant<2>,
+    cfg: &RpGuideConfig,
+    tau: &Vector2<f64>,
+) -> Result<[f64; 13]> {
+    let (q, qd) = plant.state();
+    let lambda = plant
+        .accel(tau)?
+        .lambda
+        .context("the plant has no constraint")?;
+    let (_, u) = guide_rates(plant);
+    let h = plant.h().unwrap_or(f64::NAN);
+    let t = plant.time();
+    plant.step(tau, cfg.t_c())?;
+    let lambda_end = plant.lambda().unwrap_or(f64::NAN);
+    Ok([
+        t,
+        q.x,
+        q.y,
+        qd.x,
+        qd.y,
+        u,
+        lambda,
+        lambda_end,
+        cfg.u_d - u,
+        cfg.lambda_d - lambda,
+        tau.x,
+        tau.y,
+        h,
+    ])
 }
 
 /// The tool's velocity decomposed along the guide at the plant's current state: returns
@@ -439,31 +463,8 @@ impl ClosedLoop for RpLoop {
 
     fn actuate(&mut self, out: &HybridOutput, row: &mut Vec<f64>) -> Result<()> {
         let tau = out.tau.map(f64::from);
-        let (q, qd) = self.plant.state();
-        let lambda = self
-            .plant
-            .accel(&tau)?
-            .lambda
-            .context("the plant has no constraint")?;
-        let (_, u) = guide_rates(&self.plant);
-        let h = self.plant.h().unwrap_or(f64::NAN);
-        let t = self.plant.time();
-        self.plant.step(&tau, self.cfg.t_c())?;
-        let lambda_end = self.plant.lambda().unwrap_or(f64::NAN);
+        row.extend_from_slice(&step_plant(&mut self.plant, &self.cfg, &tau)?);
         row.extend_from_slice(&[
-            t,
-            q.x,
-            q.y,
-            qd.x,
-            qd.y,
-            u,
-            lambda,
-            lambda_end,
-            self.cfg.u_d - u,
-            self.cfg.lambda_d - lambda,
-            tau.x,
-            tau.y,
-            h,
             f64::from(self.last_meas),
             f64::from(out.lambda_fb),
             f64::from(out.z),
