@@ -4,7 +4,14 @@ use clap::{Parser, Subcommand};
 use host_sim::cmd;
 
 #[derive(Parser)]
-#[command(name = "host-sim", version, about)]
+#[command(
+    name = "host-sim",
+    version,
+    about,
+    after_help = "Exit status: 0 on success, 1 on a run-time failure (a file that cannot be \
+                  written, a simulation that fails), 2 on a usage error (an unknown flag, or a \
+                  flag value refused before the run; the message names the flag)."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -40,7 +47,7 @@ fn main() -> std::process::ExitCode {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            std::process::ExitCode::from(2)
+            std::process::ExitCode::from(cmd::exit_code(&e))
         }
     }
 }

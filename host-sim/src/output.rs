@@ -1,11 +1,18 @@
-//! Shared run output: a run is a [`Table`] of named `f64` columns over time, written as CSV
-//! (one header row, one row per tick) and drawn as PNG line plots with `plotters`.
+//! Shared run output: a run's rows (named `f64` columns over time) go to [`RowSink`]s: a CSV
+//! file streamed to disk ([`CsvStream`], one header row, one row per tick), a bounded
+//! [`PlotBuffer`] for the PNG line plots drawn with `plotters`, or a whole in-memory [`Table`].
+//! Every file is written atomically ([`AtomicFile`]: a temporary in the same directory, renamed
+//! when complete), and errors name the file. The columns of each run and their units are listed
+//! in docs/outputs.md (checked against the code by `host-sim/tests/scenario_outputs.rs`).
 //!
 //! Plot text uses the DejaVu Sans font embedded by the `dejavu` crate through plotters'
 //! `ab_glyph` backend, so no system font or fontconfig is needed on the machine.
 use anyhow::{bail, Context, Result};
+use plotters::element::DashedPathElement;
 use plotters::prelude::*;
-use std::path::Path;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
 use std::sync::Once;
 
 /// A run's record: named columns of equal length, one value per tick.
@@ -80,21 +87,281 @@ impl Table {
         }))
     }
 
-    /// Writes the table as CSV: a header row with the column names, then one row per tick.
-    pub fn write_csv(&self, path: &Path) -> Result<()> {
-        let mut w = csv::Writer::from_path(path)
-            .with_context(|| format!("cannot create {}", path.display()))?;
-        w.write_record(&self.names)?;
-        let mut record = Vec::with_capacity(self.names.len());
-        for i in 0..self.len() {
-            record.clear();
-            for col in &self.columns {
-                record.push(col.get(i).copied().unwrap_or(f64::NAN).to_string());
-            }
-            w.write_record(&record)?;
+    /// Keeps every other row (rows 0, 2, 4, ...).
+    pub fn thin(&mut self) {
+        for col in &mut self.columns {
+            let mut i = 0;
+            col.retain(|_| {
+                i += 1;
+                i % 2 == 1
+            });
         }
-        w.flush()
+    }
+
+    /// Writes the table as CSV (a header row with the column names, then one row per tick),
+    /// atomically; returns the path.
+    pub fn write_csv(&self, path: &Path) -> Result<PathBuf> {
+        let mut w = CsvStream::create(path, &self.names)?;
+        let mut row = Vec::with_capacity(self.names.len());
+        for i in 0..self.len() {
+            row.clear();
+            row.extend(
+                self.columns
+                    .iter()
+                    .map(|c| c.get(i).copied().unwrap_or(f64::NAN)),
+            );
+            w.push(&row)?;
+        }
+        w.finish()
+    }
+}
+
+/// One column of a run's CSV: name, unit, meaning.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ColumnDoc {
+    /// Header name.
+    pub name: &'static str,
+    /// SI unit (`1` for a pure number).
+    pub unit: &'static str,
+    /// What it is.
+    pub doc: &'static str,
+}
+
+/// The names of a column list, in order.
+pub const fn column_names<const N: usize>(docs: &[ColumnDoc; N]) -> [&'static str; N] {
+    let mut out = [""; N];
+    let mut i = 0;
+    while i < N {
+        out[i] = docs[i].name;
+        i += 1;
+    }
+    out
+}
+
+/// Where the rows of a run go, one call per tick: the online analysis, a [`CsvStream`], a
+/// [`PlotBuffer`], or a whole in-memory [`Table`].
+pub trait RowSink {
+    /// Takes one row (the columns of the run, in order).
+    fn push(&mut self, row: &[f64]) -> Result<()>;
+}
+
+impl RowSink for Table {
+    fn push(&mut self, row: &[f64]) -> Result<()> {
+        Table::push(self, row)
+    }
+}
+
+/// A file written under a temporary name in its destination's directory and renamed onto the
+/// destination by [`AtomicFile::commit`]: a failed or interrupted write (a full disk) leaves the
+/// previous file or none, never a truncated one. Dropped uncommitted, the temporary is removed.
+#[derive(Debug)]
+pub struct AtomicFile {
+    dest: PathBuf,
+    tmp: PathBuf,
+    file: Option<BufWriter<File>>,
+}
+
+impl AtomicFile {
+    /// Opens the temporary file of `dest` (`.NAME.tmp-PID` in the same directory).
+    pub fn create(dest: &Path) -> Result<Self> {
+        let tmp = temporary_of(dest)?;
+        let file = File::create(&tmp)
+            .with_context(|| format!("cannot create {} (for {})", tmp.display(), dest.display()))?;
+        Ok(Self {
+            dest: dest.to_owned(),
+            tmp,
+            file: Some(BufWriter::new(file)),
+        })
+    }
+
+    /// The destination path.
+    pub fn dest(&self) -> &Path {
+        &self.dest
+    }
+
+    /// Flushes, syncs and renames the temporary onto the destination.
+    pub fn commit(mut self) -> Result<PathBuf> {
+        let name = self.dest.display().to_string();
+        let w = self.file.take().context("file already committed")?;
+        let f = w
+            .into_inner()
+            .map_err(|e| anyhow::anyhow!("cannot write {name}: {}", e.error()))?;
+        f.sync_all()
+            .with_context(|| format!("cannot write {name}"))?;
+        drop(f);
+        std::fs::rename(&self.tmp, &self.dest)
+            .with_context(|| format!("cannot rename {} to {name}", self.tmp.display()))?;
+        Ok(self.dest.clone())
+    }
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match &mut self.file {
+            Some(f) => f.write(buf),
+            None => Err(std::io::Error::other("file already committed")),
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        match &mut self.file {
+            Some(f) => f.flush(),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if self.file.take().is_some() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// `.NAME.tmp-PID` next to `dest` (for a plot, `.NAME.tmp-PID.png`: the bitmap encoder picks the
+/// format from the extension).
+fn temporary_of(dest: &Path) -> Result<PathBuf> {
+    let name = dest
+        .file_name()
+        .with_context(|| format!("{} names no file", dest.display()))?
+        .to_string_lossy();
+    let ext = dest
+        .extension()
+        .map_or(String::new(), |e| format!(".{}", e.to_string_lossy()));
+    Ok(dest.with_file_name(format!(".{name}.tmp-{}{ext}", std::process::id())))
+}
+
+/// Writes `bytes` to `path` atomically ([`AtomicFile`]); errors name the file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<PathBuf> {
+    let mut f = AtomicFile::create(path)?;
+    f.write_all(bytes)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    f.commit()
+}
+
+/// Creates `dir` if needed and checks that a file can be created in it, before any simulation
+/// (a run whose outputs cannot be written fails at once, not after the run).
+pub fn prepare_out_dir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("--out {}: cannot create the directory", dir.display()))?;
+    let probe = dir.join(format!(".host-sim-probe-{}", std::process::id()));
+    File::create(&probe)
+        .with_context(|| format!("--out {}: cannot create a file there", dir.display()))?;
+    std::fs::remove_file(&probe)
+        .with_context(|| format!("--out {}: cannot remove {}", dir.display(), probe.display()))?;
+    Ok(())
+}
+
+/// The rows of a run streamed to a CSV file (header row of column names, one row per tick,
+/// numbers in shortest round-trip form), written atomically: [`CsvStream::finish`] renames the
+/// complete file into place.
+pub struct CsvStream {
+    w: csv::Writer<AtomicFile>,
+    record: Vec<String>,
+    columns: usize,
+    dest: PathBuf,
+}
+
+impl CsvStream {
+    /// Starts `path` with the header `names`.
+    pub fn create<S: AsRef<str>>(path: &Path, names: &[S]) -> Result<Self> {
+        let mut w = csv::Writer::from_writer(AtomicFile::create(path)?);
+        w.write_record(names.iter().map(AsRef::as_ref))
             .with_context(|| format!("cannot write {}", path.display()))?;
+        Ok(Self {
+            w,
+            record: Vec::with_capacity(names.len()),
+            columns: names.len(),
+            dest: path.to_owned(),
+        })
+    }
+
+    /// Flushes and renames the file into place; returns its path.
+    pub fn finish(self) -> Result<PathBuf> {
+        let dest = self.dest.clone();
+        let f = self
+            .w
+            .into_inner()
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {}", dest.display(), e.error()))?;
+        f.commit()
+    }
+}
+
+impl RowSink for CsvStream {
+    fn push(&mut self, row: &[f64]) -> Result<()> {
+        if row.len() != self.columns {
+            bail!(
+                "{}: row has {} values, the file has {} columns",
+                self.dest.display(),
+                row.len(),
+                self.columns
+            );
+        }
+        self.record.clear();
+        self.record.extend(row.iter().map(f64::to_string));
+        self.w
+            .write_record(&self.record)
+            .with_context(|| format!("cannot write {}", self.dest.display()))
+    }
+}
+
+/// A bounded copy of a run for its plots: every `stride`-th row, at most `2 * cap` rows; when
+/// full it drops every other row and doubles the stride. The last row is always kept, so a
+/// plot ends where the run ends. Memory is O(cap) whatever the run's length.
+#[derive(Debug, Clone)]
+pub struct PlotBuffer {
+    table: Table,
+    last: Option<Vec<f64>>,
+    stride: usize,
+    seen: usize,
+    cap: usize,
+}
+
+impl PlotBuffer {
+    /// Rows kept per plot by default (a plot is 1000 pixels wide).
+    pub const DEFAULT_CAP: usize = 4000;
+
+    /// A buffer with these columns keeping between `cap` and `2 cap` rows.
+    pub fn new<S: AsRef<str>>(names: &[S], cap: usize) -> Self {
+        Self {
+            table: Table::new(names),
+            last: None,
+            stride: 1,
+            seen: 0,
+            cap: cap.max(2),
+        }
+    }
+
+    /// The kept rows (with the run's last row).
+    pub fn table(&self) -> Result<Table> {
+        let mut t = self.table.clone();
+        if let Some(last) = &self.last {
+            t.push(last)?;
+        }
+        Ok(t)
+    }
+}
+
+impl RowSink for PlotBuffer {
+    fn push(&mut self, row: &[f64]) -> Result<()> {
+        if self.seen % self.stride == 0 {
+            self.table.push(row)?;
+            self.last = None;
+            if self.table.len() >= 2 * self.cap {
+                self.table.thin();
+                self.stride *= 2;
+            }
+        } else {
+            match &mut self.last {
+                Some(l) => {
+                    l.clear();
+                    l.extend_from_slice(row);
+                }
+                None => self.last = Some(row.to_vec()),
+            }
+        }
+        self.seen += 1;
         Ok(())
     }
 }
@@ -104,11 +371,35 @@ impl Table {
 pub enum Scale {
     /// The values as they are.
     Linear,
-    /// log10 of |value| (for errors that decay exponentially); values below 1e-15 are clipped.
+    /// |value| on a logarithmic axis (for errors that decay exponentially); values below 1e-15
+    /// are clipped.
     LogAbs,
 }
 
-/// One PNG plot: some columns of a table against one of them (usually `t`).
+/// One curve of a plot: a column minus an offset, with its legend label.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    /// Column of the table.
+    pub column: String,
+    /// Legend label.
+    pub label: String,
+    /// Subtracted from every value (e.g. the hold pose, for a drift).
+    pub offset: f64,
+}
+
+/// A horizontal reference line (a set-point, a target), drawn dashed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reference {
+    /// Legend label.
+    pub label: String,
+    /// Its value.
+    pub value: f64,
+    /// Index of the series whose colour it takes.
+    pub colour_of: usize,
+}
+
+/// One PNG plot: some columns of a table against one of them (usually `t`), with reference
+/// lines.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlotSpec {
     /// File name inside the output directory, e.g. `"lambda.png"`.
@@ -117,8 +408,10 @@ pub struct PlotSpec {
     pub title: String,
     /// Column on the horizontal axis.
     pub x: String,
-    /// Columns drawn as lines, one colour each, with a legend.
-    pub y: Vec<String>,
+    /// Curves, one colour each, with a legend beside the plot.
+    pub series: Vec<Series>,
+    /// Dashed reference lines.
+    pub references: Vec<Reference>,
     /// Label of the vertical axis (with its unit).
     pub y_label: String,
     /// Vertical scale.
@@ -126,21 +419,57 @@ pub struct PlotSpec {
 }
 
 impl PlotSpec {
-    /// A linear plot of `y` columns against `t`.
+    /// A linear plot of the `y` columns (labelled by their names) against `t`.
     pub fn over_time(file: &str, title: &str, y: &[&str], y_label: &str) -> Self {
         Self {
             file: file.to_owned(),
             title: title.to_owned(),
             x: "t".to_owned(),
-            y: y.iter().map(|s| (*s).to_owned()).collect(),
+            series: y
+                .iter()
+                .map(|s| Series {
+                    column: (*s).to_owned(),
+                    label: (*s).to_owned(),
+                    offset: 0.0,
+                })
+                .collect(),
+            references: Vec::new(),
             y_label: y_label.to_owned(),
             scale: Scale::Linear,
         }
     }
 
-    /// The same plot with a log10 |y| axis.
+    /// The same plot with a logarithmic |y| axis.
     pub fn log_abs(mut self) -> Self {
         self.scale = Scale::LogAbs;
+        self
+    }
+
+    /// Adds a curve: `column - offset`, labelled `label`.
+    pub fn with(mut self, column: &str, label: &str, offset: f64) -> Self {
+        self.series.push(Series {
+            column: column.to_owned(),
+            label: label.to_owned(),
+            offset,
+        });
+        self
+    }
+
+    /// Relabels the curves (in order).
+    pub fn labels(mut self, labels: &[&str]) -> Self {
+        for (s, l) in self.series.iter_mut().zip(labels) {
+            (*l).clone_into(&mut s.label);
+        }
+        self
+    }
+
+    /// Adds a dashed reference line at `value` in the colour of series `colour_of`.
+    pub fn reference(mut self, label: &str, value: f64, colour_of: usize) -> Self {
+        self.references.push(Reference {
+            label: label.to_owned(),
+            value,
+            colour_of,
+        });
         self
     }
 }
@@ -158,6 +487,9 @@ const PALETTE: [RGBColor; 6] = [
     RGBColor(0x94, 0x67, 0xbd),
     RGBColor(0x8c, 0x56, 0x4b),
 ];
+/// Size of a plot and width of the legend panel on its right (pixels).
+const SIZE: (u32, u32) = (1100, 500);
+const LEGEND_W: u32 = 250;
 
 fn register_font() -> Result<()> {
     static ONCE: Once = Once::new();
@@ -193,37 +525,90 @@ fn padded_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-/// Draws one plot of `table` as a PNG file at `path` (1000 x 500 pixels).
+/// Tick label of `v` on a linear axis spanning (lo, hi): plain decimals with as many digits as
+/// the span needs, scientific notation when the values are below 1e-3 or above 1e5 (so an axis
+/// of |h| ~ 1e-14 reads 1.0e-14, 2.0e-14, ... rather than 0.0 everywhere).
+pub fn tick_label(v: f64, lo: f64, hi: f64) -> String {
+    let span = (hi - lo).abs();
+    let m = lo.abs().max(hi.abs());
+    if v == 0.0 {
+        return "0".to_owned();
+    }
+    if !(span > 0.0 && m > 0.0) {
+        return format!("{v}");
+    }
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    if !(1e-3..1e5).contains(&m) {
+        let digits = ((m / span).log10().ceil() as i32 + 1).clamp(1, 8) as usize;
+        format!("{v:.digits$e}")
+    } else {
+        let decimals = ((-(span / 10.0).log10()).ceil() as i32).clamp(0, 12) as usize;
+        format!("{v:.decimals$}")
+    }
+}
+
+/// Tick label of a point `e` of a log10 axis: `1e-14` at a decade, else the value `3.2e-14`.
+fn log_tick_label(e: f64) -> String {
+    if (e - e.round()).abs() < 1e-9 {
+        format!("1e{}", e.round())
+    } else {
+        format!("{:.1e}", 10f64.powf(e))
+    }
+}
+
+/// Draws one plot of `table` as a PNG file at `path` (1100 x 500 pixels, the legend in a panel
+/// on the right), written atomically.
 pub fn plot(table: &Table, spec: &PlotSpec, path: &Path) -> Result<()> {
     register_font()?;
     let x = table.require(&spec.x)?;
+    let map = |v: f64| match spec.scale {
+        Scale::Linear => v,
+        Scale::LogAbs => v.abs().max(LOG_FLOOR).log10(),
+    };
     let series: Vec<(&str, Vec<f64>)> = spec
-        .y
+        .series
         .iter()
-        .map(|name| {
-            let col = table.require(name)?;
-            let ys = match spec.scale {
-                Scale::Linear => col.to_vec(),
-                Scale::LogAbs => col.iter().map(|v| v.abs().max(LOG_FLOOR).log10()).collect(),
-            };
-            Ok((name.as_str(), ys))
+        .map(|s| {
+            let col = table.require(&s.column)?;
+            Ok((
+                s.label.as_str(),
+                col.iter().map(|v| map(v - s.offset)).collect(),
+            ))
         })
         .collect::<Result<_>>()?;
+    let refs: Vec<(&str, f64, usize)> = spec
+        .references
+        .iter()
+        .map(|r| (r.label.as_str(), map(r.value), r.colour_of))
+        .collect();
     let (x0, x1) = padded_range(x.iter().copied());
-    let (y0, y1) = padded_range(series.iter().flat_map(|(_, ys)| ys.iter().copied()));
+    let (y0, y1) = padded_range(
+        series
+            .iter()
+            .flat_map(|(_, ys)| ys.iter().copied())
+            .chain(refs.iter().map(|r| r.1)),
+    );
     let y_label = match spec.scale {
         Scale::Linear => spec.y_label.clone(),
-        Scale::LogAbs => format!("log10 |{}|", spec.y_label),
+        Scale::LogAbs => format!("|{}| (log scale)", spec.y_label),
     };
+    let colour = |i: usize| PALETTE.get(i % PALETTE.len()).copied().unwrap_or(BLACK);
+    let y_fmt = |v: &f64| match spec.scale {
+        Scale::Linear => tick_label(*v, y0, y1),
+        Scale::LogAbs => log_tick_label(*v),
+    };
+    let x_fmt = |v: &f64| tick_label(*v, x0, x1);
 
-    let root = BitMapBackend::new(path, (1000, 500)).into_drawing_area();
+    let tmp = temporary_of(path)?;
+    let root = BitMapBackend::new(&tmp, SIZE).into_drawing_area();
     let draw = || -> Result<(), Box<dyn std::error::Error + '_>> {
         root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(&root)
+        let (main, legend) = root.split_horizontally(SIZE.0 - LEGEND_W);
+        let mut chart = ChartBuilder::on(&main)
             .caption(&spec.title, (FONT, 22))
             .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(80)
+            .x_label_area_size(45)
+            .y_label_area_size(95)
             .build_cartesian_2d(x0..x1, y0..y1)?;
         chart
             .configure_mesh()
@@ -233,48 +618,110 @@ pub fn plot(table: &Table, spec: &PlotSpec, path: &Path) -> Result<()> {
                 spec.x.as_str()
             })
             .y_desc(y_label.as_str())
+            .x_label_formatter(&x_fmt)
+            .y_label_formatter(&y_fmt)
             .label_style((FONT, 14))
+            .axis_desc_style((FONT, 16))
             .draw()?;
-        for (i, (name, ys)) in series.iter().enumerate() {
-            let color = PALETTE.get(i % PALETTE.len()).copied().unwrap_or(BLACK);
+        for (i, (_, ys)) in series.iter().enumerate() {
             let points = x
                 .iter()
                 .zip(ys)
                 .filter(|(a, b)| a.is_finite() && b.is_finite())
                 .map(|(&a, &b)| (a, b));
-            chart
-                .draw_series(LineSeries::new(points, color.stroke_width(2)))?
-                .label(*name)
-                .legend(move |(px, py)| {
-                    PathElement::new(vec![(px, py), (px + 20, py)], color.stroke_width(2))
-                });
+            chart.draw_series(LineSeries::new(points, colour(i).stroke_width(2)))?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font((FONT, 14))
-            .draw()?;
+        for &(_, v, c) in &refs {
+            chart.draw_series(DashedLineSeries::new(
+                [(x0, v), (x1, v)],
+                10,
+                6,
+                colour(c).stroke_width(2),
+            ))?;
+        }
+        // the legend, beside the plot (never over a curve)
+        let mut y = 50;
+        let entries = series
+            .iter()
+            .enumerate()
+            .map(|(i, (l, _))| (*l, i, false))
+            .chain(refs.iter().map(|&(l, _, c)| (l, c, true)));
+        for (label, c, dashed) in entries {
+            let style = colour(c).stroke_width(2);
+            if dashed {
+                legend.draw(&DashedPathElement::new(vec![(8, y), (38, y)], 6, 4, style))?;
+            } else {
+                legend.draw(&PathElement::new(vec![(8, y), (38, y)], style))?;
+            }
+            legend.draw(&Text::new(
+                label.to_owned(),
+                (46, y - 8),
+                (FONT, 15).into_font(),
+            ))?;
+            y += 24;
+        }
         root.present()?;
         Ok(())
     };
-    draw().map_err(|e| anyhow::anyhow!("plot {}: {e}", path.display()))
+    let result = draw().map_err(|e| anyhow::anyhow!("plot {}: {e}", path.display()));
+    drop(root);
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
 }
 
-/// Writes `run.csv` and every plot of `specs` into `dir` (created if missing); returns the
-/// paths written.
-pub fn write_run(table: &Table, specs: &[PlotSpec], dir: &Path) -> Result<Vec<std::path::PathBuf>> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let mut written = Vec::with_capacity(specs.len() + 1);
-    let csv = dir.join("run.csv");
-    table.write_csv(&csv)?;
-    written.push(csv);
-    for spec in specs {
-        let p = dir.join(&spec.file);
-        plot(table, spec, &p)?;
-        written.push(p);
-    }
+/// Draws every plot of `specs` from `table` into `dir`; returns the paths written.
+pub fn write_plots(table: &Table, specs: &[PlotSpec], dir: &Path) -> Result<Vec<PathBuf>> {
+    specs
+        .iter()
+        .map(|spec| {
+            let p = dir.join(&spec.file);
+            plot(table, spec, &p)?;
+            Ok(p)
+        })
+        .collect()
+}
+
+/// Writes `run.csv` and every plot of `specs` into `dir` (created if missing) from a whole
+/// table; returns the paths written.
+pub fn write_run(table: &Table, specs: &[PlotSpec], dir: &Path) -> Result<Vec<PathBuf>> {
+    prepare_out_dir(dir)?;
+    let mut written = vec![table.write_csv(&dir.join("run.csv"))?];
+    written.extend(write_plots(table, specs, dir)?);
     Ok(written)
+}
+
+/// The files of `--out DIR`: `run.csv` streamed as the run goes ([`CsvStream`]) and the plots,
+/// drawn at the end from a bounded [`PlotBuffer`]. [`RunFiles::start`] checks the directory
+/// before any simulation.
+pub struct RunFiles {
+    dir: PathBuf,
+    /// The streamed `run.csv`.
+    pub csv: CsvStream,
+    /// The rows kept for the plots.
+    pub plots: PlotBuffer,
+}
+
+impl RunFiles {
+    /// Prepares `dir` ([`prepare_out_dir`]) and starts `run.csv` with these columns.
+    pub fn start<S: AsRef<str>>(dir: &Path, columns: &[S]) -> Result<Self> {
+        prepare_out_dir(dir)?;
+        Ok(Self {
+            dir: dir.to_owned(),
+            csv: CsvStream::create(&dir.join("run.csv"), columns)?,
+            plots: PlotBuffer::new(columns, PlotBuffer::DEFAULT_CAP),
+        })
+    }
+
+    /// Completes `run.csv` and draws `specs`; returns the paths written.
+    pub fn finish(self, specs: &[PlotSpec]) -> Result<Vec<PathBuf>> {
+        let mut written = vec![self.csv.finish()?];
+        written.extend(write_plots(&self.plots.table()?, specs, &self.dir)?);
+        Ok(written)
+    }
 }
 
 #[cfg(test)]

@@ -2,19 +2,24 @@
 //! controller against the independent f64 plant. Bounds as specified; none is tuned to the
 //! code's own output.
 use host_sim::plant::H_BOUND;
-use host_sim::scenario::rp_guide::{self, RpGuideConfig, RpGuideRun, Scenario, Source};
+use host_sim::scenario::rp_guide::{
+    self, DecayFigures, RpGuideConfig, RpGuideSummary, Scenario, Source, StaticFigures,
+};
 
-fn run(cfg: &RpGuideConfig) -> RpGuideRun {
+fn run(cfg: &RpGuideConfig) -> RpGuideSummary {
     let r = rp_guide::simulate(cfg).expect("scenario runs");
-    let h = r.summary.get("max_abs_h").unwrap();
+    let h = r.summary.max_abs_h;
     assert!(h <= H_BOUND, "{:?}: max |h| = {h:e} m", cfg.scenario);
-    r
+    assert_eq!(r.summary.ticks, r.table.len());
+    r.summary
 }
 
-fn get(r: &RpGuideRun, key: &str) -> f64 {
-    r.summary
-        .get(key)
-        .unwrap_or_else(|| panic!("summary has no {key}"))
+fn decay(s: &RpGuideSummary) -> DecayFigures {
+    *s.decay().expect("decay figures")
+}
+
+fn statics(s: &RpGuideSummary) -> StaticFigures {
+    *s.static_figures().expect("static figures")
 }
 
 #[test]
@@ -26,7 +31,7 @@ fn nominal_feedforward_keeps_u_and_lambda() {
             ..RpGuideConfig::new(Scenario::Nominal)
         };
         let r = run(&cfg);
-        (get(&r, "max_abs_e_u"), get(&r, "max_abs_e_lambda"), cfg.u_d)
+        (r.max_abs_e_u, r.max_abs_e_lambda, cfg.u_d)
     };
     let (eu1, el1, u_d) = at(1_000.0);
     eprintln!("nominal 1 kHz: max|e_u| = {eu1:e} m/s, max|lambda| = {el1:e} N");
@@ -49,8 +54,8 @@ fn static_push_holds_the_arm_and_the_force() {
     let cfg = RpGuideConfig::new(Scenario::Static);
     assert!((cfg.duration - 1.0).abs() < 1e-12 && cfg.lambda_d > 0.0);
     let r = run(&cfg);
-    let rel = get(&r, "max_rel_lambda_error");
-    let (d1, d2) = (get(&r, "max_drift_q1"), get(&r, "max_drift_q2"));
+    let rel = statics(&r).max_rel_lambda_error;
+    let [d1, d2] = statics(&r).max_drift_q;
     eprintln!("static: rel lambda error {rel:e}, drift q1 {d1:e} rad, q2 {d2:e} m");
     assert!(
         rel <= 1e-5,
@@ -68,7 +73,7 @@ fn check_rates(source: Source, k_u: f64, k_lambda: f64) {
     };
     assert!(k_u * cfg.t_c() <= 0.05 && k_lambda * cfg.t_c() <= 0.05);
     let r = run(&cfg);
-    let (ru, rl) = (get(&r, "rate_u"), get(&r, "rate_lambda"));
+    let (ru, rl) = (decay(&r).rate_u, decay(&r).rate_lambda);
     eprintln!(
         "feedback {source:?}: rate_u {ru} (k_u {k_u}), rate_lambda {rl} (k_lambda {k_lambda})"
     );
@@ -78,7 +83,7 @@ fn check_rates(source: Source, k_u: f64, k_lambda: f64) {
         "rate_lambda {rl} vs k_lambda {k_lambda}"
     );
     // both errors are gone at the end (well below their initial 0.2 m/s and 10 N)
-    assert!(get(&r, "final_e_u").abs() < 1e-3 && get(&r, "final_e_lambda").abs() < 1e-2);
+    assert!(r.final_e_u.abs() < 1e-3 && r.final_e_lambda.abs() < 1e-2);
 }
 
 #[test]
@@ -128,7 +133,7 @@ fn mismatch_with_sensor_reaches_lambda_d_and_model_lambda_keeps_a_bias() {
     let cfg = RpGuideConfig::new(Scenario::Mismatch);
     assert!((cfg.mismatch - 0.2).abs() < 1e-12 && cfg.source == Source::Sensor);
     let r = run(&cfg);
-    let e = get(&r, "max_abs_e_lambda_after_1s");
+    let e = decay(&r).max_abs_e_lambda_after_1s;
     eprintln!("mismatch, sensor: max |lambda - lambda_d| after 1 s = {e:e} N");
     assert!(e < 0.01 * cfg.lambda_d, "{e} N after 1 s");
     // also with a sensor bias the integral cancels the model error: lambda -> lambda_d - bias
@@ -136,7 +141,7 @@ fn mismatch_with_sensor_reaches_lambda_d_and_model_lambda_keeps_a_bias() {
         force_bias: 0.05,
         ..cfg
     });
-    let b = get(&biased, "bias_e_lambda");
+    let b = decay(&biased).bias_e_lambda;
     assert!(
         (b - 0.05).abs() < 0.01,
         "tail mean of e_lambda {b} vs the 0.05 N sensor bias"
@@ -146,7 +151,7 @@ fn mismatch_with_sensor_reaches_lambda_d_and_model_lambda_keeps_a_bias() {
         source: Source::Model,
         ..cfg
     });
-    let bias = get(&model, "bias_e_lambda");
+    let bias = decay(&model).bias_e_lambda;
     eprintln!("mismatch, model lambda: remaining bias of e_lambda = {bias:e} N");
     assert!(bias.is_finite());
 }

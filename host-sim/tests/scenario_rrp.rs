@@ -8,10 +8,6 @@ use host_sim::scenario::rrp::{
 };
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
-fn num(s: &host_sim::scenario::Summary, k: &str) -> f64 {
-    s.get(k).unwrap_or_else(|| panic!("summary has no {k}"))
-}
-
 #[test]
 fn gravity_hold_with_exact_rho_g_holds_any_pose() {
     for q in [
@@ -25,10 +21,11 @@ fn gravity_hold_with_exact_rho_g_holds_any_pose() {
             ..RrpConfig::new(Scenario::GravityHold)
         };
         let run = rrp::simulate(&cfg).unwrap();
-        let s = &run.summary;
+        let s = run.summary.hold().unwrap();
         assert_eq!(run.table.len(), 2000, "2 s at 1 kHz");
-        for k in ["max_drift_q1", "max_drift_q2", "max_drift_q3"] {
-            assert!(num(s, k) < 1e-4, "pose {q:?}: {k} = {}", num(s, k));
+        assert_eq!(run.summary.ticks, 2000);
+        for (i, d) in s.max_drift_q.iter().enumerate() {
+            assert!(*d < 1e-4, "pose {q:?}: drift of q{} = {d}", i + 1);
         }
     }
 }
@@ -41,14 +38,11 @@ fn gravity_hold_with_identified_rho_g() {
     };
     assert!((cfg.torque_noise - 0.01).abs() < 1e-12, "1 % torque noise");
     let run = rrp::simulate(&cfg).unwrap();
-    let s = &run.summary;
-    let rel = num(s, "max_rel_rho_error");
+    let s = run.summary.hold().unwrap();
+    let rel = s.max_rel_rho_error;
     println!("identified rho_g: max relative error {rel:.3e}");
     assert!(rel < 0.01, "rho_g identified within 1 %: {rel}");
-    let drift = ["max_drift_q1", "max_drift_q2", "max_drift_q3"]
-        .iter()
-        .map(|k| num(s, k))
-        .fold(0.0_f64, f64::max);
+    let drift = s.max_drift_q.iter().copied().fold(0.0_f64, f64::max);
     println!("hold error with identified rho_g: {drift:.3e} (rad or m)");
     // A 1 % coefficient error leaves a PD offset of (Delta g)/K_p: at most a few mrad here.
     assert!(drift < 5e-3, "hold error {drift}");
@@ -102,10 +96,10 @@ fn self_motion_reaches_the_seed_q_m_with_p_fixed() {
         assert!((cfg.params.m1 - 100.0 * cfg.params.m2).abs() < 1e-9);
         assert!((cfg.params.m1 - 100.0 * cfg.params.m3).abs() < 1e-9);
         let run = rrp::simulate(&cfg).unwrap();
-        let s = &run.summary;
-        let dist = num(s, "dist_to_seed_q_m");
-        let p_err = num(s, "max_p_err");
-        let rise = num(s, "max_U_rise");
+        let s = run.summary.self_motion().unwrap();
+        let dist = s.dist_to_seed_q_m;
+        let p_err = s.max_p_err;
+        let rise = s.max_u_rise;
         println!("q1(0) = {q1}: |q - q_m| = {dist:.2e}, max |p - p0| = {p_err:.2e} m, max U rise = {rise:.1e} J");
         assert!(
             dist < 1e-2,
@@ -114,9 +108,9 @@ fn self_motion_reaches_the_seed_q_m_with_p_fixed() {
         assert!(p_err < 1e-4, "q1(0) = {q1}: |p - p0| reached {p_err}");
         // U never rises, up to the f32 resolution of the command near the minimum: a rise below
         // 1e-8 |U| (2.5e-6 J here; f32 has 1.2e-7 relative resolution) is rounding.
-        let scale = num(s, "U_start").abs().max(num(s, "U_final").abs());
+        let scale = s.u_start.abs().max(s.u_final.abs());
         assert!(rise < 1e-8 * scale, "q1(0) = {q1}: U rose by {rise} J");
-        assert!(num(s, "U_final") < num(s, "U_start"));
+        assert!(s.u_final < s.u_start);
     }
 }
 
@@ -151,9 +145,9 @@ fn equal_masses_move_the_minimum_away_from_the_seed_q_m() {
         ..base
     };
     let run = rrp::simulate(&cfg).unwrap();
-    let s = &run.summary;
-    let d_num = num(s, "dist_to_numeric_q_m");
-    let d_seed = num(s, "dist_to_seed_q_m");
+    let s = run.summary.self_motion().unwrap();
+    let d_num = s.dist_to_numeric_q_m;
+    let d_seed = s.dist_to_seed_q_m;
     println!("equal masses, self-motion: to numerical min {d_num:.2e}, to seed q_m {d_seed:.2e}");
     assert!(d_num < d_seed, "{d_num} vs {d_seed}");
     assert!(d_num < 5e-3);
@@ -206,7 +200,13 @@ fn equilibria_are_saddles_of_the_plants_potential() {
     }
     // The analysis scenario reports the four saddles.
     let run = rrp::simulate(&RrpConfig::new(Scenario::Analysis)).unwrap();
+    let a = run.summary.analysis().unwrap();
+    assert_eq!(a.equilibria.len(), 4);
+    for e in &a.equilibria {
+        assert_eq!(e.kind, EquilibriumKind::Saddle);
+    }
+    let json: serde_json::Value = serde_json::from_str(&run.report().to_json()).unwrap();
     for k in 1..=4 {
-        assert_eq!(run.summary.get_text(&format!("eq{k}_kind")), Some("Saddle"));
+        assert_eq!(json[format!("eq{k}_kind")], "saddle");
     }
 }

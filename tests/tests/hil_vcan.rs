@@ -70,13 +70,14 @@ fn feedback_lockstep_over_vcan_matches_in_process_and_cantools_decodes_the_traff
     candump.kill().ok();
     candump.wait().ok();
     let hil = hil.expect("HIL run over vcan");
-    println!("in-process: {}", local.summary.to_json());
+    let local = local.report();
+    println!("in-process: {}", local.to_json());
     println!("HIL:        {}", hil.summary.to_json());
 
     let get =
         |s: &host_sim::scenario::Summary, k: &str| s.get(k).unwrap_or_else(|| panic!("no {k}"));
     for k in ["rate_u", "rate_lambda"] {
-        let (a, b) = (get(&local.summary, k), get(&hil.summary, k));
+        let (a, b) = (get(&local, k), get(&hil.summary, k));
         assert!(
             ((b - a) / a).abs() <= 0.01,
             "{k}: HIL {b} vs in-process {a}"

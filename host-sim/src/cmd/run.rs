@@ -1,17 +1,22 @@
 //! `host-sim run ROBOT ...`: closed-loop scenarios, one subcommand per robot.
 //!
 //! `host-sim run rp-guide --scenario nominal|static|feedback|mismatch [options]` prints a summary
-//! table (or one JSON object with `--json`), `--out DIR` writes `run.csv` and PNG plots, and
-//! `--sweep` prints the k_lambda T_c stability table instead of a single run. A robot is added
+//! table (values with units) or one JSON object with `--json` (layout in
+//! [`crate::scenario::summary`]); `--out DIR` streams `run.csv` to disk as the run goes (its
+//! columns and units in docs/outputs.md) and draws the PNG plots at the end from a bounded
+//! buffer; `--sweep` prints the k_lambda T_c stability table instead of a single run. `--out`
+//! is checked writable before the run; a refused flag value is a usage error (exit 2). A robot is added
 //! with one variant of [`Robot`] and one match arm in [`run`].
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Subcommand;
 
-use crate::output;
+use super::usage;
+use crate::output::RunFiles;
+use crate::plant::Plant;
 use crate::scenario::rp_guide::{self, RpGuideConfig, Scenario, Source, SWEEP_KT};
-use crate::scenario::rrp;
+use crate::scenario::{rrp, Summary};
 
 /// Arguments of `host-sim run`.
 #[derive(Debug, clap::Args)]
@@ -116,9 +121,13 @@ impl RrpArgs {
         }
         if let Some(q) = &self.q_hold {
             c.q_hold = <[f64; 3]>::try_from(q.as_slice()).map_err(|_| {
-                anyhow::anyhow!("--q-hold takes 3 values (q1,q2,q3), got {}", q.len())
+                usage(anyhow::anyhow!(
+                    "--q-hold takes 3 values (q1,q2,q3), got {}",
+                    q.len()
+                ))
             })?;
         }
+        c.check().map_err(usage)?;
         Ok(c)
     }
 }
@@ -168,9 +177,9 @@ pub struct RpGuideArgs {
     /// Seed of the sensor noise.
     #[arg(long)]
     pub seed: Option<u64>,
-    /// RK4 sub-steps of the plant per control period (default 4).
-    #[arg(long)]
-    pub substeps: Option<usize>,
+    /// RK4 sub-steps of the plant per control period.
+    #[arg(long, default_value_t = Plant::<2>::DEFAULT_SUBSTEPS)]
+    pub substeps: usize,
     /// Sweep k_lambda T_c over 0.01 ... 2.2 and print where the loop becomes unstable.
     #[arg(long)]
     pub sweep: bool,
@@ -183,8 +192,9 @@ pub struct RpGuideArgs {
 }
 
 impl RpGuideArgs {
-    /// The scenario defaults with the given options applied.
-    pub fn config(&self) -> RpGuideConfig {
+    /// The scenario defaults with the given options applied, checked
+    /// ([`RpGuideConfig::check`]; an error names the flag and is a [`UsageError`]).
+    pub fn config(&self) -> Result<RpGuideConfig> {
         let mut c = RpGuideConfig::new(self.scenario);
         let set = |dst: &mut f64, v: Option<f64>| {
             if let Some(v) = v {
@@ -208,10 +218,9 @@ impl RpGuideArgs {
         if let Some(s) = self.seed {
             c.seed = s;
         }
-        if let Some(n) = self.substeps {
-            c.substeps = n;
-        }
-        c
+        c.substeps = self.substeps;
+        c.check().map_err(usage)?;
+        Ok(c)
     }
 }
 
@@ -224,7 +233,7 @@ pub fn run(args: &Args) -> Result<()> {
 }
 
 fn run_rp_guide(a: &RpGuideArgs) -> Result<()> {
-    let cfg = a.config();
+    let cfg = a.config()?;
     if a.sweep {
         let rows = rp_guide::sweep(&cfg, &SWEEP_KT)?;
         if a.json {
@@ -269,31 +278,63 @@ fn run_rp_guide(a: &RpGuideArgs) -> Result<()> {
         }
         return Ok(());
     }
-    let result = rp_guide::simulate(&cfg)?;
-    if a.json {
-        println!("{}", result.summary.to_json());
-    } else {
-        print!("{}", result.summary.to_table());
-    }
-    if let Some(dir) = &a.out {
-        let files = output::write_run(&result.table, &rp_guide::plots(), dir)?;
-        if !a.json {
-            for f in files {
-                println!("wrote {}", f.display());
-            }
-        }
+    let mut files = a
+        .out
+        .as_deref()
+        .map(|d| RunFiles::start(d, &rp_guide::COLUMNS))
+        .transpose()?;
+    let (summary, timing) = match &mut files {
+        Some(f) => rp_guide::simulate_to(&cfg, &mut [&mut f.csv, &mut f.plots])?,
+        None => rp_guide::simulate_to(&cfg, &mut [])?,
+    };
+    let mut report = summary.to_summary();
+    report.timing(timing);
+    print_summary(&report, a.json);
+    if let Some(f) = files {
+        print_written(&f.finish(&rp_guide::plots(&cfg))?, a.json);
     }
     Ok(())
 }
 
+/// Prints a summary as the human table or as one JSON object.
+pub fn print_summary(s: &Summary, json: bool) {
+    if json {
+        println!("{}", s.to_json());
+    } else {
+        print!("{}", s.to_table());
+    }
+}
+
+/// Lists the files written (not with `--json`, whose stdout is the JSON object alone).
+pub fn print_written(files: &[PathBuf], json: bool) {
+    if !json {
+        for f in files {
+            println!("wrote {}", f.display());
+        }
+    }
+}
+
 fn run_rrp(a: &RrpArgs) -> Result<()> {
     let cfg = a.config()?;
-    let result = rrp::simulate(&cfg)?;
-    if a.json {
-        println!("{}", result.summary.to_json());
-    } else {
-        print!("{}", result.summary.to_table());
+    if a.out.is_some() && cfg.scenario == rrp::Scenario::Analysis {
+        return Err(usage(anyhow::anyhow!(
+            "--out: the analysis scenario has no time series"
+        )));
     }
+    let mut files = a
+        .out
+        .as_deref()
+        .map(|d| RunFiles::start(d, &rrp::COLUMNS))
+        .transpose()?;
+    let (summary, timing) = match &mut files {
+        Some(f) => rrp::simulate_to(&cfg, &mut [&mut f.csv, &mut f.plots])?,
+        None => rrp::simulate_to(&cfg, &mut [])?,
+    };
+    let mut report = summary.to_summary();
+    if let Some(t) = timing {
+        report.timing(t);
+    }
+    print_summary(&report, a.json);
     if cfg.scenario == rrp::Scenario::Analysis && !a.json {
         println!("\nseed q_m vs the numerical constrained minimum as m2 = m3 = m1/ratio grow:");
         println!(
@@ -308,16 +349,8 @@ fn run_rrp(a: &RrpArgs) -> Result<()> {
             );
         }
     }
-    if let Some(dir) = &a.out {
-        if cfg.scenario == rrp::Scenario::Analysis {
-            anyhow::bail!("--out: the analysis scenario has no time series");
-        }
-        let files = output::write_run(&result.table, &rrp::plots(), dir)?;
-        if !a.json {
-            for f in files {
-                println!("wrote {}", f.display());
-            }
-        }
+    if let Some(f) = files {
+        print_written(&f.finish(&rrp::plots(&cfg, &summary))?, a.json);
     }
     Ok(())
 }

@@ -20,16 +20,17 @@ use core::f64::consts::PI;
 use firmware::control::gravity::{GravityHold, PdGains, RhoGEstimate, RhoGIdentifier};
 use firmware::control::limits::TorqueLimit;
 use firmware::control::self_motion::{JointTracker, SelfMotion, SelfMotionConfig};
-use firmware::model::rrp::{RrpArm, RrpParams};
+use firmware::model::rrp::{EquilibriumKind, RrpArm, RrpParams};
 use nalgebra::{Vector2, Vector3};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 
-use super::{run, ClosedLoop, Summary};
-use crate::output::{PlotSpec, Table};
+use super::{run, ClosedLoop, Summary, Timing};
+use crate::output::{column_names, ColumnDoc, PlotSpec, RowSink, Table};
 use crate::plant::robots::{self, RrpDescription};
 use crate::plant::{Chain, Plant};
+use crate::scenario::stats::{Drift, MaxAbs, MaxRise};
 
 /// The RRP scenarios.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -60,6 +61,16 @@ pub enum RhoSource {
     Params,
     /// Identified from static poses measured on the plant (with torque noise).
     Identified,
+}
+
+impl RhoSource {
+    /// The CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Params => "params",
+            Self::Identified => "identified",
+        }
+    }
 }
 
 /// Settings of one RRP run (SI units). [`RrpConfig::new`] gives each scenario's defaults.
@@ -137,20 +148,41 @@ impl RrpConfig {
         1.0 / self.rate
     }
 
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    fn ticks(&self) -> Result<usize> {
-        if !(self.rate.is_finite() && self.rate > 0.0 && self.duration > 0.0) {
+    /// Control periods of the run ([`super::ticks`]).
+    pub fn ticks(&self) -> Result<usize> {
+        super::ticks(self.rate, self.duration)
+    }
+
+    /// Checks the settings a flag can set (finite, noise >= 0, at least one tick); errors name
+    /// the setting, its flag and the value.
+    pub fn check(&self) -> Result<()> {
+        let finite = [
+            ("px", "--px", self.px),
+            ("q1_0", "--q1", self.q1_0),
+            ("alpha", "--alpha", self.alpha),
+            ("k_p", "--k-p", self.k_p),
+        ];
+        for (name, flag, v) in finite {
+            if !v.is_finite() {
+                bail!("{name} = {v} (flag {flag}): must be finite");
+            }
+        }
+        if let Some(v) = self.q_hold.iter().find(|v| !v.is_finite()) {
+            bail!("q_hold has {v} (flag --q-hold): must be finite");
+        }
+        if !(self.torque_noise.is_finite() && self.torque_noise >= 0.0) {
             bail!(
-                "rate ({} Hz) and duration ({} s) must be > 0",
-                self.rate,
-                self.duration
+                "torque_noise = {} (flag --torque-noise): must be finite and >= 0",
+                self.torque_noise
             );
         }
-        let n = (self.duration * self.rate).round();
-        if n.is_nan() || n > 1e8 {
-            bail!("{n} ticks is too many");
+        if self.substeps == 0 {
+            bail!("substeps = 0: must be >= 1");
         }
-        Ok(n as usize)
+        if self.scenario != Scenario::Analysis {
+            self.ticks()?;
+        }
+        Ok(())
     }
 }
 
@@ -323,36 +355,144 @@ fn narrow(x: f64) -> f32 {
     x as f32
 }
 
-/// The plots written by `--out`.
-pub fn plots() -> Vec<PlotSpec> {
-    vec![
-        PlotSpec::over_time(
-            "q.png",
-            "joint positions q",
-            &["q1", "q2", "q3"],
-            "q [rad, m]",
-        ),
-        PlotSpec::over_time("U.png", "potential energy U (plant)", &["U"], "U [J]"),
-        PlotSpec::over_time(
-            "p_err.png",
-            "end-effector error |p - p0|",
-            &["p_err"],
-            "|p - p0| [m]",
-        )
-        .log_abs(),
-        PlotSpec::over_time(
-            "tau.png",
-            "joint torques / force",
-            &["tau1", "tau2", "tau3"],
-            "tau [N m, N]",
-        ),
-    ]
+/// The plots written by `--out` for a run of `cfg` with summary `summary`: self-motion: q with
+/// the seed's q_m (dashed), U with U at the seed's q_m and the numerical minimum, |p - p0|, the
+/// torques; gravity-hold: the drift q - q_hold of each joint, |p - p0|, the torques.
+pub fn plots(cfg: &RrpConfig, summary: &RrpSummary) -> Vec<PlotSpec> {
+    let p_err = PlotSpec::over_time(
+        "p_err.png",
+        "end-effector error |p - p0| (plant)",
+        &["p_err"],
+        "|p - p0| [m]",
+    )
+    .labels(&["|p - p0|"])
+    .log_abs();
+    let tau = PlotSpec::over_time(
+        "tau.png",
+        "joint efforts",
+        &["tau1", "tau2", "tau3"],
+        "tau1, tau2 [N m], tau3 [N]",
+    )
+    .labels(&["tau1 [N m]", "tau2 [N m]", "tau3 [N]"]);
+    match &summary.figures {
+        RrpFigures::SelfMotion(f) => {
+            let mut q = PlotSpec::over_time(
+                "q.png",
+                "joint positions q and the seed's q_m",
+                &["q1", "q2", "q3"],
+                "q1, q2 [rad], q3 [m]",
+            )
+            .labels(&["q1 [rad]", "q2 [rad]", "q3 [m]"]);
+            for (i, v) in f.seed_q_m.iter().enumerate() {
+                q = q.reference(&format!("q_m{} (seed)", i + 1), *v, i);
+            }
+            let u = PlotSpec::over_time(
+                "U.png",
+                "potential energy U (plant) and its constrained minimum",
+                &["U"],
+                "U [J]",
+            )
+            .labels(&["U(q) (plant)"])
+            .reference("U(q_m), seed q_m", f.u_seed_q_m, 1)
+            .reference("U numerical minimum", f.u_numeric_min, 2);
+            vec![q, u, p_err, tau]
+        }
+        RrpFigures::Hold(_) => {
+            let mut drift = PlotSpec::over_time(
+                "drift.png",
+                "drift from the hold pose q - q_hold",
+                &[],
+                "q - q_hold [rad, rad, m]",
+            );
+            for (i, target) in cfg.q_hold.iter().enumerate() {
+                drift = drift.with(
+                    &format!("q{}", i + 1),
+                    &format!("q{0} - q{0}_hold", i + 1),
+                    *target,
+                );
+            }
+            vec![drift, p_err, tau]
+        }
+        RrpFigures::Analysis(_) => Vec::new(),
+    }
 }
 
-/// Columns of the run table.
-pub const COLUMNS: [&str; 14] = [
-    "t", "q1", "q2", "q3", "qd1", "qd2", "qd3", "U", "px", "py", "p_err", "tau1", "tau2", "tau3",
+/// The columns of an RRP run (`run.csv` of `run rrp`), in order.
+pub const COLUMN_DOCS: [ColumnDoc; 14] = [
+    ColumnDoc {
+        name: "t",
+        unit: "s",
+        doc: "time t_k at the start of the control period",
+    },
+    ColumnDoc {
+        name: "q1",
+        unit: "rad",
+        doc: "joint 1 angle (plant)",
+    },
+    ColumnDoc {
+        name: "q2",
+        unit: "rad",
+        doc: "joint 2 angle (plant)",
+    },
+    ColumnDoc {
+        name: "q3",
+        unit: "m",
+        doc: "joint 3 extension (plant)",
+    },
+    ColumnDoc {
+        name: "qd1",
+        unit: "rad/s",
+        doc: "joint 1 rate",
+    },
+    ColumnDoc {
+        name: "qd2",
+        unit: "rad/s",
+        doc: "joint 2 rate",
+    },
+    ColumnDoc {
+        name: "qd3",
+        unit: "m/s",
+        doc: "joint 3 rate",
+    },
+    ColumnDoc {
+        name: "U",
+        unit: "J",
+        doc: "potential energy U(q) (plant)",
+    },
+    ColumnDoc {
+        name: "px",
+        unit: "m",
+        doc: "end-effector x (plant)",
+    },
+    ColumnDoc {
+        name: "py",
+        unit: "m",
+        doc: "end-effector y (plant)",
+    },
+    ColumnDoc {
+        name: "p_err",
+        unit: "m",
+        doc: "|p - p0|, p0 the held point (the hold pose's point in gravity-hold)",
+    },
+    ColumnDoc {
+        name: "tau1",
+        unit: "N m",
+        doc: "joint 1 torque applied over the period",
+    },
+    ColumnDoc {
+        name: "tau2",
+        unit: "N m",
+        doc: "joint 2 torque",
+    },
+    ColumnDoc {
+        name: "tau3",
+        unit: "N",
+        doc: "joint 3 force",
+    },
 ];
+
+/// Columns of the run table ([`COLUMN_DOCS`]).
+pub const COLUMNS: [&str; 14] = column_names(&COLUMN_DOCS);
 
 /// The controller of a run.
 enum Controller {
@@ -411,7 +551,10 @@ pub fn identify_rho_g(
     let chain = robots::rrp(d)?;
     let arm = firmware_arm(d)?;
     let mut rng = StdRng::seed_from_u64(seed);
-    let noise = Normal::new(0.0, rel_noise.max(0.0)).context("torque noise")?;
+    if !(rel_noise.is_finite() && rel_noise >= 0.0) {
+        bail!("torque_noise = {rel_noise} (flag --torque-noise): must be finite and >= 0");
+    }
+    let noise = Normal::new(0.0, rel_noise).context("torque noise")?;
     let mut id = RhoGIdentifier::new().map_err(|e| anyhow::anyhow!("{e}"))?;
     for q in qs {
         let g = chain.at(q)?.gravity_torque();
@@ -550,114 +693,380 @@ impl ClosedLoop for RrpLoop {
     }
 }
 
-/// One RRP run: the table of every tick (empty for `analysis`) and its summary.
+/// Figures of a gravity-hold run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HoldFigures {
+    /// Where rho_g_hat came from.
+    pub rho_source: RhoSource,
+    /// The controller's rho_g_hat (kg, kg m, kg m).
+    pub rho_g_hat: [f64; 3],
+    /// rho_g of the plant's description.
+    pub rho_g_true: [f64; 3],
+    /// max_i |rho_g_hat_i / rho_g_i - 1|.
+    pub max_rel_rho_error: f64,
+    /// Largest |q_i - q_hold_i| (rad, rad, m).
+    pub max_drift_q: [f64; 3],
+    /// Largest |tau_i| (N m, N m, N).
+    pub max_abs_tau: [f64; 3],
+}
+
+/// Figures of a self-motion run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SelfMotionFigures {
+    /// x of the held point (m).
+    pub px: f64,
+    /// The seed's closed-form q_m (rad, rad, m).
+    pub seed_q_m: [f64; 3],
+    /// The numerical constrained minimum on the plant.
+    pub numeric_q_m: [f64; 3],
+    /// q at the end of the run.
+    pub final_q: [f64; 3],
+    /// [`config_distance`] from the final q to the seed's q_m.
+    pub dist_to_seed_q_m: f64,
+    /// [`config_distance`] from the final q to the numerical minimum.
+    pub dist_to_numeric_q_m: f64,
+    /// Largest |p - p0| (m).
+    pub max_p_err: f64,
+    /// U at the start (J).
+    pub u_start: f64,
+    /// U at the end (J).
+    pub u_final: f64,
+    /// U at the numerical minimum (J).
+    pub u_numeric_min: f64,
+    /// U at the seed's q_m (J), from the plant.
+    pub u_seed_q_m: f64,
+    /// Largest rise of U between consecutive ticks (J).
+    pub max_u_rise: f64,
+    /// Largest |tau_i| (N m, N m, N).
+    pub max_abs_tau: [f64; 3],
+}
+
+/// One equilibrium of the analysis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EquilibriumFigures {
+    /// q_e (rad, rad, m).
+    pub q: [f64; 3],
+    /// Eigenvalues of the Hessian of U there, ascending.
+    pub eigenvalues: [f64; 3],
+    /// Their classification.
+    pub kind: EquilibriumKind,
+}
+
+/// Figures of the analysis (no simulation).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnalysisFigures {
+    /// The equilibria from the firmware's model.
+    pub equilibria: Vec<EquilibriumFigures>,
+    /// x of the held point (m).
+    pub px: f64,
+    /// The seed's q_m.
+    pub seed_q_m: [f64; 3],
+    /// The numerical constrained minimum (unbounded stroke).
+    pub numeric_q_m: [f64; 3],
+    /// [`config_distance`] between them.
+    pub dist_to_seed_q_m: f64,
+}
+
+/// Figures that depend on the scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RrpFigures {
+    /// gravity-hold.
+    Hold(HoldFigures),
+    /// self-motion.
+    SelfMotion(SelfMotionFigures),
+    /// analysis.
+    Analysis(AnalysisFigures),
+}
+
+/// The results of one RRP run (SI units).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RrpSummary {
+    /// Which scenario.
+    pub scenario: Scenario,
+    /// Control rate (Hz).
+    pub rate: f64,
+    /// Simulated time (s; 0 for the analysis).
+    pub duration: f64,
+    /// Control periods run.
+    pub ticks: usize,
+    /// The scenario's figures.
+    pub figures: RrpFigures,
+}
+
+/// The kebab-case name of an equilibrium's kind.
+pub fn kind_name(kind: EquilibriumKind) -> &'static str {
+    match kind {
+        EquilibriumKind::Minimum => "minimum",
+        EquilibriumKind::Maximum => "maximum",
+        EquilibriumKind::Saddle => "saddle",
+        EquilibriumKind::Degenerate => "degenerate",
+    }
+}
+
+impl RrpSummary {
+    /// The rendered form (keys are the field names; vectors as arrays).
+    #[allow(clippy::cast_precision_loss)]
+    pub fn to_summary(&self) -> Summary {
+        let mut s = Summary::new("rrp");
+        s.text("scenario", self.scenario.name());
+        if self.scenario != Scenario::Analysis {
+            s.qty("rate", self.rate, "Hz")
+                .qty("duration", self.duration, "s")
+                .num("ticks", self.ticks as f64);
+        }
+        const Q: &str = "rad, rad, m";
+        const TAU: &str = "N m, N m, N";
+        match &self.figures {
+            RrpFigures::Hold(f) => {
+                s.text("rho_source", f.rho_source.name())
+                    .vector("rho_g_hat", &f.rho_g_hat, "kg, kg m, kg m")
+                    .vector("rho_g_true", &f.rho_g_true, "kg, kg m, kg m")
+                    .num("max_rel_rho_error", f.max_rel_rho_error)
+                    .vector("max_drift_q", &f.max_drift_q, Q)
+                    .vector("max_abs_tau", &f.max_abs_tau, TAU);
+            }
+            RrpFigures::SelfMotion(f) => {
+                s.qty("px", f.px, "m")
+                    .vector("seed_q_m", &f.seed_q_m, Q)
+                    .vector("numeric_q_m", &f.numeric_q_m, Q)
+                    .vector("final_q", &f.final_q, Q)
+                    .num("dist_to_seed_q_m", f.dist_to_seed_q_m)
+                    .num("dist_to_numeric_q_m", f.dist_to_numeric_q_m)
+                    .qty("max_p_err", f.max_p_err, "m")
+                    .qty("U_start", f.u_start, "J")
+                    .qty("U_final", f.u_final, "J")
+                    .qty("U_numeric_min", f.u_numeric_min, "J")
+                    .qty("U_seed_q_m", f.u_seed_q_m, "J")
+                    .qty("max_U_rise", f.max_u_rise, "J")
+                    .vector("max_abs_tau", &f.max_abs_tau, TAU);
+            }
+            RrpFigures::Analysis(f) => {
+                for (i, e) in f.equilibria.iter().enumerate() {
+                    let k = i + 1;
+                    s.vector(&format!("eq{k}_q"), &e.q, Q)
+                        .vector(&format!("eq{k}_eig"), &e.eigenvalues, "")
+                        .text(&format!("eq{k}_kind"), kind_name(e.kind));
+                }
+                s.qty("px", f.px, "m")
+                    .vector("seed_q_m", &f.seed_q_m, Q)
+                    .vector("numeric_q_m", &f.numeric_q_m, Q)
+                    .num("dist_to_seed_q_m", f.dist_to_seed_q_m);
+            }
+        }
+        s
+    }
+
+    /// The gravity-hold figures.
+    pub fn hold(&self) -> Option<&HoldFigures> {
+        match &self.figures {
+            RrpFigures::Hold(f) => Some(f),
+            _ => None,
+        }
+    }
+
+    /// The self-motion figures.
+    pub fn self_motion(&self) -> Option<&SelfMotionFigures> {
+        match &self.figures {
+            RrpFigures::SelfMotion(f) => Some(f),
+            _ => None,
+        }
+    }
+
+    /// The analysis figures.
+    pub fn analysis(&self) -> Option<&AnalysisFigures> {
+        match &self.figures {
+            RrpFigures::Analysis(f) => Some(f),
+            _ => None,
+        }
+    }
+}
+
+/// One RRP run kept whole in memory: the table of every tick (empty for `analysis`), its
+/// summary and timing (none for `analysis`).
 #[derive(Debug, Clone)]
 pub struct RrpRun {
     /// Every tick (columns [`COLUMNS`]).
     pub table: Table,
-    /// Scalar results.
-    pub summary: Summary,
+    /// The results.
+    pub summary: RrpSummary,
+    /// Wall time and real-time factor of the closed loop.
+    pub timing: Option<Timing>,
 }
 
-fn put_vec(s: &mut Summary, key: &str, v: &Vector3<f64>) {
-    for (i, x) in v.iter().enumerate() {
-        s.num(&format!("{key}_{}", i + 1), *x);
+impl RrpRun {
+    /// The rendered summary with the timing.
+    pub fn report(&self) -> Summary {
+        let mut s = self.summary.to_summary();
+        if let Some(t) = self.timing {
+            s.timing(t);
+        }
+        s
     }
 }
 
-/// Largest rise of consecutive samples of `col` (0 when it never rises): U must not rise during
-/// the self-motion.
-fn max_rise(table: &Table, col: &str) -> Result<f64> {
-    let c = table.require(col)?;
-    Ok(c.windows(2).fold(0.0_f64, |m, w| {
-        m.max(w.get(1).copied().unwrap_or(0.0) - w.first().copied().unwrap_or(0.0))
-    }))
+/// The running statistics of an RRP run, fed row by row (O(1) memory).
+#[derive(Debug, Clone)]
+struct RrpAnalyzer {
+    ticks: usize,
+    drift: [Drift; 3],
+    tau: [MaxAbs; 3],
+    p_err: MaxAbs,
+    u_first: Option<f64>,
+    u_last: f64,
+    u_rise: MaxRise,
 }
 
-/// Runs one scenario. Summary keys: `scenario`, `rate_hz`, `duration_s`; gravity-hold:
-/// `rho_source`, `rho_g_hat_{1,2,3}`, `rho_g_true_{1,2,3}`, `max_rel_rho_error`,
-/// `max_drift_q{1,2,3}`, `max_abs_tau{1,2,3}`; self-motion: `px`, `seed_q_m_{1,2,3}`,
-/// `numeric_q_m_{1,2,3}`, `final_q_{1,2,3}`, `dist_to_seed_q_m`, `dist_to_numeric_q_m`,
-/// `max_p_err`, `U_start`, `U_final`, `max_U_rise`; analysis: the equilibria's eigenvalues
-/// `eq{i}_eig_{1,2,3}` and kinds, `seed_q_m_*`, `numeric_q_m_*`, `dist_to_seed_q_m`.
+impl RrpAnalyzer {
+    fn new(cfg: &RrpConfig) -> Self {
+        Self {
+            ticks: 0,
+            drift: cfg.q_hold.map(Drift::from),
+            tau: [MaxAbs::default(); 3],
+            p_err: MaxAbs::default(),
+            u_first: None,
+            u_last: f64::NAN,
+            u_rise: MaxRise::default(),
+        }
+    }
+
+    fn max_abs_tau(&self) -> [f64; 3] {
+        self.tau.map(|m| m.get())
+    }
+}
+
+impl RowSink for RrpAnalyzer {
+    fn push(&mut self, row: &[f64]) -> Result<()> {
+        let &[_t, q1, q2, q3, _, _, _, u, _, _, p_err, tau1, tau2, tau3] = row else {
+            bail!(
+                "an RRP row has {} columns, not {}",
+                COLUMNS.len(),
+                row.len()
+            );
+        };
+        self.ticks += 1;
+        for (d, q) in self.drift.iter_mut().zip([q1, q2, q3]) {
+            d.push(q);
+        }
+        for (m, t) in self.tau.iter_mut().zip([tau1, tau2, tau3]) {
+            m.push(t);
+        }
+        self.p_err.push(p_err);
+        self.u_first.get_or_insert(u);
+        self.u_last = u;
+        self.u_rise.push(u);
+        Ok(())
+    }
+}
+
+fn arr(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// Runs one scenario and keeps every tick (tests, short runs); the CLI streams instead
+/// ([`simulate_to`]). Summary fields: [`RrpSummary`].
 pub fn simulate(cfg: &RrpConfig) -> Result<RrpRun> {
-    let mut s = Summary::new();
-    s.text("scenario", cfg.scenario.name());
+    let mut table = Table::new(&COLUMNS);
+    let (summary, timing) = simulate_to(cfg, &mut [&mut table])?;
+    Ok(RrpRun {
+        table,
+        summary,
+        timing,
+    })
+}
+
+/// Runs one scenario, handing each tick's row (columns [`COLUMNS`]) to `sinks`; returns the
+/// summary (computed online) and the closed loop's timing (`None` for `analysis`, which runs
+/// no simulation and hands no rows). Checks `cfg` first ([`RrpConfig::check`]).
+pub fn simulate_to(
+    cfg: &RrpConfig,
+    sinks: &mut [&mut dyn RowSink],
+) -> Result<(RrpSummary, Option<Timing>)> {
+    cfg.check()?;
     if cfg.scenario == Scenario::Analysis {
-        analysis_summary(cfg, &mut s)?;
-        return Ok(RrpRun {
-            table: Table::new(&COLUMNS),
-            summary: s,
-        });
+        let summary = RrpSummary {
+            scenario: cfg.scenario,
+            rate: cfg.rate,
+            duration: 0.0,
+            ticks: 0,
+            figures: RrpFigures::Analysis(analysis_figures(cfg)?),
+        };
+        return Ok((summary, None));
     }
     let n = cfg.ticks()?;
+    let start = std::time::Instant::now();
     let mut lp = RrpLoop::new(cfg)?;
-    let table = run(&mut lp, n)?;
-    s.num("rate_hz", cfg.rate).num("duration_s", cfg.duration);
-    match (&lp.controller, cfg.scenario) {
-        (Controller::Hold { ctl, .. }, _) => {
+    let mut an = RrpAnalyzer::new(cfg);
+    {
+        let mut all: Vec<&mut dyn RowSink> = Vec::with_capacity(sinks.len() + 1);
+        all.push(&mut an);
+        for s in sinks.iter_mut() {
+            all.push(&mut **s);
+        }
+        run(&mut lp, n, &mut all)?;
+    }
+    let timing = Timing::new(cfg.duration, start.elapsed().as_secs_f64());
+    let figures = match &lp.controller {
+        Controller::Hold { ctl, .. } => {
             let rho = ctl.rho_g_hat().map(f64::from);
             let truth = rho_g_of(&cfg.params);
-            s.text(
-                "rho_source",
-                match cfg.rho_source {
-                    RhoSource::Params => "params",
-                    RhoSource::Identified => "identified",
-                },
-            );
-            put_vec(&mut s, "rho_g_hat", &rho);
-            put_vec(&mut s, "rho_g_true", &truth);
             let rel = (rho - truth)
                 .component_div(&truth)
                 .iter()
                 .fold(0.0_f64, |m, x| m.max(x.abs()));
-            s.num("max_rel_rho_error", rel);
-            for (i, col) in ["q1", "q2", "q3"].iter().enumerate() {
-                let c = table.require(col)?;
-                let target = cfg.q_hold.get(i).copied().unwrap_or(f64::NAN);
-                let drift = c.iter().fold(0.0_f64, |m, v| m.max((v - target).abs()));
-                s.num(&format!("max_drift_q{}", i + 1), drift);
-            }
+            RrpFigures::Hold(HoldFigures {
+                rho_source: cfg.rho_source,
+                rho_g_hat: arr(&rho),
+                rho_g_true: arr(&truth),
+                max_rel_rho_error: rel,
+                max_drift_q: an.drift.map(|d| d.get()),
+                max_abs_tau: an.max_abs_tau(),
+            })
         }
-        (Controller::SelfMotion { .. }, _) => {
+        Controller::SelfMotion { .. } => {
             let p0 = lp.p0;
             let seed_qm = lp.arm.q_m(narrow(cfg.px))?.map(f64::from);
             let chain = lp.plant.chain();
             let numeric = constrained_minimum(chain, &p0)?;
+            let u_seed_q_m = chain.at(&seed_qm)?.potential_energy();
             let (q_end, _) = lp.plant.state();
-            s.num("px", cfg.px);
-            put_vec(&mut s, "seed_q_m", &seed_qm);
-            put_vec(&mut s, "numeric_q_m", &numeric.q);
-            put_vec(&mut s, "final_q", &q_end);
-            s.num("dist_to_seed_q_m", config_distance(&q_end, &seed_qm))
-                .num("dist_to_numeric_q_m", config_distance(&q_end, &numeric.q))
-                .num("max_p_err", table.max_abs("p_err")?)
-                .num(
-                    "U_start",
-                    table.require("U")?.first().copied().unwrap_or(f64::NAN),
-                )
-                .num(
-                    "U_final",
-                    table.require("U")?.last().copied().unwrap_or(f64::NAN),
-                )
-                .num("U_numeric_min", numeric.u)
-                .num("max_U_rise", max_rise(&table, "U")?);
+            RrpFigures::SelfMotion(SelfMotionFigures {
+                px: cfg.px,
+                seed_q_m: arr(&seed_qm),
+                numeric_q_m: arr(&numeric.q),
+                final_q: arr(&q_end),
+                dist_to_seed_q_m: config_distance(&q_end, &seed_qm),
+                dist_to_numeric_q_m: config_distance(&q_end, &numeric.q),
+                max_p_err: an.p_err.get(),
+                u_start: an.u_first.unwrap_or(f64::NAN),
+                u_final: an.u_last,
+                u_numeric_min: numeric.u,
+                u_seed_q_m,
+                max_u_rise: an.u_rise.get(),
+                max_abs_tau: an.max_abs_tau(),
+            })
         }
-    }
-    for (i, col) in ["tau1", "tau2", "tau3"].iter().enumerate() {
-        s.num(&format!("max_abs_tau{}", i + 1), table.max_abs(col)?);
-    }
-    Ok(RrpRun { table, summary: s })
+    };
+    let summary = RrpSummary {
+        scenario: cfg.scenario,
+        rate: cfg.rate,
+        duration: cfg.duration,
+        ticks: an.ticks,
+        figures,
+    };
+    Ok((summary, Some(timing)))
 }
 
-fn analysis_summary(cfg: &RrpConfig, s: &mut Summary) -> Result<()> {
+fn analysis_figures(cfg: &RrpConfig) -> Result<AnalysisFigures> {
     let arm = firmware_arm(&cfg.params)?;
-    for (i, e) in arm.equilibria().iter().enumerate() {
-        let k = i + 1;
-        put_vec(s, &format!("eq{k}_q"), &e.q.map(f64::from));
-        put_vec(s, &format!("eq{k}_eig"), &e.eigenvalues.map(f64::from));
-        s.text(&format!("eq{k}_kind"), &format!("{:?}", e.kind));
-    }
+    let equilibria = arm
+        .equilibria()
+        .iter()
+        .map(|e| EquilibriumFigures {
+            q: arr(&e.q.map(f64::from)),
+            eigenvalues: arr(&e.eigenvalues.map(f64::from)),
+            kind: e.kind,
+        })
+        .collect();
     let chain = robots::rrp(&RrpDescription {
         q3_max: UNBOUNDED_STROKE,
         ..cfg.params
@@ -665,9 +1074,11 @@ fn analysis_summary(cfg: &RrpConfig, s: &mut Summary) -> Result<()> {
     let p0 = Vector2::new(cfg.px, 0.0);
     let numeric = constrained_minimum(&chain, &p0)?;
     let seed_qm = arm.q_m(narrow(cfg.px))?.map(f64::from);
-    s.num("px", cfg.px);
-    put_vec(s, "seed_q_m", &seed_qm);
-    put_vec(s, "numeric_q_m", &numeric.q);
-    s.num("dist_to_seed_q_m", config_distance(&numeric.q, &seed_qm));
-    Ok(())
+    Ok(AnalysisFigures {
+        equilibria,
+        px: cfg.px,
+        seed_q_m: arr(&seed_qm),
+        numeric_q_m: arr(&numeric.q),
+        dist_to_seed_q_m: config_distance(&numeric.q, &seed_qm),
+    })
 }
