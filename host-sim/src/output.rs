@@ -531,7 +531,7 @@ fn padded_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 pub fn tick_label(v: f64, lo: f64, hi: f64) -> String {
     let span = (hi - lo).abs();
     let m = lo.abs().max(hi.abs());
-    if v == 0.0 {
+    if v == 0.0 || v.abs() <= 1e-9 * span {
         return "0".to_owned();
     }
     if !(span > 0.0 && m > 0.0) {
@@ -590,7 +590,11 @@ pub fn plot(table: &Table, spec: &PlotSpec, path: &Path) -> Result<()> {
     );
     let y_label = match spec.scale {
         Scale::Linear => spec.y_label.clone(),
-        Scale::LogAbs => format!("|{}| (log scale)", spec.y_label),
+        Scale::LogAbs if spec.y_label.starts_with('|') => format!("{}, log scale", spec.y_label),
+        Scale::LogAbs => match spec.y_label.split_once(" [") {
+            Some((name, unit)) => format!("|{name}| [{unit}, log scale"),
+            None => format!("|{}|, log scale", spec.y_label),
+        },
     };
     let colour = |i: usize| PALETTE.get(i % PALETTE.len()).copied().unwrap_or(BLACK);
     let y_fmt = |v: &f64| match spec.scale {

@@ -150,22 +150,9 @@ fn node_params(cfg: &RpGuideConfig, watchdog: u32) -> Vec<(u16, f64)> {
     ]
 }
 
-#[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-fn ticks(cfg: &RpGuideConfig) -> Result<usize> {
-    let n = (cfg.duration * cfg.rate).round();
-    if !(n.is_finite() && (1.0..=1e8).contains(&n)) {
-        bail!(
-            "duration {} s at {} Hz gives no usable tick count",
-            cfg.duration,
-            cfg.rate
-        );
-    }
-    Ok(n as usize)
-}
-
 /// Runs the scenario `cfg` over the bus.
 pub fn run(cfg: &RpGuideConfig, opt: &HilOptions) -> Result<HilRun> {
-    let n = ticks(cfg)?;
+    let n = cfg.ticks()?;
     let topology = controller::topology(opt.node_id)?;
     let stop = Arc::new(AtomicBool::new(false));
     let mut host = Host {

@@ -38,9 +38,13 @@ impl Timing {
     }
 }
 
-/// "1234x (1 s simulated in 0.810 ms)" for a real-time factor (simulated s per wall-clock s).
+/// "1234.5x (1 s simulated in 0.81 ms)" for a real-time factor (simulated s per wall-clock s).
 pub fn real_time_text(factor: f64) -> String {
-    format!("{factor:.0}x (1 s simulated in {:.3} ms)", 1e3 / factor)
+    format!(
+        "{}x (1 s simulated in {} ms)",
+        plain(factor),
+        plain(1e3 / factor)
+    )
 }
 
 #[derive(Debug, Clone, PartialEq)]

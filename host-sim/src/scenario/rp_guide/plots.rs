@@ -6,18 +6,21 @@ use crate::output::PlotSpec;
 /// sensor's lambda_meas when the sensor is the lambda source); |e_u|, |e_lambda| on log axes;
 /// the joint efforts; h(q).
 pub fn plots(cfg: &RpGuideConfig) -> Vec<PlotSpec> {
-    let lambda = PlotSpec::over_time(
-        "lambda.png",
-        "normal force lambda (plant) and its set-point",
-        &["lambda"],
-        "lambda [N]",
-    )
-    .labels(&["lambda (plant)"]);
+    let title = "normal force lambda (plant) and its set-point";
+    // the sensor's noisy reading first, the plant's lambda drawn over it
     let lambda = match cfg.source {
-        Source::Sensor => lambda.with("lambda_meas", "lambda_meas (sensor)", 0.0),
-        Source::Model => lambda,
-    }
-    .reference("lambda_d", cfg.lambda_d, 0);
+        Source::Sensor => PlotSpec::over_time(
+            "lambda.png",
+            title,
+            &["lambda_meas", "lambda"],
+            "lambda [N]",
+        )
+        .labels(&["lambda_meas (sensor)", "lambda (plant)"])
+        .reference("lambda_d", cfg.lambda_d, 1),
+        Source::Model => PlotSpec::over_time("lambda.png", title, &["lambda"], "lambda [N]")
+            .labels(&["lambda (plant)"])
+            .reference("lambda_d", cfg.lambda_d, 0),
+    };
     vec![
         PlotSpec::over_time(
             "u.png",
