@@ -8,14 +8,25 @@
 //! link m = 2 kg, d_c = 0.25 m, I = 1/6 kg m^2, l = 0.5 m, g = 9.81; payload m_p = 1 kg,
 //! I_p = 0.05 kg m^2; 20 000 samples at 1 kHz.
 //!
-//! `--json` prints one JSON object; its keys include `true`, `batch`, `rls`, `std_err`, `rank`,
-//! `cond` (`null` when rank deficient), `base_params` (see `host_sim::ident::report::Report`).
-//! `--out DIR` writes `DIR/rls.csv` (time, RLS estimates, true values, estimate/true) and
-//! `DIR/rls.png` (estimate/true over time, converging to 1).
-use crate::ident::experiment::Setup;
+//! `--input FILE.csv` runs the same estimators on logged data instead (columns t [s], q [rad],
+//! tau [N m], optionally qd [rad/s], qdd [rad/s^2]: `host_sim::ident::logged`); the report is
+//! the same, without true values.
+//!
+//! `--json` prints one JSON object; its keys include `schema`, `true`, `batch`, `rls`,
+//! `std_err`, `rank`, `cond` (`null` when rank deficient), `base_params` (see
+//! `host_sim::ident::report::Report`; quantity names as keys without spaces,
+//! `I_p_plus_m_p_l2`). `--out DIR` writes `DIR/rls.csv` (time, RLS estimates, and for a
+//! simulated run the true values and estimate/true), `DIR/rls.png` (estimate/true over time,
+//! converging to 1; the estimates themselves for logged data) and, for a simulated run,
+//! `DIR/samples.csv`: the recorded channels in the `--input` layout (t, q, tau), so the run can
+//! be fed back with `--input`.
+use super::usage;
+use crate::ident::experiment::{AccelSource, Setup};
+use crate::ident::logged;
 use crate::ident::regressor::Case;
-use crate::ident::report::{self, Outcome, Report};
+use crate::ident::report::{self, key_of, Outcome, Report};
 use crate::output::{self, PlotSpec, Table};
+use crate::scenario::summary::plain;
 use anyhow::{ensure, Result};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -44,10 +55,14 @@ pub struct Args {
     /// Low-pass cut-off for the acceleration estimate, Hz (0: raw double differencing).
     #[arg(long, default_value_t = 5.0)]
     pub fc: f64,
+    /// Identify from logged data: a CSV file with columns t [s], q [rad], tau [N m] and
+    /// optionally qd [rad/s], qdd [rad/s^2] (without qdd it is estimated from q, see --fc).
+    #[arg(long, conflicts_with_all = ["noise", "samples", "seed", "m_p", "i_p"])]
+    pub input: Option<PathBuf>,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
-    /// Directory for rls.csv and rls.png.
+    /// Directory for rls.csv, rls.png and (simulated runs) samples.csv.
     #[arg(long)]
     pub out: Option<PathBuf>,
 }
@@ -55,9 +70,14 @@ pub struct Args {
 fn setup_of(args: &Args) -> Result<Setup> {
     ensure!(
         args.noise >= 0.0 && args.noise.is_finite(),
-        "--noise must be >= 0"
+        "--noise {}: must be finite and >= 0",
+        args.noise
     );
-    ensure!(args.fc >= 0.0 && args.fc.is_finite(), "--fc must be >= 0");
+    ensure!(
+        args.fc >= 0.0 && args.fc.is_finite(),
+        "--fc {}: must be finite and >= 0",
+        args.fc
+    );
     let mut s = Setup {
         case: args.case,
         noise: args.noise,
@@ -68,16 +88,24 @@ fn setup_of(args: &Args) -> Result<Setup> {
     };
     s.link.m_p = args.m_p;
     s.link.i_p = args.i_p;
-    ensure!(
-        s.samples > 2 * s.trim + 100,
-        "--samples must exceed {}",
-        2 * s.trim + 100
-    );
+    if args.input.is_none() {
+        ensure!(
+            s.samples >= min_samples(&s),
+            "--samples {}: must be at least {}",
+            s.samples,
+            min_samples(&s)
+        );
+    }
     Ok(s)
 }
 
+/// Fewest samples of a run: both ends are trimmed, and 100 samples remain.
+fn min_samples(s: &Setup) -> usize {
+    2 * s.trim + 100
+}
+
 fn pct(est: f64, truth: f64) -> String {
-    if truth.abs() > 0.0 {
+    if truth.is_finite() && truth.abs() > 0.0 {
         format!("{:+.3}", 100.0 * (est - truth) / truth)
     } else {
         "-".to_owned()
@@ -98,30 +126,49 @@ pub fn table(r: &Report) -> String {
         None => "raw double differencing".to_owned(),
     };
     let _ = writeln!(s, "case: {case}");
-    let _ = writeln!(
-        s,
-        "data: {} samples at {} Hz, torque noise {:.2} % of RMS, encoder {} counts/rev, qdd: {qdd}",
-        st.samples,
-        1.0 / st.dt,
-        100.0 * st.noise,
-        st.encoder_counts
-    );
-    let tr = &r.trajectory;
-    let _ = writeln!(
-        s,
-        "trajectory: Fourier, K = {}, w_f = {:.4} rad/s, q0 = {}, design cond = {:.3}",
-        tr.a.len(),
-        tr.wf,
-        tr.q0,
-        r.trajectory_cond
-    );
+    match &r.input {
+        Some(file) => {
+            let qdd = if r.accel == AccelSource::Logged {
+                "the file's qdd column".to_owned()
+            } else {
+                qdd
+            };
+            let _ = writeln!(
+                s,
+                "data: {} samples at {} Hz logged in {file}, qdd: {qdd}",
+                st.samples,
+                plain(1.0 / st.dt),
+            );
+        }
+        None => {
+            let _ = writeln!(
+                s,
+                "data: {} samples at {} Hz, torque noise {:.2} % of RMS, encoder {} counts/rev, \
+                 qdd: {qdd}",
+                st.samples,
+                plain(1.0 / st.dt),
+                100.0 * st.noise,
+                st.encoder_counts
+            );
+        }
+    }
     let fmt_v = |v: &[f64]| {
         v.iter()
             .map(|x| format!("{x:.4}"))
             .collect::<Vec<_>>()
             .join(", ")
     };
-    let _ = writeln!(s, "  a_k = [{}]\n  b_k = [{}]", fmt_v(&tr.a), fmt_v(&tr.b));
+    if let (Some(tr), Some(cond)) = (&r.trajectory, r.trajectory_cond) {
+        let _ = writeln!(
+            s,
+            "trajectory: Fourier, K = {}, w_f = {:.4} rad/s, q0 = {}, design cond = {:.3}",
+            tr.a.len(),
+            tr.wf,
+            tr.q0,
+            cond
+        );
+        let _ = writeln!(s, "  a_k = [{}]\n  b_k = [{}]", fmt_v(&tr.a), fmt_v(&tr.b));
+    }
     let cond = r.cond.map_or("inf".to_owned(), |c| format!("{c:.3}"));
     let _ = writeln!(
         s,
@@ -161,9 +208,13 @@ pub fn table(r: &Report) -> String {
         let l = r.rls.get(k);
         let _ = writeln!(
             s,
-            "{:<22} {:>12.6} {:>12} {:>11} {:>9} {:>12} {:>9}",
+            "{:<22} {:>12} {:>12} {:>11} {:>9} {:>12} {:>9}",
             k,
-            t,
+            if t.is_nan() {
+                "-".to_owned()
+            } else {
+                format!("{t:.6}")
+            },
             b.map_or("-".into(), |v| format!("{v:.6}")),
             e.map_or("-".into(), |v| format!("{v:.2e}")),
             b.map_or("-".into(), |v| pct(*v, t)),
@@ -197,7 +248,9 @@ pub fn table(r: &Report) -> String {
             );
         }
     }
-    let _ = writeln!(s, "\neffect of the acceleration estimate (batch, err %):");
+    if !r.accel_study.is_empty() {
+        let _ = writeln!(s, "\neffect of the acceleration estimate (batch, err %):");
+    }
     for a in &r.accel_study {
         let errs: Vec<String> = a
             .rel_err
@@ -209,66 +262,110 @@ pub fn table(r: &Report) -> String {
     s
 }
 
-/// Writes `rls.csv` and `rls.png` of a run into `dir`.
+/// Writes `rls.csv`, `rls.png` and (simulated runs) `samples.csv` of a run into `dir`.
 pub fn write_out(o: &Outcome, dir: &std::path::Path) -> Result<Vec<PathBuf>> {
     let names = &o.rls.names;
+    let known = !o.report.truth.is_empty();
     let truth: Vec<f64> = names
         .iter()
         .map(|n| o.report.truth.get(n).copied().unwrap_or(f64::NAN))
         .collect();
-    let slug = |n: &str| {
-        n.chars()
-            .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-            .collect::<String>()
-    };
     let mut cols = vec!["t".to_owned()];
-    cols.extend(names.iter().map(|n| format!("{}_hat", slug(n))));
-    cols.extend(names.iter().map(|n| format!("{}_true", slug(n))));
-    cols.extend(names.iter().map(|n| format!("{}_rel", slug(n))));
-    let mut table = Table::new(&cols);
+    cols.extend(names.iter().map(|n| format!("{}_hat", key_of(n))));
+    if known {
+        cols.extend(names.iter().map(|n| format!("{}_true", key_of(n))));
+        cols.extend(names.iter().map(|n| format!("{}_rel", key_of(n))));
+    }
     let st = &o.report.setup;
+    let mut table = Table::new(&cols);
+    // The plot shows estimate / true clipped to [0, 2]: the first few samples, while the weak
+    // prior dominates, would otherwise set the scale (the CSV keeps the raw values). For logged
+    // data (no true values) it shows the estimates.
+    let plotted: Vec<String> = names
+        .iter()
+        .map(|n| format!("{}_{}", key_of(n), if known { "rel" } else { "hat" }))
+        .collect();
+    let mut plot_cols = vec!["t".to_owned()];
+    plot_cols.extend(plotted.iter().cloned());
+    let mut shown = Table::new(&plot_cols);
     for (k, th) in o.rls.history.iter().enumerate() {
-        let t = (k + st.trim) as f64 * st.dt;
+        let t = o.record.t.get(k + st.trim).copied().unwrap_or(f64::NAN);
         let mut row = vec![t];
         row.extend(th.iter().copied());
-        row.extend(truth.iter().copied());
-        row.extend(th.iter().zip(&truth).map(|(e, t)| e / t));
+        let mut plot_row = vec![t];
+        if known {
+            row.extend(truth.iter().copied());
+            let rel: Vec<f64> = th.iter().zip(&truth).map(|(e, t)| e / t).collect();
+            row.extend(rel.iter().copied());
+            plot_row.extend(rel.iter().map(|r| r.clamp(0.0, 2.0)));
+        } else {
+            plot_row.extend(th.iter().copied());
+        }
         table.push(&row)?;
+        shown.push(&plot_row)?;
     }
-    std::fs::create_dir_all(dir)?;
-    let csv = dir.join("rls.csv");
-    table.write_csv(&csv)?;
-    // The plot shows estimate / true clipped to [0, 2]: the first few samples, while the weak
-    // prior dominates, would otherwise set the scale (the CSV keeps the raw values).
-    let rel: Vec<String> = names.iter().map(|n| format!("{}_rel", slug(n))).collect();
-    let mut plot_cols = vec!["t".to_owned()];
-    plot_cols.extend(rel.iter().cloned());
-    let mut clipped = Table::new(&plot_cols);
-    let rel_cols: Vec<&[f64]> = rel
+    let mut written = vec![table.write_csv(&dir.join("rls.csv"))?];
+    let plotted_refs: Vec<&str> = plotted.iter().map(String::as_str).collect();
+    let labels: Vec<String> = names
         .iter()
-        .map(|n| table.require(n))
-        .collect::<Result<_>>()?;
-    for (k, t) in table.require("t")?.iter().enumerate() {
-        let mut row = vec![*t];
-        row.extend(rel_cols.iter().map(|c| c[k].clamp(0.0, 2.0)));
-        clipped.push(&row)?;
+        .map(|n| {
+            let n = if n.contains(' ') {
+                format!("({n})")
+            } else {
+                n.clone()
+            };
+            if known {
+                format!("{n} / true")
+            } else {
+                n
+            }
+        })
+        .collect();
+    let label_refs: Vec<&str> = labels.iter().map(String::as_str).collect();
+    let spec = if known {
+        PlotSpec::over_time(
+            "rls.png",
+            "f32 RLS estimates / true value (1 = exact; clipped to [0, 2])",
+            &plotted_refs,
+            "estimate / true",
+        )
+        .reference("1 (exact)", 1.0, 5)
+    } else {
+        PlotSpec::over_time(
+            "rls.png",
+            "f32 RLS estimates from the logged data",
+            &plotted_refs,
+            "estimate [SI]",
+        )
     }
-    let rel_refs: Vec<&str> = rel.iter().map(String::as_str).collect();
-    let spec = PlotSpec::over_time(
-        "rls.png",
-        "f32 RLS estimates / true value (1 = exact; clipped to [0, 2])",
-        &rel_refs,
-        "estimate / true",
-    );
+    .labels(&label_refs);
     let png = dir.join(&spec.file);
-    output::plot(&clipped, &spec, &png)?;
-    Ok(vec![csv, png])
+    output::plot(&shown, &spec, &png)?;
+    written.push(png);
+    if o.report.input.is_none() {
+        let mut samples = Table::new(&logged::REQUIRED);
+        let r = &o.record;
+        for ((t, q), tau) in r.t.iter().zip(&r.q_meas).zip(&r.tau_meas) {
+            samples.push(&[*t, *q, *tau])?;
+        }
+        written.push(samples.write_csv(&dir.join("samples.csv"))?);
+    }
+    Ok(written)
 }
 
 /// Runs `host-sim ident`.
 pub fn run(args: &Args) -> Result<()> {
-    let setup = setup_of(args)?;
-    let outcome = report::run(&setup)?;
+    let setup = setup_of(args).map_err(usage)?;
+    if let Some(dir) = &args.out {
+        output::prepare_out_dir(dir)?;
+    }
+    let outcome = match &args.input {
+        Some(path) => {
+            let data = logged::read(path, min_samples(&setup))?;
+            report::run_logged(&setup, &data, &path.display().to_string())?
+        }
+        None => report::run(&setup)?,
+    };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&outcome.report)?);
     } else {

@@ -192,12 +192,14 @@ pub enum AccelSource {
     Filtered,
     /// Raw double differencing of the encoder reading.
     Raw,
+    /// The qdd column of a logged file (`ident --input`).
+    Logged,
 }
 
 /// `(q, qdd, tau)` samples for the estimators, edges trimmed.
 pub fn samples(setup: &Setup, rec: &Record, source: AccelSource) -> Result<Vec<(f64, f64, f64)>> {
     let (q, qdd) = match source {
-        AccelSource::Exact => (rec.q.clone(), rec.qdd.clone()),
+        AccelSource::Exact | AccelSource::Logged => (rec.q.clone(), rec.qdd.clone()),
         AccelSource::Filtered => {
             let k = accel::estimate(&rec.q_meas, setup.dt, Some(setup.fc.unwrap_or(DEFAULT_FC)))?;
             (k.q, k.qdd)

@@ -9,12 +9,14 @@
 //!   condition number within position/velocity limits.
 //! - [`experiment`]: the whole run on the independent plant, with both estimators (this batch
 //!   fit and the firmware's f32 RLS).
+//! - [`logged`]: a user's logged data (CSV: t, q, tau, optionally qd, qdd) for `ident --input`.
 //! - [`report`]: the result of `host-sim ident` as one serialisable value.
 pub mod accel;
 pub mod base;
 pub mod batch;
 pub mod excite;
 pub mod experiment;
+pub mod logged;
 pub mod nelder_mead;
 pub mod regressor;
 pub mod report;
