@@ -138,6 +138,15 @@ pub const fn column_names<const N: usize>(docs: &[ColumnDoc; N]) -> [&'static st
     out
 }
 
+/// A Markdown table of `columns` (`| column | unit | meaning |`), as docs/outputs.md lists them.
+pub fn columns_markdown(columns: &[ColumnDoc]) -> String {
+    let mut s = String::from("| column | unit | meaning |\n|---|---|---|\n");
+    for c in columns {
+        s.push_str(&format!("| `{}` | {} | {} |\n", c.name, c.unit, c.doc));
+    }
+    s
+}
+
 /// Where the rows of a run go, one call per tick: the online analysis, a [`CsvStream`], a
 /// [`PlotBuffer`], or a whole in-memory [`Table`].
 pub trait RowSink {
@@ -542,8 +551,13 @@ pub fn tick_label(v: f64, lo: f64, hi: f64) -> String {
         let digits = ((m / span).log10().ceil() as i32 + 1).clamp(1, 8) as usize;
         format!("{v:.digits$e}")
     } else {
-        let decimals = ((-(span / 10.0).log10()).ceil() as i32).clamp(0, 12) as usize;
-        format!("{v:.decimals$}")
+        let decimals = ((-(span / 10.0).log10()).ceil() as i32 + 1).clamp(0, 12) as usize;
+        let s = format!("{v:.decimals$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_owned()
+        } else {
+            s
+        }
     }
 }
 
@@ -731,6 +745,58 @@ impl RunFiles {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn plot_buffer_stays_bounded_and_keeps_the_last_row() -> Result<()> {
+        let mut b = PlotBuffer::new(&["t", "x"], 100);
+        for k in 0..100_000_u32 {
+            RowSink::push(&mut b, &[f64::from(k), -f64::from(k)])?;
+        }
+        let t = b.table()?;
+        assert!(t.len() >= 100 && t.len() <= 201, "{} rows", t.len());
+        assert_eq!(t.column("t").and_then(|c| c.last()), Some(&99_999.0));
+        assert_eq!(t.column("t").and_then(|c| c.first()), Some(&0.0));
+        // rows kept at a uniform stride (a power of two)
+        let c = t.column("t").unwrap_or_default();
+        let stride = c[1] - c[0];
+        assert!(c[..c.len() - 1].windows(2).all(|w| w[1] - w[0] == stride));
+        Ok(())
+    }
+
+    #[test]
+    fn atomic_files_appear_only_when_complete() -> Result<()> {
+        let dir = std::env::temp_dir().join(format!("host-sim-atomic-{}", std::process::id()));
+        prepare_out_dir(&dir)?;
+        let p = dir.join("run.csv");
+        {
+            let mut w = CsvStream::create(&p, &["t", "x"])?;
+            w.push(&[0.0, 1.0])?;
+            // dropped unfinished (an error mid-run): neither the file nor its temporary remain
+        }
+        assert!(!p.exists());
+        assert_eq!(std::fs::read_dir(&dir)?.count(), 0);
+        let mut w = CsvStream::create(&p, &["t", "x"])?;
+        w.push(&[0.0, 1.0])?;
+        assert!(w.push(&[0.0]).is_err());
+        w.finish()?;
+        assert_eq!(std::fs::read_to_string(&p)?, "t,x\n0,1\n");
+        assert_eq!(std::fs::read_dir(&dir)?.count(), 1);
+        // a directory that cannot hold files is refused up front, naming it
+        let not_dir = p.join("sub");
+        let e = prepare_out_dir(&not_dir).unwrap_err().to_string();
+        assert!(e.contains("--out") && e.contains("sub"), "{e}");
+        std::fs::remove_dir_all(&dir)?;
+        Ok(())
+    }
+
+    #[test]
+    fn tick_labels_show_small_values() {
+        assert_eq!(tick_label(2.0e-14, 0.0, 3.0e-14), "2.0e-14");
+        assert_eq!(tick_label(0.25, 0.0, 1.0), "0.25");
+        assert_eq!(tick_label(1e-25, -1e-8, 2e-8), "0");
+        assert_eq!(tick_label(3.0, 0.0, 10.0), "3");
+        assert_eq!(log_tick_label(-14.0), "1e-14");
+    }
 
     #[test]
     fn push_checks_row_length() {

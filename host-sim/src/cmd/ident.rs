@@ -38,7 +38,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "gravity")]
     pub case: Case,
     /// Torque noise sigma, relative to the RMS torque of the run.
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
     pub noise: f64,
     /// Number of recorded samples (1 kHz).
     #[arg(long, default_value_t = 20_000)]

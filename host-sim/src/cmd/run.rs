@@ -63,7 +63,7 @@ pub struct RrpArgs {
     #[arg(long, value_enum)]
     pub rho_source: Option<rrp::RhoSource>,
     /// gravity-hold: relative torque noise of the static poses (0.01 = 1 %).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub torque_noise: Option<f64>,
     /// gravity-hold: number of random static poses for the identification.
     #[arg(long)]
@@ -72,10 +72,10 @@ pub struct RrpArgs {
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub q_hold: Option<Vec<f64>>,
     /// Simulated time (s).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Control rate 1/T_c (Hz).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub rate: Option<f64>,
     /// Seed of the noise and of the pose draw.
     #[arg(long)]
@@ -145,10 +145,10 @@ pub struct RpGuideArgs {
     #[arg(long, allow_negative_numbers = true)]
     pub lambda_d: Option<f64>,
     /// Simulated time (s).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Control rate 1/T_c (Hz).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub rate: Option<f64>,
     /// Velocity gain k_u (1/s).
     #[arg(long)]
@@ -166,10 +166,10 @@ pub struct RpGuideArgs {
     #[arg(long, allow_negative_numbers = true)]
     pub q1: Option<f64>,
     /// Relative parameter error of the plant (0.2 = 20 %).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub mismatch: Option<f64>,
     /// Force sensor noise, standard deviation (N).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub force_noise: Option<f64>,
     /// Force sensor bias (N).
     #[arg(long, allow_negative_numbers = true)]
