@@ -354,7 +354,7 @@ impl PlotBuffer {
 
 impl RowSink for PlotBuffer {
     fn push(&mut self, row: &[f64]) -> Result<()> {
-        if self.seen % self.stride == 0 {
+        if self.seen.is_multiple_of(self.stride) {
             self.table.push(row)?;
             self.last = None;
             if self.table.len() >= 2 * self.cap {
