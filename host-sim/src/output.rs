@@ -127,6 +127,16 @@ pub struct ColumnDoc {
     pub doc: &'static str,
 }
 
+impl ColumnDoc {
+    /// A column: header name, SI unit, meaning.
+    pub const fn new(name: &'static str, unit: &'static str, doc: &'static str) -> Self {
+        Self { name, unit, doc }
+    }
+
+    /// The first column of every run: time.
+    pub const TIME: Self = Self::new("t", "s", "time t_k at the start of the control period");
+}
+
 /// The names of a column list, in order.
 pub const fn column_names<const N: usize>(docs: &[ColumnDoc; N]) -> [&'static str; N] {
     let mut out = [""; N];
@@ -732,6 +742,15 @@ impl RunFiles {
             csv: CsvStream::create(&dir.join("run.csv"), columns)?,
             plots: PlotBuffer::new(columns, PlotBuffer::DEFAULT_CAP),
         })
+    }
+
+    /// The sinks of `files` for a run: the CSV stream and the plot buffer (none without
+    /// `--out`).
+    pub fn sinks(files: &mut Option<Self>) -> Vec<&mut dyn RowSink> {
+        match files {
+            Some(f) => vec![&mut f.csv, &mut f.plots],
+            None => Vec::new(),
+        }
     }
 
     /// Completes `run.csv` and draws `specs`; returns the paths written.

@@ -283,10 +283,7 @@ fn run_rp_guide(a: &RpGuideArgs) -> Result<()> {
         .as_deref()
         .map(|d| RunFiles::start(d, &rp_guide::COLUMNS))
         .transpose()?;
-    let (summary, timing) = match &mut files {
-        Some(f) => rp_guide::simulate_to(&cfg, &mut [&mut f.csv, &mut f.plots])?,
-        None => rp_guide::simulate_to(&cfg, &mut [])?,
-    };
+    let (summary, timing) = rp_guide::simulate_to(&cfg, &mut RunFiles::sinks(&mut files))?;
     let mut report = summary.to_summary();
     report.timing(timing);
     print_summary(&report, a.json);
@@ -326,10 +323,7 @@ fn run_rrp(a: &RrpArgs) -> Result<()> {
         .as_deref()
         .map(|d| RunFiles::start(d, &rrp::COLUMNS))
         .transpose()?;
-    let (summary, timing) = match &mut files {
-        Some(f) => rrp::simulate_to(&cfg, &mut [&mut f.csv, &mut f.plots])?,
-        None => rrp::simulate_to(&cfg, &mut [])?,
-    };
+    let (summary, timing) = rrp::simulate_to(&cfg, &mut RunFiles::sinks(&mut files))?;
     let mut report = summary.to_summary();
     if let Some(t) = timing {
         report.timing(t);

@@ -43,14 +43,21 @@ pub trait ClosedLoop {
     fn actuate(&mut self, command: &Self::Command, row: &mut Vec<f64>) -> Result<()>;
 }
 
-/// Runs `ticks` control periods of `lp`, handing each tick's row to every sink in turn.
-pub fn run<L: ClosedLoop>(lp: &mut L, ticks: usize, sinks: &mut [&mut dyn RowSink]) -> Result<()> {
+/// Runs `ticks` control periods of `lp`, handing each tick's row to the scenario's online
+/// `analysis` and then to every other sink in turn.
+pub fn run<L: ClosedLoop>(
+    lp: &mut L,
+    ticks: usize,
+    analysis: &mut dyn RowSink,
+    sinks: &mut [&mut dyn RowSink],
+) -> Result<()> {
     let mut row = Vec::with_capacity(lp.columns().len());
     for _ in 0..ticks {
         let sample = lp.sense()?;
         let command = lp.control(&sample)?;
         row.clear();
         lp.actuate(&command, &mut row)?;
+        analysis.push(&row)?;
         for sink in sinks.iter_mut() {
             sink.push(&row)?;
         }

@@ -421,76 +421,24 @@ pub fn plots(cfg: &RrpConfig, summary: &RrpSummary) -> Vec<PlotSpec> {
 
 /// The columns of an RRP run (`run.csv` of `run rrp`), in order.
 pub const COLUMN_DOCS: [ColumnDoc; 14] = [
-    ColumnDoc {
-        name: "t",
-        unit: "s",
-        doc: "time t_k at the start of the control period",
-    },
-    ColumnDoc {
-        name: "q1",
-        unit: "rad",
-        doc: "joint 1 angle (plant)",
-    },
-    ColumnDoc {
-        name: "q2",
-        unit: "rad",
-        doc: "joint 2 angle (plant)",
-    },
-    ColumnDoc {
-        name: "q3",
-        unit: "m",
-        doc: "joint 3 extension (plant)",
-    },
-    ColumnDoc {
-        name: "qd1",
-        unit: "rad/s",
-        doc: "joint 1 rate",
-    },
-    ColumnDoc {
-        name: "qd2",
-        unit: "rad/s",
-        doc: "joint 2 rate",
-    },
-    ColumnDoc {
-        name: "qd3",
-        unit: "m/s",
-        doc: "joint 3 rate",
-    },
-    ColumnDoc {
-        name: "U",
-        unit: "J",
-        doc: "potential energy U(q) (plant)",
-    },
-    ColumnDoc {
-        name: "px",
-        unit: "m",
-        doc: "end-effector x (plant)",
-    },
-    ColumnDoc {
-        name: "py",
-        unit: "m",
-        doc: "end-effector y (plant)",
-    },
-    ColumnDoc {
-        name: "p_err",
-        unit: "m",
-        doc: "|p - p0|, p0 the held point (the hold pose's point in gravity-hold)",
-    },
-    ColumnDoc {
-        name: "tau1",
-        unit: "N m",
-        doc: "joint 1 torque applied over the period",
-    },
-    ColumnDoc {
-        name: "tau2",
-        unit: "N m",
-        doc: "joint 2 torque",
-    },
-    ColumnDoc {
-        name: "tau3",
-        unit: "N",
-        doc: "joint 3 force",
-    },
+    ColumnDoc::TIME,
+    ColumnDoc::new("q1", "rad", "joint 1 angle (plant)"),
+    ColumnDoc::new("q2", "rad", "joint 2 angle (plant)"),
+    ColumnDoc::new("q3", "m", "joint 3 extension (plant)"),
+    ColumnDoc::new("qd1", "rad/s", "joint 1 rate"),
+    ColumnDoc::new("qd2", "rad/s", "joint 2 rate"),
+    ColumnDoc::new("qd3", "m/s", "joint 3 rate"),
+    ColumnDoc::new("U", "J", "potential energy U(q) (plant)"),
+    ColumnDoc::new("px", "m", "end-effector x (plant)"),
+    ColumnDoc::new("py", "m", "end-effector y (plant)"),
+    ColumnDoc::new(
+        "p_err",
+        "m",
+        "|p - p0|, p0 the held point (the hold pose's point in gravity-hold)",
+    ),
+    ColumnDoc::new("tau1", "N m", "joint 1 torque applied over the period"),
+    ColumnDoc::new("tau2", "N m", "joint 2 torque"),
+    ColumnDoc::new("tau3", "N", "joint 3 force"),
 ];
 
 /// Columns of the run table ([`COLUMN_DOCS`]).
@@ -998,14 +946,7 @@ pub fn simulate_to(
     let start = std::time::Instant::now();
     let mut lp = RrpLoop::new(cfg)?;
     let mut an = RrpAnalyzer::new(cfg);
-    {
-        let mut all: Vec<&mut dyn RowSink> = Vec::with_capacity(sinks.len() + 1);
-        all.push(&mut an);
-        for s in sinks.iter_mut() {
-            all.push(&mut **s);
-        }
-        run(&mut lp, n, &mut all)?;
-    }
+    run(&mut lp, n, &mut an, sinks)?;
     let timing = Timing::new(cfg.duration, start.elapsed().as_secs_f64());
     let figures = match &lp.controller {
         Controller::Hold { ctl, .. } => {

@@ -10,91 +10,51 @@ use crate::scenario::Summary;
 
 /// The columns of an RP-guide run (`run.csv` of `run rp-guide` and `hil`), in order.
 pub const COLUMN_DOCS: [ColumnDoc; 17] = [
-    ColumnDoc {
-        name: "t",
-        unit: "s",
-        doc: "time t_k at the start of the control period",
-    },
-    ColumnDoc {
-        name: "q1",
-        unit: "rad",
-        doc: "joint 1 angle (plant)",
-    },
-    ColumnDoc {
-        name: "q2",
-        unit: "m",
-        doc: "joint 2 extension (plant)",
-    },
-    ColumnDoc {
-        name: "qd1",
-        unit: "rad/s",
-        doc: "joint 1 rate (plant)",
-    },
-    ColumnDoc {
-        name: "qd2",
-        unit: "m/s",
-        doc: "joint 2 rate (plant)",
-    },
-    ColumnDoc {
-        name: "u",
-        unit: "m/s",
-        doc: "tangent velocity (xdot - ydot) / 2 from the plant's Jacobian",
-    },
-    ColumnDoc {
-        name: "lambda",
-        unit: "N",
-        doc: "the plant's multiplier at t_k under the torque applied from t_k",
-    },
-    ColumnDoc {
-        name: "lambda_end",
-        unit: "N",
-        doc: "the plant's multiplier at t_{k+1}^- under the same torque",
-    },
-    ColumnDoc {
-        name: "e_u",
-        unit: "m/s",
-        doc: "u_d - u",
-    },
-    ColumnDoc {
-        name: "e_lambda",
-        unit: "N",
-        doc: "lambda_d - lambda",
-    },
-    ColumnDoc {
-        name: "tau1",
-        unit: "N m",
-        doc: "joint 1 torque applied over the period",
-    },
-    ColumnDoc {
-        name: "tau2",
-        unit: "N",
-        doc: "joint 2 force applied over the period",
-    },
-    ColumnDoc {
-        name: "h",
-        unit: "m",
-        doc: "constraint h(q) = x + y - L (plant)",
-    },
-    ColumnDoc {
-        name: "lambda_meas",
-        unit: "N",
-        doc: "force sensor reading given to the controller",
-    },
-    ColumnDoc {
-        name: "lambda_fb",
-        unit: "N",
-        doc: "lambda_{k-1} the controller used in (24) (NaN in HIL)",
-    },
-    ColumnDoc {
-        name: "z",
-        unit: "N",
-        doc: "the controller's force integral state (NaN in HIL)",
-    },
-    ColumnDoc {
-        name: "windup_hold",
-        unit: "1",
-        doc: "1 when the anti-windup held the integral (NaN in HIL)",
-    },
+    ColumnDoc::TIME,
+    ColumnDoc::new("q1", "rad", "joint 1 angle (plant)"),
+    ColumnDoc::new("q2", "m", "joint 2 extension (plant)"),
+    ColumnDoc::new("qd1", "rad/s", "joint 1 rate (plant)"),
+    ColumnDoc::new("qd2", "m/s", "joint 2 rate (plant)"),
+    ColumnDoc::new(
+        "u",
+        "m/s",
+        "tangent velocity (xdot - ydot) / 2 from the plant's Jacobian",
+    ),
+    ColumnDoc::new(
+        "lambda",
+        "N",
+        "the plant's multiplier at t_k under the torque applied from t_k",
+    ),
+    ColumnDoc::new(
+        "lambda_end",
+        "N",
+        "the plant's multiplier at t_{k+1}^- under the same torque",
+    ),
+    ColumnDoc::new("e_u", "m/s", "u_d - u"),
+    ColumnDoc::new("e_lambda", "N", "lambda_d - lambda"),
+    ColumnDoc::new("tau1", "N m", "joint 1 torque applied over the period"),
+    ColumnDoc::new("tau2", "N", "joint 2 force applied over the period"),
+    ColumnDoc::new("h", "m", "constraint h(q) = x + y - L (plant)"),
+    ColumnDoc::new(
+        "lambda_meas",
+        "N",
+        "force sensor reading given to the controller",
+    ),
+    ColumnDoc::new(
+        "lambda_fb",
+        "N",
+        "lambda_{k-1} the controller used in (24) (NaN in HIL)",
+    ),
+    ColumnDoc::new(
+        "z",
+        "N",
+        "the controller's force integral state (NaN in HIL)",
+    ),
+    ColumnDoc::new(
+        "windup_hold",
+        "1",
+        "1 when the anti-windup held the integral (NaN in HIL)",
+    ),
 ];
 
 /// Names of the run table's columns ([`COLUMN_DOCS`]).

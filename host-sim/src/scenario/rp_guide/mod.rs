@@ -98,14 +98,7 @@ fn simulate_with(
     let start = Instant::now();
     let mut lp = closed_loop::RpLoop::new(cfg)?;
     let mut analyzer = RpAnalyzer::new(cfg);
-    {
-        let mut all: Vec<&mut dyn RowSink> = Vec::with_capacity(sinks.len() + 1);
-        all.push(&mut analyzer);
-        for s in sinks.iter_mut() {
-            all.push(&mut **s);
-        }
-        run(&mut lp, n, &mut all)?;
-    }
+    run(&mut lp, n, &mut analyzer, sinks)?;
     let timing = Timing::new(cfg.duration, start.elapsed().as_secs_f64());
     let h_final = lp.plant.h().unwrap_or(f64::NAN).abs();
     Ok((analyzer.finish(h_final), timing, h_final))
