@@ -2,10 +2,15 @@
 use std::fmt;
 use std::io;
 
+use nix::errno::Errno;
+
 /// What went wrong opening, reading or writing a CAN socket.
 #[derive(Debug)]
 pub enum Error {
-    /// The interface could not be opened (missing, down, no permission).
+    /// The interface could not be opened (missing, down, no permission). Its message carries
+    /// the OS error and, when the interface does not exist or the kernel has no SocketCAN, how to
+    /// get one; the OS error is in `source` too, but not repeated as
+    /// [`std::error::Error::source`] (so an error chain prints it once).
     Open {
         /// Interface name asked for.
         iface: String,
@@ -35,7 +40,11 @@ impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::Open { iface, source } => {
-                write!(f, "cannot open CAN interface {iface}: {source}")
+                write!(f, "cannot open CAN interface {iface}: {source}")?;
+                match open_hint(iface, source) {
+                    Some(hint) => write!(f, ". {hint}"),
+                    None => Ok(()),
+                }
             }
             Self::Io(e) => write!(f, "CAN socket: {e}"),
             Self::Bus(e) => write!(f, "CAN error frame: {e}"),
@@ -51,11 +60,40 @@ impl fmt::Display for Error {
 impl std::error::Error for Error {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
-            Self::Open { source, .. } => Some(source),
             Self::Io(e) => Some(e),
             Self::Bus(e) => Some(e),
             _ => None,
         }
+    }
+}
+
+/// How to get a CAN interface named `iface` when opening it failed with `err`: `None` unless the
+/// interface does not exist (ENODEV, from the name lookup) or this kernel has no SocketCAN
+/// (EAFNOSUPPORT). `scripts/vcan-run` provides vcan interfaces natively or in a small QEMU VM
+/// (docs/vcan-vm.md); `ip link` makes a vcan interface on a kernel with the vcan module.
+fn open_hint(iface: &str, err: &io::Error) -> Option<String> {
+    const ENODEV: i32 = Errno::ENODEV as i32;
+    const EAFNOSUPPORT: i32 = Errno::EAFNOSUPPORT as i32;
+    let vcan_run = if iface == "vcan0" {
+        "scripts/vcan-run".to_owned()
+    } else {
+        format!("VCAN_IFACES={iface} scripts/vcan-run")
+    };
+    match err.raw_os_error()? {
+        ENODEV if iface.starts_with("vcan") => Some(format!(
+            "There is no interface {iface} here: prefix the command with `{vcan_run}` (it \
+             provides {iface}, natively or in a small QEMU VM; docs/vcan-vm.md), or create it \
+             with `sudo ip link add dev {iface} type vcan && sudo ip link set up {iface}`"
+        )),
+        ENODEV => Some(format!(
+            "There is no interface {iface} here (`ip link show` lists them); for a virtual bus \
+             use a vcan interface, e.g. `--can vcan0` with the command prefixed by `scripts/vcan-run` (docs/vcan-vm.md)"
+        )),
+        EAFNOSUPPORT => Some(format!(
+            "This kernel has no SocketCAN: prefix the command with `{vcan_run}`, which boots \
+             a small QEMU VM with one (docs/vcan-vm.md)"
+        )),
+        _ => None,
     }
 }
 
@@ -73,5 +111,74 @@ impl embedded_can::Error for Error {
             Self::TxQueueFull { .. } => ErrorKind::Overrun,
             _ => ErrorKind::Other,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn open_error(iface: &str, errno: i32) -> String {
+        Error::Open {
+            iface: iface.to_owned(),
+            source: io::Error::from_raw_os_error(errno),
+        }
+        .to_string()
+    }
+
+    #[test]
+    fn a_missing_vcan_interface_says_how_to_get_one() {
+        let msg = open_error("vcan0", Errno::ENODEV as i32);
+        assert!(
+            msg.starts_with("cannot open CAN interface vcan0: "),
+            "{msg}"
+        );
+        assert!(
+            msg.contains("prefix the command with `scripts/vcan-run`"),
+            "{msg}"
+        );
+        assert!(msg.contains("sudo ip link add dev vcan0 type vcan && sudo ip link set up vcan0"));
+        assert!(!msg.contains("VCAN_IFACES"), "{msg}");
+        let other = open_error("vcan1", Errno::ENODEV as i32);
+        assert!(
+            other.contains("`VCAN_IFACES=vcan1 scripts/vcan-run`"),
+            "{other}"
+        );
+        assert!(other.contains("ip link add dev vcan1 type vcan"), "{other}");
+    }
+
+    #[test]
+    fn a_missing_hardware_interface_points_to_vcan() {
+        let msg = open_error("can0", Errno::ENODEV as i32);
+        assert!(msg.contains("no interface can0 here"), "{msg}");
+        assert!(msg.contains("scripts/vcan-run"), "{msg}");
+        assert!(
+            !msg.contains("type vcan"),
+            "a hardware interface is not made with ip link: {msg}"
+        );
+    }
+
+    #[test]
+    fn a_kernel_without_socketcan_points_to_the_vm() {
+        let msg = open_error("vcan0", Errno::EAFNOSUPPORT as i32);
+        assert!(msg.contains("no SocketCAN"), "{msg}");
+        assert!(msg.contains("scripts/vcan-run"), "{msg}");
+    }
+
+    #[test]
+    fn other_open_errors_carry_no_hint() {
+        let eacces = Errno::EACCES as i32;
+        let msg = open_error("vcan0", eacces);
+        let os = io::Error::from_raw_os_error(eacces);
+        assert_eq!(msg, format!("cannot open CAN interface vcan0: {os}"));
+    }
+
+    #[test]
+    fn the_os_error_is_not_repeated_as_the_source() {
+        let e = Error::Open {
+            iface: "vcan0".to_owned(),
+            source: io::Error::from_raw_os_error(Errno::ENODEV as i32),
+        };
+        assert!(std::error::Error::source(&e).is_none());
     }
 }

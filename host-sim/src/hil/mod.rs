@@ -67,9 +67,11 @@ impl Clock for WallClock {
     }
 }
 
-/// Opens `iface` with the protocol's frame type.
+/// Opens `iface` with the protocol's frame type. The error names the interface and, when it
+/// does not exist, says how to get one (hal-socketcan's `Error::Open`): no context added here,
+/// so the message says it once.
 pub fn open(iface: &str) -> Result<CanBus<CanFrame>> {
-    CanBus::open(iface).with_context(|| format!("opening CAN interface {iface}"))
+    Ok(CanBus::open(iface)?)
 }
 
 /// Waits until `bus` has a frame to read or `timeout` has passed (without reading it).
