@@ -17,6 +17,7 @@
     )
 )]
 
+pub mod config;
 pub mod control;
 pub mod error;
 pub mod ident;

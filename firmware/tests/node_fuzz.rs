@@ -3,7 +3,6 @@
 //! frame counted in its kind, every torque finite and within the limits.
 mod node_support;
 
-use firmware::node::rp::param;
 use firmware::node::{ManualClock, Robot};
 use firmware::protocol::embedded_can::{ExtendedId, Frame, StandardId};
 use firmware::protocol::{CanFrame, Message, ModeRequest, NodeState, Topology};

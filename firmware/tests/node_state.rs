@@ -3,8 +3,6 @@ mod node_support;
 
 use firmware::control::hybrid::{HybridConfig, HybridController, HybridInput};
 use firmware::model::rp::{RpArm, RpParams};
-use firmware::node::params::id as node_id;
-use firmware::node::rp::param;
 use firmware::node::{ManualClock, Robot};
 use firmware::protocol::{
     FaultCode, Gains, LambdaSource, LambdaSourceSelect, Message, ModeRequest, NodeState, ParamAck,
@@ -69,8 +67,8 @@ fn boots_in_init_and_configures_only_in_config() {
             set(param::K_LAMBDA, 2500.0), // k T_c = 2.5 >= 2: the one-step-delay loop diverges
             set(param::M2, -1.0),
             set(0x7777, 1.0),
-            set(node_id::WATCHDOG_PERIODS, 5.0),
-            set(node_id::WATCHDOG_PERIODS, 2.5),
+            set(param::WATCHDOG_PERIODS, 5.0),
+            set(param::WATCHDOG_PERIODS, 2.5),
             host(Message::Gains(Gains {
                 k_u: 12.0,
                 k_lambda: 30.0,
@@ -96,8 +94,8 @@ fn boots_in_init_and_configures_only_in_config() {
             (param::K_LAMBDA, ParamResult::OutOfRange, 0.0),
             (param::M2, ParamResult::OutOfRange, 0.0),
             (0x7777, ParamResult::UnknownParam, 0.0),
-            (node_id::WATCHDOG_PERIODS, ParamResult::Ok, 5.0),
-            (node_id::WATCHDOG_PERIODS, ParamResult::OutOfRange, 0.0),
+            (param::WATCHDOG_PERIODS, ParamResult::Ok, 5.0),
+            (param::WATCHDOG_PERIODS, ParamResult::OutOfRange, 0.0),
             (param::K_U, ParamResult::Ok, 12.0),
             (param::K_LAMBDA, ParamResult::Ok, 30.0),
             (param::LAMBDA_SOURCE, ParamResult::Ok, 1.0),

@@ -118,7 +118,7 @@ fn watchdog_counts_configured_periods_and_only_in_run() {
         &mut n,
         &[
             host(Message::ParamSet(firmware::protocol::ParamSet {
-                param_id: firmware::node::params::id::WATCHDOG_PERIODS,
+                param_id: param::WATCHDOG_PERIODS,
                 value: 10.0,
             })),
             setpoint(0.0, 0.0),

@@ -1,234 +1,264 @@
-//! Robot parameter files (TOML) for the command-line tool.
+//! Robot parameter files (TOML) for `model`, `run` and `hil`: one key set per robot.
 //!
-//! Keys are the seed's names: RRP arm (Ex. 1) `L, m1, m2, m3, dc1, dc2, dc3, Ic1, Ic2, Ic3, g0`;
-//! RP arm (Ex. 3) `I1, I2, m2, d, L`; single link (Ex. 2) `I, m_dc, l, g0` and its tip payload
-//! `m_p, I_p`. All at the top level of the file, values in SI units. A missing file means the
-//! firmware's documented defaults, a missing key means that key's default, an unknown key is an
-//! error, and the values are validated by the firmware's constructors (the error names the key).
-use std::path::Path;
+//! The keys are the row names of the firmware's configuration description
+//! ([`firmware::config`], docs/parameters.md): RRP arm (Ex. 1) `L, m1, m2, m3, dc1, dc2, dc3,
+//! Ic1, Ic2, Ic3, g0`; RP arm (Ex. 3) `I1, I2, m2, d, L`; single link (Ex. 2) `I, m_dc, l, g0`
+//! and its tip payload `m_p, I_p`; plus the plant-only keys of [`PLANT_KEYS`] (the RRP plant's
+//! `I_off, q3_min, q3_max`, which the firmware's model does not have). All at the top level of
+//! the file, values in SI units.
+//!
+//! A file overlays the defaults it is applied to (the firmware's for `model`, the scenario's
+//! for `run` and `hil`): only the keys it names change. A missing file is an error naming the
+//! path; an unknown key is an error naming the key and the file; the values are checked
+//! against their rows and by the firmware's constructors (the error names the key and file).
+use std::path::{Path, PathBuf};
 
-use anyhow::Context;
+use anyhow::{bail, Context};
+use firmware::config::{self, Described};
 use firmware::model::link::{Link, LinkParams, Payload};
 use firmware::model::rp::{RpArm, RpParams};
 use firmware::model::rrp::{RrpArm, RrpParams};
 use serde::de::DeserializeOwned;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
-/// TOML form of [`RrpParams`] (seed Ex. 1).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-#[allow(non_snake_case)]
-pub struct RrpToml {
-    /// Link-1 length (m).
-    pub L: f32,
-    /// Link masses (kg).
-    pub m1: f32,
-    /// See `m1`.
-    pub m2: f32,
-    /// See `m1`.
-    pub m3: f32,
-    /// COM offsets along the DH axes (m).
-    pub dc1: f32,
-    /// See `dc1`.
-    pub dc2: f32,
-    /// See `dc1`.
-    pub dc3: f32,
-    /// Barycentric inertias about the plane normal (kg m^2).
-    pub Ic1: f32,
-    /// See `Ic1`.
-    pub Ic2: f32,
-    /// See `Ic1`.
-    pub Ic3: f32,
-    /// Gravity (m/s^2).
-    pub g0: f32,
+/// A key a robot's file may hold that only the host plant uses: (robot, key, unit, doc).
+pub type PlantKey = (&'static str, &'static str, &'static str, &'static str);
+
+/// The plant-only keys (the plant's descriptions, [`crate::plant::robots`], have them; the
+/// firmware's model does not).
+pub const PLANT_KEYS: &[PlantKey] = &[
+    (
+        "rrp",
+        "I_off",
+        "kg m^2",
+        "The other diagonal entries of the three barycentric inertias (irrelevant for planar \
+         motion; > 0), default 0.01.",
+    ),
+    (
+        "rrp",
+        "q3_min",
+        "m",
+        "Lower stop of the prismatic joint q3, default 0.05.",
+    ),
+    (
+        "rrp",
+        "q3_max",
+        "m",
+        "Upper stop of the prismatic joint q3, default 3.",
+    ),
+];
+
+/// Every key a parameter file of `robot` may hold: its file sections' rows, then its
+/// plant-only keys.
+pub fn keys(robot: &str) -> anyhow::Result<Vec<&'static str>> {
+    let r = config::robot(robot).with_context(|| format!("no robot called {robot}"))?;
+    let rows = config::all_sections()
+        .filter(|s| r.file.contains(&s.name))
+        .flat_map(|s| s.fields.iter().map(|f| f.name));
+    let plant = PLANT_KEYS
+        .iter()
+        .filter(|k| k.0 == robot)
+        .map(|k| k.1);
+    Ok(rows.chain(plant).collect())
 }
 
-impl From<RrpParams> for RrpToml {
-    fn from(p: RrpParams) -> Self {
-        Self {
-            L: p.l,
-            m1: p.m1,
-            m2: p.m2,
-            m3: p.m3,
-            dc1: p.dc1,
-            dc2: p.dc2,
-            dc3: p.dc3,
-            Ic1: p.ic1,
-            Ic2: p.ic2,
-            Ic3: p.ic3,
-            g0: p.g0,
+/// A robot's parameter file, read and its keys checked.
+#[derive(Debug, Clone)]
+pub struct ParamFile {
+    path: PathBuf,
+    table: toml::Table,
+}
+
+impl ParamFile {
+    /// Reads `path` as a parameter file of `robot` (`rp`, `rrp`, `link`): a missing or
+    /// unreadable file, bad TOML or a key the robot does not have is an error naming the file
+    /// (and the key).
+    pub fn load(path: &Path, robot: &str) -> anyhow::Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read parameter file {}", path.display()))?;
+        let table: toml::Table = toml::from_str(&text)
+            .with_context(|| format!("bad parameter file {}", path.display()))?;
+        let known = keys(robot)?;
+        if let Some(k) = table.keys().find(|k| !known.contains(&k.as_str())) {
+            bail!(
+                "unknown key `{k}` in parameter file {} (the {robot} keys are: {})",
+                path.display(),
+                known.join(", ")
+            );
         }
+        Ok(Self {
+            path: path.to_owned(),
+            table,
+        })
     }
-}
 
-impl From<RrpToml> for RrpParams {
-    fn from(t: RrpToml) -> Self {
-        Self {
-            l: t.L,
-            m1: t.m1,
-            m2: t.m2,
-            m3: t.m3,
-            dc1: t.dc1,
-            dc2: t.dc2,
-            dc3: t.dc3,
-            ic1: t.Ic1,
-            ic2: t.Ic2,
-            ic3: t.Ic3,
-            g0: t.g0,
+    /// The file's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// `base` with the keys of this file that `T` has replaced by the file's values (the
+    /// other keys of the robot are for other parts: the plant's, the model's).
+    pub fn overlay<T: Serialize + DeserializeOwned>(&self, base: &T) -> anyhow::Result<T> {
+        let mut t = toml::Table::try_from(base).context("serializing the defaults")?;
+        for (k, v) in &self.table {
+            if t.contains_key(k) {
+                t.insert(k.clone(), v.clone());
+            }
         }
+        t.try_into()
+            .with_context(|| format!("bad parameter file {}", self.path.display()))
+    }
+
+    /// [`Self::overlay`] for a described firmware configuration, each value then checked
+    /// against its row.
+    pub fn overlay_described<T>(&self, base: &T) -> anyhow::Result<T>
+    where
+        T: Serialize + DeserializeOwned + Described,
+    {
+        let t = self.overlay(base)?;
+        t.check()
+            .with_context(|| format!("bad parameter file {}", self.path.display()))?;
+        Ok(t)
     }
 }
 
-impl Default for RrpToml {
-    fn default() -> Self {
-        RrpParams::default().into()
+/// The firmware configuration `T` from the defaults and, if given, the parameter file of
+/// `robot` over them.
+fn described<T>(path: Option<&Path>, robot: &str) -> anyhow::Result<T>
+where
+    T: Serialize + DeserializeOwned + Described + Default,
+{
+    match path {
+        Some(p) => ParamFile::load(p, robot)?.overlay_described(&T::default()),
+        None => Ok(T::default()),
     }
-}
-
-/// TOML form of [`RpParams`] (seed Ex. 3).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-#[allow(non_snake_case)]
-pub struct RpToml {
-    /// Link-1 inertia about joint 1 (kg m^2).
-    pub I1: f32,
-    /// Link-2 barycentric inertia (kg m^2).
-    pub I2: f32,
-    /// Link-2 mass (kg).
-    pub m2: f32,
-    /// Link-2 COM offset behind the end-effector (m).
-    pub d: f32,
-    /// The guide x + y = L (m).
-    pub L: f32,
-}
-
-impl From<RpParams> for RpToml {
-    fn from(p: RpParams) -> Self {
-        Self {
-            I1: p.i1,
-            I2: p.i2,
-            m2: p.m2,
-            d: p.d,
-            L: p.l,
-        }
-    }
-}
-
-impl From<RpToml> for RpParams {
-    fn from(t: RpToml) -> Self {
-        Self {
-            i1: t.I1,
-            i2: t.I2,
-            m2: t.m2,
-            d: t.d,
-            l: t.L,
-        }
-    }
-}
-
-impl Default for RpToml {
-    fn default() -> Self {
-        RpParams::default().into()
-    }
-}
-
-/// TOML form of [`LinkParams`] and its tip [`Payload`] (seed Ex. 2).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-#[allow(non_snake_case)]
-pub struct LinkToml {
-    /// Link inertia about the joint axis (kg m^2).
-    pub I: f32,
-    /// Link mass times COM distance from the axis (kg m).
-    pub m_dc: f32,
-    /// Link length, axis to tip (m).
-    pub l: f32,
-    /// Gravity (m/s^2).
-    pub g0: f32,
-    /// Payload mass at the tip (kg), default 0.
-    pub m_p: f32,
-    /// Payload barycentric inertia (kg m^2), default 0.
-    pub I_p: f32,
-}
-
-impl Default for LinkToml {
-    fn default() -> Self {
-        let p = LinkParams::default();
-        let w = Payload::default();
-        Self {
-            I: p.i,
-            m_dc: p.m_dc,
-            l: p.l,
-            g0: p.g0,
-            m_p: w.m_p,
-            I_p: w.i_p,
-        }
-    }
-}
-
-/// Reads a TOML parameter file into `T`, or `T::default()` without a file.
-pub fn read<T: DeserializeOwned + Default>(path: Option<&Path>) -> anyhow::Result<T> {
-    let Some(path) = path else {
-        return Ok(T::default());
-    };
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read parameter file {}", path.display()))?;
-    toml::from_str(&text).with_context(|| format!("bad parameter file {}", path.display()))
 }
 
 fn source(path: Option<&Path>) -> String {
     path.map_or_else(|| "defaults".to_owned(), |p| p.display().to_string())
 }
 
-/// The RRP arm (Ex. 1) of a parameter file (or the defaults), validated by the firmware.
-pub fn rrp_arm(path: Option<&Path>) -> anyhow::Result<(RrpToml, RrpArm)> {
-    let t: RrpToml = read(path)?;
-    let arm = RrpArm::new(t.into()).with_context(|| source(path))?;
-    Ok((t, arm))
+/// The RRP arm (Ex. 1) of a parameter file over the firmware's defaults, validated.
+pub fn rrp_arm(path: Option<&Path>) -> anyhow::Result<(RrpParams, RrpArm)> {
+    let p: RrpParams = described(path, "rrp")?;
+    let arm = RrpArm::new(p).with_context(|| source(path))?;
+    Ok((p, arm))
 }
 
-/// The RP arm (Ex. 3) of a parameter file (or the defaults), validated by the firmware.
-pub fn rp_arm(path: Option<&Path>) -> anyhow::Result<(RpToml, RpArm)> {
-    let t: RpToml = read(path)?;
-    let arm = RpArm::new(t.into()).with_context(|| source(path))?;
-    Ok((t, arm))
+/// The RP arm (Ex. 3) of a parameter file over the firmware's defaults, validated.
+pub fn rp_arm(path: Option<&Path>) -> anyhow::Result<(RpParams, RpArm)> {
+    let p: RpParams = described(path, "rp")?;
+    let arm = RpArm::new(p).with_context(|| source(path))?;
+    Ok((p, arm))
 }
 
-/// The single link and its payload (Ex. 2) of a parameter file (or the defaults), validated by
-/// the firmware.
-pub fn link(path: Option<&Path>) -> anyhow::Result<(LinkToml, Link, Payload)> {
-    let t: LinkToml = read(path)?;
-    let link = Link::new(LinkParams {
-        i: t.I,
-        m_dc: t.m_dc,
-        l: t.l,
-        g0: t.g0,
-    })
-    .with_context(|| source(path))?;
-    let payload = Payload::new(t.m_p, t.I_p).with_context(|| source(path))?;
-    Ok((t, link, payload))
+/// The single link's parameters and tip payload (Ex. 2), as one parameter file holds them.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct LinkFile {
+    /// The link (I, m_dc, l, g0).
+    #[serde(flatten)]
+    pub link: LinkParams,
+    /// Its tip payload (m_p, I_p).
+    #[serde(flatten)]
+    pub payload: Payload,
+}
+
+/// The single link and its payload (Ex. 2) of a parameter file over the firmware's defaults,
+/// validated.
+pub fn link(path: Option<&Path>) -> anyhow::Result<(LinkFile, Link, Payload)> {
+    let f = LinkFile {
+        link: described(path, "link")?,
+        payload: described(path, "link")?,
+    };
+    let link = Link::new(f.link).with_context(|| source(path))?;
+    let payload = Payload::new(f.payload.m_p, f.payload.i_p).with_context(|| source(path))?;
+    Ok((f, link, payload))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plant::robots::{RpDescription, RrpDescription};
 
-    #[test]
-    fn missing_keys_take_defaults_and_unknown_keys_fail() {
-        let t: RrpToml = toml::from_str("m1 = 12\nIc3 = 0.5").unwrap();
-        assert_eq!(t.m1, 12.0);
-        assert_eq!(t.Ic3, 0.5);
-        assert_eq!(t.L, RrpParams::default().l);
-        assert!(toml::from_str::<RrpToml>("m4 = 1.0").is_err());
-        assert!(toml::from_str::<RpToml>("l = 1.0").is_err()); // the RP guide's key is `L`
-        let t: RpToml = toml::from_str("L = 2.5\nd = -0.1").unwrap();
-        assert_eq!(RpParams::from(t).l, 2.5);
-        assert_eq!(RpParams::from(t).d, -0.1);
+    fn file(name: &str, text: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("host-sim-params-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    fn table_keys<T: Serialize>(t: &T) -> Vec<String> {
+        let mut k: Vec<String> = toml::Table::try_from(t).unwrap().keys().cloned().collect();
+        k.sort();
+        k
     }
 
     #[test]
-    fn round_trip_of_defaults() {
-        assert_eq!(RrpParams::from(RrpToml::default()), RrpParams::default());
-        assert_eq!(RpParams::from(RpToml::default()), RpParams::default());
+    fn the_plant_descriptions_have_exactly_the_robot_keys() {
+        // the plant's own (f64) descriptions and the firmware's rows plus PLANT_KEYS agree
+        for (robot, plant) in [
+            ("rrp", table_keys(&RrpDescription::default())),
+            ("rp", table_keys(&RpDescription::default())),
+        ] {
+            let mut k: Vec<String> = keys(robot).unwrap().iter().map(|s| s.to_string()).collect();
+            k.sort();
+            assert_eq!(k, plant, "{robot}");
+        }
+    }
+
+    #[test]
+    fn a_partial_file_changes_only_its_keys() {
+        let p = file("partial.toml", "L = 0.75\nq3_max = 2.5\n");
+        let f = ParamFile::load(&p, "rrp").unwrap();
+        let base = RrpDescription {
+            m1: 100.0,
+            ..RrpDescription::default()
+        };
+        let d = f.overlay(&base).unwrap();
+        assert_eq!(
+            d,
+            RrpDescription {
+                l: 0.75,
+                q3_max: 2.5,
+                ..base
+            }
+        );
+        // the same file for the firmware's model: q3_max is the plant's, L the model's
+        let m: RrpParams = f.overlay_described(&RrpParams::default()).unwrap();
+        assert_eq!(
+            m,
+            RrpParams {
+                l: 0.75,
+                ..RrpParams::default()
+            }
+        );
+    }
+
+    #[test]
+    fn unknown_keys_bad_values_and_missing_files_name_what_and_where() {
+        let p = file("typo.toml", "m_1 = 50\n");
+        let e = format!("{:#}", ParamFile::load(&p, "rrp").unwrap_err());
+        assert!(e.contains("`m_1`") && e.contains("typo.toml"), "{e}");
+        // the RP guide's key is `L`, not `l` (the link's)
+        let p = file("rp-l.toml", "l = 1.0\n");
+        assert!(ParamFile::load(&p, "rp").is_err());
+        let p = file("neg.toml", "I1 = -1\n");
+        let e = format!("{:#}", rp_arm(Some(&p)).unwrap_err());
+        assert!(e.contains("I1") && e.contains("neg.toml"), "{e}");
+        let p = std::env::temp_dir().join("no-such-dir-host-sim/params.toml");
+        let e = format!("{:#}", rp_arm(Some(&p)).unwrap_err());
+        assert!(e.contains("no-such-dir-host-sim/params.toml"), "{e}");
+    }
+
+    #[test]
+    fn integers_read_as_reals_and_the_link_file_splits() {
+        let p = file("link.toml", "m_dc = 1\nm_p = 0.25\n");
+        let (f, _, w) = link(Some(&p)).unwrap();
+        assert_eq!(f.link.m_dc, 1.0);
+        assert_eq!(f.link.l, LinkParams::default().l);
+        assert_eq!(w.m_p, 0.25);
+        assert_eq!(rp_arm(None).unwrap().0, RpParams::default());
     }
 }

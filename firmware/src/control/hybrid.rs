@@ -41,65 +41,52 @@ use crate::error::{finite, positive, ModelError};
 use crate::math::{clamp_abs, sin_cos};
 use crate::model::rp::{RpArm, RpParams, Q2_MIN};
 
-/// Which torque law the controller applies.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Law {
-    /// Feedforward only: nominal torque (19) minus A^T lambda_d, which is the static torque (23)
-    /// at rest. No integral state.
-    Feedforward,
-    /// Feedback law (24) with gains k_u, k_lambda and the integral state z.
-    #[default]
-    Feedback,
+crate::described_enum! {
+    /// Which torque law the controller applies.
+    pub enum Law (default Feedback) {
+        /// Feedforward only: nominal torque (19) minus A^T lambda_d, which is the static torque
+        /// (23) at rest. No integral state.
+        Feedforward = 0 => "feedforward",
+        /// Feedback law (24) with gains k_u, k_lambda and the integral state z.
+        Feedback = 1 => "feedback",
+    }
 }
 
-/// Where lambda_{k-1}, the feedback value of (24), comes from (the one-step delay that breaks
-/// the algebraic loop of (18)/(24), seed Ex. 3 part c).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum LambdaSource {
-    /// From the model, (12) premultiplied by E^T, with tau_{k-1} and a backward-difference
-    /// acceleration. No sensor needed; biased when the model is wrong.
-    #[default]
-    Model,
-    /// From the force/torque sensor sample taken at t_{k-1}.
-    Sensor,
+crate::described_enum! {
+    /// Where lambda_{k-1}, the feedback value of (24), comes from (the one-step delay that
+    /// breaks the algebraic loop of (18)/(24), seed Ex. 3 part c).
+    pub enum LambdaSource (default Model) {
+        /// From the model, (12) premultiplied by E^T, with tau_{k-1} and a backward-difference
+        /// acceleration. No sensor needed; biased when the model is wrong.
+        Model = 0 => "model",
+        /// From the force/torque sensor sample taken at t_{k-1}.
+        Sensor = 1 => "sensor",
+    }
 }
 
-/// Tuning and limits of [`HybridController`] (SI units).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct HybridConfig {
-    /// Control period T_c (s), in (0, 1].
-    pub t_c: f32,
-    /// Velocity gain k_u of (24) (1/s), with 0 < k_u T_c < 2.
-    pub k_u: f32,
-    /// Force gain k_lambda of (24) (1/s), with 0 < k_lambda T_c < 2.
-    pub k_lambda: f32,
-    /// Torque limit of joint 1 (N m), > 0.
-    pub tau_max_1: f32,
-    /// Force limit of joint 2 (N), > 0.
-    pub tau_max_2: f32,
-    /// Which torque law is applied.
-    pub law: Law,
-    /// Where lambda_{k-1} comes from.
-    pub lambda_source: LambdaSource,
-    /// Largest age (in control periods) of the force sample before [`Fault::StaleForce`]
-    /// (Sensor source only), >= 1.
-    pub max_force_age: u32,
-}
-
-impl Default for HybridConfig {
-    /// T_c = 1 ms (1 kHz), k_u = 10 1/s, k_lambda = 20 1/s, limits 50 N m and 200 N, feedback law
-    /// with the model-based lambda, force samples valid for 3 periods.
-    fn default() -> Self {
-        Self {
-            t_c: 1.0e-3,
-            k_u: 10.0,
-            k_lambda: 20.0,
-            tau_max_1: 50.0,
-            tau_max_2: 200.0,
-            law: Law::Feedback,
-            lambda_source: LambdaSource::Model,
-            max_force_age: 3,
-        }
+crate::described! {
+    /// Tuning and limits of [`HybridController`] (SI units; rows of the configuration
+    /// description, [`crate::config`]). Defaults: 1 kHz, k_u = 10 1/s, k_lambda = 20 1/s,
+    /// limits 50 N m and 200 N, feedback law with the model-based lambda, force samples valid
+    /// for 3 periods.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct HybridConfig {
+        /// Control period T_c (s); the watchdog counts in these periods.
+        t_c: f32 = 1.0e-3, real("T_c", 0x0010, "s", 0.0 < x <= 1.0),
+        /// Velocity gain k_u of (24), with 0 < k_u T_c < 2.
+        k_u: f32 = 10.0, real("k_u", 0x0011, "1/s", 0.0 < x <= 1.0e6),
+        /// Force gain k_lambda of (24), with 0 < k_lambda T_c < 2.
+        k_lambda: f32 = 20.0, real("k_lambda", 0x0012, "1/s", 0.0 < x <= 1.0e6),
+        /// Torque limit of joint 1.
+        tau_max_1: f32 = 50.0, real("tau_max_1", 0x0015, "N m", 0.0 < x <= 1.0e6),
+        /// Force limit of joint 2.
+        tau_max_2: f32 = 200.0, real("tau_max_2", 0x0016, "N", 0.0 < x <= 1.0e6),
+        /// Torque law: feedforward (19)/(23) or feedback (24).
+        law: Law = Law::Feedback, choice("law", 0x0014),
+        /// Source of lambda_{k-1} in (24): the model (18) with a one-step delay, or the sensor.
+        lambda_source: LambdaSource = LambdaSource::Model, choice("lambda_source", 0x0013),
+        /// Largest age of the force sample before the StaleForce fault (sensor source only).
+        max_force_age: u32 = 3, integer("max_force_age", 0x0017, "periods", 1 <= x <= 10000),
     }
 }
 

@@ -16,29 +16,20 @@
 use crate::error::{finite, finite_state, non_negative, positive, ModelError};
 use nalgebra::{RowVector2, RowVector3, Vector2, Vector3};
 
-/// Known link parameters of seed eq. (2): `I qdd + m d_c g sin q = tau`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LinkParams {
-    /// I: link inertia about the joint axis, kg m^2 (> 0).
-    pub i: f32,
-    /// m d_c: link mass times the distance of its centre of mass from the axis, kg m (>= 0).
-    pub m_dc: f32,
-    /// l: link length (joint axis to tip, where the payload's centre of mass sits), m (> 0).
-    pub l: f32,
-    /// g: gravity acceleration, m/s^2 (>= 0; 0 for a link on a horizontal plane, seed eq. (9)).
-    pub g0: f32,
-}
-
-impl Default for LinkParams {
-    /// A uniform rod of m = 2 kg and l = 0.5 m: I = m l^2 / 3 = 1/6 kg m^2,
-    /// m d_c = m l / 2 = 0.5 kg m, g0 = 9.81 m/s^2.
-    fn default() -> Self {
-        Self {
-            i: 2.0 * 0.5 * 0.5 / 3.0,
-            m_dc: 0.5,
-            l: 0.5,
-            g0: 9.81,
-        }
+crate::described! {
+    /// Known link parameters of seed eq. (2): `I qdd + m d_c g sin q = tau` (rows of the
+    /// configuration description, [`crate::config`]). Defaults: a uniform rod of m = 2 kg and
+    /// l = 0.5 m: I = m l^2 / 3 = 1/6 kg m^2, m d_c = m l / 2 = 0.5 kg m, g0 = 9.81 m/s^2.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct LinkParams {
+        /// I: link inertia about the joint axis.
+        i: f32 = 2.0 * 0.5 * 0.5 / 3.0, real("I", 0x0040, "kg m^2", 0.0 < x <= 1.0e6),
+        /// m d_c: link mass times the distance of its centre of mass from the axis.
+        m_dc: f32 = 0.5, real("m_dc", 0x0041, "kg m", 0.0 <= x <= 1.0e6),
+        /// l: link length (joint axis to tip, where the payload's centre of mass sits).
+        l: f32 = 0.5, real("l", 0x0042, "m", 0.0 < x <= 1.0e6),
+        /// g: gravity acceleration (0 for a link on a horizontal plane, seed eq. (9)).
+        g0: f32 = 9.81, real("g0", 0x0043, "m/s^2", 0.0 <= x <= 1.0e6),
     }
 }
 
@@ -60,14 +51,16 @@ impl LinkParams {
     }
 }
 
-/// Tip payload of seed Ex. 2: mass m_p (kg) with centre of mass at the link tip and barycentric
-/// inertia I_p (kg m^2).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Payload {
-    /// m_p: payload mass, kg (>= 0).
-    pub m_p: f32,
-    /// I_p: payload inertia about its own centre of mass, kg m^2 (>= 0).
-    pub i_p: f32,
+crate::described! {
+    /// Tip payload of seed Ex. 2: mass m_p with centre of mass at the link tip and barycentric
+    /// inertia I_p (rows of the configuration description, [`crate::config`]; default none).
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct Payload {
+        /// m_p: payload mass.
+        m_p: f32 = 0.0, real("m_p", 0x0044, "kg", 0.0 <= x <= 1.0e6),
+        /// I_p: payload inertia about its own centre of mass.
+        i_p: f32 = 0.0, real("I_p", 0x0045, "kg m^2", 0.0 <= x <= 1.0e6),
+    }
 }
 
 impl Payload {

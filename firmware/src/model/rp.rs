@@ -18,32 +18,23 @@ use crate::math::sin_cos;
 /// On the guide |q2| >= L / sqrt(2), so this only refuses states far off the guide.
 pub const Q2_MIN: f32 = 1.0e-6;
 
-/// Parameters of the RP arm (SI units; names as in the seed).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RpParams {
-    /// Inertia I1 of link 1 about joint 1 (kg m^2), COM on the joint axis (seed footnote 1:
-    /// otherwise use I1 + m1 dc1^2); TOML key `I1`.
-    pub i1: f32,
-    /// Barycentric inertia I2 of link 2 (kg m^2); TOML key `I2`.
-    pub i2: f32,
-    /// Mass m2 of link 2 (kg).
-    pub m2: f32,
-    /// Offset d of the link-2 COM behind the end-effector, along the arm (m); any sign.
-    pub d: f32,
-    /// The guide's L > 0 in x + y = L (m); TOML key `L`.
-    pub l: f32,
-}
-
-impl Default for RpParams {
-    /// Documented defaults: I1 = 0.5 kg m^2, I2 = 0.1 kg m^2, m2 = 2 kg, d = 0.2 m, L = 1 m.
-    fn default() -> Self {
-        Self {
-            i1: 0.5,
-            i2: 0.1,
-            m2: 2.0,
-            d: 0.2,
-            l: 1.0,
-        }
+crate::described! {
+    /// Parameters of the RP arm (SI units; names as in the seed; rows of the configuration
+    /// description, [`crate::config`]). Defaults: I1 = 0.5 kg m^2, I2 = 0.1 kg m^2, m2 = 2 kg,
+    /// d = 0.2 m, L = 1 m.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct RpParams {
+        /// Inertia I1 of link 1 about joint 1, COM on the joint axis (seed footnote 1:
+        /// otherwise use I1 + m1 dc1^2).
+        i1: f32 = 0.5, real("I1", 0x0020, "kg m^2", 0.0 < x <= 1.0e6),
+        /// Barycentric inertia I2 of link 2.
+        i2: f32 = 0.1, real("I2", 0x0021, "kg m^2", 0.0 < x <= 1.0e6),
+        /// Mass m2 of link 2.
+        m2: f32 = 2.0, real("m2", 0x0022, "kg", 0.0 < x <= 1.0e6),
+        /// Offset d of the link-2 COM behind the end-effector, along the arm; any sign.
+        d: f32 = 0.2, real("d", 0x0023, "m", -1.0e6 <= x <= 1.0e6),
+        /// The guide's L > 0 in x + y = L.
+        l: f32 = 1.0, real("L", 0x0024, "m", 0.0 < x <= 1.0e6),
     }
 }
 

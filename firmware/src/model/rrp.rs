@@ -18,51 +18,34 @@ use super::{check, christoffel_matrix, output, output_scalar, param_non_negative
 use crate::error::{finite_state, ModelError};
 use crate::math::sin_cos;
 
-/// Dynamic and geometric parameters of the RRP arm (SI units; names as in the seed).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RrpParams {
-    /// Length L of link 1 (m), DH a1; TOML key `L`.
-    pub l: f32,
-    /// Mass m1 of link 1 (kg).
-    pub m1: f32,
-    /// Mass m2 of link 2 (kg).
-    pub m2: f32,
-    /// Mass m3 of link 3 (kg).
-    pub m3: f32,
-    /// Distance dc1 >= 0 of the link-1 COM from joint 1, along x1 (m).
-    pub dc1: f32,
-    /// Distance dc2 >= 0 of the link-2 COM from O2, along -z2 (m).
-    pub dc2: f32,
-    /// Distance dc3 >= 0 of the link-3 COM from O3, along -z3 (m).
-    pub dc3: f32,
-    /// Barycentric inertia Ic1 = ^1 I_1,zz of link 1 (kg m^2); TOML key `Ic1`.
-    pub ic1: f32,
-    /// Barycentric inertia Ic2 = ^2 I_2,yy of link 2 (kg m^2); TOML key `Ic2`.
-    pub ic2: f32,
-    /// Barycentric inertia Ic3 = ^3 I_3,yy of link 3 (kg m^2); TOML key `Ic3`.
-    pub ic3: f32,
-    /// Gravity acceleration g0 >= 0 (m/s^2), acting along -y0.
-    pub g0: f32,
-}
-
-impl Default for RrpParams {
-    /// Documented defaults: a 0.5 m first link of 10 kg carrying lighter links 2 (2 kg) and 3
-    /// (1 kg), L = 0.5, m1 = 10, m2 = 2, m3 = 1, dc1 = 0.25, dc2 = 0.1, dc3 = 0.2,
-    /// Ic1 = 0.3, Ic2 = 0.05, Ic3 = 0.02, g0 = 9.81 (the seed's g).
-    fn default() -> Self {
-        Self {
-            l: 0.5,
-            m1: 10.0,
-            m2: 2.0,
-            m3: 1.0,
-            dc1: 0.25,
-            dc2: 0.1,
-            dc3: 0.2,
-            ic1: 0.3,
-            ic2: 0.05,
-            ic3: 0.02,
-            g0: 9.81,
-        }
+crate::described! {
+    /// Dynamic and geometric parameters of the RRP arm (SI units; names as in the seed; rows
+    /// of the configuration description, [`crate::config`]). Defaults: a 0.5 m first link of
+    /// 10 kg carrying lighter links 2 (2 kg) and 3 (1 kg), g0 = 9.81 (the seed's g).
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct RrpParams {
+        /// Length L of link 1, DH a1.
+        l: f32 = 0.5, real("L", 0x0030, "m", 0.0 < x <= 1.0e6),
+        /// Mass m1 of link 1.
+        m1: f32 = 10.0, real("m1", 0x0031, "kg", 0.0 < x <= 1.0e6),
+        /// Mass m2 of link 2.
+        m2: f32 = 2.0, real("m2", 0x0032, "kg", 0.0 < x <= 1.0e6),
+        /// Mass m3 of link 3.
+        m3: f32 = 1.0, real("m3", 0x0033, "kg", 0.0 < x <= 1.0e6),
+        /// Distance dc1 of the link-1 COM from joint 1, along x1.
+        dc1: f32 = 0.25, real("dc1", 0x0034, "m", 0.0 <= x <= 1.0e6),
+        /// Distance dc2 of the link-2 COM from O2, along -z2.
+        dc2: f32 = 0.1, real("dc2", 0x0035, "m", 0.0 <= x <= 1.0e6),
+        /// Distance dc3 of the link-3 COM from O3, along -z3.
+        dc3: f32 = 0.2, real("dc3", 0x0036, "m", 0.0 <= x <= 1.0e6),
+        /// Barycentric inertia Ic1 = ^1 I_1,zz of link 1.
+        ic1: f32 = 0.3, real("Ic1", 0x0037, "kg m^2", 0.0 < x <= 1.0e6),
+        /// Barycentric inertia Ic2 = ^2 I_2,yy of link 2.
+        ic2: f32 = 0.05, real("Ic2", 0x0038, "kg m^2", 0.0 < x <= 1.0e6),
+        /// Barycentric inertia Ic3 = ^3 I_3,yy of link 3.
+        ic3: f32 = 0.02, real("Ic3", 0x0039, "kg m^2", 0.0 < x <= 1.0e6),
+        /// Gravity acceleration g0, acting along -y0.
+        g0: f32 = 9.81, real("g0", 0x003a, "m/s^2", 0.0 <= x <= 1.0e6),
     }
 }
 

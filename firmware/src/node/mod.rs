@@ -16,7 +16,8 @@
 //!   (default 3) latches [`FaultCode::Watchdog`], sends zero torque at once, and drops the
 //!   set-point: set-points that arrive while faulted are ignored (counted), and Run needs a new
 //!   one after `ClearFault`.
-//! - **Parameters** (ids in [`params`] and [`rp::param`]), gains and lambda source are writable
+//! - **Parameters** (the rows of [`NodeConfig`] and of the robot's description,
+//!   [`Robot::FIELDS`]; docs/parameters.md), gains and lambda source are writable
 //!   in Config only and validated (all or none); every write or read is answered with a
 //!   `ParamAck` (`WrongState`, `OutOfRange`, `UnknownParam` on refusal; value 0 then).
 //! - **Bad frames**: anything [`Topology::decode`] refuses (wrong length, unknown id, wrong
@@ -44,6 +45,7 @@ pub use stats::{ErrorTotals, NodeStats};
 
 use embedded_can::nb::Can;
 
+use crate::config::Described;
 use crate::math::clamp_abs;
 
 use crate::protocol::table::{TELEMETRY, TORQUE_COMMAND};
@@ -363,8 +365,8 @@ where
         let result = if self.state != NodeState::Config {
             Err(ParamResult::WrongState)
         } else if let [(id, v)] = items {
-            if NodeConfig::has(*id) {
-                self.cfg.set(*id, *v)
+            if NodeConfig::field(*id).is_some() {
+                self.cfg.set(*id, *v).map_err(ParamResult::from)
             } else {
                 self.robot.set_params(items).map_err(|(_, e)| e)
             }

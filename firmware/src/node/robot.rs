@@ -1,6 +1,7 @@
 //! The robot-specific part of the node: a small trait the RP hybrid controller (seed Ex. 3) and
 //! the RRP gravity hold (seed Ex. 1) both fit. The node owns the bus, the state machine, the
 //! watchdog and the frames; a [`Robot`] owns its parameters (validated) and its control law.
+use crate::config::Field;
 use crate::protocol::{FaultCode, ParamResult, Setpoint, MAX_JOINTS};
 
 /// One joint sample set, as the node assembled it from the joint-state frames of one tick.
@@ -39,6 +40,10 @@ pub trait Robot {
 
     /// Parameter id the `LambdaSourceSelect` message writes (0 model, 1 sensor), if any.
     const LAMBDA_SOURCE_ID: Option<u16> = None;
+
+    /// The robot's configuration description: the sections whose rows [`Robot::param`] and
+    /// [`Robot::set_params`] serve (wire ids unique together with the node's own rows).
+    const FIELDS: &'static [&'static [Field]];
 
     /// Control period T_c (s) in force; the watchdog counts in these periods.
     fn period_s(&self) -> f32;

@@ -9,6 +9,20 @@ use firmware::protocol::{
     Node as BusNode, Setpoint, Topology,
 };
 
+/// Wire ids of the rows the tests write, looked up by name in the descriptions.
+pub mod param {
+    use firmware::config::{id_of, Described};
+    use firmware::control::hybrid::HybridConfig;
+    use firmware::model::rp::RpParams;
+    use firmware::node::NodeConfig;
+
+    pub const K_U: u16 = id_of(HybridConfig::FIELDS, "k_u");
+    pub const K_LAMBDA: u16 = id_of(HybridConfig::FIELDS, "k_lambda");
+    pub const LAMBDA_SOURCE: u16 = id_of(HybridConfig::FIELDS, "lambda_source");
+    pub const M2: u16 = id_of(RpParams::FIELDS, "m2");
+    pub const WATCHDOG_PERIODS: u16 = id_of(NodeConfig::FIELDS, "watchdog_periods");
+}
+
 /// Queue depth of the in-memory bus.
 pub const DEPTH: usize = 256;
 /// Control period of the rig, us.

@@ -70,7 +70,7 @@ fn options(s: &SessionArgs, spawn_controller: bool) -> Result<HilOptions> {
 
 /// One run, printed like `run rp-guide` (table or `--json`, `--out DIR` for CSV and plots).
 pub fn run_session(s: &SessionArgs, spawn_controller: bool) -> Result<()> {
-    let cfg = s.scenario.config();
+    let cfg = s.scenario.config()?;
     let r = session::run(&cfg, &options(s, spawn_controller)?)?;
     if s.scenario.json {
         println!("{}", r.summary.to_json());
@@ -89,7 +89,7 @@ pub fn run_session(s: &SessionArgs, spawn_controller: bool) -> Result<()> {
 }
 
 fn bench(s: &SessionArgs) -> Result<()> {
-    let cfg = s.scenario.config();
+    let cfg = s.scenario.config()?;
     let r = session::run(&cfg, &options(s, true)?)?;
     let g = |k: &str| r.summary.get(k).unwrap_or(f64::NAN);
     let place = r.summary.get_text("where").unwrap_or("native");

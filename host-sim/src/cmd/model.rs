@@ -54,7 +54,9 @@ pub struct Args {
     /// Robot: rrp (Ex. 1), rp (Ex. 3) or link (Ex. 2).
     #[arg(value_enum)]
     pub robot: Robot,
-    /// TOML parameter file (keys as in the seed; missing file or key = documented default).
+    /// TOML parameter file (the robot's keys of docs/parameters.md, shared with `run`): the
+    /// keys it names replace the firmware's defaults; an unknown key or a missing file is an
+    /// error.
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// Joint positions, comma-separated (rad for revolute, m for prismatic joints).
@@ -167,7 +169,7 @@ fn rrp(
     q: SVector<f32, 3>,
     qd: SVector<f32, 3>,
 ) -> anyhow::Result<()> {
-    let (toml, arm) = params::rrp_arm(path)?;
+    let (used, arm) = params::rrp_arm(path)?;
     let at = || {
         format!(
             "rrp model at q = {:?}, qd = {:?}",
@@ -175,7 +177,7 @@ fn rrp(
             qd.as_slice()
         )
     };
-    out.push(("params".into(), serde_json::to_value(toml)?));
+    out.push(("params".into(), serde_json::to_value(used)?));
     put(out, "M", rows(&arm.m(&q).with_context(at)?));
     put(
         out,
@@ -222,7 +224,7 @@ fn rp(
     tau: SVector<f32, 2>,
     u_d: Option<f32>,
 ) -> anyhow::Result<()> {
-    let (toml, arm) = params::rp_arm(path)?;
+    let (used, arm) = params::rp_arm(path)?;
     let at = || {
         format!(
             "rp model at q = {:?}, qd = {:?}",
@@ -230,7 +232,7 @@ fn rp(
             qd.as_slice()
         )
     };
-    out.push(("params".into(), serde_json::to_value(toml)?));
+    out.push(("params".into(), serde_json::to_value(used)?));
     put(out, "M", rows(&arm.m(&q).with_context(at)?));
     put(out, "c", arm.c(&q, &qd).with_context(at)?.as_slice());
     put(out, "h", arm.h(&q).with_context(at)?);
@@ -272,9 +274,9 @@ fn link(
     qdd: f32,
     tau: f32,
 ) -> anyhow::Result<()> {
-    let (toml, l, w) = params::link(path)?;
+    let (used, l, w) = params::link(path)?;
     let at = || format!("link model at q = {q}, qd = {qd}, qdd = {qdd}, tau = {tau}");
-    out.push(("params".into(), serde_json::to_value(toml)?));
+    out.push(("params".into(), serde_json::to_value(used)?));
     put(out, "qdd", qdd);
     put(out, "tau", tau);
     put(out, "inertia", l.inertia(&w).with_context(at)?);

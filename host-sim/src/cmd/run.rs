@@ -6,10 +6,11 @@
 //! with one variant of [`Robot`] and one match arm in [`run`].
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Subcommand;
 
 use crate::output;
+use crate::params::ParamFile;
 use crate::scenario::rp_guide::{self, RpGuideConfig, Scenario, Source, SWEEP_KT};
 use crate::scenario::rrp;
 
@@ -39,7 +40,8 @@ pub struct RrpArgs {
     #[arg(long, value_enum, default_value = "self-motion")]
     pub scenario: rrp::Scenario,
     /// TOML file with the arm's parameters (keys L, m1, m2, m3, dc1, dc2, dc3, Ic1, Ic2, Ic3,
-    /// g0, q3_min, q3_max); the scenario's defaults otherwise.
+    /// g0, I_off, q3_min, q3_max; docs/parameters.md): the keys it names replace the
+    /// scenario's defaults.
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// x of the held point p0 = (px, 0) (m).
@@ -88,10 +90,7 @@ impl RrpArgs {
     pub fn config(&self) -> Result<rrp::RrpConfig> {
         let mut c = rrp::RrpConfig::new(self.scenario);
         if let Some(path) = &self.params {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("reading {}", path.display()))?;
-            c.params =
-                toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+            c.params = ParamFile::load(path, "rrp")?.overlay(&c.params)?;
         }
         let set = |dst: &mut f64, v: Option<f64>| {
             if let Some(v) = v {
@@ -129,6 +128,11 @@ pub struct RpGuideArgs {
     /// Scenario to run.
     #[arg(long, value_enum, default_value = "feedback")]
     pub scenario: Scenario,
+    /// TOML file with the arm's parameters (keys I1, I2, m2, d, L; docs/parameters.md): the
+    /// keys it names replace the scenario's defaults (the controller's model; `mismatch`
+    /// perturbs the plant's copy).
+    #[arg(long)]
+    pub params: Option<PathBuf>,
     /// Desired tangent velocity u_d (m/s).
     #[arg(long, allow_negative_numbers = true)]
     pub u_d: Option<f64>,
@@ -184,8 +188,11 @@ pub struct RpGuideArgs {
 
 impl RpGuideArgs {
     /// The scenario defaults with the given options applied.
-    pub fn config(&self) -> RpGuideConfig {
+    pub fn config(&self) -> Result<RpGuideConfig> {
         let mut c = RpGuideConfig::new(self.scenario);
+        if let Some(path) = &self.params {
+            c.params = ParamFile::load(path, "rp")?.overlay(&c.params)?;
+        }
         let set = |dst: &mut f64, v: Option<f64>| {
             if let Some(v) = v {
                 *dst = v;
@@ -211,7 +218,7 @@ impl RpGuideArgs {
         if let Some(n) = self.substeps {
             c.substeps = n;
         }
-        c
+        Ok(c)
     }
 }
 
@@ -224,7 +231,7 @@ pub fn run(args: &Args) -> Result<()> {
 }
 
 fn run_rp_guide(a: &RpGuideArgs) -> Result<()> {
-    let cfg = a.config();
+    let cfg = a.config()?;
     if a.sweep {
         let rows = rp_guide::sweep(&cfg, &SWEEP_KT)?;
         if a.json {

@@ -7,9 +7,8 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use firmware::node::params::id as node_param;
-use firmware::node::rp::param;
-use firmware::node::NodeStats;
+use firmware::config::Described;
+use firmware::node::{NodeConfig, NodeStats};
 use firmware::protocol::bus_load::{bus_load, rp_hybrid_schedule, BITRATE};
 use firmware::protocol::{
     CanFrame, Message, ModeCommand, ModeRequest, Node as BusNode, NodeState, ParamResult, ParamSet,
@@ -20,7 +19,7 @@ use hal_socketcan::CanBus;
 use super::device::{DeviceStats, PlantDevice};
 use super::{controller, open, percentile, Mode};
 use crate::output::Table;
-use crate::scenario::rp_guide::{self, RpGuideConfig, Scenario, Source};
+use crate::scenario::rp_guide::{self, RpGuideConfig};
 use crate::scenario::Summary;
 
 /// Settings of a HIL run besides the scenario's.
@@ -102,9 +101,7 @@ impl Host {
     }
 
     /// Writes a parameter and checks the node's answer.
-    fn set(&mut self, id: u16, value: f64) -> Result<()> {
-        #[allow(clippy::cast_possible_truncation)]
-        let value = value as f32;
+    fn set(&mut self, id: u16, value: f32) -> Result<()> {
         self.send(Message::ParamSet(ParamSet {
             param_id: id,
             value,
@@ -124,30 +121,26 @@ impl Host {
     }
 }
 
-/// The parameter writes that make the node's controller the scenario's.
-fn node_params(cfg: &RpGuideConfig, watchdog: u32) -> Vec<(u16, f64)> {
-    let p = &cfg.params;
-    let law = match cfg.scenario {
-        Scenario::Nominal | Scenario::Static => 0.0,
-        Scenario::Feedback | Scenario::Mismatch => 1.0,
+/// The rows of a described configuration as parameter writes (id, wire value).
+fn rows<T: Described>(t: &T) -> impl Iterator<Item = (u16, f32)> + '_ {
+    T::FIELDS
+        .iter()
+        .filter_map(move |f| t.get(f.id).map(|v| (f.id, v)))
+}
+
+/// The parameter writes that make the node the scenario's: every row of the RP robot's
+/// description (the controller's settings and model exactly as the in-process run builds
+/// them), then the node's own rows with the watchdog of this run.
+fn node_params(cfg: &RpGuideConfig, watchdog: u32) -> Result<Vec<(u16, f32)>> {
+    let ctl = cfg.controller()?;
+    let node = NodeConfig {
+        watchdog_periods: watchdog,
+        ..NodeConfig::default()
     };
-    let source = match cfg.source {
-        Source::Model => 0.0,
-        Source::Sensor => 1.0,
-    };
-    vec![
-        (param::T_C, cfg.t_c()),
-        (param::K_U, cfg.k_u),
-        (param::K_LAMBDA, cfg.k_lambda),
-        (param::LAW, law),
-        (param::LAMBDA_SOURCE, source),
-        (param::I1, p.i1),
-        (param::I2, p.i2),
-        (param::M2, p.m2),
-        (param::D, p.d),
-        (param::L, p.l),
-        (node_param::WATCHDOG_PERIODS, f64::from(watchdog)),
-    ]
+    Ok(rows(ctl.config())
+        .chain(rows(ctl.arm().params()))
+        .chain(rows(&node))
+        .collect())
 }
 
 #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
@@ -225,7 +218,7 @@ fn drive(
         Mode::Lockstep => 1000,
         Mode::Realtime => 3,
     });
-    for (id, v) in node_params(cfg, watchdog) {
+    for (id, v) in node_params(cfg, watchdog)? {
         host.set(id, v)?;
     }
     let mut device = PlantDevice::new(open(&opt.iface)?, topology, cfg)?;

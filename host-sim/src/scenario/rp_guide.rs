@@ -201,8 +201,10 @@ impl RpGuideConfig {
         )?)
     }
 
+    /// The firmware controller of this run (its model and settings; the HIL writes them into the
+    /// node).
     #[allow(clippy::cast_possible_truncation)] // the firmware is f32 by design
-    fn controller(&self) -> Result<HybridController> {
+    pub fn controller(&self) -> Result<HybridController> {
         let p = &self.params;
         let arm = RpArm::new(RpParams {
             i1: p.i1 as f32,

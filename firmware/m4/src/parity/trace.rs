@@ -33,6 +33,7 @@ use core::slice::ChunksExact;
 use firmware::control::hybrid::{
     ForceSample, HybridConfig, HybridController, HybridInput, HybridOutput, LambdaSource, Law,
 };
+use firmware::config::Choice;
 use firmware::error::ModelError;
 use firmware::model::rp::{RpArm, RpParams};
 use nalgebra::Vector2;
@@ -122,18 +123,17 @@ pub struct Tick {
     pub tau: Vector2<f32>,
 }
 
-fn law_code(law: Law) -> u32 {
-    match law {
-        Law::Feedforward => 0,
-        Law::Feedback => 1,
-    }
+/// A choice's wire code (defined once, by its description: `firmware::described_enum!`).
+fn code<T: Choice>(c: T) -> u32 {
+    u32::from(c.code())
 }
 
-fn source_code(s: LambdaSource) -> u32 {
-    match s {
-        LambdaSource::Model => 0,
-        LambdaSource::Sensor => 1,
-    }
+/// The choice of a code word, or the error naming `field`.
+fn choice<T: Choice>(field: &'static str, value: u32) -> Result<T, TraceError> {
+    u8::try_from(value)
+        .ok()
+        .and_then(T::from_code)
+        .ok_or(TraceError::Code { field, value })
 }
 
 fn flag(field: &'static str, value: u32) -> Result<bool, TraceError> {
@@ -161,8 +161,8 @@ impl Header {
             c.k_lambda.to_bits(),
             c.tau_max_1.to_bits(),
             c.tau_max_2.to_bits(),
-            law_code(c.law),
-            source_code(c.lambda_source),
+            code(c.law),
+            code(c.lambda_source),
             c.max_force_age,
             u32::from(self.lambda_init.is_some()),
             self.lambda_init.map_or(0, f32::to_bits),
@@ -177,26 +177,8 @@ impl Header {
             return Err(TraceError::Version(version));
         }
         let f = f32::from_bits;
-        let law = match law {
-            0 => Law::Feedforward,
-            1 => Law::Feedback,
-            value => {
-                return Err(TraceError::Code {
-                    field: "law",
-                    value,
-                })
-            }
-        };
-        let lambda_source = match source {
-            0 => LambdaSource::Model,
-            1 => LambdaSource::Sensor,
-            value => {
-                return Err(TraceError::Code {
-                    field: "lambda source",
-                    value,
-                })
-            }
-        };
+        let law: Law = choice("law", law)?;
+        let lambda_source: LambdaSource = choice("lambda source", source)?;
         Ok(Self {
             ticks,
             arm: RpParams {
