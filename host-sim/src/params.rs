@@ -48,6 +48,20 @@ pub const PLANT_KEYS: &[PlantKey] = &[
     ),
 ];
 
+/// The text of docs/parameters.md: the firmware's table of every described row
+/// ([`firmware::config::docs::write_markdown`]), then the plant-only keys.
+pub fn markdown() -> String {
+    let mut text = String::new();
+    // writing into a String cannot fail
+    let _ = firmware::config::docs::write_markdown(&mut text);
+    text.push_str("## Plant-only keys of the parameter files (host-sim)\n\n");
+    text.push_str("| robot | name | unit | description |\n| --- | --- | --- | --- |\n");
+    for (robot, key, unit, doc) in PLANT_KEYS {
+        text.push_str(&format!("| {robot} | `{key}` | {unit} | {doc} |\n"));
+    }
+    text
+}
+
 /// Every key a parameter file of `robot` may hold: its file sections' rows, then its
 /// plant-only keys.
 pub fn keys(robot: &str) -> anyhow::Result<Vec<&'static str>> {
@@ -193,6 +207,27 @@ mod tests {
         let mut k: Vec<String> = toml::Table::try_from(t).unwrap().keys().cloned().collect();
         k.sort();
         k
+    }
+
+    #[test]
+    fn docs_parameters_md_is_the_generated_table() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/parameters.md");
+        let want = markdown();
+        if std::env::var_os("UPDATE_DOCS").is_some() {
+            std::fs::write(&path, &want).unwrap();
+        }
+        let have = std::fs::read_to_string(&path).unwrap_or_default();
+        assert!(
+            have == want,
+            "docs/parameters.md is stale: rerun with UPDATE_DOCS=1 \
+             (cargo test -p host-sim --lib params)"
+        );
+        // every robot key is in it
+        for r in config::ROBOTS {
+            for k in keys(r.name).unwrap() {
+                assert!(want.contains(&format!("`{k}`")), "{k}");
+            }
+        }
     }
 
     #[test]

@@ -76,8 +76,9 @@ pub fn write_markdown(w: &mut impl Write) -> fmt::Result {
     writeln!(
         w,
         "Generated from the firmware's configuration descriptions (`firmware/src/config`, one \
-         row per field); a test checks that this file equals `firmware::config::docs::write_markdown`. \
-         Values in SI units. `name` is the TOML key of a parameter file and the seed's symbol; \
+         row per field; `firmware::config::docs::write_markdown`, and host-sim's plant-only keys \
+         at the end); a test (`cargo test -p host-sim --lib params`) checks that this file is \
+         that text. Values in SI units. `name` is the TOML key of a parameter file and the seed's symbol; \
          `id` the wire id of `ParamSet`/`ParamGet`/`ParamAck`; ranges are inclusive except at \
          `(`. On a controller node every row is writable in Config (choices by code); checks \
          that combine fields (k T_c < 2, the model's constructor) come on top of the ranges.\n"
