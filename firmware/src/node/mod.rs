@@ -39,7 +39,7 @@ pub mod stats;
 pub use clock::{Clock, ManualClock};
 pub use membus::MemBus;
 pub use params::NodeConfig;
-pub use robot::{Robot, RobotInput, RobotOutput};
+pub use robot::{ParamWrites, Robot, RobotInput, RobotOutput, TelemetryFrame};
 pub use rp::RpRobot;
 pub use stats::{ErrorTotals, NodeStats};
 
@@ -48,11 +48,10 @@ use embedded_can::nb::Can;
 use crate::config::Described;
 use crate::math::clamp_abs;
 
-use crate::protocol::table::{TELEMETRY, TORQUE_COMMAND};
+use crate::protocol::table::TORQUE_COMMAND;
 use crate::protocol::{
     EncodeError, ErrorKind, FaultCode, Heartbeat, Message, MessageSpec, ModeRequest,
-    Node as BusNode, NodeState, ParamAck, ParamResult, Setpoint, Telemetry, Topology,
-    TorqueCommand, MAX_JOINTS,
+    Node as BusNode, NodeState, ParamAck, ParamResult, Topology, TorqueCommand, MAX_JOINTS,
 };
 use sample::{Sample, Sampler};
 use stats::bump;
@@ -61,7 +60,7 @@ use stats::bump;
 pub const MAX_RX_PER_TICK: usize = 32;
 
 /// The largest |value| the wire carries for signal `i` of `spec` (0 if there is none).
-fn wire_max(spec: &MessageSpec, i: usize) -> f32 {
+pub(crate) fn wire_max(spec: &MessageSpec, i: usize) -> f32 {
     spec.signals.get(i).map_or(0.0, |s| {
         let (lo, hi) = s.encoding.range();
         hi.min(-lo)
@@ -81,7 +80,7 @@ pub struct TickReport {
 
 /// The controller node; see the module docs.
 #[derive(Debug)]
-pub struct Node<B, C, R> {
+pub struct Node<B, C, R: Robot> {
     bus: B,
     clock: C,
     robot: R,
@@ -89,7 +88,7 @@ pub struct Node<B, C, R> {
     cfg: NodeConfig,
     state: NodeState,
     fault: FaultCode,
-    setpoint: Option<Setpoint>,
+    setpoint: Option<R::Setpoint>,
     sampler: Sampler,
     /// The robot's input, filled by the sampler (q, qdot) and the control step.
     input: RobotInput,
@@ -109,7 +108,6 @@ pub struct Node<B, C, R> {
     /// Per joint, max(min(robot limit, wire limit), 0): the torque clamp, set on entering Run
     /// (the robot's limits change only in Config).
     tau_limit: [f32; MAX_JOINTS],
-    telemetry_wire: [f32; 4],
     report: TickReport,
 }
 
@@ -135,10 +133,6 @@ where
                 q: [0.0; MAX_JOINTS],
                 qd: [0.0; MAX_JOINTS],
                 sample: 0,
-                setpoint: Setpoint {
-                    u_d: 0.0,
-                    lambda_d: 0.0,
-                },
                 force: None,
             },
             stats: NodeStats::default(),
@@ -150,7 +144,6 @@ where
             torque_seq: 0,
             tau_wire: [0, 1, 2].map(|i| wire_max(&TORQUE_COMMAND, i)),
             tau_limit: [0.0; MAX_JOINTS],
-            telemetry_wire: [0, 1, 2, 3].map(|i| wire_max(&TELEMETRY, i)),
             report: TickReport::default(),
         }
     }
@@ -181,7 +174,7 @@ where
     }
 
     /// The set-point in force, if any.
-    pub fn setpoint(&self) -> Option<Setpoint> {
+    pub fn setpoint(&self) -> Option<R::Setpoint> {
         self.setpoint
     }
 
@@ -328,21 +321,17 @@ where
             }
             (BusNode::ForceSensor, Message::Force(f)) => self.sampler.force(&f),
             (BusNode::Controller, Message::Mode(m)) => self.on_mode(m.request, now),
-            (BusNode::Controller, Message::Setpoint(sp)) => {
-                if self.state == NodeState::Fault {
-                    bump(&mut self.stats.ignored);
-                } else {
-                    self.setpoint = Some(sp);
+            (BusNode::Controller, Message::Setpoint(_)) => match R::setpoint_of(&msg) {
+                Some(sp) if self.state != NodeState::Fault => self.setpoint = Some(sp),
+                // faulted (or not this robot's set-point): ignored, counted
+                _ => bump(&mut self.stats.ignored),
+            },
+            (BusNode::Controller, Message::Gains(_) | Message::LambdaSource(_)) => {
+                match R::param_writes(&msg) {
+                    Some(items) => self.set_params(&items),
+                    None => self.ack(0, 0.0, ParamResult::UnknownParam),
                 }
             }
-            (BusNode::Controller, Message::Gains(g)) => match R::GAIN_IDS {
-                Some([ku, kl]) => self.set_params(&[(ku, g.k_u), (kl, g.k_lambda)]),
-                None => self.ack(0, 0.0, ParamResult::UnknownParam),
-            },
-            (BusNode::Controller, Message::LambdaSource(s)) => match R::LAMBDA_SOURCE_ID {
-                Some(id) => self.set_params(&[(id, f32::from(s.source.code()))]),
-                None => self.ack(0, 0.0, ParamResult::UnknownParam),
-            },
             (BusNode::Controller, Message::ParamSet(p)) => {
                 self.set_params(&[(p.param_id, p.value)])
             }
@@ -452,9 +441,8 @@ where
         self.torque_seq = s.seq;
         // q and qdot are in `self.input` already (`Sampler::take`)
         self.input.sample = s.count;
-        self.input.setpoint = setpoint;
         self.input.force = self.sampler.latest_force();
-        let out = self.robot.step(&self.input);
+        let out = self.robot.step(&self.input, &setpoint);
         if let Some(f) = out.fault {
             self.trip(f);
             return;
@@ -485,20 +473,8 @@ where
         }
     }
 
-    fn send_telemetry(&mut self, t: [f32; 4]) {
-        let mut v = [0.0; 4];
-        for ((o, &x), &m) in v.iter_mut().zip(&t).zip(&self.telemetry_wire) {
-            // out-of-range values are shown at the bound, a non-finite one as 0
-            *o = if x.is_finite() { clamp_abs(x, m) } else { 0.0 };
-        }
-        let [u, e_u, lambda, e_lambda] = v;
-        let t = Telemetry {
-            u,
-            e_u,
-            lambda,
-            e_lambda,
-        };
-        self.transmit(self.topology.encode_telemetry(&t));
+    fn send_telemetry(&mut self, t: R::Telemetry) {
+        self.transmit(t.frame(&self.topology));
     }
 
     #[inline(always)]

@@ -1,10 +1,15 @@
-//! The robot-specific part of the node: a small trait the RP hybrid controller (seed Ex. 3) and
-//! the RRP gravity hold (seed Ex. 1) both fit. The node owns the bus, the state machine, the
-//! watchdog and the frames; a [`Robot`] owns its parameters (validated) and its control law.
-use crate::config::Field;
-use crate::protocol::{FaultCode, ParamResult, Setpoint, MAX_JOINTS};
+//! The robot-specific part of the node: a trait the RP hybrid controller (seed Ex. 3) and the
+//! RRP gravity hold / self-motion (seed Ex. 1) both fit. The node owns the bus, the state
+//! machine, the watchdog and the frames; a [`Robot`] owns its parameters (its configuration
+//! description, validated), its control law and the types of its set-point and telemetry, so a
+//! robot plugs in without the node knowing its fields.
+use embedded_can::Frame;
 
-/// One joint sample set, as the node assembled it from the joint-state frames of one tick.
+use crate::config::Field;
+use crate::protocol::{EncodeError, FaultCode, Message, ParamResult, Topology, MAX_JOINTS};
+
+/// One joint sample set, as the node assembled it from the joint-state frames of one tick,
+/// with the latest force-sensor sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RobotInput {
     /// Joint positions q (rad or m); entries past [`Robot::JOINTS`] are 0.
@@ -14,8 +19,6 @@ pub struct RobotInput {
     /// Running sample number: advances by the number of sensor periods since the previous
     /// sample set (1 normally, more when samples were lost).
     pub sample: u32,
-    /// The task set-point in force (u_d, lambda_d of seed (19)/(24)).
-    pub setpoint: Setpoint,
     /// Latest valid force-sensor reading (lambda_meas, N) and its running sample number.
     pub force: Option<(f32, u32)>,
 }
@@ -29,21 +32,46 @@ pub struct RobotOutput {
     pub fault: Option<FaultCode>,
 }
 
-/// The robot-specific part of a controller node (parameters and control law).
+/// Parameter writes one configuration message stands for (at most four, all or none).
+pub type ParamWrites = heapless::Vec<(u16, f32), 4>;
+
+/// A robot's telemetry as the node sends it: one frame from the node's topology.
+pub trait TelemetryFrame: Copy {
+    /// The frame (values outside the wire range already clamped by the robot).
+    fn frame<F: Frame>(&self, topology: &Topology) -> Result<F, EncodeError>;
+}
+
+impl TelemetryFrame for crate::protocol::Telemetry {
+    #[inline(always)]
+    fn frame<F: Frame>(&self, topology: &Topology) -> Result<F, EncodeError> {
+        topology.encode_telemetry(self)
+    }
+}
+
+/// The robot-specific part of a controller node (parameters, set-point, telemetry, law).
 pub trait Robot {
     /// Number of joints (at most [`MAX_JOINTS`]); the node waits for this many joint states.
     const JOINTS: usize;
 
-    /// Parameter ids the `Gains` message (k_u, k_lambda of seed (24)) writes, if the law has
-    /// them; `None` answers it with `UnknownParam`.
-    const GAIN_IDS: Option<[u16; 2]> = None;
-
-    /// Parameter id the `LambdaSourceSelect` message writes (0 model, 1 sensor), if any.
-    const LAMBDA_SOURCE_ID: Option<u16> = None;
-
     /// The robot's configuration description: the sections whose rows [`Robot::param`] and
     /// [`Robot::set_params`] serve (wire ids unique together with the node's own rows).
     const FIELDS: &'static [&'static [Field]];
+
+    /// The task set-point the law follows (the RP arm: u_d, lambda_d of seed (19)/(24)).
+    type Setpoint: Copy + core::fmt::Debug;
+
+    /// The task telemetry of one step (the RP arm: u, e_u, lambda, e_lambda of seed (24)).
+    type Telemetry: TelemetryFrame;
+
+    /// The set-point `msg` carries, if it is this robot's set-point message.
+    fn setpoint_of(msg: &Message) -> Option<Self::Setpoint>;
+
+    /// The parameter writes `msg` stands for, if it is one of this robot's configuration
+    /// messages (the RP arm: `Gains` -> k_u, k_lambda; `LambdaSourceSelect` -> its row).
+    /// `None` answers it with `UnknownParam`.
+    fn param_writes(_msg: &Message) -> Option<ParamWrites> {
+        None
+    }
 
     /// Control period T_c (s) in force; the watchdog counts in these periods.
     fn period_s(&self) -> f32;
@@ -59,12 +87,12 @@ pub trait Robot {
     /// next [`Robot::step`] is a first step. Called on entering Run.
     fn start(&mut self);
 
-    /// One control step on a fresh sample set.
-    fn step(&mut self, input: &RobotInput) -> RobotOutput;
+    /// One control step on a fresh sample set, towards `setpoint`.
+    fn step(&mut self, input: &RobotInput, setpoint: &Self::Setpoint) -> RobotOutput;
 
-    /// Task telemetry of the last step, if the robot has any: (u, e_u, lambda, e_lambda) of seed
-    /// (24). The node asks for it only on the steps it sends a `Telemetry` frame.
-    fn telemetry(&self) -> Option<[f32; 4]> {
+    /// Task telemetry of the last step, if the robot has any. The node asks for it only on the
+    /// steps it sends a telemetry frame.
+    fn telemetry(&self) -> Option<Self::Telemetry> {
         None
     }
 

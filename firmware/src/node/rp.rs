@@ -8,12 +8,15 @@
 //! scenario sets too).
 use nalgebra::Vector2;
 
-use super::robot::{Robot, RobotInput, RobotOutput};
+use super::robot::{ParamWrites, Robot, RobotInput, RobotOutput};
+use super::wire_max;
 use crate::config::{self, Described, Field};
 use crate::control::hybrid::{Fault, ForceSample, HybridConfig, HybridController, HybridInput};
 use crate::error::ModelError;
+use crate::math::clamp_abs;
 use crate::model::rp::{RpArm, RpParams};
-use crate::protocol::{FaultCode, ParamResult, MAX_JOINTS};
+use crate::protocol::table::TELEMETRY;
+use crate::protocol::{FaultCode, Message, ParamResult, Setpoint, Telemetry, MAX_JOINTS};
 
 /// Wire id of k_u (the `Gains` message's first value), from the description.
 const K_U: u16 = config::id_of(HybridConfig::FIELDS, "k_u");
@@ -31,6 +34,8 @@ pub struct RpRobot {
     first: bool,
     /// (u, e_u, lambda, e_lambda) of the last step.
     telemetry: [f32; 4],
+    /// The largest |value| of each telemetry signal on the wire.
+    telemetry_wire: [f32; 4],
 }
 
 impl RpRobot {
@@ -43,6 +48,7 @@ impl RpRobot {
             ctl,
             first: true,
             telemetry: [0.0; 4],
+            telemetry_wire: [0, 1, 2, 3].map(|i| wire_max(&TELEMETRY, i)),
         })
     }
 
@@ -67,9 +73,26 @@ fn fault_code(f: Fault) -> FaultCode {
 
 impl Robot for RpRobot {
     const JOINTS: usize = 2;
-    const GAIN_IDS: Option<[u16; 2]> = Some([K_U, K_LAMBDA]);
-    const LAMBDA_SOURCE_ID: Option<u16> = Some(LAMBDA_SOURCE);
     const FIELDS: &'static [&'static [Field]] = &[HybridConfig::FIELDS, RpParams::FIELDS];
+    type Setpoint = Setpoint;
+    type Telemetry = Telemetry;
+
+    #[inline(always)]
+    fn setpoint_of(msg: &Message) -> Option<Setpoint> {
+        match msg {
+            Message::Setpoint(sp) => Some(*sp),
+            _ => None,
+        }
+    }
+
+    fn param_writes(msg: &Message) -> Option<ParamWrites> {
+        let items: &[(u16, f32)] = match msg {
+            Message::Gains(g) => &[(K_U, g.k_u), (K_LAMBDA, g.k_lambda)],
+            Message::LambdaSource(s) => &[(LAMBDA_SOURCE, f32::from(s.source.code()))],
+            _ => return None,
+        };
+        ParamWrites::from_slice(items).ok()
+    }
 
     fn period_s(&self) -> f32 {
         self.cfg.t_c
@@ -99,6 +122,7 @@ impl Robot for RpRobot {
             ctl,
             first: true,
             telemetry: [0.0; 4],
+            telemetry_wire: self.telemetry_wire,
         };
         Ok(())
     }
@@ -110,7 +134,7 @@ impl Robot for RpRobot {
 
     /// Inlined into the node tick (with the law, [`HybridController::step_inlined`]).
     #[inline(always)]
-    fn step(&mut self, input: &RobotInput) -> RobotOutput {
+    fn step(&mut self, input: &RobotInput, setpoint: &Setpoint) -> RobotOutput {
         let [q1, q2, _] = input.q;
         let [qd1, qd2, _] = input.qd;
         let (q, qd) = (Vector2::new(q1, q2), Vector2::new(qd1, qd2));
@@ -126,12 +150,12 @@ impl Robot for RpRobot {
             q,
             qd,
             joint_seq: input.sample,
-            u_d: input.setpoint.u_d,
-            lambda_d: input.setpoint.lambda_d,
+            u_d: setpoint.u_d,
+            lambda_d: setpoint.lambda_d,
             force: input.force.map(|(lambda, seq)| ForceSample { lambda, seq }),
         });
         self.telemetry = [
-            input.setpoint.u_d - out.e_u,
+            setpoint.u_d - out.e_u,
             out.e_u,
             out.lambda_fb,
             out.e_lambda,
@@ -142,8 +166,19 @@ impl Robot for RpRobot {
         }
     }
 
-    fn telemetry(&self) -> Option<[f32; 4]> {
-        Some(self.telemetry)
+    fn telemetry(&self) -> Option<Telemetry> {
+        let mut v = [0.0; 4];
+        for ((o, &x), &m) in v.iter_mut().zip(&self.telemetry).zip(&self.telemetry_wire) {
+            // out-of-range values are shown at the bound, a non-finite one as 0
+            *o = if x.is_finite() { clamp_abs(x, m) } else { 0.0 };
+        }
+        let [u, e_u, lambda, e_lambda] = v;
+        Some(Telemetry {
+            u,
+            e_u,
+            lambda,
+            e_lambda,
+        })
     }
 
     fn tau_max(&self) -> [f32; MAX_JOINTS] {
