@@ -91,7 +91,7 @@ pub struct Node<B, C, R: Robot> {
     setpoint: Option<R::Setpoint>,
     sampler: Sampler,
     /// The robot's input, filled by the sampler (q, qdot) and the control step.
-    input: RobotInput,
+    input: RobotInput<R::Setpoint>,
     stats: NodeStats,
     /// Watchdog reference: entry into Run or the last control step (us).
     last_sample_us: u64,
@@ -133,6 +133,7 @@ where
                 q: [0.0; MAX_JOINTS],
                 qd: [0.0; MAX_JOINTS],
                 sample: 0,
+                setpoint: R::NO_SETPOINT,
                 force: None,
             },
             stats: NodeStats::default(),
@@ -441,8 +442,9 @@ where
         self.torque_seq = s.seq;
         // q and qdot are in `self.input` already (`Sampler::take`)
         self.input.sample = s.count;
+        self.input.setpoint = setpoint;
         self.input.force = self.sampler.latest_force();
-        let out = self.robot.step(&self.input, &setpoint);
+        let out = self.robot.step(&self.input);
         if let Some(f) = out.fault {
             self.trip(f);
             return;

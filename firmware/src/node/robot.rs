@@ -9,9 +9,9 @@ use crate::config::Field;
 use crate::protocol::{EncodeError, FaultCode, Message, ParamResult, Topology, MAX_JOINTS};
 
 /// One joint sample set, as the node assembled it from the joint-state frames of one tick,
-/// with the latest force-sensor sample.
+/// with the set-point in force (of the robot's type `S`) and the latest force-sensor sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RobotInput {
+pub struct RobotInput<S> {
     /// Joint positions q (rad or m); entries past [`Robot::JOINTS`] are 0.
     pub q: [f32; MAX_JOINTS],
     /// Joint velocities qdot (rad/s or m/s).
@@ -19,6 +19,8 @@ pub struct RobotInput {
     /// Running sample number: advances by the number of sensor periods since the previous
     /// sample set (1 normally, more when samples were lost).
     pub sample: u32,
+    /// The task set-point in force.
+    pub setpoint: S,
     /// Latest valid force-sensor reading (lambda_meas, N) and its running sample number.
     pub force: Option<(f32, u32)>,
 }
@@ -60,6 +62,10 @@ pub trait Robot {
     /// The task set-point the law follows (the RP arm: u_d, lambda_d of seed (19)/(24)).
     type Setpoint: Copy + core::fmt::Debug;
 
+    /// The set-point the node's input holds before any was received (never stepped on: Run
+    /// needs a received set-point).
+    const NO_SETPOINT: Self::Setpoint;
+
     /// The task telemetry of one step (the RP arm: u, e_u, lambda, e_lambda of seed (24)).
     type Telemetry: TelemetryFrame;
 
@@ -87,8 +93,8 @@ pub trait Robot {
     /// next [`Robot::step`] is a first step. Called on entering Run.
     fn start(&mut self);
 
-    /// One control step on a fresh sample set, towards `setpoint`.
-    fn step(&mut self, input: &RobotInput, setpoint: &Self::Setpoint) -> RobotOutput;
+    /// One control step on a fresh sample set.
+    fn step(&mut self, input: &RobotInput<Self::Setpoint>) -> RobotOutput;
 
     /// Task telemetry of the last step, if the robot has any. The node asks for it only on the
     /// steps it sends a telemetry frame.

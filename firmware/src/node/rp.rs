@@ -75,6 +75,10 @@ impl Robot for RpRobot {
     const JOINTS: usize = 2;
     const FIELDS: &'static [&'static [Field]] = &[HybridConfig::FIELDS, RpParams::FIELDS];
     type Setpoint = Setpoint;
+    const NO_SETPOINT: Setpoint = Setpoint {
+        u_d: 0.0,
+        lambda_d: 0.0,
+    };
     type Telemetry = Telemetry;
 
     #[inline(always)]
@@ -134,7 +138,7 @@ impl Robot for RpRobot {
 
     /// Inlined into the node tick (with the law, [`HybridController::step_inlined`]).
     #[inline(always)]
-    fn step(&mut self, input: &RobotInput, setpoint: &Setpoint) -> RobotOutput {
+    fn step(&mut self, input: &RobotInput<Setpoint>) -> RobotOutput {
         let [q1, q2, _] = input.q;
         let [qd1, qd2, _] = input.qd;
         let (q, qd) = (Vector2::new(q1, q2), Vector2::new(qd1, qd2));
@@ -150,12 +154,12 @@ impl Robot for RpRobot {
             q,
             qd,
             joint_seq: input.sample,
-            u_d: setpoint.u_d,
-            lambda_d: setpoint.lambda_d,
+            u_d: input.setpoint.u_d,
+            lambda_d: input.setpoint.lambda_d,
             force: input.force.map(|(lambda, seq)| ForceSample { lambda, seq }),
         });
         self.telemetry = [
-            setpoint.u_d - out.e_u,
+            input.setpoint.u_d - out.e_u,
             out.e_u,
             out.lambda_fb,
             out.e_lambda,
@@ -166,6 +170,7 @@ impl Robot for RpRobot {
         }
     }
 
+    #[inline(always)]
     fn telemetry(&self) -> Option<Telemetry> {
         let mut v = [0.0; 4];
         for ((o, &x), &m) in v.iter_mut().zip(&self.telemetry).zip(&self.telemetry_wire) {
