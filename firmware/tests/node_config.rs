@@ -61,7 +61,13 @@ fn the_rp_wire_ids_are_the_ones_the_hil_has_always_used() {
     for (name, id) in want {
         assert_eq!(config::id_of(HybridConfig::FIELDS, name), id, "{name}");
     }
-    for (name, id) in [("I1", 0x20), ("I2", 0x21), ("m2", 0x22), ("d", 0x23), ("L", 0x24)] {
+    for (name, id) in [
+        ("I1", 0x20),
+        ("I2", 0x21),
+        ("m2", 0x22),
+        ("d", 0x23),
+        ("L", 0x24),
+    ] {
         assert_eq!(config::id_of(RpParams::FIELDS, name), id, "{name}");
     }
     for (name, id) in [
@@ -225,8 +231,29 @@ mod serde_form {
         assert!(text.contains("b = 0.25"), "{text}");
         assert_eq!(toml::from_str::<Extended>(&text).unwrap(), e);
         let partial: Extended = toml::from_str("b = 1").unwrap();
-        assert_eq!(partial, Extended { b: 1.0, ..Extended::default() });
+        assert_eq!(
+            partial,
+            Extended {
+                b: 1.0,
+                ..Extended::default()
+            }
+        );
         assert!(toml::from_str::<Extended>("B = 1").is_err());
+    }
+
+    /// TOML text and back give the same value, and the text's keys are the row names.
+    fn round_trip<T>(v: &T)
+    where
+        T: Described + serde::Serialize + serde::de::DeserializeOwned + PartialEq + std::fmt::Debug,
+    {
+        let text = toml::to_string(v).unwrap();
+        assert_eq!(&toml::from_str::<T>(&text).unwrap(), v);
+        let t: toml::Table = toml::from_str(&text).unwrap();
+        let mut keys: Vec<&str> = t.keys().map(String::as_str).collect();
+        let mut names: Vec<&str> = T::FIELDS.iter().map(|f| f.name).collect();
+        keys.sort();
+        names.sort();
+        assert_eq!(keys, names);
     }
 
     #[test]
@@ -235,14 +262,29 @@ mod serde_form {
             toml::from_str("T_c = 0.002\nlaw = \"feedforward\"\nlambda_source = \"sensor\"")
                 .unwrap();
         assert_eq!(c.t_c, 0.002);
-        assert_eq!((c.law, c.lambda_source), (Law::Feedforward, LambdaSource::Sensor));
+        assert_eq!(
+            (c.law, c.lambda_source),
+            (Law::Feedforward, LambdaSource::Sensor)
+        );
         assert_eq!(c.k_u, HybridConfig::default().k_u);
         assert!(toml::from_str::<HybridConfig>("law = \"both\"").is_err());
         let p: RrpParams = toml::from_str("L = 0.75\nIc1 = 0.5").unwrap();
         assert_eq!((p.l, p.ic1, p.m1), (0.75, 0.5, RrpParams::default().m1));
-        for d in [RrpParams::default()] {
-            assert_eq!(toml::from_str::<RrpParams>(&toml::to_string(&d).unwrap()).unwrap(), d);
-        }
+        round_trip(&RrpParams {
+            m1: 12.5,
+            ..RrpParams::default()
+        });
+        round_trip(&HybridConfig {
+            law: Law::Feedforward,
+            ..HybridConfig::default()
+        });
+        round_trip(&RpParams::default());
+        round_trip(&LinkParams::default());
+        round_trip(&Payload {
+            m_p: 0.5,
+            i_p: 0.01,
+        });
+        round_trip(&NodeConfig::default());
         let n: NodeConfig = toml::from_str("watchdog_periods = 7").unwrap();
         assert_eq!(n.watchdog_periods, 7);
     }

@@ -69,10 +69,7 @@ pub fn keys(robot: &str) -> anyhow::Result<Vec<&'static str>> {
     let rows = config::all_sections()
         .filter(|s| r.file.contains(&s.name))
         .flat_map(|s| s.fields.iter().map(|f| f.name));
-    let plant = PLANT_KEYS
-        .iter()
-        .filter(|k| k.0 == robot)
-        .map(|k| k.1);
+    let plant = PLANT_KEYS.iter().filter(|k| k.0 == robot).map(|k| k.1);
     Ok(rows.chain(plant).collect())
 }
 

@@ -42,7 +42,12 @@ fn rp_config(args: &[&str]) -> anyhow::Result<RpGuideConfig> {
 fn file_values(path: &Path) -> Vec<(String, f64)> {
     let t: toml::Table = toml::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     t.into_iter()
-        .map(|(k, v)| (k, v.as_float().or(v.as_integer().map(|i| i as f64)).unwrap()))
+        .map(|(k, v)| {
+            (
+                k,
+                v.as_float().or(v.as_integer().map(|i| i as f64)).unwrap(),
+            )
+        })
         .collect()
 }
 
@@ -70,7 +75,11 @@ fn every_example_loads_through_the_cli_and_every_key_arrives() {
     let (model, _) = params::rrp_arm(Some(&path)).unwrap();
     let model = values_of(&model);
     let vals = file_values(&path);
-    assert_eq!(vals.len(), params::keys("rrp").unwrap().len(), "rrp.toml names every key");
+    assert_eq!(
+        vals.len(),
+        params::keys("rrp").unwrap().len(),
+        "rrp.toml names every key"
+    );
     for (k, v) in &vals {
         assert_eq!(number(&run, k), Some(*v), "run rrp: {k}");
         if let Some(m) = number(&model, k) {
@@ -83,19 +92,35 @@ fn every_example_loads_through_the_cli_and_every_key_arrives() {
     let run = values_of(&rp_config(&["--params", p]).unwrap().params);
     let model = values_of(&params::rp_arm(Some(&path)).unwrap().0);
     let vals = file_values(&path);
-    assert_eq!(vals.len(), params::keys("rp").unwrap().len(), "rp.toml names every key");
+    assert_eq!(
+        vals.len(),
+        params::keys("rp").unwrap().len(),
+        "rp.toml names every key"
+    );
     for (k, v) in &vals {
         assert_eq!(number(&run, k), Some(*v), "run rp-guide: {k}");
-        assert_eq!(number(&model, k), Some(f64::from(*v as f32)), "model rp: {k}");
+        assert_eq!(
+            number(&model, k),
+            Some(f64::from(*v as f32)),
+            "model rp: {k}"
+        );
     }
     // link: `model link`
     let path = example("link.toml");
     let (f, _, _) = params::link(Some(&path)).unwrap();
     let model = values_of(&f);
     let vals = file_values(&path);
-    assert_eq!(vals.len(), params::keys("link").unwrap().len(), "link.toml names every key");
+    assert_eq!(
+        vals.len(),
+        params::keys("link").unwrap().len(),
+        "link.toml names every key"
+    );
     for (k, v) in &vals {
-        assert_eq!(number(&model, k), Some(f64::from(*v as f32)), "model link: {k}");
+        assert_eq!(
+            number(&model, k),
+            Some(f64::from(*v as f32)),
+            "model link: {k}"
+        );
     }
 }
 
@@ -124,9 +149,15 @@ fn a_partial_file_overlays_the_scenario_defaults() {
 #[test]
 fn unknown_keys_and_missing_files_are_errors_naming_them() {
     let f = temp("typo.toml", "m_1 = 50\n");
-    let e = format!("{:#}", rrp_config(&["--params", f.to_str().unwrap()]).unwrap_err());
+    let e = format!(
+        "{:#}",
+        rrp_config(&["--params", f.to_str().unwrap()]).unwrap_err()
+    );
     assert!(e.contains("`m_1`") && e.contains("typo.toml"), "{e}");
-    let e = format!("{:#}", rp_config(&["--params", f.to_str().unwrap()]).unwrap_err());
+    let e = format!(
+        "{:#}",
+        rp_config(&["--params", f.to_str().unwrap()]).unwrap_err()
+    );
     assert!(e.contains("`m_1`") && e.contains("typo.toml"), "{e}");
     let missing = std::env::temp_dir().join("cli_params_no_such_file.toml");
     let e = format!(
@@ -154,5 +185,8 @@ fn model_and_run_take_the_same_keys() {
         }
     );
     let c = rrp_config(&["--params", f.to_str().unwrap()]).unwrap();
-    assert_eq!((c.params.q3_max, c.params.i_off, c.params.m3), (2.0, 0.02, 1.5));
+    assert_eq!(
+        (c.params.q3_max, c.params.i_off, c.params.m3),
+        (2.0, 0.02, 1.5)
+    );
 }

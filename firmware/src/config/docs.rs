@@ -83,7 +83,10 @@ pub fn write_markdown(w: &mut impl Write) -> fmt::Result {
          `(`. On a controller node every row is writable in Config (choices by code); checks \
          that combine fields (k T_c < 2, the model's constructor) come on top of the ranges.\n"
     )?;
-    writeln!(w, "Parameter files (`--params FILE` of `model`, `run`, `hil`):\n")?;
+    writeln!(
+        w,
+        "Parameter files (`--params FILE` of `model`, `run`, `hil`):\n"
+    )?;
     for r in ROBOTS {
         write!(w, "- `{}`:", r.name)?;
         let mut sep = " ";

@@ -176,7 +176,7 @@ impl Value for u32 {
 
     fn from_wire(value: f32, field: &'static Field) -> Result<Self, Error> {
         let v = field.check(value)?;
-        if v < 0.0 || v > 16_777_216.0 {
+        if !(0.0..=16_777_216.0).contains(&v) {
             return Err(Error::OutOfRange { field, value });
         }
         // whole and in [0, 2^24] after the checks: exact
@@ -260,30 +260,28 @@ pub trait Described: Sized {
 /// The wire id of the row called `name` in `fields`, at compile time (0 if there is none; a
 /// test checks every such lookup of the firmware).
 pub const fn id_of(fields: &[Field], name: &str) -> u16 {
-    let mut i = 0;
-    while i < fields.len() {
-        let f = &fields[i];
-        if str_eq(f.name, name) {
+    let mut rest = fields;
+    while let [f, tail @ ..] = rest {
+        if str_eq(f.name.as_bytes(), name.as_bytes()) {
             return f.id;
         }
-        i += 1;
+        rest = tail;
     }
     0
 }
 
-const fn str_eq(a: &str, b: &str) -> bool {
-    let (a, b) = (a.as_bytes(), b.as_bytes());
-    if a.len() != b.len() {
-        return false;
-    }
-    let mut i = 0;
-    while i < a.len() {
-        if a[i] != b[i] {
-            return false;
+const fn str_eq(a: &[u8], b: &[u8]) -> bool {
+    let (mut a, mut b) = (a, b);
+    loop {
+        match (a, b) {
+            ([], []) => return true,
+            ([x, ra @ ..], [y, rb @ ..]) if *x == *y => {
+                a = ra;
+                b = rb;
+            }
+            _ => return false,
         }
-        i += 1;
     }
-    true
 }
 
 /// One described configuration under its title (a section of the docs table).

@@ -30,10 +30,10 @@
 use core::fmt;
 use core::slice::ChunksExact;
 
+use firmware::config::Choice;
 use firmware::control::hybrid::{
     ForceSample, HybridConfig, HybridController, HybridInput, HybridOutput, LambdaSource, Law,
 };
-use firmware::config::Choice;
 use firmware::error::ModelError;
 use firmware::model::rp::{RpArm, RpParams};
 use nalgebra::Vector2;
