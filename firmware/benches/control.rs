@@ -2,7 +2,7 @@
 //! (`scripts/m4-bench`, instructions per call): the hybrid step (24) with model-based lambda,
 //! M + c + g of the RRP arm, one self-motion step (5), one RLS update (N = 2 and 3), decoding a
 //! tick's two joint-state frames and encoding its torque frame, and the whole node tick
-//! (`firmware::node::Node` with the RP robot on the in-memory bus). Same inputs as the M4
+//! (`firmware::node::ControllerNode` with the RP robot on the in-memory bus). Same inputs as the M4
 //! benchmarks (`firmware/m4/src/benches.rs`), so the figures compare with a desktop library
 //! such as Pinocchio on the same machine. Run: `cargo bench -p firmware --bench control`.
 use std::hint::black_box;
@@ -12,7 +12,7 @@ use firmware::control::hybrid::{HybridConfig, HybridController, HybridInput};
 use firmware::control::self_motion::{SelfMotion, SelfMotionConfig};
 use firmware::ident::rls::{Rls, RlsConfig};
 use firmware::model::{rp, rrp};
-use firmware::node::{ManualClock, MemBus, Node, NodeConfig, RpRobot};
+use firmware::node::{ControllerNode, ManualClock, MemBus, NodeConfig, RpRobot};
 use firmware::protocol::{
     CanFrame, JointState, Message, ModeCommand, ModeRequest, Node as BusNode, Setpoint, Topology,
     TorqueCommand,
@@ -103,7 +103,7 @@ fn frames_and_node(c: &mut Criterion) {
 
     let clock = ManualClock::new(0);
     let robot = RpRobot::new(rp::RpParams::default(), HybridConfig::default()).unwrap();
-    let mut node = Node::new(
+    let mut node = ControllerNode::new(
         MemBus::<8>::new(),
         &clock,
         robot,
@@ -129,18 +129,21 @@ fn frames_and_node(c: &mut Criterion) {
     node.tick();
     while node.bus_mut().pop_sent().is_some() {}
     let mut k = 0_usize;
-    c.bench_function("node tick (Node::tick, 2 frames in, torque out)", |b| {
-        b.iter(|| {
-            k = (k + 1) & 15;
-            let [a, f] = frames[k];
-            node.bus_mut().inject(a);
-            node.bus_mut().inject(f);
-            clock.advance(1000);
-            let r = node.tick();
-            while node.bus_mut().pop_sent().is_some() {}
-            r
-        })
-    });
+    c.bench_function(
+        "node tick (ControllerNode::tick, 2 frames in, torque out)",
+        |b| {
+            b.iter(|| {
+                k = (k + 1) & 15;
+                let [a, f] = frames[k];
+                node.bus_mut().inject(a);
+                node.bus_mut().inject(f);
+                clock.advance(1000);
+                let r = node.tick();
+                while node.bus_mut().pop_sent().is_some() {}
+                r
+            })
+        },
+    );
     assert_eq!(node.stats().errors.total(), 0);
     assert_eq!(node.fault(), firmware::protocol::FaultCode::None);
 }

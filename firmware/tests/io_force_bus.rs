@@ -1,7 +1,7 @@
 //! LocalForceBus: local ADS1220 readings reach the node's receive path as protocol
 //! `ForceReading` frames of the force-sensor id, ahead of the bus's frames.
 use embedded_can::nb::Can;
-use firmware::io::ads1220::{Ads1220ErrorKind, ForceReading as AdcReading};
+use firmware::io::ads1220::{Ads1220ErrorKind, LoadCellReading as AdcReading};
 use firmware::io::LocalForceBus;
 use firmware::node::MemBus;
 use firmware::protocol::{CanFrame, ForceStatus, JointState, Message, Node as BusNode, Topology};

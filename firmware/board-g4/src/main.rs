@@ -37,7 +37,7 @@ use firmware::control::hybrid::HybridConfig;
 use firmware::io::ads1220::{self, Ads1220, Ads1220Config, Calibration};
 use firmware::io::{LocalForceBus, PowerStage};
 use firmware::model::rp::RpParams;
-use firmware::node::{Clock, Node, NodeConfig, RpRobot};
+use firmware::node::{Clock, ControllerNode, NodeConfig, RpRobot};
 use firmware::protocol::{NodeState, Topology};
 use static_cell::StaticCell;
 use {defmt_rtt as _, panic_probe as _};
@@ -207,7 +207,7 @@ async fn main(_spawner: Spawner) {
             }
         }
     };
-    let mut node = Node::new(
+    let mut node = ControllerNode::new(
         LocalForceBus::new(bus, topology),
         BoardClock,
         robot,

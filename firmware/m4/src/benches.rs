@@ -156,27 +156,29 @@ pub fn run_all(b: &mut Bench<'_>) {
     node_tick(b);
     // The same with the rig's own work around it: queue the two joint frames, advance the
     // clock, drop the sent frames, check the state (board::Rig::tick).
-    b.run("rig tick (frames in, Node::tick, frames out)", (), |()| {
-        rig.tick().is_ok()
-    });
+    b.run(
+        "rig tick (frames in, ControllerNode::tick, frames out)",
+        (),
+        |()| rig.tick().is_ok(),
+    );
     let steps_ok = rig.node().stats().steps > b.reps() && rig.node().stats().errors.total() == 0;
     b.expect_ok("rig tick", steps_ok);
 }
 
-/// The `node tick (Node::tick)` row, out of line: its schedule (~70 KiB) lives on this
+/// The `node tick (ControllerNode::tick)` row, out of line: its schedule (~70 KiB) lives on this
 /// function's stack only, so the other rows keep a small frame (short stack offsets).
 #[inline(never)]
 fn node_tick(b: &mut Bench<'_>) {
-    // Node::tick alone: the bus plays a schedule of the joint frames of every call, one
+    // ControllerNode::tick alone: the bus plays a schedule of the joint frames of every call, one
     // period's pair released per tick as the clock advances one period per reading
     // (board::Preloaded).
     match Schedule::<PRELOAD_FRAMES>::new() {
         Ok(mut schedule) => match Preloaded::new(&mut schedule) {
             Ok(mut node) => {
-                b.run("node tick (Node::tick)", (), |()| node.tick());
+                b.run("node tick (ControllerNode::tick)", (), |()| node.tick());
                 let s = node.node().stats();
                 let ok = s.steps > b.reps() && s.errors.total() == 0 && s.tx_dropped == 0;
-                b.expect_ok("node tick (Node::tick)", ok);
+                b.expect_ok("node tick (ControllerNode::tick)", ok);
             }
             Err(_) => b.missing("board::Preloaded::new"),
         },

@@ -1,13 +1,13 @@
 //! The control path the board-like image `m4-board` links, and nothing else, so that its
 //! flash/RAM figures and its symbol table (no f64 routine) are those of the firmware proper.
 //!
-//! It is the real controller node, `firmware::node::Node` with the RP hybrid robot
+//! It is the real controller node, `firmware::node::ControllerNode` with the RP hybrid robot
 //! ([`RpRobot`], seed Ex. 3, model-based lambda, default parameters and settings), as
 //! `firmware/board-g4` runs it, on the in-memory bus [`MemBus`] with a hand-driven clock.
 //! [`Rig`] plays the other side of the bus: it configures the node (Config, set-point, Run),
 //! and each [`Rig::tick`] queues one joint sample set (the `JointState` frames of joints 1 and 2,
 //! sequence numbers advancing), advances the clock by one control period, runs
-//! [`Node::tick`] and takes the frames the node sent (a `TorqueCommand` every tick, `Telemetry`
+//! [`ControllerNode::tick`] and takes the frames the node sent (a `TorqueCommand` every tick, `Telemetry`
 //! every 10th, a `Heartbeat` every 100th at the default rates).
 use core::fmt;
 
@@ -15,7 +15,7 @@ use embedded_can::nb::Can;
 
 use firmware::control::hybrid::HybridConfig;
 use firmware::model::rp::{RpArm, RpParams};
-use firmware::node::{Clock, ManualClock, MemBus, Node, NodeConfig, RpRobot, TickReport};
+use firmware::node::{Clock, ControllerNode, ManualClock, MemBus, NodeConfig, RpRobot, TickReport};
 use firmware::protocol::{
     CanFrame, EncodeError, FaultCode, JointState, Message, ModeCommand, ModeRequest,
     Node as BusNode, NodeState, Setpoint, Topology,
@@ -35,7 +35,7 @@ pub const SETPOINT: Setpoint = Setpoint {
 };
 
 /// The node the board runs: RP hybrid controller on the in-memory bus.
-pub type BoardNode<'c> = Node<MemBus<BUS_DEPTH>, &'c ManualClock, RpRobot>;
+pub type BoardNode<'c> = ControllerNode<MemBus<BUS_DEPTH>, &'c ManualClock, RpRobot>;
 
 /// Why the rig could not run a tick on the node's nominal path.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -140,8 +140,8 @@ impl Setup {
     fn node<const D: usize, C: Clock>(
         &self,
         clock: C,
-    ) -> Result<Node<MemBus<D>, C, RpRobot>, RigError> {
-        let mut node = Node::new(
+    ) -> Result<ControllerNode<MemBus<D>, C, RpRobot>, RigError> {
+        let mut node = ControllerNode::new(
             MemBus::new(),
             clock,
             self.robot.clone(),
@@ -195,7 +195,7 @@ impl<'c> Rig<'c> {
     }
 
     /// One control period: queue the next joint sample set, advance the clock by [`T_US`], run
-    /// [`Node::tick`], take what it sent. Returns the node's report.
+    /// [`ControllerNode::tick`], take what it sent. Returns the node's report.
     #[inline]
     pub fn tick(&mut self) -> Result<TickReport, RigError> {
         self.seq = self.seq.wrapping_add(1) & 15;
@@ -220,7 +220,7 @@ impl<'c> Rig<'c> {
 pub struct Released(core::cell::Cell<usize>);
 
 /// A clock that starts the next control period ([`T_US`] later) at every reading and releases
-/// that period's two joint-state frames: the node reads the clock once per [`Node::tick`],
+/// that period's two joint-state frames: the node reads the clock once per [`ControllerNode::tick`],
 /// before it reads the bus.
 #[derive(Debug)]
 pub struct ScheduleClock<'a> {
@@ -310,13 +310,13 @@ impl<const N: usize> Schedule<N> {
     }
 }
 
-/// The preloaded node: [`Node`] on a [`ScheduledBus`] and a [`ScheduleClock`].
-pub type PreloadedNode<'a> = Node<ScheduledBus<'a>, ScheduleClock<'a>, RpRobot>;
+/// The preloaded node: [`ControllerNode`] on a [`ScheduledBus`] and a [`ScheduleClock`].
+pub type PreloadedNode<'a> = ControllerNode<ScheduledBus<'a>, ScheduleClock<'a>, RpRobot>;
 
-/// The rig's node on a [`Schedule`]: [`Preloaded::tick`] is exactly [`Node::tick`] (two joint
+/// The rig's node on a [`Schedule`]: [`Preloaded::tick`] is exactly [`ControllerNode::tick`] (two joint
 /// states from the bus, one control step, the torque command and, at their rates, telemetry
 /// and heartbeat into the bus) with no test-bench work around it; what the
-/// `node tick (Node::tick)` benchmark times.
+/// `node tick (ControllerNode::tick)` benchmark times.
 pub struct Preloaded<'a> {
     node: PreloadedNode<'a>,
 }
@@ -340,7 +340,8 @@ impl<'a> Preloaded<'a> {
             t_us: core::cell::Cell::new(0),
             released,
         };
-        let mut node = Node::new(bus, clock, setup.robot, setup.topo, NodeConfig::default());
+        let mut node =
+            ControllerNode::new(bus, clock, setup.robot, setup.topo, NodeConfig::default());
         node.tick();
         match node.state() {
             NodeState::Run => Ok(Self { node }),
@@ -348,7 +349,7 @@ impl<'a> Preloaded<'a> {
         }
     }
 
-    /// One [`Node::tick`] on the next period's sample set.
+    /// One [`ControllerNode::tick`] on the next period's sample set.
     #[inline]
     pub fn tick(&mut self) -> TickReport {
         self.node.tick()

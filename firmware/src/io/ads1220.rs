@@ -522,7 +522,7 @@ impl<S: fmt::Debug, P: fmt::Debug> fmt::Display for Ads1220Error<S, P> {
 /// One force reading: the latest valid sample and how old it is.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct ForceReading {
+pub struct LoadCellReading {
     /// Measured normal force lambda, N (sign of seed (12) via the calibration).
     pub newtons: f32,
     /// Raw 24-bit code.
@@ -535,7 +535,7 @@ pub struct ForceReading {
     pub fresh: bool,
 }
 
-impl ForceReading {
+impl LoadCellReading {
     /// The sample as the hybrid controller's force input (lambda_meas for
     /// [`crate::control::hybrid::LambdaSource::Sensor`], seed Ex. 3 c).
     pub fn sample(&self) -> ForceSample {
@@ -680,7 +680,7 @@ impl<SPI: SpiDevice, DRDY: InputPin> Ads1220<SPI, DRDY> {
     /// becomes stale), [`Ads1220Error::Stale`] when the last valid sample (or the
     /// initialisation) is older than `max_age_us`, SPI/DRDY errors as they come.
     /// In single-shot mode a START is sent after each read.
-    pub fn poll(&mut self, now_us: u64) -> Ads1220Result<Option<ForceReading>, SPI, DRDY> {
+    pub fn poll(&mut self, now_us: u64) -> Ads1220Result<Option<LoadCellReading>, SPI, DRDY> {
         let mut since = self.since_us.ok_or(Ads1220Error::NotInitialised)?;
         let mut fresh = false;
         if self.data_ready()? {
@@ -712,7 +712,7 @@ impl<SPI: SpiDevice, DRDY: InputPin> Ads1220<SPI, DRDY> {
                 max_age_us: self.cfg.max_age_us,
             });
         }
-        Ok(self.last.map(|l| ForceReading {
+        Ok(self.last.map(|l| LoadCellReading {
             newtons: l.newtons,
             code: l.code,
             seq: self.seq,

@@ -8,7 +8,7 @@
 use embedded_can::nb::Can;
 use embedded_can::Frame;
 
-use super::ads1220::{Ads1220ErrorKind, ForceReading as AdcReading};
+use super::ads1220::{Ads1220ErrorKind, LoadCellReading as AdcReading};
 use crate::protocol::{EncodeError, ForceReading, ForceStatus, Message, Node as BusNode, Topology};
 
 /// Mask of the protocol's 4-bit force sequence counter.

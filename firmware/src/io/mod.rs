@@ -3,7 +3,7 @@
 //!
 //! - [`ads1220`]: the strain-gauge force sensor on an ADS1220-class 24-bit ADC (SPI + DRDY):
 //!   configuration, data-ready, 24-bit reads, scaling to newtons, stale-sample check. Its
-//!   [`ads1220::ForceReading::sample`] is the [`crate::control::hybrid::ForceSample`] that feeds
+//!   [`ads1220::LoadCellReading::sample`] is the [`crate::control::hybrid::ForceSample`] that feeds
 //!   lambda_meas (seed Ex. 3 c) to the hybrid controller on a board without a CAN force sensor.
 //! - [`power_stage`]: the power-stage enable pin: on only when explicitly armed, off on any
 //!   fault (latched).
@@ -13,6 +13,6 @@ pub mod ads1220;
 pub mod force_bus;
 pub mod power_stage;
 
-pub use ads1220::{Ads1220, Ads1220Config, Ads1220Error, Calibration, ForceReading};
+pub use ads1220::{Ads1220, Ads1220Config, Ads1220Error, Calibration, LoadCellReading};
 pub use force_bus::LocalForceBus;
 pub use power_stage::{PowerError, PowerFault, PowerStage, PowerState};

@@ -1,13 +1,13 @@
 //! The controller node: the glue between the CAN bus and a robot's control law, the same code
 //! on the MCU and behind `hal-socketcan` on the host (`no_std`, no heap).
 //!
-//! [`Node`] is generic over the bus (`embedded_can::nb::Can`: non-blocking transmit and
+//! [`ControllerNode`] is generic over the bus (`embedded_can::nb::Can`: non-blocking transmit and
 //! receive, any frame type), a [`Clock`] (monotonic microseconds) and a [`Robot`] (parameters
 //! and control law; [`RpRobot`] drives the RP hybrid controller of seed Ex. 3).
 //!
 //! - **State machine** ([`state::transition`]): Init -> Config -> Run <-> Fault, plus Stopped.
 //!   Faults are latched until `ClearFault` (moteus/ODrive style); the torque is zero outside Run.
-//! - **Tick** ([`Node::tick`]), called at least once per control period: drains up to
+//! - **Tick** ([`ControllerNode::tick`]), called at least once per control period: drains up to
 //!   [`MAX_RX_PER_TICK`] received frames; in Run, runs one control step per complete, fresh
 //!   joint sample set and sends one `TorqueCommand` (seq = the joint samples' sequence number,
 //!   so a drive can match the answer to its sample); telemetry every `telemetry_divider` steps,
@@ -56,7 +56,7 @@ use crate::protocol::{
 use sample::{Sample, Sampler};
 use stats::bump;
 
-/// Most frames [`Node::tick`] reads from the bus in one call (bounds the tick's time).
+/// Most frames [`ControllerNode::tick`] reads from the bus in one call (bounds the tick's time).
 pub const MAX_RX_PER_TICK: usize = 32;
 
 /// The largest |value| the wire carries for signal `i` of `spec` (0 if there is none).
@@ -67,7 +67,7 @@ pub(crate) fn wire_max(spec: &MessageSpec, i: usize) -> f32 {
     })
 }
 
-/// What one [`Node::tick`] did (for drivers and tests).
+/// What one [`ControllerNode::tick`] did (for drivers and tests).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TickReport {
     /// Frames read from the bus.
@@ -80,7 +80,7 @@ pub struct TickReport {
 
 /// The controller node; see the module docs.
 #[derive(Debug)]
-pub struct Node<B, C, R: Robot> {
+pub struct ControllerNode<B, C, R: Robot> {
     bus: B,
     clock: C,
     robot: R,
@@ -111,7 +111,7 @@ pub struct Node<B, C, R: Robot> {
     report: TickReport,
 }
 
-impl<B, C, R> Node<B, C, R>
+impl<B, C, R> ControllerNode<B, C, R>
 where
     B: Can,
     C: Clock,

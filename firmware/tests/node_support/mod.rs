@@ -3,7 +3,7 @@
 #![allow(dead_code)]
 use firmware::control::hybrid::HybridConfig;
 use firmware::model::rp::RpParams;
-use firmware::node::{ManualClock, MemBus, Node, NodeConfig, RpRobot};
+use firmware::node::{ControllerNode, ManualClock, MemBus, NodeConfig, RpRobot};
 use firmware::protocol::{
     CanFrame, ForceReading, ForceStatus, JointState, Message, ModeCommand, ModeRequest,
     Node as BusNode, Setpoint, Topology,
@@ -28,11 +28,11 @@ pub const DEPTH: usize = 256;
 /// Control period of the rig, us.
 pub const T_US: u64 = 1000;
 
-pub type TestNode<'c> = Node<MemBus<DEPTH>, &'c ManualClock, RpRobot>;
+pub type TestNode<'c> = ControllerNode<MemBus<DEPTH>, &'c ManualClock, RpRobot>;
 
 pub fn node(clock: &ManualClock) -> TestNode<'_> {
     let robot = RpRobot::new(RpParams::default(), HybridConfig::default()).unwrap();
-    Node::new(
+    ControllerNode::new(
         MemBus::new(),
         clock,
         robot,

@@ -8,7 +8,7 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use firmware::control::hybrid::HybridConfig;
 use firmware::model::rp::RpParams;
-use firmware::node::{Node, NodeConfig, NodeStats, RpRobot};
+use firmware::node::{ControllerNode, NodeConfig, NodeStats, RpRobot};
 use firmware::protocol::{NodeId, Topology};
 
 use super::{open, wait_readable, WallClock};
@@ -33,7 +33,7 @@ pub fn run(iface: &str, node_id: u8, stop: &AtomicBool) -> Result<NodeStats> {
     let bus = open(iface)?;
     let robot = RpRobot::new(RpParams::default(), HybridConfig::default())
         .map_err(|e| anyhow::anyhow!("default RP robot: {e}"))?;
-    let mut node = Node::new(
+    let mut node = ControllerNode::new(
         bus,
         WallClock::new(),
         robot,

@@ -6,7 +6,7 @@
 //!                                           ^
 //!                          host: mode, set-point, parameters (ParamSet/ParamAck), heartbeat
 //! ```
-//! - [`controller`]: runs a [`firmware::node::Node`] with the RP hybrid controller on an
+//! - [`controller`]: runs a [`firmware::node::ControllerNode`] with the RP hybrid controller on an
 //!   interface (`host-sim controller --can IFACE`);
 //! - [`device`]: the RP plant as a CAN device (`host-sim plant --can IFACE`): publishes the two
 //!   joint states and the force reading, applies the torque it receives; `lockstep` advances one

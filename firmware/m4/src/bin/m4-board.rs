@@ -1,5 +1,5 @@
 //! Board-like image: only the control path (`firmware_m4::board::Rig`: the real
-//! `firmware::node::Node` with the RP hybrid robot on an in-memory bus), run for a number of
+//! `firmware::node::ControllerNode` with the RP hybrid robot on an in-memory bus), run for a number of
 //! control periods. Its size is the flash/RAM budget figure and its symbol table must hold no
 //! f64 routine (`scripts/m4-memory`, `scripts/test.d/26-m4-symbols`). On the host it builds as
 //! an empty program.
