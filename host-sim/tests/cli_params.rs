@@ -66,62 +66,55 @@ fn temp(name: &str, text: &str) -> PathBuf {
     p
 }
 
+/// Every key of `robot`'s example reaches `run` (the plant's f64 description, exact) when
+/// given, and `model` (the firmware's f32 rows, rounded to f32) where the model has it.
+fn check_example(robot: &str, run: Option<&toml::Table>, model: &toml::Table) {
+    let vals = file_values(&example(&format!("{robot}.toml")));
+    let keys = params::keys(robot).unwrap();
+    assert_eq!(vals.len(), keys.len(), "{robot}.toml names every key");
+    for (k, v) in &vals {
+        if let Some(run) = run {
+            assert_eq!(number(run, k), Some(*v), "run {robot}: {k}");
+        }
+        let plant_only = params::PLANT_KEYS.iter().any(|p| p.0 == robot && p.1 == k);
+        let want = (!plant_only).then(|| f64::from(*v as f32));
+        assert_eq!(number(model, k), want, "model {robot}: {k}");
+    }
+}
+
 #[test]
 fn every_example_loads_through_the_cli_and_every_key_arrives() {
-    // rrp: `run rrp` (the plant's f64 description) and `model rrp` (the firmware's f32 model)
+    // rrp: `run rrp` and `model rrp`
     let path = example("rrp.toml");
-    let p = path.to_str().unwrap();
-    let run = values_of(&rrp_config(&["--params", p]).unwrap().params);
-    let (model, _) = params::rrp_arm(Some(&path)).unwrap();
-    let model = values_of(&model);
-    let vals = file_values(&path);
-    assert_eq!(
-        vals.len(),
-        params::keys("rrp").unwrap().len(),
-        "rrp.toml names every key"
+    let run = values_of(
+        &rrp_config(&["--params", path.to_str().unwrap()])
+            .unwrap()
+            .params,
     );
-    for (k, v) in &vals {
-        assert_eq!(number(&run, k), Some(*v), "run rrp: {k}");
-        if let Some(m) = number(&model, k) {
-            assert_eq!(m, f64::from(*v as f32), "model rrp: {k}");
-        }
-    }
+    check_example(
+        "rrp",
+        Some(&run),
+        &values_of(&params::rrp_arm(Some(&path)).unwrap().0),
+    );
     // rp: `run rp-guide` (and `hil`, which takes the same options) and `model rp`
     let path = example("rp.toml");
-    let p = path.to_str().unwrap();
-    let run = values_of(&rp_config(&["--params", p]).unwrap().params);
-    let model = values_of(&params::rp_arm(Some(&path)).unwrap().0);
-    let vals = file_values(&path);
-    assert_eq!(
-        vals.len(),
-        params::keys("rp").unwrap().len(),
-        "rp.toml names every key"
+    let run = values_of(
+        &rp_config(&["--params", path.to_str().unwrap()])
+            .unwrap()
+            .params,
     );
-    for (k, v) in &vals {
-        assert_eq!(number(&run, k), Some(*v), "run rp-guide: {k}");
-        assert_eq!(
-            number(&model, k),
-            Some(f64::from(*v as f32)),
-            "model rp: {k}"
-        );
-    }
+    check_example(
+        "rp",
+        Some(&run),
+        &values_of(&params::rp_arm(Some(&path)).unwrap().0),
+    );
     // link: `model link`
     let path = example("link.toml");
-    let (f, _, _) = params::link(Some(&path)).unwrap();
-    let model = values_of(&f);
-    let vals = file_values(&path);
-    assert_eq!(
-        vals.len(),
-        params::keys("link").unwrap().len(),
-        "link.toml names every key"
+    check_example(
+        "link",
+        None,
+        &values_of(&params::link(Some(&path)).unwrap().0),
     );
-    for (k, v) in &vals {
-        assert_eq!(
-            number(&model, k),
-            Some(f64::from(*v as f32)),
-            "model link: {k}"
-        );
-    }
 }
 
 #[test]

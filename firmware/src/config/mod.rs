@@ -306,65 +306,76 @@ pub struct RobotDescription {
     pub file: &'static [&'static str],
 }
 
+impl Section {
+    const fn new(name: &'static str, title: &'static str, fields: &'static [Field]) -> Self {
+        Self {
+            name,
+            title,
+            fields,
+        }
+    }
+}
+
 /// The node's own settings.
-pub const NODE: Section = Section {
-    name: "node",
-    title: "Controller node (every robot)",
-    fields: NodeConfig::FIELDS,
-};
+pub const NODE: Section = Section::new("node", "Controller node (every robot)", NodeConfig::FIELDS);
 
 /// The RP hybrid controller's settings (seed Ex. 3, (19), (23), (24)).
-pub const RP_CONTROL: Section = Section {
-    name: "rp.control",
-    title: "RP arm: hybrid force/velocity controller (seed Ex. 3, (19)/(23)/(24))",
-    fields: HybridConfig::FIELDS,
-};
+pub const RP_CONTROL: Section = Section::new(
+    "rp.control",
+    "RP arm: hybrid force/velocity controller (seed Ex. 3, (19)/(23)/(24))",
+    HybridConfig::FIELDS,
+);
 
 /// The RP arm's model parameters (seed Ex. 3).
-pub const RP_MODEL: Section = Section {
-    name: "rp.model",
-    title: "RP arm on the guide x + y = L: model (seed Ex. 3)",
-    fields: RpParams::FIELDS,
-};
+pub const RP_MODEL: Section = Section::new(
+    "rp.model",
+    "RP arm on the guide x + y = L: model (seed Ex. 3)",
+    RpParams::FIELDS,
+);
 
 /// The RRP arm's model parameters (seed Ex. 1).
-pub const RRP_MODEL: Section = Section {
-    name: "rrp.model",
-    title: "RRP arm in the vertical plane: model (seed Ex. 1)",
-    fields: RrpParams::FIELDS,
-};
+pub const RRP_MODEL: Section = Section::new(
+    "rrp.model",
+    "RRP arm in the vertical plane: model (seed Ex. 1)",
+    RrpParams::FIELDS,
+);
 
 /// The single link's parameters (seed Ex. 2, (2)).
-pub const LINK_MODEL: Section = Section {
-    name: "link.model",
-    title: "Single link: model (seed Ex. 2, (2))",
-    fields: LinkParams::FIELDS,
-};
+pub const LINK_MODEL: Section = Section::new(
+    "link.model",
+    "Single link: model (seed Ex. 2, (2))",
+    LinkParams::FIELDS,
+);
 
 /// The single link's tip payload (seed Ex. 2, (7)).
-pub const LINK_PAYLOAD: Section = Section {
-    name: "link.payload",
-    title: "Single link: tip payload (seed Ex. 2, (7))",
-    fields: Payload::FIELDS,
-};
+pub const LINK_PAYLOAD: Section = Section::new(
+    "link.payload",
+    "Single link: tip payload (seed Ex. 2, (7))",
+    Payload::FIELDS,
+);
+
+/// One robot: its sections and which of them its parameter file holds.
+const fn robot_of(
+    name: &'static str,
+    sections: &'static [Section],
+    file: &'static [&'static str],
+) -> RobotDescription {
+    RobotDescription {
+        name,
+        sections,
+        file,
+    }
+}
 
 /// Every robot's description (the node's section, [`NODE`], applies to each on a node).
 pub const ROBOTS: &[RobotDescription] = &[
-    RobotDescription {
-        name: "rp",
-        sections: &[RP_CONTROL, RP_MODEL],
-        file: &["rp.model"],
-    },
-    RobotDescription {
-        name: "rrp",
-        sections: &[RRP_MODEL],
-        file: &["rrp.model"],
-    },
-    RobotDescription {
-        name: "link",
-        sections: &[LINK_MODEL, LINK_PAYLOAD],
-        file: &["link.model", "link.payload"],
-    },
+    robot_of("rp", &[RP_CONTROL, RP_MODEL], &["rp.model"]),
+    robot_of("rrp", &[RRP_MODEL], &["rrp.model"]),
+    robot_of(
+        "link",
+        &[LINK_MODEL, LINK_PAYLOAD],
+        &["link.model", "link.payload"],
+    ),
 ];
 
 /// The robot called `name`.
