@@ -1,13 +1,13 @@
 //! The controller node: the glue between the CAN bus and a robot's control law, the same code
 //! on the MCU and behind `hal-socketcan` on the host (`no_std`, no heap).
 //!
-//! [`Node`] is generic over the bus (`embedded_can::nb::Can`: non-blocking transmit and
+//! [`ControllerNode`] is generic over the bus (`embedded_can::nb::Can`: non-blocking transmit and
 //! receive, any frame type), a [`Clock`] (monotonic microseconds) and a [`Robot`] (parameters
 //! and control law; [`RpRobot`] drives the RP hybrid controller of seed Ex. 3).
 //!
 //! - **State machine** ([`state::transition`]): Init -> Config -> Run <-> Fault, plus Stopped.
 //!   Faults are latched until `ClearFault` (moteus/ODrive style); the torque is zero outside Run.
-//! - **Tick** ([`Node::tick`]), called at least once per control period: drains up to
+//! - **Tick** ([`ControllerNode::tick`]), called at least once per control period: drains up to
 //!   [`MAX_RX_PER_TICK`] received frames; in Run, runs one control step per complete, fresh
 //!   joint sample set and sends one `TorqueCommand` (seq = the joint samples' sequence number,
 //!   so a drive can match the answer to its sample); telemetry every `telemetry_divider` steps,
@@ -16,7 +16,8 @@
 //!   (default 3) latches [`FaultCode::Watchdog`], sends zero torque at once, and drops the
 //!   set-point: set-points that arrive while faulted are ignored (counted), and Run needs a new
 //!   one after `ClearFault`.
-//! - **Parameters** (ids in [`params`] and [`rp::param`]), gains and lambda source are writable
+//! - **Parameters** (the rows of [`NodeConfig`] and of the robot's description,
+//!   [`Robot::FIELDS`]; docs/parameters.md), gains and lambda source are writable
 //!   in Config only and validated (all or none); every write or read is answered with a
 //!   `ParamAck` (`WrongState`, `OutOfRange`, `UnknownParam` on refusal; value 0 then).
 //! - **Bad frames**: anything [`Topology::decode`] refuses (wrong length, unknown id, wrong
@@ -38,35 +39,35 @@ pub mod stats;
 pub use clock::{Clock, ManualClock};
 pub use membus::MemBus;
 pub use params::NodeConfig;
-pub use robot::{Robot, RobotInput, RobotOutput};
+pub use robot::{ParamWrites, Robot, RobotInput, RobotOutput, TelemetryFrame};
 pub use rp::RpRobot;
 pub use stats::{ErrorTotals, NodeStats};
 
 use embedded_can::nb::Can;
 
+use crate::config::Described;
 use crate::math::clamp_abs;
 
-use crate::protocol::table::{TELEMETRY, TORQUE_COMMAND};
+use crate::protocol::table::TORQUE_COMMAND;
 use crate::protocol::{
     EncodeError, ErrorKind, FaultCode, Heartbeat, Message, MessageSpec, ModeRequest,
-    Node as BusNode, NodeState, ParamAck, ParamResult, Setpoint, Telemetry, Topology,
-    TorqueCommand, MAX_JOINTS,
+    Node as BusNode, NodeState, ParamAck, ParamResult, Topology, TorqueCommand, MAX_JOINTS,
 };
 use sample::{Sample, Sampler};
 use stats::bump;
 
-/// Most frames [`Node::tick`] reads from the bus in one call (bounds the tick's time).
+/// Most frames [`ControllerNode::tick`] reads from the bus in one call (bounds the tick's time).
 pub const MAX_RX_PER_TICK: usize = 32;
 
 /// The largest |value| the wire carries for signal `i` of `spec` (0 if there is none).
-fn wire_max(spec: &MessageSpec, i: usize) -> f32 {
+pub(crate) fn wire_max(spec: &MessageSpec, i: usize) -> f32 {
     spec.signals.get(i).map_or(0.0, |s| {
         let (lo, hi) = s.encoding.range();
         hi.min(-lo)
     })
 }
 
-/// What one [`Node::tick`] did (for drivers and tests).
+/// What one [`ControllerNode::tick`] did (for drivers and tests).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TickReport {
     /// Frames read from the bus.
@@ -79,7 +80,7 @@ pub struct TickReport {
 
 /// The controller node; see the module docs.
 #[derive(Debug)]
-pub struct Node<B, C, R> {
+pub struct ControllerNode<B, C, R: Robot> {
     bus: B,
     clock: C,
     robot: R,
@@ -87,10 +88,10 @@ pub struct Node<B, C, R> {
     cfg: NodeConfig,
     state: NodeState,
     fault: FaultCode,
-    setpoint: Option<Setpoint>,
+    setpoint: Option<R::Setpoint>,
     sampler: Sampler,
     /// The robot's input, filled by the sampler (q, qdot) and the control step.
-    input: RobotInput,
+    input: RobotInput<R::Setpoint>,
     stats: NodeStats,
     /// Watchdog reference: entry into Run or the last control step (us).
     last_sample_us: u64,
@@ -107,11 +108,10 @@ pub struct Node<B, C, R> {
     /// Per joint, max(min(robot limit, wire limit), 0): the torque clamp, set on entering Run
     /// (the robot's limits change only in Config).
     tau_limit: [f32; MAX_JOINTS],
-    telemetry_wire: [f32; 4],
     report: TickReport,
 }
 
-impl<B, C, R> Node<B, C, R>
+impl<B, C, R> ControllerNode<B, C, R>
 where
     B: Can,
     C: Clock,
@@ -133,10 +133,7 @@ where
                 q: [0.0; MAX_JOINTS],
                 qd: [0.0; MAX_JOINTS],
                 sample: 0,
-                setpoint: Setpoint {
-                    u_d: 0.0,
-                    lambda_d: 0.0,
-                },
+                setpoint: R::NO_SETPOINT,
                 force: None,
             },
             stats: NodeStats::default(),
@@ -148,7 +145,6 @@ where
             torque_seq: 0,
             tau_wire: [0, 1, 2].map(|i| wire_max(&TORQUE_COMMAND, i)),
             tau_limit: [0.0; MAX_JOINTS],
-            telemetry_wire: [0, 1, 2, 3].map(|i| wire_max(&TELEMETRY, i)),
             report: TickReport::default(),
         }
     }
@@ -179,7 +175,7 @@ where
     }
 
     /// The set-point in force, if any.
-    pub fn setpoint(&self) -> Option<Setpoint> {
+    pub fn setpoint(&self) -> Option<R::Setpoint> {
         self.setpoint
     }
 
@@ -326,21 +322,17 @@ where
             }
             (BusNode::ForceSensor, Message::Force(f)) => self.sampler.force(&f),
             (BusNode::Controller, Message::Mode(m)) => self.on_mode(m.request, now),
-            (BusNode::Controller, Message::Setpoint(sp)) => {
-                if self.state == NodeState::Fault {
-                    bump(&mut self.stats.ignored);
-                } else {
-                    self.setpoint = Some(sp);
+            (BusNode::Controller, Message::Setpoint(_)) => match R::setpoint_of(&msg) {
+                Some(sp) if self.state != NodeState::Fault => self.setpoint = Some(sp),
+                // faulted (or not this robot's set-point): ignored, counted
+                _ => bump(&mut self.stats.ignored),
+            },
+            (BusNode::Controller, Message::Gains(_) | Message::LambdaSource(_)) => {
+                match R::param_writes(&msg) {
+                    Some(items) => self.set_params(&items),
+                    None => self.ack(0, 0.0, ParamResult::UnknownParam),
                 }
             }
-            (BusNode::Controller, Message::Gains(g)) => match R::GAIN_IDS {
-                Some([ku, kl]) => self.set_params(&[(ku, g.k_u), (kl, g.k_lambda)]),
-                None => self.ack(0, 0.0, ParamResult::UnknownParam),
-            },
-            (BusNode::Controller, Message::LambdaSource(s)) => match R::LAMBDA_SOURCE_ID {
-                Some(id) => self.set_params(&[(id, f32::from(s.source.code()))]),
-                None => self.ack(0, 0.0, ParamResult::UnknownParam),
-            },
             (BusNode::Controller, Message::ParamSet(p)) => {
                 self.set_params(&[(p.param_id, p.value)])
             }
@@ -363,8 +355,8 @@ where
         let result = if self.state != NodeState::Config {
             Err(ParamResult::WrongState)
         } else if let [(id, v)] = items {
-            if NodeConfig::has(*id) {
-                self.cfg.set(*id, *v)
+            if NodeConfig::field(*id).is_some() {
+                self.cfg.set(*id, *v).map_err(ParamResult::from)
             } else {
                 self.robot.set_params(items).map_err(|(_, e)| e)
             }
@@ -483,20 +475,8 @@ where
         }
     }
 
-    fn send_telemetry(&mut self, t: [f32; 4]) {
-        let mut v = [0.0; 4];
-        for ((o, &x), &m) in v.iter_mut().zip(&t).zip(&self.telemetry_wire) {
-            // out-of-range values are shown at the bound, a non-finite one as 0
-            *o = if x.is_finite() { clamp_abs(x, m) } else { 0.0 };
-        }
-        let [u, e_u, lambda, e_lambda] = v;
-        let t = Telemetry {
-            u,
-            e_u,
-            lambda,
-            e_lambda,
-        };
-        self.transmit(self.topology.encode_telemetry(&t));
+    fn send_telemetry(&mut self, t: R::Telemetry) {
+        self.transmit(t.frame(&self.topology));
     }
 
     #[inline(always)]

@@ -9,12 +9,13 @@
 //! with one variant of [`Robot`] and one match arm in [`run`].
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Subcommand;
 
 use super::usage;
 use crate::output::RunFiles;
 use crate::plant::Plant;
+use crate::params::ParamFile;
 use crate::scenario::rp_guide::{self, RpGuideConfig, Scenario, Source, SWEEP_KT};
 use crate::scenario::{rrp, Summary};
 
@@ -44,7 +45,8 @@ pub struct RrpArgs {
     #[arg(long, value_enum, default_value = "self-motion")]
     pub scenario: rrp::Scenario,
     /// TOML file with the arm's parameters (keys L, m1, m2, m3, dc1, dc2, dc3, Ic1, Ic2, Ic3,
-    /// g0, q3_min, q3_max); the scenario's defaults otherwise.
+    /// g0, I_off, q3_min, q3_max; docs/parameters.md): the keys it names replace the
+    /// scenario's defaults.
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// x of the held point p0 = (px, 0) (m).
@@ -93,10 +95,7 @@ impl RrpArgs {
     pub fn config(&self) -> Result<rrp::RrpConfig> {
         let mut c = rrp::RrpConfig::new(self.scenario);
         if let Some(path) = &self.params {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("reading {}", path.display()))?;
-            c.params =
-                toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+            c.params = ParamFile::load(path, "rrp")?.overlay(&c.params)?;
         }
         let set = |dst: &mut f64, v: Option<f64>| {
             if let Some(v) = v {
@@ -138,6 +137,11 @@ pub struct RpGuideArgs {
     /// Scenario to run.
     #[arg(long, value_enum, default_value = "feedback")]
     pub scenario: Scenario,
+    /// TOML file with the arm's parameters (keys I1, I2, m2, d, L; docs/parameters.md): the
+    /// keys it names replace the scenario's defaults (the controller's model; `mismatch`
+    /// perturbs the plant's copy).
+    #[arg(long)]
+    pub params: Option<PathBuf>,
     /// Desired tangent velocity u_d (m/s).
     #[arg(long, allow_negative_numbers = true)]
     pub u_d: Option<f64>,
@@ -196,6 +200,9 @@ impl RpGuideArgs {
     /// ([`RpGuideConfig::check`]; an error names the flag and is a [`UsageError`]).
     pub fn config(&self) -> Result<RpGuideConfig> {
         let mut c = RpGuideConfig::new(self.scenario);
+        if let Some(path) = &self.params {
+            c.params = ParamFile::load(path, "rp")?.overlay(&c.params)?;
+        }
         let set = |dst: &mut f64, v: Option<f64>| {
             if let Some(v) = v {
                 *dst = v;

@@ -230,7 +230,7 @@ impl RpGuideConfig {
 
     /// The firmware's controller of this run (f32; the gains validated by the firmware).
     #[allow(clippy::cast_possible_truncation)] // the firmware is f32 by design
-    pub(crate) fn controller(&self) -> Result<HybridController> {
+    pub fn controller(&self) -> Result<HybridController> {
         let p = &self.params;
         let arm = RpArm::new(RpParams {
             i1: p.i1 as f32,
