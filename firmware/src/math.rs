@@ -19,10 +19,6 @@ const PIO2_4: f32 = 2.563344e-12;
 /// 1.5 * 2^23: adding and subtracting it rounds an `f32` of magnitude < 2^22 to the nearest integer.
 const ROUND_MAGIC: f32 = 12_582_912.0;
 
-/// Bound on the reduced argument. For |x| within the accuracy domain |r| <= pi/4 (plus rounding);
-/// beyond it the clamp keeps the polynomials, and so the outputs, bounded (never NaN for finite x).
-const R_MAX: f32 = 1.0;
-
 /// Minimax coefficients of sin r = r + r^3 (S1 + r^2 (S2 + r^2 S3)) on [-pi/4, pi/4]
 /// (Cephes `sinf`, relative error < 1 ulp in single precision).
 const S1: f32 = -0.16666655;
@@ -35,27 +31,56 @@ const C1: f32 = 0.041666646;
 const C2: f32 = -0.0013887316;
 const C3: f32 = 2.4433157e-5;
 
-/// Largest |x| (rad) for which [`sin_cos`] keeps its stated accuracy (a few ulp).
+/// Largest |x| (rad) that [`sin_cos`] and [`sin_cos_pi_4`] accept: within it the reduction is
+/// exact (see the constants) and the results are accurate to a few ulp.
 ///
-/// Beyond it the result degrades gradually (the input itself is then only known to
-/// ~1e-3 rad) and stays within [-1, 1]; it is never NaN for a finite `x`.
-pub const SIN_COS_ACCURATE_UP_TO: f32 = 1.0e4;
+/// Beyond it both return `(NaN, NaN)` rather than a silently wrong value (a 3-part reduction
+/// would lose k * 1.7e-15 rad, e.g. 3e-9 at 1e6 rad, and the f32 input itself is then only known
+/// to 0.06 rad): the models refuse such an angle with [`crate::error::ModelError::AngleOutOfRange`]
+/// and the controllers fault. A joint that turned more than 950 revolutions is unwound by the
+/// caller, not by the kernel.
+pub const ANGLE_MAX: f32 = 6.0e3;
 
 /// Sine and cosine of one angle `x` (rad), single precision, as `(sin x, cos x)`.
 ///
 /// Cody-Waite reduction by pi/2 (`k = round(2x/pi)`, four-part split of pi/2, see the constants)
 /// and minimax polynomials on [-pi/4, pi/4]; the quadrant `k mod 4` swaps and negates the two
 /// polynomials without branches. Accuracy (measured against `f64` sin/cos in the host test
-/// `math::tests`): a few ulp of the result for |x| <= [`SIN_COS_ACCURATE_UP_TO`], including the
-/// floats closest to multiples of pi/2. A non-finite `x` gives `(NaN, NaN)`: callers check inputs
-/// first.
+/// `math::tests`): a few ulp of the result for |x| <= [`ANGLE_MAX`], including the floats
+/// closest to multiples of pi/2. A non-finite `x`, or |x| > [`ANGLE_MAX`], gives `(NaN, NaN)`.
 #[inline]
 pub fn sin_cos(x: f32) -> (f32, f32) {
     // k = nearest integer to x * 2/pi (exact for |x * 2/pi| < 2^22; NaN/inf propagate into r).
     let kf = (x * core::f32::consts::FRAC_2_PI + ROUND_MAGIC) - ROUND_MAGIC;
     let r = (((x - kf * PIO2_1) - kf * PIO2_2) - kf * PIO2_3) - kf * PIO2_4;
-    // Clamp to [-R_MAX, R_MAX] (NaN stays NaN), out of line: only huge |x| get there.
-    let r = if r.abs() > R_MAX { clamp_reduced(r) } else { r };
+    kernel(x, r, kf)
+}
+
+/// `(sin(x + pi/4), cos(x + pi/4))` for `x` in rad, with the shift by pi/4 done inside the exact
+/// reduction: r = x - (2k - 1) pi/4 with the four parts of pi/4 (halves of those of pi/2, so
+/// the products stay exact for |2k - 1| < 2^13, i.e. |x| <= [`ANGLE_MAX`]).
+///
+/// Why: sin q + cos q = sqrt(2) sin(q + pi/4) and cos q - sin q = sqrt(2) cos(q + pi/4) then keep
+/// their relative accuracy (a few ulp) where they vanish, at q = -pi/4 and 3 pi/4, whereas the
+/// sum `s + c` of two rounded values, or `q + pi/4` rounded before the reduction, loses up to
+/// ulp(1) = 1.2e-7 absolute there (seed Ex. 3, the ends of the guide x + y = L). Same polynomials
+/// and quadrant logic as [`sin_cos`]; two more instructions. `(NaN, NaN)` as for [`sin_cos`].
+#[inline]
+pub fn sin_cos_pi_4(x: f32) -> (f32, f32) {
+    // x + pi/4 = r + k pi/2, k = round(2x/pi + 1/2)
+    let kf = ((x * core::f32::consts::FRAC_2_PI + 0.5) + ROUND_MAGIC) - ROUND_MAGIC;
+    let m = kf + kf - 1.0;
+    let r = (((x - m * (0.5 * PIO2_1)) - m * (0.5 * PIO2_2)) - m * (0.5 * PIO2_3))
+        - m * (0.5 * PIO2_4);
+    kernel(x, r, kf)
+}
+
+/// sin(r + k pi/2), cos(r + k pi/2) for a reduced |r| <= pi/4 (the kernel of [`sin_cos`] and
+/// [`sin_cos_pi_4`]); `(NaN, NaN)` when |x| > [`ANGLE_MAX`] (or `x` is NaN).
+#[inline(always)]
+fn kernel(x: f32, r: f32, kf: f32) -> (f32, f32) {
+    // Out of range (or NaN), out of line: r becomes NaN, so both results are NaN.
+    let r = if x.abs() <= ANGLE_MAX { r } else { out_of_range() };
     let z = r * r;
     let sin_r = r + r * z * (S1 + z * (S2 + z * S3));
     let cos_r = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * C3));
@@ -72,6 +97,13 @@ pub fn sin_cos(x: f32) -> (f32, f32) {
     )
 }
 
+/// The reduced argument of an angle beyond [`ANGLE_MAX`]: NaN (see [`sin_cos`]).
+#[cold]
+#[inline(never)]
+fn out_of_range() -> f32 {
+    f32::NAN
+}
+
 /// `x` clamped into [-max, max] for a `max` >= 0; NaN stays NaN (as `f32::clamp`).
 ///
 /// By comparisons: `f32::clamp` asserts `min <= max`, which links a panic with float formatting
@@ -85,13 +117,6 @@ pub fn clamp_abs(x: f32, max: f32) -> f32 {
     } else {
         x
     }
-}
-
-/// `r` clamped to [-R_MAX, R_MAX]: the reduced argument of a huge |x| in [`sin_cos`].
-#[cold]
-#[inline(never)]
-fn clamp_reduced(r: f32) -> f32 {
-    R_MAX.copysign(r)
 }
 
 #[cfg(test)]
@@ -110,11 +135,34 @@ mod tests {
     }
 
     fn worst(xs: &[f32]) -> (f64, f32) {
+        worst_of(xs, sin_cos, 0.0)
+    }
+
+    /// (sin, cos)(x + j pi/4) in f64, with the shift inside an f64 reduction by pi/4 (fused
+    /// multiply-add and a two-part pi/4), so that the reference keeps its relative accuracy where
+    /// the result vanishes (x + pi/4 rounded in f64 would not).
+    fn reference(x: f32, j: f64) -> (f64, f64) {
+        const PI4_LO: f64 = 3.061_616_997_868_383e-17;
+        let x = x as f64;
+        let m = ((x / core::f64::consts::FRAC_PI_4 + j) / 2.0).round() * 2.0 - j;
+        let r = (-m).mul_add(core::f64::consts::FRAC_PI_4, x) - m * PI4_LO;
+        let (s, c) = r.sin_cos();
+        // x + j pi/4 = r + (m + j) pi/4, and (m + j) / 2 is an integer
+        match (((m + j) / 2.0) as i64).rem_euclid(4) {
+            0 => (s, c),
+            1 => (c, -s),
+            2 => (-s, -c),
+            _ => (-c, s),
+        }
+    }
+
+    /// Worst ulp error of `f(x)` against (sin, cos)(x + j pi/4) in f64.
+    fn worst_of(xs: &[f32], f: fn(f32) -> (f32, f32), j: f64) -> (f64, f32) {
         let mut w = (0.0, 0.0);
         for &x in xs {
-            let (s, c) = sin_cos(x);
-            let xd = x as f64;
-            let e = ulp_err(s, xd.sin()).max(ulp_err(c, xd.cos()));
+            let (s, c) = f(x);
+            let (rs, rc) = reference(x, j);
+            let e = ulp_err(s, rs).max(ulp_err(c, rc));
             if e > w.0 {
                 w = (e, x);
             }
@@ -126,10 +174,10 @@ mod tests {
     /// reduction shows), their neighbours, and multiples of pi/4 (quadrant boundaries).
     fn edge_points() -> Vec<f32> {
         let mut v = Vec::new();
-        for k in -6400i32..=6400 {
-            for frac in [0.0f64, 0.5] {
+        for k in -7700i32..=7700 {
+            for frac in [0.0f64, 0.5, -0.5] {
                 let x = (k as f64 + frac) * core::f64::consts::FRAC_PI_2;
-                if x.abs() > SIN_COS_ACCURATE_UP_TO as f64 {
+                if x.abs() > ANGLE_MAX as f64 {
                     continue;
                 }
                 let f = x as f32;
@@ -151,8 +199,8 @@ mod tests {
             1.0,
             -1.0,
             3.0,
-            SIN_COS_ACCURATE_UP_TO,
-            -SIN_COS_ACCURATE_UP_TO,
+            ANGLE_MAX,
+            -ANGLE_MAX,
         ]);
         v
     }
@@ -170,7 +218,7 @@ mod tests {
                 let mag = if state & 2 == 0 {
                     u * 7.0 // the usual joint range, dense
                 } else {
-                    10f64.powf(-6.0 + 10.0 * u) // 1e-6 .. 1e4
+                    10f64.powf(-6.0 + 9.7 * u) // 1e-6 .. 5e3
                 };
                 (sign * mag) as f32
             })
@@ -196,7 +244,7 @@ mod tests {
         assert_eq!(sin_cos(0.0), (0.0, 1.0));
         let (s, c) = sin_cos(-0.0);
         assert!(s == 0.0 && c == 1.0);
-        for &x in &[0.3f32, 1.2, 2.5, 100.0, 9999.0] {
+        for &x in &[0.3f32, 1.2, 2.5, 100.0, 5999.0] {
             let (s, c) = sin_cos(x);
             let (sn, cn) = sin_cos(-x);
             assert_eq!(sn, -s);
@@ -213,15 +261,39 @@ mod tests {
     }
 
     #[test]
-    fn huge_finite_stays_bounded() {
-        for x in [2e4f32, 1e6, -3e7, 1e20, f32::MAX, -f32::MAX] {
-            let (s, c) = sin_cos(x);
-            assert!(s.abs() <= 1.0 && c.abs() <= 1.0, "x = {x}: {s} {c}");
-            assert!((s * s + c * c - 1.0).abs() < 1e-5, "x = {x}");
+    fn shifted_by_pi_4_is_accurate_where_sigma_and_delta_vanish() {
+        // edge_points holds the floats next to every odd multiple of pi/4, where one of
+        // sin(x + pi/4), cos(x + pi/4) vanishes: relative accuracy there is the point.
+        let pts: Vec<f32> = edge_points()
+            .into_iter()
+            .chain(random_points(200_000))
+            .filter(|x| x.abs() <= ANGLE_MAX)
+            .collect();
+        let (e, x) = worst_of(&pts, sin_cos_pi_4, 1.0);
+        std::println!("sin_cos_pi_4: worst {e:.2} ulp at x = {x:e}");
+        assert!(e <= 3.0, "{e} ulp at x = {x}");
+        // The naive forms lose this: s + c at the float next to -pi/4.
+        let x = -core::f32::consts::FRAC_PI_4;
+        let (s, c) = sin_cos(x);
+        let exact = core::f64::consts::SQRT_2 * reference(x, 1.0).0;
+        let (sp, _) = sin_cos_pi_4(x);
+        let good = (core::f64::consts::SQRT_2 * sp as f64 - exact).abs() / exact.abs();
+        let naive = ((s + c) as f64 - exact).abs() / exact.abs();
+        std::println!("sigma at q1 = {x:e}: shifted {good:.1e}, s + c {naive:.1e}");
+        assert!(good < 1e-6 && naive > 1e-2);
+    }
+
+    #[test]
+    fn beyond_the_range_gives_nan_never_a_wrong_value() {
+        for x in [ANGLE_MAX * 1.0001, -7.0e3, 1e6, -3e7, 1e20, f32::MAX, -f32::MAX] {
+            for (s, c) in [sin_cos(x), sin_cos_pi_4(x)] {
+                assert!(s.is_nan() && c.is_nan(), "x = {x}: {s} {c}");
+            }
         }
-        // Just past the accuracy domain the error is still small in absolute terms.
-        let (s, c) = sin_cos(1.0e5);
-        assert!((s as f64 - 1.0e5f64.sin()).abs() < 1e-6);
-        assert!((c as f64 - 1.0e5f64.cos()).abs() < 1e-6);
+        for x in [ANGLE_MAX, -ANGLE_MAX] {
+            let (s, c) = sin_cos(x);
+            assert!((s as f64 - (x as f64).sin()).abs() < 3e-7);
+            assert!((c as f64 - (x as f64).cos()).abs() < 3e-7);
+        }
     }
 }

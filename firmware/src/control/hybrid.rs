@@ -33,13 +33,15 @@
 //! Faults ([`Fault`]) are latched: a non-finite or stale input, a state where (A; D) is
 //! singular, or a non-finite result gives zero torque until [`HybridController::reset`].
 //!
-//! Cost: one [`sin_cos`] per step; every term of (19), (23), (24) and of the model-based lambda is
-//! built from it once (see `Frame`).
+//! One model path: every term of (19), (23), (24) and of the model-based lambda comes from one
+//! [`RpTerms`] of [`crate::model::rp`] (one `sin_cos_pi_4` per step, the model's
+//! cancellation-free forms); the controller keeps no formula of its own. The reduced model reads
+//! the velocity through u = D qdot: c and Gdot are evaluated at qdot = G u.
 use nalgebra::Vector2;
 
 use crate::error::{finite, positive, ModelError};
-use crate::math::{clamp_abs, sin_cos};
-use crate::model::rp::{RpArm, RpParams, Q2_MIN};
+use crate::math::clamp_abs;
+use crate::model::rp::{RpArm, RpTerms, Q2_MIN};
 
 /// Which torque law the controller applies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -249,135 +251,46 @@ impl HybridOutput {
     }
 }
 
-/// The parameters and gains one step reads, copied out of [`RpParams`] and [`HybridConfig`] once
-/// (with I1 + I2 and 1 / (4 T_c) precomputed) so that the step loads them from one place.
+/// The gains one step reads, copied out of [`HybridConfig`] once (with 1 / (4 T_c)
+/// precomputed) so that the step loads them from one place.
 #[derive(Debug, Clone, Copy)]
 struct Consts {
-    /// I1 + I2 (kg m^2).
-    i12: f32,
-    /// m2 (kg).
-    m2: f32,
-    /// d (m).
-    d: f32,
     /// k_u (1/s).
     k_u: f32,
     /// k_lambda (1/s).
     k_lambda: f32,
     /// T_c (s).
     t_c: f32,
-    /// 1 / (4 T_c) (1/s): the backward difference, the trapezoid's 1/2 and the 1/2 of E
-    /// (see [`Frame::e2`]) in one factor.
-    quarter_inv_t_c: f32,
+    /// 1 / (2 T_c) (1/s): the backward difference and the trapezoid's 1/2 in one factor.
+    half_inv_t_c: f32,
     /// Per-joint limits (N m, N).
     tau_max: Vector2<f32>,
 }
 
 impl Consts {
-    fn new(p: &RpParams, cfg: &HybridConfig) -> Self {
+    fn new(cfg: &HybridConfig) -> Self {
         Self {
-            i12: p.i1 + p.i2,
-            m2: p.m2,
-            d: p.d,
             k_u: cfg.k_u,
             k_lambda: cfg.k_lambda,
             t_c: cfg.t_c,
-            quarter_inv_t_c: 0.25 / cfg.t_c,
+            half_inv_t_c: 0.5 / cfg.t_c,
             tau_max: Vector2::new(cfg.tau_max_1, cfg.tau_max_2),
         }
     }
 }
 
-/// Every term the laws need at one state, from one [`sin_cos`] (seed Ex. 3 a), (13)-(16)).
-///
-/// Written out here because the model's per-quantity methods ([`RpArm::a`], [`RpArm::e`],
-/// [`RpArm::g`], [`RpArm::gdot_u`], ...) each evaluate sin/cos again; the controller tests check
-/// the laws built from it against those methods. With s = sin q1, c = cos q1, sigma = s + c,
-/// delta = c - s: A = (q2 delta, sigma), E = (delta / q2, sigma) / 2, G = (-sigma / q2, delta),
-/// M = diag(I1 + I2 + m2 (q2 - d)^2, m2), Gdot u = ((sigma qd2 / q2 - delta qd1) / q2,
-/// -sigma qd1) u.
-#[derive(Debug, Clone, Copy)]
-struct Frame {
-    sigma: f32,
-    delta: f32,
-    /// 1 / q2.
-    inv: f32,
-    /// A1 = q2 delta (A2 = sigma).
-    a1: f32,
-    /// 2 E1 = delta / q2 (2 E2 = sigma).
-    e2_1: f32,
-    /// M11 (M22 = m2).
-    m11: f32,
-    /// c(q, qdot) = (2 m2 (q2 - d) qd1 qd2, -m2 (q2 - d) qd1^2).
-    c: Vector2<f32>,
-    /// sigma qd1.
-    sigma_qd1: f32,
-    /// q2 Gdot1 / u = sigma qd2 / q2 - delta qd1.
-    gdot1_q2: f32,
-    /// u = D(q) qdot = (delta qd2 - q2 sigma qd1) / 2, (14).
-    u: f32,
+/// lambda = E^T (M qdd + c - tau) = kk . qdd + kk0: seed (12) premultiplied by E^T
+/// ([`RpTerms::lambda_from_accel`]) as a linear function of the acceleration: kk = M E (M is
+/// diagonal) and kk0 = E^T c - E^T tau ([`kk0`], with `ec` = E^T c).
+#[inline(always)]
+fn kk(t: &RpTerms, e: &Vector2<f32>) -> Vector2<f32> {
+    t.m_diag().component_mul(e)
 }
 
-impl Frame {
-    #[inline(always)]
-    fn new(k: &Consts, q: &Vector2<f32>, qd: &Vector2<f32>) -> Self {
-        let (s, c) = sin_cos(q.x);
-        let sigma = s + c;
-        let delta = c - s;
-        let q2 = q.y;
-        let inv = 1.0 / q2;
-        let r = q2 - k.d;
-        let mr = k.m2 * r;
-        let mrq = mr * qd.x;
-        let sigma_qd1 = sigma * qd.x;
-        Self {
-            sigma,
-            delta,
-            inv,
-            a1: q2 * delta,
-            e2_1: delta * inv,
-            m11: k.i12 + mr * r,
-            c: Vector2::new((mrq + mrq) * qd.y, -mrq * qd.x),
-            sigma_qd1,
-            gdot1_q2: sigma * qd.y * inv - delta * qd.x,
-            u: 0.5 * (delta * qd.y - q2 * sigma_qd1),
-        }
-    }
-
-    /// 2 E.
-    #[inline(always)]
-    fn e2(&self) -> Vector2<f32> {
-        Vector2::new(self.e2_1, self.sigma)
-    }
-
-    /// A^T.
-    #[inline(always)]
-    fn a(&self) -> Vector2<f32> {
-        Vector2::new(self.a1, self.sigma)
-    }
-
-    /// M (G w + Gdot(q, qdot) v / u): with w = k_u e_u and v = u the velocity part of (24),
-    /// with w = 0 and v = u_d the M Gdot u_d of (19).
-    #[inline(always)]
-    fn m_g_gdot(&self, m2: f32, w: f32, v: f32) -> Vector2<f32> {
-        Vector2::new(
-            self.m11 * (self.inv * (self.gdot1_q2 * v - self.sigma * w)),
-            m2 * (self.delta * w - self.sigma_qd1 * v),
-        )
-    }
-
-    /// 2 lambda = 2 E^T (M qdd + c - tau) = kk . qdd + kk0: seed (12) premultiplied by 2 E^T, as
-    /// a linear function of the acceleration: kk = 2 E^T M (this function) and
-    /// kk0 = 2 E^T c - 2 E^T tau ([`Frame::kk0`]).
-    #[inline(always)]
-    fn kk(&self, m2: f32) -> Vector2<f32> {
-        Vector2::new(self.e2_1 * self.m11, self.sigma * m2)
-    }
-
-    /// kk0 = 2 E^T c - 2 E^T tau, with `ec2` = 2 E^T c.
-    #[inline(always)]
-    fn kk0(&self, ec2: f32, tau: &Vector2<f32>) -> f32 {
-        ec2 - self.e2_1 * tau.x - self.sigma * tau.y
-    }
+/// kk0 = E^T c - E^T tau, with `ec` = E^T c.
+#[inline(always)]
+fn kk0(ec: f32, e: &Vector2<f32>, tau: &Vector2<f32>) -> f32 {
+    ec - e.dot(tau)
 }
 
 /// The lambda form of one step, handed to the off-nominal end of the step (see
@@ -385,8 +298,8 @@ impl Frame {
 #[derive(Debug, Clone, Copy)]
 struct Lambda {
     kk: Vector2<f32>,
-    e2: Vector2<f32>,
-    ec2: f32,
+    e: Vector2<f32>,
+    ec: f32,
 }
 
 /// What the previous step left for this one (meaningful once `valid`).
@@ -397,7 +310,7 @@ struct Previous {
     qd: Vector2<f32>,
     /// Torque applied over the last period (after saturation).
     tau: Vector2<f32>,
-    /// 2 lambda at the previous state under that torque as kk . qdd + kk0 ([`Frame::kk`]).
+    /// lambda at the previous state under that torque as kk . qdd + kk0 ([`kk`]).
     kk: Vector2<f32>,
     kk0: f32,
 }
@@ -434,7 +347,7 @@ impl HybridController {
     pub fn new(arm: RpArm, cfg: HybridConfig) -> Result<Self, ModelError> {
         cfg.validate()?;
         Ok(Self {
-            k: Consts::new(arm.params(), &cfg),
+            k: Consts::new(&cfg),
             arm,
             cfg,
             lambda_init: None,
@@ -534,14 +447,14 @@ impl HybridController {
         ])
     }
 
-    /// 1 / (4 n T_c) for a gap of `n` > 1 sample periods (lost samples); see
-    /// `Consts::quarter_inv_t_c`.
+    /// 1 / (2 n T_c) for a gap of `n` > 1 sample periods (lost samples); see
+    /// `Consts::half_inv_t_c`.
     #[cold]
     #[inline(never)]
-    fn quarter_inv_gap(&self, n: u32) -> f32 {
+    fn half_inv_gap(&self, n: u32) -> f32 {
         #[allow(clippy::cast_precision_loss)] // sample gaps are small integers
         let dt = self.k.t_c * n as f32;
-        0.25 / dt
+        0.5 / dt
     }
 
     /// One control step at t_k: returns the saturated torque to hold over [t_k, t_k + T_c).
@@ -572,9 +485,10 @@ impl HybridController {
         }
 
         let k = self.k;
-        let fr = Frame::new(&k, &q, &qd);
-        let kk = fr.kk(k.m2);
-        let ec2 = fr.e2().dot(&fr.c);
+        let t = RpTerms::new_unchecked(&self.arm, &q, &qd);
+        let e = t.e();
+        let kk = kk(&t, &e);
+        let ec = t.e_t_c();
         // lambda_{k-1}: the one-step delay that breaks the algebraic loop.
         let lambda_fb = match self.cfg.lambda_source {
             LambdaSource::Sensor => match self.force_feedback(input.force) {
@@ -584,35 +498,36 @@ impl HybridController {
             LambdaSource::Model if first => self.lambda_init.unwrap_or(input.lambda_d),
             LambdaSource::Model => {
                 // mean of lambda at both ends of the interval under the same torque p.tau, with
-                // qdd = (qdot_k - qdot_{k-1}) / T_c: (kk_p + kk) . qdd / 4 + (kk0_p + kk0) / 4
+                // qdd = (qdot_k - qdot_{k-1}) / T_c: ((kk_p + kk) . qdd + kk0_p + kk0) / 2
                 let p = &self.prev;
                 let f = if gap == 1 {
-                    k.quarter_inv_t_c
+                    k.half_inv_t_c
                 } else {
-                    self.quarter_inv_gap(gap)
+                    self.half_inv_gap(gap)
                 };
                 let dqd = qd - p.qd;
-                (p.kk + kk).dot(&dqd) * f + 0.25 * (p.kk0 + fr.kk0(ec2, &p.tau))
+                (p.kk + kk).dot(&dqd) * f + 0.5 * (p.kk0 + kk0(ec, &e, &p.tau))
             }
         };
-        let e_u = input.u_d - fr.u;
+        let u = t.u();
+        let e_u = input.u_d - u;
         let e_lambda = input.lambda_d - lambda_fb;
 
-        // tau = M (G w + Gdot v) + c - A^T (lambda_d + k_lambda z): (24) with w = k_u e_u and
+        // tau = M G w + M Gdot v + c - A^T (lambda_d + k_lambda z): (24) with w = k_u e_u and
         // v = u; (19) - A^T lambda_d with w = 0, v = u_d and z = 0.
         let (w, v, z_old, z_new) = match self.cfg.law {
             Law::Feedforward => (0.0, input.u_d, 0.0, 0.0),
             Law::Feedback if first => {
                 // z(0) = -e_lambda(0) / k_lambda: the first torque applies lambda_fb.
                 let z0 = -e_lambda / k.k_lambda;
-                (k.k_u * e_u, fr.u, z0, z0)
+                (k.k_u * e_u, u, z0, z0)
             }
-            Law::Feedback => (k.k_u * e_u, fr.u, self.z, self.z + k.t_c * e_lambda),
+            Law::Feedback => (k.k_u * e_u, u, self.z, self.z + k.t_c * e_lambda),
         };
-        let base = fr.m_g_gdot(k.m2, w, v) + fr.c;
-        let a = fr.a();
+        // M G w + M Gdot v + c (RpTerms::bias: the cancellation-free form of the model)
+        let base = t.m_g(w) + t.bias(v);
+        let a = t.a_t();
         let tau_new = base - a * (input.lambda_d + k.k_lambda * z_new);
-        let e2 = fr.e2();
         let out = HybridOutput {
             tau: tau_new,
             e_u,
@@ -625,10 +540,10 @@ impl HybridController {
         };
         if tau_new.x.abs() <= k.tau_max.x && tau_new.y.abs() <= k.tau_max.y {
             // inside both limits: finite, nothing to clamp, nothing to hold
-            self.commit(input, &out, kk, e2, ec2);
+            self.commit(input, &out, kk, e, ec);
             return out;
         }
-        self.step_outside_limits(input, out, z_old, a, Lambda { kk, e2, ec2 })
+        self.step_outside_limits(input, out, z_old, a, Lambda { kk, e, ec })
     }
 
     /// The end of a step whose command `out.tau` lies outside a limit (or is not finite): the
@@ -659,20 +574,20 @@ impl HybridController {
         out.z = z;
         out.saturated = saturated;
         out.windup_hold = hold;
-        self.commit(input, &out, l.kk, l.e2, l.ec2);
+        self.commit(input, &out, l.kk, l.e, l.ec);
         out
     }
 
     /// Keeps what the next step needs: z, and the sample, the torque and the lambda form
-    /// kk . qdd + kk0 of this one (kk0 = 2 E^T c - 2 E^T tau, with `ec2` = 2 E^T c).
+    /// kk . qdd + kk0 of this one (kk0 = E^T c - E^T tau, with `ec` = E^T c).
     #[inline(always)]
     fn commit(
         &mut self,
         input: &HybridInput,
         out: &HybridOutput,
         kk: Vector2<f32>,
-        e2: Vector2<f32>,
-        ec2: f32,
+        e: Vector2<f32>,
+        ec: f32,
     ) {
         self.z = out.z;
         self.prev.valid = true;
@@ -680,7 +595,7 @@ impl HybridController {
         self.prev.qd = input.qd;
         self.prev.tau = out.tau;
         self.prev.kk = kk;
-        self.prev.kk0 = ec2 - e2.dot(&out.tau);
+        self.prev.kk0 = kk0(ec, &e, &out.tau);
     }
 
     /// A command `new` (integral z_new) outside a limit: conditional-integration anti-windup

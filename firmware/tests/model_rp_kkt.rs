@@ -1,0 +1,475 @@
+//! The RP arm's f32 reduced dynamics (seed Ex. 3) against an independent f64 KKT reference on
+//! random feasible states: random parameters over a wide physical range, configurations on the
+//! guide including both of its ends (sin q1 + cos q1 -> 0, q2 up to [`Q2_END`]), tangent
+//! velocities.
+//!
+//! The reference is written from (12) directly, in f64, at the f32 inputs as given (exact in
+//! f64): M = diag(I1 + I2 + m2 (q2 - d)^2, m2) and c = Mdot qdot - dT/dq from the kinetic
+//! energy, A = dh/dq of h = q2 (cos q1 + sin q1) - L, D of (13) (the seed's choice of the
+//! complement), and the KKT system [M -A^T; A 0][qdd; lambda] = [tau - c; -Adot qdot] solved by
+//! LU (and cross-checked against its Schur complement). udot = D qdd + Ddot qdot. The velocity is
+//! the tangent velocity the firmware's reduced model reads: the qdot* with A qdot* = 0 and
+//! D qdot* = D qdot (the f32 rounding of a tangent velocity leaves it off the tangent by one
+//! rounding; the reduced model (14)-(18) sees qdot only through u = D qdot).
+//!
+//! Torques: tau = tau_n + M G udot_t - A^T lambda_t, with tau_n the torque that keeps the motion
+//! (udot = 0, lambda = 0) and the tangential and normal parts drawn at 0.3x to 3x its size
+//! (random sign, log-uniform), so lambda and udot are the size of what the state and the
+//! commanded deviation make them; the reference recomputes both from the f32 tau. (A wider
+//! spread makes lambda or udot small against tau: its f32 error then grows with that condition
+//! number, as the error bound in `firmware::model::rp` says; 1e-4 at a spread of 100.)
+//!
+//! Acceptance (issue 12): worst relative error <= 2e-5 for lambda (18) and udot (17); for tau_d
+//! (19), tau_0 (23) and G^T M G, <= max(1e-6, 2 x the f32 input-rounding sensitivity), the
+//! sensitivity being the largest change of the f64 reference when one f32 input (state or
+//! parameter) moves by one ulp.
+//!
+//! Runs >= 2000 states per test with a fresh seed each run (printed; set `RP_KKT_SEED` to
+//! replay one).
+use firmware::model::rp::{RpArm, RpParams};
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
+
+type V2 = Vector2<f64>;
+
+/// The far end of the guide that the states reach: q2 <= 100 m (the wire's position range).
+const Q2_END: f64 = 100.0;
+/// States per test.
+const N: usize = 4000;
+
+// ------------------------------------------------------------------ random numbers
+
+/// SplitMix64.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn uniform(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.unit()
+    }
+    /// 10^U(a, b).
+    fn log(&mut self, a: f64, b: f64) -> f64 {
+        10f64.powf(self.uniform(a, b))
+    }
+    fn sign(&mut self) -> f64 {
+        if self.next() & 1 == 0 {
+            1.0
+        } else {
+            -1.0
+        }
+    }
+}
+
+fn seed() -> u64 {
+    let s = std::env::var("RP_KKT_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(1, |d| d.as_nanos() as u64)
+        });
+    println!("RP_KKT_SEED={s}");
+    s
+}
+
+fn r32(x: f64) -> f64 {
+    x as f32 as f64
+}
+
+// ------------------------------------------------------------------ the f64 reference
+
+/// The RP arm at f32 parameters, in f64.
+#[derive(Clone, Copy, Debug)]
+struct Ref {
+    i1: f64,
+    i2: f64,
+    m2: f64,
+    d: f64,
+    l: f64,
+}
+
+impl Ref {
+    fn of(p: &RpParams) -> Self {
+        Self {
+            i1: p.i1 as f64,
+            i2: p.i2 as f64,
+            m2: p.m2 as f64,
+            d: p.d as f64,
+            l: p.l as f64,
+        }
+    }
+
+    /// M(q) from T = (I1 + I2) qd1^2 / 2 + m2 ((q2 - d)^2 qd1^2 + qd2^2) / 2.
+    fn m(&self, q: &V2) -> Matrix2<f64> {
+        let r = q.y - self.d;
+        Matrix2::new(self.i1 + self.i2 + self.m2 * r * r, 0.0, 0.0, self.m2)
+    }
+
+    /// c = Mdot qdot - dT/dq (Lagrange), with dM/dq2 = diag(2 m2 (q2 - d), 0).
+    fn c(&self, q: &V2, qd: &V2) -> V2 {
+        let dm11 = 2.0 * self.m2 * (q.y - self.d);
+        let mdot_qd = V2::new(dm11 * qd.y * qd.x, 0.0);
+        let dt_dq = V2::new(0.0, 0.5 * dm11 * qd.x * qd.x);
+        mdot_qd - dt_dq
+    }
+
+    /// A = dh/dq of h = q2 (cos q1 + sin q1) - L.
+    fn a(&self, q: &V2) -> V2 {
+        let (s, c) = q.x.sin_cos();
+        V2::new(q.y * (c - s), c + s)
+    }
+
+    /// Adot = d/dt A along qdot (rows of the Hessian of h times qdot).
+    fn a_dot(&self, q: &V2, qd: &V2) -> V2 {
+        let (s, c) = q.x.sin_cos();
+        let hess = Matrix2::new(-q.y * (c + s), c - s, c - s, 0.0);
+        hess * qd
+    }
+
+    /// D of seed (13): (-q2 (sin q1 + cos q1) / 2, (cos q1 - sin q1) / 2).
+    fn d(&self, q: &V2) -> V2 {
+        let (s, c) = q.x.sin_cos();
+        V2::new(-0.5 * q.y * (s + c), 0.5 * (c - s))
+    }
+
+    /// Ddot along qdot (the Jacobian of D's entries times qdot).
+    fn d_dot(&self, q: &V2, qd: &V2) -> V2 {
+        let (s, c) = q.x.sin_cos();
+        let dd1 = V2::new(-0.5 * q.y * (c - s), -0.5 * (s + c));
+        let dd2 = V2::new(-0.5 * (s + c), 0.0);
+        V2::new(dd1.dot(qd), dd2.dot(qd))
+    }
+
+    /// (A; D) as a matrix.
+    fn ad(&self, q: &V2) -> Matrix2<f64> {
+        let (a, d) = (self.a(q), self.d(q));
+        Matrix2::new(a.x, a.y, d.x, d.y)
+    }
+
+    /// The qdot with A qdot = 0 and D qdot = u.
+    fn tangent(&self, q: &V2, u: f64) -> V2 {
+        self.ad(q)
+            .lu()
+            .solve(&V2::new(0.0, u))
+            .expect("(A; D) is invertible off q2 = 0")
+    }
+
+    /// The tangent velocity with the same u = D qdot as `qd`.
+    fn project(&self, q: &V2, qd: &V2) -> V2 {
+        self.tangent(q, self.d(q).dot(qd))
+    }
+
+    /// (qdd, lambda) of [M -A^T; A 0][qdd; lambda] = [tau - c; -Adot qdot], by LU.
+    fn kkt(&self, q: &V2, qd: &V2, tau: &V2) -> (V2, f64) {
+        let m = self.m(q);
+        let a = self.a(q);
+        let k = Matrix3::new(
+            m[(0, 0)],
+            m[(0, 1)],
+            -a.x,
+            m[(1, 0)],
+            m[(1, 1)],
+            -a.y,
+            a.x,
+            a.y,
+            0.0,
+        );
+        let f = tau - self.c(q, qd);
+        let rhs = Vector3::new(f.x, f.y, -self.a_dot(q, qd).dot(qd));
+        let s = k.lu().solve(&rhs).expect("the KKT matrix is nonsingular");
+        // Cross-check: the Schur complement of M (M is diagonal here).
+        let minv = m.try_inverse().expect("M > 0");
+        let lambda_schur = (rhs.z - a.dot(&(minv * f))) / a.dot(&(minv * a));
+        let tol = 1e-9 * (lambda_schur.abs() + (a.dot(&(minv * f)).abs() + rhs.z.abs()) / a.dot(&(minv * a)));
+        assert!(
+            (s.z - lambda_schur).abs() <= tol,
+            "KKT LU {} vs Schur {lambda_schur}",
+            s.z
+        );
+        (V2::new(s.x, s.y), s.z)
+    }
+
+    /// udot = D qdd + Ddot qdot under tau.
+    fn udot(&self, q: &V2, qd: &V2, tau: &V2) -> f64 {
+        let (qdd, _) = self.kkt(q, qd, tau);
+        self.d(q).dot(&qdd) + self.d_dot(q, qd).dot(qd)
+    }
+
+    /// G = (A; D)^-1 (0, 1).
+    fn g(&self, q: &V2) -> V2 {
+        self.tangent(q, 1.0)
+    }
+
+    /// Gdot v = d/dt ((A; D)^-1) (0, v) = -(A; D)^-1 (Adot; Ddot) G v, along qdot.
+    fn gdot(&self, q: &V2, qd: &V2, v: f64) -> V2 {
+        let (ad, g) = (self.ad(q), self.g(q) * v);
+        let rates = V2::new(self.a_dot(q, qd).dot(&g), self.d_dot(q, qd).dot(&g));
+        -ad.lu().solve(&rates).expect("(A; D) is invertible")
+    }
+
+    /// The torque that keeps the motion: M Gdot u_d + c at the tangent velocity with D qdot as
+    /// in `qd` (G, Gdot from (A; D)^-1, not from (16)).
+    fn tau_d(&self, q: &V2, qd: &V2, u_d: f64) -> V2 {
+        let qs = self.project(q, qd);
+        self.m(q) * self.gdot(q, &qs, u_d) + self.c(q, &qs)
+    }
+
+    fn reduced_inertia(&self, q: &V2) -> f64 {
+        let g = self.g(q);
+        g.dot(&(self.m(q) * g))
+    }
+
+    fn tau_0(&self, q: &V2, lambda0: f64) -> V2 {
+        -self.a(q) * lambda0
+    }
+}
+
+// ------------------------------------------------------------------ random feasible states
+
+struct Case {
+    p: RpParams,
+    q: Vector2<f32>,
+    qd: Vector2<f32>,
+    tau: Vector2<f32>,
+    /// u as an f32 input (u_d of tau_d), lambda0 of tau_0.
+    u_d: f32,
+    lambda0: f32,
+}
+
+fn case(rng: &mut Rng) -> Case {
+    loop {
+        let l = rng.log(-1.0, 1.0);
+        let p = RpParams {
+            i1: rng.log(-3.0, 1.0) as f32,
+            i2: rng.log(-3.0, 1.0) as f32,
+            m2: rng.log(-2.0, 2.0) as f32,
+            d: (rng.uniform(-1.0, 1.0) * l) as f32,
+            l: l as f32,
+        };
+        // theta = q1 + pi/4 in (0, pi): either anywhere, or within 1e-4..0.3 rad of an end.
+        let theta = match rng.next() % 5 {
+            0 | 1 => rng.uniform(1e-3, std::f64::consts::PI - 1e-3),
+            2 | 3 => rng.log(-4.0, -0.5),
+            _ => std::f64::consts::PI - rng.log(-4.0, -0.5),
+        };
+        let q1 = theta - std::f64::consts::FRAC_PI_4;
+        let q2 = p.l as f64 / (q1.sin() + q1.cos());
+        if !(q2 > 0.0 && q2 <= Q2_END) {
+            continue;
+        }
+        let q = Vector2::new(q1 as f32, q2 as f32);
+        let r = Ref::of(&p);
+        let qf = q.cast::<f64>();
+        let u = rng.sign() * rng.log(-2.0, 1.0);
+        let u_d = u as f32;
+        let qd_exact = r.tangent(&qf, r32(u));
+        let qd = qd_exact.map(|x| x as f32);
+        let qs = r.project(&qf, &qd.cast::<f64>());
+        // tau = tau_n + M G udot_t - A^T lambda_t, each deviation 0.3x..3x |tau_n|.
+        let tau_n = r.tau_d(&qf, &qd.cast::<f64>(), r.d(&qf).dot(&qs));
+        let n = tau_n.amax();
+        let mg = r.m(&qf) * r.g(&qf);
+        let at = r.a(&qf);
+        let spread = 0.5 * 10f64.log10();
+        let udot_t = rng.sign() * rng.log(-spread, spread) * n / mg.amax();
+        let lambda_t = rng.sign() * rng.log(-spread, spread) * n / at.amax();
+        let tau = (tau_n + mg * udot_t - at * lambda_t).map(|x| x as f32);
+        let lambda0 = (rng.sign() * rng.log(-2.0, 3.0)) as f32;
+        if RpArm::new(p).is_err() || !tau.iter().all(|x| x.is_finite() && *x != 0.0) {
+            continue;
+        }
+        return Case {
+            p,
+            q,
+            qd,
+            tau,
+            u_d,
+            lambda0,
+        };
+    }
+}
+
+// ------------------------------------------------------------------ error bookkeeping
+
+/// Worst relative error seen, with the case that gave it.
+#[derive(Default)]
+struct Worst {
+    rel: f64,
+    /// The error as a multiple of the allowed bound (for the sensitivity-graded quantities).
+    of_bound: f64,
+    at: String,
+}
+
+impl Worst {
+    fn see(&mut self, rel: f64, bound: f64, at: impl FnOnce() -> String) {
+        let of_bound = rel / bound;
+        if of_bound > self.of_bound || (rel > self.rel && of_bound >= self.of_bound) {
+            self.rel = self.rel.max(rel);
+            self.of_bound = of_bound;
+            self.at = at();
+        } else {
+            self.rel = self.rel.max(rel);
+        }
+    }
+}
+
+fn ulp_step(x: f32, up: bool) -> f32 {
+    let b = x.to_bits();
+    let step = if (x >= 0.0) == up { b + 1 } else { b - 1 };
+    if x == 0.0 {
+        if up {
+            f32::from_bits(1)
+        } else {
+            -f32::from_bits(1)
+        }
+    } else {
+        f32::from_bits(step)
+    }
+}
+
+/// The f32 inputs of a case as a flat list, and the case rebuilt from such a list.
+fn inputs(c: &Case) -> [f32; 9] {
+    [
+        c.q.x, c.q.y, c.qd.x, c.qd.y, c.u_d, c.lambda0, c.p.i1, c.p.i2, c.p.m2,
+    ]
+}
+
+fn with_inputs(c: &Case, x: &[f32; 9], d: f32) -> (Ref, V2, V2, f64, f64) {
+    let p = RpParams {
+        i1: x[6],
+        i2: x[7],
+        m2: x[8],
+        d,
+        l: c.p.l,
+    };
+    (
+        Ref::of(&p),
+        V2::new(x[0] as f64, x[1] as f64),
+        V2::new(x[2] as f64, x[3] as f64),
+        x[4] as f64,
+        x[5] as f64,
+    )
+}
+
+/// The f32 input-rounding sensitivity of `f`: the sum over the f32 inputs (the list, and d) of
+/// the largest change (inf-norm) of `f` when that input moves by one ulp, i.e. the first-order
+/// change when every input is off by one ulp at once.
+fn sensitivity(c: &Case, f: impl Fn(&Ref, &V2, &V2, f64, f64) -> V2) -> f64 {
+    let base = inputs(c);
+    let (r, q, qd, u, l0) = with_inputs(c, &base, c.p.d);
+    let y0 = f(&r, &q, &qd, u, l0);
+    let mut sum = 0.0f64;
+    for k in 0..10 {
+        let mut worst = 0.0f64;
+        for up in [false, true] {
+            let mut x = base;
+            let mut d = c.p.d;
+            if k < 9 {
+                x[k] = ulp_step(x[k], up);
+            } else {
+                d = ulp_step(d, up);
+            }
+            let (r, q, qd, u, l0) = with_inputs(c, &x, d);
+            worst = worst.max((f(&r, &q, &qd, u, l0) - y0).amax());
+        }
+        sum += worst;
+    }
+    sum
+}
+
+fn describe(c: &Case) -> String {
+    format!(
+        "p = {:?}, q = ({:e}, {:e}), qd = ({:e}, {:e}), tau = ({:e}, {:e}), u_d = {:e}, lambda0 = {:e}",
+        c.p, c.q.x, c.q.y, c.qd.x, c.qd.y, c.tau.x, c.tau.y, c.u_d, c.lambda0
+    )
+}
+
+fn cases() -> Vec<Case> {
+    let mut rng = Rng(seed());
+    (0..N).map(|_| case(&mut rng)).collect()
+}
+
+#[test]
+fn lambda_and_udot_match_the_kkt_solution_to_2e_5() {
+    let (mut wl, mut wu) = (Worst::default(), Worst::default());
+    let mut ends = 0;
+    for c in &cases() {
+        let arm = RpArm::new(c.p).unwrap();
+        let r = Ref::of(&c.p);
+        let (q, qd, tau) = (c.q.cast::<f64>(), c.qd.cast::<f64>(), c.tau.cast::<f64>());
+        let qs = r.project(&q, &qd);
+        let (_, lambda_ref) = r.kkt(&q, &qs, &tau);
+        let udot_ref = r.udot(&q, &qs, &tau);
+        let lambda = arm.lambda(&c.q, &c.qd, &c.tau).unwrap() as f64;
+        let udot = arm.udot(&c.q, &c.qd, &c.tau).unwrap() as f64;
+        if q.y > 20.0 * r.l {
+            ends += 1;
+        }
+        let rl = (lambda - lambda_ref).abs() / lambda_ref.abs();
+        let ru = (udot - udot_ref).abs() / udot_ref.abs();
+        wl.see(rl, 1.0, || format!("lambda {lambda:e} vs {lambda_ref:e}: {}", describe(c)));
+        wu.see(ru, 1.0, || format!("udot {udot:e} vs {udot_ref:e}: {}", describe(c)));
+    }
+    println!("{N} states ({ends} with q2 > 20 L)");
+    println!("lambda (18): worst relative error {:.2e} at {}", wl.rel, wl.at);
+    println!("udot (17): worst relative error {:.2e} at {}", wu.rel, wu.at);
+    assert!(wl.rel <= 2e-5, "lambda: {:.3e} at {}", wl.rel, wl.at);
+    assert!(wu.rel <= 2e-5, "udot: {:.3e} at {}", wu.rel, wu.at);
+}
+
+#[test]
+fn tau_d_tau_0_and_reduced_inertia_are_within_the_input_rounding() {
+    let (mut wd, mut w0, mut wi) = (Worst::default(), Worst::default(), Worst::default());
+    for c in &cases() {
+        let arm = RpArm::new(c.p).unwrap();
+        let r = Ref::of(&c.p);
+        let (q, qd) = (c.q.cast::<f64>(), c.qd.cast::<f64>());
+        let rel_bound = |reference: &V2, sens: f64| {
+            let n = reference.amax();
+            (1e-6f64).max(2.0 * sens / n)
+        };
+
+        let ref_d = r.tau_d(&q, &qd, c.u_d as f64);
+        let got = arm.tau_d(&c.q, &c.qd, c.u_d).unwrap().cast::<f64>();
+        let sens = sensitivity(c, |r, q, qd, u, _| r.tau_d(q, qd, u));
+        let rel = (got - ref_d).amax() / ref_d.amax();
+        wd.see(rel, rel_bound(&ref_d, sens), || {
+            format!("tau_d {got:?} vs {ref_d:?} (sens {sens:e}): {}", describe(c))
+        });
+
+        let ref_0 = r.tau_0(&q, c.lambda0 as f64);
+        let got = arm.tau_0(&c.q, c.lambda0).unwrap().cast::<f64>();
+        let sens = sensitivity(c, |r, q, _, _, l0| r.tau_0(q, l0));
+        let rel = (got - ref_0).amax() / ref_0.amax();
+        w0.see(rel, rel_bound(&ref_0, sens), || {
+            format!("tau_0 {got:?} vs {ref_0:?} (sens {sens:e}): {}", describe(c))
+        });
+
+        let ref_i = r.reduced_inertia(&q);
+        let got = arm.reduced_inertia(&c.q).unwrap() as f64;
+        let sens = sensitivity(c, |r, q, _, _, _| V2::new(r.reduced_inertia(q), 0.0));
+        let rel = (got - ref_i).abs() / ref_i;
+        wi.see(rel, (1e-6f64).max(2.0 * sens / ref_i), || {
+            format!("G^T M G {got:e} vs {ref_i:e} (sens {sens:e}): {}", describe(c))
+        });
+    }
+    for (name, w) in [("tau_d (19)", &wd), ("tau_0 (23)", &w0), ("G^T M G", &wi)] {
+        println!(
+            "{name}: worst relative error {:.2e}, worst error / bound {:.2} at {}",
+            w.rel, w.of_bound, w.at
+        );
+    }
+    for (name, w) in [("tau_d", &wd), ("tau_0", &w0), ("G^T M G", &wi)] {
+        assert!(w.of_bound <= 1.0, "{name}: {:.3} x the bound at {}", w.of_bound, w.at);
+    }
+}
