@@ -31,10 +31,11 @@ const C1: f32 = 0.041666646;
 const C2: f32 = -0.0013887316;
 const C3: f32 = 2.4433157e-5;
 
-/// Largest |x| (rad) that [`sin_cos`] and [`sin_cos_pi_4`] accept: within it the reduction is
+/// Largest |x| (rad) that [`sin_cos`] and [`sigma_delta`] accept: within it the reduction is
 /// exact (see the constants) and the results are accurate to a few ulp.
 ///
-/// Beyond it both return `(NaN, NaN)` rather than a silently wrong value (a 3-part reduction
+/// Beyond it (at the latest pi/2 beyond it) both return `(NaN, NaN)` rather than a silently
+/// wrong value (a 3-part reduction
 /// would lose k * 1.7e-15 rad, e.g. 3e-9 at 1e6 rad, and the f32 input itself is then only known
 /// to 0.06 rad): the models refuse such an angle with [`crate::error::ModelError::AngleOutOfRange`]
 /// and the controllers fault. A joint that turned more than 950 revolutions is unwound by the
@@ -47,45 +48,54 @@ pub const ANGLE_MAX: f32 = 6.0e3;
 /// and minimax polynomials on [-pi/4, pi/4]; the quadrant `k mod 4` swaps and negates the two
 /// polynomials without branches. Accuracy (measured against `f64` sin/cos in the host test
 /// `math::tests`): a few ulp of the result for |x| <= [`ANGLE_MAX`], including the floats
-/// closest to multiples of pi/2. A non-finite `x`, or |x| > [`ANGLE_MAX`], gives `(NaN, NaN)`.
+/// closest to multiples of pi/2. A non-finite `x`, or |x| > [`ANGLE_MAX`] + pi/2, gives
+/// `(NaN, NaN)`.
 #[inline]
 pub fn sin_cos(x: f32) -> (f32, f32) {
     // k = nearest integer to x * 2/pi (exact for |x * 2/pi| < 2^22; NaN/inf propagate into r).
     let kf = (x * core::f32::consts::FRAC_2_PI + ROUND_MAGIC) - ROUND_MAGIC;
     let r = (((x - kf * PIO2_1) - kf * PIO2_2) - kf * PIO2_3) - kf * PIO2_4;
-    kernel(x, r, kf)
+    kernel(r, kf, 1.0)
 }
 
-/// `(sin(x + pi/4), cos(x + pi/4))` for `x` in rad, with the shift by pi/4 done inside the exact
-/// reduction: r = x - (2k - 1) pi/4 with the four parts of pi/4 (halves of those of pi/2, so
-/// the products stay exact for |2k - 1| < 2^13, i.e. |x| <= [`ANGLE_MAX`]).
+/// `(sin x + cos x, cos x - sin x)` for `x` in rad, computed as
+/// `sqrt(2) (sin(x + pi/4), cos(x + pi/4))` with the shift by pi/4 done inside the exact
+/// reduction: r = x - (2k - 1) pi/4 with the four parts of pi/4 (halves of those of pi/2, so the
+/// products stay exact for |2k - 1| < 2^13, i.e. |x| <= [`ANGLE_MAX`]), and sqrt(2) folded into
+/// the polynomials.
 ///
-/// Why: sin q + cos q = sqrt(2) sin(q + pi/4) and cos q - sin q = sqrt(2) cos(q + pi/4) then keep
-/// their relative accuracy (a few ulp) where they vanish, at q = -pi/4 and 3 pi/4, whereas the
-/// sum `s + c` of two rounded values, or `q + pi/4` rounded before the reduction, loses up to
-/// ulp(1) = 1.2e-7 absolute there (seed Ex. 3, the ends of the guide x + y = L). Same polynomials
-/// and quadrant logic as [`sin_cos`]; two more instructions. `(NaN, NaN)` as for [`sin_cos`].
+/// Why: the sum `s + c` of two rounded values, or `x + pi/4` rounded before the reduction, loses
+/// up to ulp(1) = 1.2e-7 absolute where the result vanishes (at x = -pi/4 and 3 pi/4: the ends of
+/// the guide x + y = L of seed Ex. 3); this keeps a few ulp of relative accuracy there. Same
+/// polynomials and quadrant logic as [`sin_cos`]; `(NaN, NaN)` as for [`sin_cos`].
 #[inline]
-pub fn sin_cos_pi_4(x: f32) -> (f32, f32) {
+pub fn sigma_delta(x: f32) -> (f32, f32) {
     // x + pi/4 = r + k pi/2, k = round(2x/pi + 1/2)
     let kf = ((x * core::f32::consts::FRAC_2_PI + 0.5) + ROUND_MAGIC) - ROUND_MAGIC;
     let m = kf + kf - 1.0;
     let r = (((x - m * (0.5 * PIO2_1)) - m * (0.5 * PIO2_2)) - m * (0.5 * PIO2_3))
         - m * (0.5 * PIO2_4);
-    kernel(x, r, kf)
+    kernel(r, kf, core::f32::consts::SQRT_2)
 }
 
-/// sin(r + k pi/2), cos(r + k pi/2) for a reduced |r| <= pi/4 (the kernel of [`sin_cos`] and
-/// [`sin_cos_pi_4`]); `(NaN, NaN)` when |x| > [`ANGLE_MAX`] (or `x` is NaN).
+/// `scale` (sin(r + k pi/2), cos(r + k pi/2)) for a reduced |r| <= pi/4 (the kernel of
+/// [`sin_cos`], scale 1, and [`sigma_delta`], scale sqrt(2): the scale enters the polynomials'
+/// constants, one multiply); `(NaN, NaN)` when |k| > [`K_MAX`] (or `x` is NaN).
 #[inline(always)]
-fn kernel(x: f32, r: f32, kf: f32) -> (f32, f32) {
-    // Out of range (or NaN), out of line: r becomes NaN, so both results are NaN.
-    let r = if x.abs() <= ANGLE_MAX { r } else { out_of_range() };
+fn kernel(r: f32, kf: f32, scale: f32) -> (f32, f32) {
     let z = r * r;
-    let sin_r = r + r * z * (S1 + z * (S2 + z * S3));
-    let cos_r = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * C3));
-    // Quadrant: sin(r + k pi/2), cos(r + k pi/2). `as` saturates (and maps NaN to 0).
+    let rs = scale * r;
+    let sin_r = rs + rs * z * (S1 + z * (S2 + z * S3));
+    let cos_r = scale - (0.5 * scale) * z
+        + z * z * (scale * C1 + z * (scale * C2 + z * (scale * C3)));
+    // Quadrant: sin(r + k pi/2), cos(r + k pi/2). `as` saturates (and maps NaN to 0; a NaN x
+    // makes r, and so both results, NaN).
     let quadrant = (kf as i32) as u32;
+    // |k| beyond K_MAX (|x| beyond ANGLE_MAX + pi/2 at the latest, +-inf included): NaN, out of
+    // line. One integer compare on the quadrant the kernel needs anyway.
+    if quadrant.wrapping_add(K_MAX) > 2 * K_MAX {
+        return out_of_range();
+    }
     let swap = quadrant & 1 != 0;
     let (s, c) = if swap { (cos_r, sin_r) } else { (sin_r, cos_r) };
     // Sign of sin flips for quadrants 2, 3; sign of cos for quadrants 1, 2.
@@ -97,12 +107,17 @@ fn kernel(x: f32, r: f32, kf: f32) -> (f32, f32) {
     )
 }
 
-/// The reduced argument of an angle beyond [`ANGLE_MAX`]: NaN (see [`sin_cos`]).
+/// The result for an angle beyond [`ANGLE_MAX`]: `(NaN, NaN)` (see [`sin_cos`]).
 #[cold]
 #[inline(never)]
-fn out_of_range() -> f32 {
-    f32::NAN
+fn out_of_range() -> (f32, f32) {
+    (f32::NAN, f32::NAN)
 }
+
+/// Largest |k| = |round(2x/pi)| the kernels accept: ANGLE_MAX 2/pi = 3819.7, rounded up, so
+/// every |x| <= [`ANGLE_MAX`] is accepted (and, up to pi/2 beyond it, also exact: the
+/// reduction's products are exact for |k| < 4096).
+const K_MAX: u32 = 3820;
 
 /// `x` clamped into [-max, max] for a `max` >= 0; NaN stays NaN (as `f32::clamp`).
 ///
@@ -269,15 +284,21 @@ mod tests {
             .chain(random_points(200_000))
             .filter(|x| x.abs() <= ANGLE_MAX)
             .collect();
-        let (e, x) = worst_of(&pts, sin_cos_pi_4, 1.0);
-        std::println!("sin_cos_pi_4: worst {e:.2} ulp at x = {x:e}");
+        let sd = |x: f32| {
+            let (s, d) = sigma_delta(x);
+            // back to sin(x + pi/4), cos(x + pi/4) in f64 (exact scaling, error of sqrt(2) 1e-16)
+            let k = core::f64::consts::FRAC_1_SQRT_2;
+            ((s as f64 * k) as f32, (d as f64 * k) as f32)
+        };
+        let (e, x) = worst_of(&pts, sd, 1.0);
+        std::println!("sigma_delta: worst {e:.2} ulp at x = {x:e}");
         assert!(e <= 3.0, "{e} ulp at x = {x}");
         // The naive forms lose this: s + c at the float next to -pi/4.
         let x = -core::f32::consts::FRAC_PI_4;
         let (s, c) = sin_cos(x);
         let exact = core::f64::consts::SQRT_2 * reference(x, 1.0).0;
-        let (sp, _) = sin_cos_pi_4(x);
-        let good = (core::f64::consts::SQRT_2 * sp as f64 - exact).abs() / exact.abs();
+        let (sigma, _) = sigma_delta(x);
+        let good = (sigma as f64 - exact).abs() / exact.abs();
         let naive = ((s + c) as f64 - exact).abs() / exact.abs();
         std::println!("sigma at q1 = {x:e}: shifted {good:.1e}, s + c {naive:.1e}");
         assert!(good < 1e-6 && naive > 1e-2);
@@ -285,8 +306,8 @@ mod tests {
 
     #[test]
     fn beyond_the_range_gives_nan_never_a_wrong_value() {
-        for x in [ANGLE_MAX * 1.0001, -7.0e3, 1e6, -3e7, 1e20, f32::MAX, -f32::MAX] {
-            for (s, c) in [sin_cos(x), sin_cos_pi_4(x)] {
+        for x in [ANGLE_MAX + 1.6, -ANGLE_MAX - 1.6, -7.0e3, 1e6, -3e7, 1e20, f32::MAX, -f32::MAX] {
+            for (s, c) in [sin_cos(x), sigma_delta(x)] {
                 assert!(s.is_nan() && c.is_nan(), "x = {x}: {s} {c}");
             }
         }

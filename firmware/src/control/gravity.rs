@@ -88,6 +88,40 @@ impl GravityHold {
     }
 }
 
+/// The gravity hold on its arm: the validated configuration of the [`super::Controller`] step
+/// (the hold has no state).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GravityHoldOn {
+    /// The model whose Y_g (4) the hold uses.
+    pub arm: RrpArm,
+    /// Coefficients, gains and limits.
+    pub hold: GravityHold,
+}
+
+/// One input sample of the gravity hold: measured (q, qdot), target (q_d, qdot_d).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GravityInput {
+    /// Measured joint positions (rad, rad, m).
+    pub q: Vector3<f32>,
+    /// Measured joint velocities.
+    pub qd: Vector3<f32>,
+    /// Target positions.
+    pub q_d: Vector3<f32>,
+    /// Target velocities.
+    pub qd_d: Vector3<f32>,
+}
+
+impl super::Controller for GravityHoldOn {
+    type State = ();
+    type Input = GravityInput;
+    type Output = Result<(Vector3<f32>, [bool; 3]), ModelError>;
+
+    /// [`GravityHold::step`] on `self.arm`.
+    fn step(&self, _: &mut (), i: &GravityInput) -> Self::Output {
+        self.hold.step(&self.arm, &i.q, &i.qd, &i.q_d, &i.qd_d)
+    }
+}
+
 /// Outcome of [`RhoGIdentifier::estimate`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum RhoGEstimate {

@@ -30,11 +30,11 @@
 //! z is not integrated on a step where the new command would exceed a joint's limit and move
 //! further past it than the command with the old z.
 //!
-//! Faults ([`Fault`]) are latched: a non-finite or stale input, a state where (A; D) is
+//! Faults ([`Fault`]) are latched: a non-finite, stale or out-of-range (|q1| > ANGLE_MAX) input, a state where (A; D) is
 //! singular, or a non-finite result gives zero torque until [`HybridController::reset`].
 //!
 //! One model path: every term of (19), (23), (24) and of the model-based lambda comes from one
-//! [`RpTerms`] of [`crate::model::rp`] (one `sin_cos_pi_4` per step, the model's
+//! [`RpTerms`] of [`crate::model::rp`] (one `sigma_delta` per step, the model's
 //! cancellation-free forms); the controller keeps no formula of its own. The reduced model reads
 //! the velocity through u = D qdot: c and Gdot are evaluated at qdot = G u.
 use nalgebra::Vector2;
@@ -189,6 +189,9 @@ pub enum Fault {
     Singular = 4,
     /// A finite input overflowed into a non-finite torque.
     NonFiniteOutput = 5,
+    /// |q1| > [`crate::math::ANGLE_MAX`]: its sine and cosine are not exact in f32 (the model's
+    /// `AngleOutOfRange`).
+    AngleOutOfRange = 6,
 }
 
 impl Fault {
@@ -206,6 +209,7 @@ impl core::fmt::Display for Fault {
             Self::StaleForce => "force sample too old",
             Self::Singular => "(A; D) singular (|q2| too small)",
             Self::NonFiniteOutput => "non-finite torque",
+            Self::AngleOutOfRange => "|q1| beyond the exact range of sin/cos",
         };
         write!(f, "hybrid controller fault {}: {s}", self.code())
     }
@@ -261,8 +265,9 @@ struct Consts {
     k_lambda: f32,
     /// T_c (s).
     t_c: f32,
-    /// 1 / (2 T_c) (1/s): the backward difference and the trapezoid's 1/2 in one factor.
-    half_inv_t_c: f32,
+    /// 1 / (4 T_c) (1/s): the backward difference, the trapezoid's 1/2 and the 1/2 of E (the
+    /// lambda form uses 2 E) in one factor.
+    quarter_inv_t_c: f32,
     /// Per-joint limits (N m, N).
     tau_max: Vector2<f32>,
 }
@@ -273,28 +278,28 @@ impl Consts {
             k_u: cfg.k_u,
             k_lambda: cfg.k_lambda,
             t_c: cfg.t_c,
-            half_inv_t_c: 0.5 / cfg.t_c,
+            quarter_inv_t_c: 0.25 / cfg.t_c,
             tau_max: Vector2::new(cfg.tau_max_1, cfg.tau_max_2),
         }
     }
 }
 
-/// lambda = E^T (M qdd + c - tau) = kk . qdd + kk0: seed (12) premultiplied by E^T
-/// ([`RpTerms::lambda_from_accel`]) as a linear function of the acceleration: kk = M E (M is
-/// diagonal) and kk0 = E^T c - E^T tau ([`kk0`], with `ec` = E^T c).
+/// 2 lambda = 2 E^T (M qdd + c - tau) = kk . qdd + kk0: seed (12) premultiplied by 2 E^T
+/// ([`RpTerms::lambda_from_accel`]) as a linear function of the acceleration: kk = 2 M E (M is
+/// diagonal) and kk0 = 2 E^T c - 2 E^T tau ([`kk0`], with `ec` = 2 E^T c, `e` = 2 E).
 #[inline(always)]
 fn kk(t: &RpTerms, e: &Vector2<f32>) -> Vector2<f32> {
     t.m_diag().component_mul(e)
 }
 
-/// kk0 = E^T c - E^T tau, with `ec` = E^T c.
+/// kk0 = 2 E^T c - 2 E^T tau, with `ec` = 2 E^T c and `e` = 2 E.
 #[inline(always)]
 fn kk0(ec: f32, e: &Vector2<f32>, tau: &Vector2<f32>) -> f32 {
     ec - e.dot(tau)
 }
 
 /// The lambda form of one step, handed to the off-nominal end of the step (see
-/// [`HybridController::commit`]).
+/// [`HybridState::commit`]).
 #[derive(Debug, Clone, Copy)]
 struct Lambda {
     kk: Vector2<f32>,
@@ -326,37 +331,23 @@ impl Previous {
     };
 }
 
-/// The hybrid force/velocity controller (seed (19), (23), (24)); see the module docs.
-#[derive(Debug, Clone)]
-pub struct HybridController {
+/// The hybrid controller's validated configuration (the immutable half of the split, see
+/// [`super::Controller`]): the model, the settings, and the gains copied for the step.
+#[derive(Debug, Clone, Copy)]
+pub struct Hybrid {
     arm: RpArm,
     cfg: HybridConfig,
     k: Consts,
-    /// lambda(0^-) for the first step with the model source (default: lambda_d).
-    lambda_init: Option<f32>,
-    prev: Previous,
-    z: f32,
-    force_seq: Option<u32>,
-    force_lambda: f32,
-    force_age: u32,
-    fault: Option<Fault>,
 }
 
-impl HybridController {
-    /// A controller for `arm` with a validated `cfg` (see [`HybridConfig::validate`]).
+impl Hybrid {
+    /// Validates `cfg` (see [`HybridConfig::validate`]) for the model `arm`.
     pub fn new(arm: RpArm, cfg: HybridConfig) -> Result<Self, ModelError> {
         cfg.validate()?;
         Ok(Self {
             k: Consts::new(&cfg),
             arm,
             cfg,
-            lambda_init: None,
-            prev: Previous::NONE,
-            z: 0.0,
-            force_seq: None,
-            force_lambda: 0.0,
-            force_age: 0,
-            fault: None,
         })
     }
 
@@ -370,13 +361,113 @@ impl HybridController {
         &self.arm
     }
 
+    /// 1 / (4 n T_c) for a gap of `n` > 1 sample periods (lost samples); see
+    /// `Consts::quarter_inv_t_c`.
+    #[cold]
+    #[inline(never)]
+    fn quarter_inv_gap(&self, n: u32) -> f32 {
+        #[allow(clippy::cast_precision_loss)] // sample gaps are small integers
+        let dt = self.k.t_c * n as f32;
+        0.25 / dt
+    }
+
+    /// A command `new` (integral z_new) outside a limit: conditional-integration anti-windup
+    /// (keep z_old, and the command `old`, when `new` lies further past a limit than `old`),
+    /// then each joint clamped to its limit. Returns the torque, z, which joints were clamped
+    /// and whether z was held.
+    #[cold]
+    #[inline(never)]
+    fn saturate(
+        &self,
+        old: Vector2<f32>,
+        new: Vector2<f32>,
+        z_old: f32,
+        z_new: f32,
+    ) -> (Vector2<f32>, f32, [bool; 2], bool) {
+        let max = self.k.tau_max;
+        let past = |n: f32, o: f32, max: f32| n.abs() > max && n.abs() > o.abs();
+        let hold = past(new.x, old.x, max.x) || past(new.y, old.y, max.y);
+        let (tau, z) = if hold { (old, z_old) } else { (new, z_new) };
+        let t = Vector2::new(clamp_abs(tau.x, max.x), clamp_abs(tau.y, max.y));
+        (t, z, [t.x != tau.x, t.y != tau.y], hold)
+    }
+}
+
+impl super::Controller for Hybrid {
+    type State = HybridState;
+    type Input = HybridInput;
+    type Output = HybridOutput;
+
+    /// One step of (19) - A^T lambda_d or (24) ([`HybridState::step`]).
+    #[inline(always)]
+    fn step(&self, state: &mut HybridState, input: &HybridInput) -> HybridOutput {
+        state.step(self, input)
+    }
+}
+
+/// The hybrid controller's state (the mutable half): the integral z, the previous sample and
+/// torque, the force-sample tracking and the latched fault.
+#[derive(Debug, Clone)]
+pub struct HybridState {
+    /// lambda(0^-) for the first step with the model source (default: lambda_d).
+    lambda_init: Option<f32>,
+    prev: Previous,
+    z: f32,
+    force_seq: Option<u32>,
+    force_lambda: f32,
+    force_age: u32,
+    fault: Option<Fault>,
+}
+
+impl Default for HybridState {
+    /// A first step next, no fault, z = 0.
+    fn default() -> Self {
+        Self {
+            lambda_init: None,
+            prev: Previous::NONE,
+            z: 0.0,
+            force_seq: None,
+            force_lambda: 0.0,
+            force_age: 0,
+            fault: None,
+        }
+    }
+}
+
+/// The hybrid force/velocity controller (seed (19), (23), (24)); see the module docs: a
+/// [`Hybrid`] configuration and its [`HybridState`] together.
+#[derive(Debug, Clone)]
+pub struct HybridController {
+    law: Hybrid,
+    state: HybridState,
+}
+
+impl HybridController {
+    /// A controller for `arm` with a validated `cfg` (see [`HybridConfig::validate`]).
+    pub fn new(arm: RpArm, cfg: HybridConfig) -> Result<Self, ModelError> {
+        Ok(Self {
+            law: Hybrid::new(arm, cfg)?,
+            state: HybridState::default(),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &HybridConfig {
+        self.law.config()
+    }
+
+    /// The model used by the laws.
+    pub fn arm(&self) -> &RpArm {
+        self.law.arm()
+    }
+
     /// Selects the lambda source at run time (takes effect at the next step; a switch to the
     /// sensor needs a fresh sample).
     pub fn set_lambda_source(&mut self, source: LambdaSource) {
-        if source != self.cfg.lambda_source {
-            self.cfg.lambda_source = source;
-            self.force_seq = None;
-            self.force_age = 0;
+        if source != self.law.cfg.lambda_source {
+            self.law.cfg.lambda_source = source;
+            self.state.force_seq = None;
+            self.state.force_age = 0;
         }
     }
 
@@ -384,29 +475,45 @@ impl HybridController {
     /// the first step (no previous torque exists yet), so that z(0) = -e_lambda(0)/k_lambda makes
     /// the first torque continue it. Default: lambda_d (z(0) = 0). Non-finite values are refused.
     pub fn set_initial_lambda(&mut self, lambda0: f32) -> Result<(), ModelError> {
-        self.lambda_init = Some(finite("lambda0", lambda0)?);
+        self.state.lambda_init = Some(finite("lambda0", lambda0)?);
         Ok(())
     }
 
     /// The latched fault, if any.
     pub fn fault(&self) -> Option<Fault> {
-        self.fault
+        self.state.fault
     }
 
     /// The integral state z (N s).
     pub fn z(&self) -> f32 {
-        self.z
+        self.state.z
     }
 
-    /// Clears the fault and the history: the next step is a first step again.
+    /// Clears the fault and the history: the next step is a first step again (lambda(0^-) is
+    /// kept).
     pub fn reset(&mut self) {
-        self.prev = Previous::NONE;
-        self.z = 0.0;
-        self.force_seq = None;
-        self.force_age = 0;
-        self.fault = None;
+        self.state = HybridState {
+            lambda_init: self.state.lambda_init,
+            ..HybridState::default()
+        };
     }
 
+    /// One control step at t_k: returns the saturated torque to hold over [t_k, t_k + T_c)
+    /// ([`HybridState::step`]).
+    pub fn step(&mut self, input: &HybridInput) -> HybridOutput {
+        self.state.step(&self.law, input)
+    }
+
+    /// [`HybridController::step`], always inlined into the caller: the node's robot
+    /// ([`crate::node::RpRobot`]) calls it so that the step's input never goes through memory
+    /// and the board image has one copy of the law inside the node tick.
+    #[inline(always)]
+    pub fn step_inlined(&mut self, input: &HybridInput) -> HybridOutput {
+        self.state.step(&self.law, input)
+    }
+}
+
+impl HybridState {
     #[cold]
     #[inline(never)]
     fn trip(&mut self, fault: Fault) -> HybridOutput {
@@ -416,7 +523,7 @@ impl HybridController {
 
     /// Tracks the force samples; returns the latest lambda, or the stale or non-finite fault.
     #[inline(never)]
-    fn force_feedback(&mut self, force: Option<ForceSample>) -> Result<f32, Fault> {
+    fn force_feedback(&mut self, c: &Hybrid, force: Option<ForceSample>) -> Result<f32, Fault> {
         match force {
             Some(f) if !f.lambda.is_finite() => return Err(Fault::NonFiniteInput),
             Some(f) if self.force_seq != Some(f.seq) => {
@@ -426,7 +533,7 @@ impl HybridController {
             }
             _ => self.force_age = self.force_age.saturating_add(1),
         }
-        if self.force_seq.is_none() || self.force_age > self.cfg.max_force_age {
+        if self.force_seq.is_none() || self.force_age > c.cfg.max_force_age {
             Err(Fault::StaleForce)
         } else {
             Ok(self.force_lambda)
@@ -447,30 +554,13 @@ impl HybridController {
         ])
     }
 
-    /// 1 / (2 n T_c) for a gap of `n` > 1 sample periods (lost samples); see
-    /// `Consts::half_inv_t_c`.
-    #[cold]
-    #[inline(never)]
-    fn half_inv_gap(&self, n: u32) -> f32 {
-        #[allow(clippy::cast_precision_loss)] // sample gaps are small integers
-        let dt = self.k.t_c * n as f32;
-        0.5 / dt
-    }
-
     /// One control step at t_k: returns the saturated torque to hold over [t_k, t_k + T_c).
     ///
     /// Implements (19) - A^T lambda_d ([`Law::Feedforward`]; (23) at rest) or (24)
     /// ([`Law::Feedback`]), with lambda_{k-1} from the model ((12) premultiplied by E^T,
     /// trapezoid over the last interval) or the sensor (see the module docs).
-    pub fn step(&mut self, input: &HybridInput) -> HybridOutput {
-        self.step_inlined(input)
-    }
-
-    /// [`HybridController::step`], always inlined into the caller: the node's robot
-    /// ([`crate::node::RpRobot`]) calls it so that the step's input never goes through memory
-    /// and the board image has one copy of the law inside the node tick.
     #[inline(always)]
-    pub fn step_inlined(&mut self, input: &HybridInput) -> HybridOutput {
+    pub fn step(&mut self, c: &Hybrid, input: &HybridInput) -> HybridOutput {
         if let Some(f) = self.fault {
             return HybridOutput::zero(f);
         }
@@ -484,29 +574,29 @@ impl HybridController {
             return self.trip(Fault::Singular);
         }
 
-        let k = self.k;
-        let t = RpTerms::new_unchecked(&self.arm, &q, &qd);
-        let e = t.e();
+        let k = c.k;
+        let t = RpTerms::new_unchecked(&c.arm, &q, &qd);
+        let e = t.e2();
         let kk = kk(&t, &e);
-        let ec = t.e_t_c();
+        let ec = t.e2_t_c();
         // lambda_{k-1}: the one-step delay that breaks the algebraic loop.
-        let lambda_fb = match self.cfg.lambda_source {
-            LambdaSource::Sensor => match self.force_feedback(input.force) {
+        let lambda_fb = match c.cfg.lambda_source {
+            LambdaSource::Sensor => match self.force_feedback(c, input.force) {
                 Ok(l) => l,
                 Err(f) => return self.trip(f),
             },
             LambdaSource::Model if first => self.lambda_init.unwrap_or(input.lambda_d),
             LambdaSource::Model => {
                 // mean of lambda at both ends of the interval under the same torque p.tau, with
-                // qdd = (qdot_k - qdot_{k-1}) / T_c: ((kk_p + kk) . qdd + kk0_p + kk0) / 2
+                // qdd = (qdot_k - qdot_{k-1}) / T_c: (kk_p + kk) . qdd / 4 + (kk0_p + kk0) / 4
                 let p = &self.prev;
                 let f = if gap == 1 {
-                    k.half_inv_t_c
+                    k.quarter_inv_t_c
                 } else {
-                    self.half_inv_gap(gap)
+                    c.quarter_inv_gap(gap)
                 };
                 let dqd = qd - p.qd;
-                (p.kk + kk).dot(&dqd) * f + 0.5 * (p.kk0 + kk0(ec, &e, &p.tau))
+                (p.kk + kk).dot(&dqd) * f + 0.25 * (p.kk0 + kk0(ec, &e, &p.tau))
             }
         };
         let u = t.u();
@@ -515,17 +605,21 @@ impl HybridController {
 
         // tau = M G w + M Gdot v + c - A^T (lambda_d + k_lambda z): (24) with w = k_u e_u and
         // v = u; (19) - A^T lambda_d with w = 0, v = u_d and z = 0.
-        let (w, v, z_old, z_new) = match self.cfg.law {
-            Law::Feedforward => (0.0, input.u_d, 0.0, 0.0),
-            Law::Feedback if first => {
-                // z(0) = -e_lambda(0) / k_lambda: the first torque applies lambda_fb.
-                let z0 = -e_lambda / k.k_lambda;
-                (k.k_u * e_u, u, z0, z0)
+        // The velocity terms M Gdot v + c come from the model's cancellation-free forms
+        // (RpTerms::bias, bias_at_u).
+        let (base, z_old, z_new) = match c.cfg.law {
+            Law::Feedforward => (t.bias(input.u_d), 0.0, 0.0),
+            Law::Feedback => {
+                let (z_old, z_new) = if first {
+                    // z(0) = -e_lambda(0) / k_lambda: the first torque applies lambda_fb.
+                    let z0 = -e_lambda / k.k_lambda;
+                    (z0, z0)
+                } else {
+                    (self.z, self.z + k.t_c * e_lambda)
+                };
+                (t.m_g(k.k_u * e_u) + t.bias_at_u(), z_old, z_new)
             }
-            Law::Feedback => (k.k_u * e_u, u, self.z, self.z + k.t_c * e_lambda),
         };
-        // M G w + M Gdot v + c (RpTerms::bias: the cancellation-free form of the model)
-        let base = t.m_g(w) + t.bias(v);
         let a = t.a_t();
         let tau_new = base - a * (input.lambda_d + k.k_lambda * z_new);
         let out = HybridOutput {
@@ -543,16 +637,17 @@ impl HybridController {
             self.commit(input, &out, kk, e, ec);
             return out;
         }
-        self.step_outside_limits(input, out, z_old, a, Lambda { kk, e, ec })
+        self.step_outside_limits(c, input, out, z_old, a, Lambda { kk, e, ec })
     }
 
     /// The end of a step whose command `out.tau` lies outside a limit (or is not finite): the
-    /// input check, the anti-windup and the clamp ([`HybridController::saturate`]), the output
-    /// check, then [`HybridController::commit`].
+    /// input check, the anti-windup and the clamp ([`Hybrid::saturate`]), the output
+    /// check, then [`HybridState::commit`].
     #[cold]
     #[inline(never)]
     fn step_outside_limits(
         &mut self,
+        c: &Hybrid,
         input: &HybridInput,
         mut out: HybridOutput,
         z_old: f32,
@@ -564,9 +659,13 @@ impl HybridController {
         if !Self::finite_input(input) {
             return self.trip(Fault::NonFiniteInput);
         }
+        // An angle beyond ANGLE_MAX makes sin_cos_pi_4, and so the torque, NaN: also here.
+        if crate::error::angle_in_range("q1", input.q.x).is_err() {
+            return self.trip(Fault::AngleOutOfRange);
+        }
         // the command with the previous integral: tau_new + A^T k_lambda (z_new - z_old)
-        let tau_old = out.tau + a * (self.k.k_lambda * (out.z - z_old));
-        let (tau, z, saturated, hold) = self.saturate(tau_old, out.tau, z_old, out.z);
+        let tau_old = out.tau + a * (c.k.k_lambda * (out.z - z_old));
+        let (tau, z, saturated, hold) = c.saturate(tau_old, out.tau, z_old, out.z);
         if !crate::model::all_finite(&[tau.x, tau.y, z]) {
             return self.trip(Fault::NonFiniteOutput);
         }
@@ -596,26 +695,5 @@ impl HybridController {
         self.prev.tau = out.tau;
         self.prev.kk = kk;
         self.prev.kk0 = kk0(ec, &e, &out.tau);
-    }
-
-    /// A command `new` (integral z_new) outside a limit: conditional-integration anti-windup
-    /// (keep z_old, and the command `old`, when `new` lies further past a limit than `old`),
-    /// then each joint clamped to its limit. Returns the torque, z, which joints were clamped
-    /// and whether z was held.
-    #[cold]
-    #[inline(never)]
-    fn saturate(
-        &self,
-        old: Vector2<f32>,
-        new: Vector2<f32>,
-        z_old: f32,
-        z_new: f32,
-    ) -> (Vector2<f32>, f32, [bool; 2], bool) {
-        let max = self.k.tau_max;
-        let past = |n: f32, o: f32, max: f32| n.abs() > max && n.abs() > o.abs();
-        let hold = past(new.x, old.x, max.x) || past(new.y, old.y, max.y);
-        let (tau, z) = if hold { (old, z_old) } else { (new, z_new) };
-        let t = Vector2::new(clamp_abs(tau.x, max.x), clamp_abs(tau.y, max.y));
-        (t, z, [t.x != tau.x, t.y != tau.y], hold)
     }
 }

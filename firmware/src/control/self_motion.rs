@@ -124,15 +124,109 @@ impl SelfMotion {
 /// Joint-space loop that follows a velocity command: it integrates the reference
 /// q_ref += qdot_ref T_c and applies the computed torque
 /// tau = M(q) (qddot_ref + K_p (q_ref - q) + K_d (qdot_ref - qdot)) + c(q, qdot) + Y_g(q) rho_g_hat,
-/// with qddot_ref the backward difference of qdot_ref (0 on the first tick), M and c of the RRP model and Y_g of (4).
+/// with qddot_ref the backward difference of qdot_ref (0 on the first tick), M and c of the RRP
+/// model and Y_g of (4). A [`TrackerConfig`] and its [`TrackerState`] together.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointTracker {
+    cfg: TrackerConfig,
+    state: TrackerState,
+}
+
+/// The validated settings of the joint loop: T_c, gains, limits, rho_g_hat.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackerConfig {
     t_c: f32,
     gains: PdGains<3>,
     limit: TorqueLimit<3>,
     rho_g_hat: Vector3<f32>,
+}
+
+/// The joint loop's state: the reference q_ref, integrated with compensated (Fast2Sum)
+/// summation, and the previous velocity command.
+///
+/// Why compensated: near the minimum the steps qdot_ref T_c fall below half an ulp of q_ref
+/// (1.2e-7 rad at q = 2 rad; 2.4e-8 rad per tick is 2.4e-5 rad/s at 1 kHz), and a plain f32
+/// `q_ref + qdot_ref T_c` drops them, so the reference (and the arm) stalls short of the
+/// minimum, the earlier the higher the rate. The low part `lo` keeps what the f32 sum lost
+/// (q_ref + lo is the reference to ~1e-14 rad) and enters the position error.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackerState {
     q_ref: Vector3<f32>,
+    lo: Vector3<f32>,
     qd_ref_prev: Option<Vector3<f32>>,
+}
+
+impl TrackerState {
+    /// The reference starting at q0 (finite).
+    pub fn at(q0: &Vector3<f32>) -> Result<Self, ModelError> {
+        crate::model::check("q0", q0)?;
+        Ok(Self {
+            q_ref: *q0,
+            lo: Vector3::zeros(),
+            qd_ref_prev: None,
+        })
+    }
+
+    /// The joint reference q_ref (its f32 rounding).
+    pub fn q_ref(&self) -> &Vector3<f32> {
+        &self.q_ref
+    }
+}
+
+impl TrackerConfig {
+    /// Validates the period T_c > 0 (s), the gains and rho_g_hat.
+    pub fn new(
+        t_c: f32,
+        gains: PdGains<3>,
+        limit: TorqueLimit<3>,
+        rho_g_hat: Vector3<f32>,
+    ) -> Result<Self, ModelError> {
+        error::positive("t_c", t_c)?;
+        gains.validate()?;
+        rho_g_hat
+            .iter()
+            .try_for_each(|&r| error::finite("rho_g", r).map(|_| ()))?;
+        Ok(Self {
+            t_c,
+            gains,
+            limit,
+            rho_g_hat,
+        })
+    }
+
+    /// One tick: advances `state`'s reference by `qd_ref` and returns the (limited) torque and
+    /// which joints saturated. On an error nothing is advanced; the caller applies zero torque.
+    pub fn track(
+        &self,
+        state: &mut TrackerState,
+        arm: &RrpArm,
+        q: &Vector3<f32>,
+        qd: &Vector3<f32>,
+        qd_ref: &Vector3<f32>,
+    ) -> Result<(Vector3<f32>, [bool; 3]), ModelError> {
+        crate::model::check("qd_ref", qd_ref)?;
+        let m = arm.m(q)?;
+        let c = arm.c(q, qd)?;
+        let g = arm.y_g(q)? * self.rho_g_hat;
+        // Fast2Sum per joint (|q_ref| >= |y| for every joint that moves): t + lo' = q_ref + y
+        // exactly.
+        let y = qd_ref * self.t_c + state.lo;
+        let q_ref = state.q_ref + y;
+        let lo = y - (q_ref - state.q_ref);
+        // The first command has no predecessor: no acceleration feedforward (no jump).
+        let qdd_ref = state
+            .qd_ref_prev
+            .map_or_else(Vector3::zeros, |prev| (qd_ref - prev) / self.t_c);
+        let e = (q_ref - q) + lo;
+        let v = qdd_ref
+            + self.gains.kp.component_mul(&e)
+            + self.gains.kd.component_mul(&(qd_ref - qd));
+        let tau = crate::model::output("tau", m * v + c + g)?;
+        state.q_ref = q_ref;
+        state.lo = lo;
+        state.qd_ref_prev = Some(*qd_ref);
+        Ok(self.limit.clamp(&tau))
+    }
 }
 
 impl JointTracker {
@@ -144,29 +238,18 @@ impl JointTracker {
         rho_g_hat: Vector3<f32>,
         q0: &Vector3<f32>,
     ) -> Result<Self, ModelError> {
-        error::positive("t_c", t_c)?;
-        gains.validate()?;
-        rho_g_hat
-            .iter()
-            .try_for_each(|&r| error::finite("rho_g", r).map(|_| ()))?;
-        crate::model::check("q0", q0)?;
         Ok(Self {
-            t_c,
-            gains,
-            limit,
-            rho_g_hat,
-            q_ref: *q0,
-            qd_ref_prev: None,
+            cfg: TrackerConfig::new(t_c, gains, limit, rho_g_hat)?,
+            state: TrackerState::at(q0)?,
         })
     }
 
     /// The current joint reference q_ref.
     pub fn q_ref(&self) -> &Vector3<f32> {
-        &self.q_ref
+        self.state.q_ref()
     }
 
-    /// One tick: advances the reference by `qd_ref` and returns the (limited) torque and which
-    /// joints saturated. On an error nothing is advanced; the caller applies zero torque.
+    /// One tick ([`TrackerConfig::track`]).
     pub fn step(
         &mut self,
         arm: &RrpArm,
@@ -174,21 +257,39 @@ impl JointTracker {
         qd: &Vector3<f32>,
         qd_ref: &Vector3<f32>,
     ) -> Result<(Vector3<f32>, [bool; 3]), ModelError> {
-        crate::model::check("qd_ref", qd_ref)?;
-        let m = arm.m(q)?;
-        let c = arm.c(q, qd)?;
-        let g = arm.y_g(q)? * self.rho_g_hat;
-        let q_ref = self.q_ref + qd_ref * self.t_c;
-        // The first command has no predecessor: no acceleration feedforward (no jump).
-        let qdd_ref = self
-            .qd_ref_prev
-            .map_or_else(Vector3::zeros, |prev| (qd_ref - prev) / self.t_c);
-        let v = qdd_ref
-            + self.gains.kp.component_mul(&(q_ref - q))
-            + self.gains.kd.component_mul(&(qd_ref - qd));
-        let tau = crate::model::output("tau", m * v + c + g)?;
-        self.q_ref = q_ref;
-        self.qd_ref_prev = Some(*qd_ref);
-        Ok(self.limit.clamp(&tau))
+        self.cfg.track(&mut self.state, arm, q, qd, qd_ref)
+    }
+}
+
+/// The self-motion controller on its arm: the command (5) and the joint loop that follows it, as
+/// one [`super::Controller`] (configuration: this; state: [`TrackerState`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SelfMotionLoop {
+    /// The RRP model.
+    pub arm: RrpArm,
+    /// The velocity command (5).
+    pub command: SelfMotion,
+    /// The joint loop's settings.
+    pub tracker: TrackerConfig,
+}
+
+/// One input sample of [`SelfMotionLoop`]: measured (q, qdot).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointSample {
+    /// Joint positions (rad, rad, m).
+    pub q: Vector3<f32>,
+    /// Joint velocities.
+    pub qd: Vector3<f32>,
+}
+
+impl super::Controller for SelfMotionLoop {
+    type State = TrackerState;
+    type Input = JointSample;
+    type Output = Result<(Vector3<f32>, [bool; 3]), ModelError>;
+
+    /// The command (5) at q, then one tick of the joint loop towards it.
+    fn step(&self, state: &mut TrackerState, i: &JointSample) -> Self::Output {
+        let qd_ref = self.command.command(&self.arm, &i.q)?.qdot;
+        self.tracker.track(state, &self.arm, &i.q, &i.qd, &qd_ref)
     }
 }

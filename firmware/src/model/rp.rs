@@ -11,7 +11,7 @@
 //! has a stray factor q1, corrected here per ARCHITECTURE.md.
 //!
 //! # One evaluation path: [`RpTerms`]
-//! Every quantity is built from one [`RpTerms`] (one [`sin_cos_pi_4`] of q1, validated inputs);
+//! Every quantity is built from one [`RpTerms`] (one [`sigma_delta`] of q1, validated inputs);
 //! [`RpArm`]'s methods and the hybrid controller ([`crate::control::hybrid`]) both read it.
 //! The reduced model reads the velocity through u = D qdot only (seed (14)): where a term of
 //! (16)-(19) contains qdot it is evaluated at the tangent velocity qdot = G u, as the seed does
@@ -27,7 +27,7 @@
 //! printed forms give lambda off by up to 36 % and udot by 3.1e-5 relative, tau_d by 43x its
 //! input-rounding sensitivity. The forms used here:
 //! 1. sigma = sqrt(2) sin(q1 + pi/4), delta = sqrt(2) cos(q1 + pi/4) from one
-//!    [`sin_cos_pi_4`], whose exact reduction includes the pi/4: both keep a few ulp of relative
+//!    [`sigma_delta`], whose exact reduction includes the pi/4: both keep a few ulp of relative
 //!    accuracy also where they vanish.
 //! 2. With qdot = G u (qd1 = -sigma u / q2, qd2 = delta u) the velocity terms of (16)-(19)
 //!    simplify, symbolically, into products with one honest difference each:
@@ -47,7 +47,7 @@
 //!      - m2 q2 delta tau1 - M11 sigma tau2) / den.
 //!
 //! Error bound: with eps = 2^-24, sigma and delta carry <= 3.5 eps (3 ulp measured for
-//! [`sin_cos_pi_4`], the sqrt(2) scaling 0.5), every product or quotient of n such factors
+//! [`sigma_delta`], the sqrt(2) scaling 0.5), every product or quotient of n such factors
 //! carries <= (n + 3.5 k) eps for k trig factors, and the only differences left are the
 //! physical ones: tau against the velocity terms, I against m2 r d, q2 against d (computed exact
 //! by Sterbenz where they are close). So for x = udot or lambda,
@@ -64,7 +64,7 @@ use nalgebra::{Matrix2, RowVector2, Vector2};
 
 use super::{check, christoffel_matrix, output, output_scalar, param_finite, param_positive};
 use crate::error::{angle_in_range, finite_state, ModelError};
-use crate::math::sin_cos_pi_4;
+use crate::math::sigma_delta;
 
 /// Smallest |q2| (m) at which (A; D), whose determinant is q2, is inverted (E, G divide by q2).
 /// On the guide |q2| >= L / sqrt(2), so this only refuses states far off the guide.
@@ -113,7 +113,7 @@ impl RpParams {
 }
 
 
-/// Every term of seed (12)-(19) at one validated state, from one [`sin_cos_pi_4`] of q1 (see the
+/// Every term of seed (12)-(19) at one validated state, from one [`sigma_delta`] of q1 (see the
 /// module docs for the forms and their f32 accuracy).
 ///
 /// Built by [`RpTerms::at`], which refuses a non-finite q or qdot, |q1| > [`crate::math::ANGLE_MAX`] and
@@ -134,16 +134,24 @@ pub struct RpTerms {
     m11: f32,
     /// u = D qdot, (14).
     u: f32,
+    /// sigma / q2.
+    sinv: f32,
+    /// sigma u / q2^2 (the common factor of Gdot u and c at qdot = G u).
+    kv: f32,
+    /// m2 r.
+    mr: f32,
     /// I1 + I2.
     i: f32,
     m2: f32,
     d: f32,
+    /// m2 d.
+    md: f32,
 }
 
 impl RpTerms {
     /// The terms at (q, qdot): validated (typed errors: `NonFiniteState`, `AngleOutOfRange`,
     /// `Singular` for |q2| < [`Q2_MIN`]).
-    #[inline]
+    #[inline(always)]
     pub fn at(arm: &RpArm, q: &Vector2<f32>, qd: &Vector2<f32>) -> Result<Self, ModelError> {
         check("q", q)?;
         check("qdot", qd)?;
@@ -154,27 +162,33 @@ impl RpTerms {
 
     /// The terms without the input checks of [`RpTerms::at`], for the controller, which checks
     /// |q2| itself and classifies a non-finite or out-of-range input after the fact: such an
-    /// input makes the torque NaN (through [`sin_cos_pi_4`], u or M11), which fails the limit
+    /// input makes the torque NaN (through [`sigma_delta`], u or M11), which fails the limit
     /// comparison and takes the step's checked path.
     #[inline(always)]
     pub(crate) fn new_unchecked(arm: &RpArm, q: &Vector2<f32>, qd: &Vector2<f32>) -> Self {
-        let (s4, c4) = sin_cos_pi_4(q.x);
-        let sigma = core::f32::consts::SQRT_2 * s4;
-        let delta = core::f32::consts::SQRT_2 * c4;
+        let (sigma, delta) = sigma_delta(q.x);
         let q2 = q.y;
         let p = &arm.p;
         let r = q2 - p.d;
+        let inv = 1.0 / q2;
+        let u = 0.5 * (delta * qd.y - q2 * (sigma * qd.x));
+        let sinv = sigma * inv;
+        let mr = p.m2 * r;
         Self {
             q2,
-            inv: 1.0 / q2,
+            inv,
             sigma,
             delta,
             r,
-            m11: arm.i12 + p.m2 * r * r,
-            u: 0.5 * (delta * qd.y - q2 * (sigma * qd.x)),
+            m11: arm.i12 + mr * r,
+            u,
+            sinv,
+            kv: sinv * (u * inv),
+            mr,
             i: arm.i12,
             m2: p.m2,
             d: p.d,
+            md: arm.md,
         }
     }
 
@@ -217,13 +231,19 @@ impl RpTerms {
     /// First column E(q) = (delta / (2 q2), sigma / 2) of (A; D)^-1 (seed, before (16)).
     #[inline(always)]
     pub fn e(&self) -> Vector2<f32> {
-        Vector2::new(0.5 * self.delta * self.inv, 0.5 * self.sigma)
+        self.e2() * 0.5
+    }
+
+    /// 2 E(q) = (delta / q2, sigma) (the form the controller's lambda estimate scales once).
+    #[inline(always)]
+    pub fn e2(&self) -> Vector2<f32> {
+        Vector2::new(self.delta * self.inv, self.sigma)
     }
 
     /// Second column G(q) = (-sigma / q2, delta) of (A; D)^-1 (seed, before (16)): qdot = G u.
     #[inline(always)]
     pub fn g(&self) -> Vector2<f32> {
-        Vector2::new(-self.sigma * self.inv, self.delta)
+        Vector2::new(-self.sinv, self.delta)
     }
 
     /// Inertia matrix M(q) = diag(M11, m2), seed Ex. 3 a).
@@ -241,15 +261,14 @@ impl RpTerms {
     /// M G w (the velocity-loop term of (24) for w = k_u e_u): (-M11 sigma w / q2, m2 delta w).
     #[inline(always)]
     pub fn m_g(&self, w: f32) -> Vector2<f32> {
-        Vector2::new(-self.m11 * (self.sigma * self.inv) * w, self.m2 * self.delta * w)
+        Vector2::new(-self.m11 * self.sinv * w, self.m2 * self.delta * w)
     }
 
     /// Gdot(q, G u) v of seed (16) at the tangent velocity:
     /// (2 sigma delta u v / q2^2, sigma^2 u v / q2).
     #[inline(always)]
     pub fn gdot(&self, v: f32) -> Vector2<f32> {
-        let k = self.sigma * self.u * v * self.inv;
-        Vector2::new(2.0 * self.delta * k * self.inv, self.sigma * k)
+        Vector2::new(2.0 * self.delta * self.kv * v, self.sigma * self.q2 * self.kv * v)
     }
 
     /// Gdot(q, qdot) v of seed (16) along any qdot:
@@ -266,16 +285,16 @@ impl RpTerms {
     /// velocity.
     #[inline(always)]
     pub fn c(&self) -> Vector2<f32> {
-        let k = -self.m2 * self.r * self.sigma * self.u * self.u * self.inv * self.inv;
+        let k = -self.mr * self.u * self.kv;
         Vector2::new(2.0 * self.delta * self.q2 * k, self.sigma * k)
     }
 
-    /// E^T c(q, G u) = -m2 r sigma u^2 (delta^2 + sigma^2 / 2) / q2^2 (the E^T c of (18) and of
-    /// [`RpTerms::lambda_from_accel`], as one product).
+    /// 2 E^T c(q, G u) = -m2 r sigma u^2 (2 delta^2 + sigma^2) / q2^2
+    /// = -m2 r sigma u^2 (2 + delta^2) / q2^2 (sigma^2 + delta^2 = 2): the E^T c of (18) and of
+    /// [`RpTerms::lambda_from_accel`], doubled, as one product of positive factors.
     #[inline(always)]
-    pub fn e_t_c(&self) -> f32 {
-        let k = -self.m2 * self.r * self.sigma * self.u * self.u * self.inv * self.inv;
-        k * (self.delta * self.delta + 0.5 * self.sigma * self.sigma)
+    pub fn e2_t_c(&self) -> f32 {
+        -(self.mr * self.u * self.kv) * (2.0 + self.delta * self.delta)
     }
 
     /// M Gdot(q, G u) v + c(q, G u): the velocity terms of (19) (v = u_d) and of (24) (v = u),
@@ -284,11 +303,21 @@ impl RpTerms {
     #[inline(always)]
     pub fn bias(&self, v: f32) -> Vector2<f32> {
         let dv = v - self.u;
-        let k = self.sigma * self.u * self.inv * self.inv;
-        let mr = self.m2 * self.r;
+        let k = self.kv;
         Vector2::new(
-            2.0 * self.delta * k * ((self.i - mr * self.d) * v + mr * self.q2 * dv),
+            2.0 * self.delta * k * ((self.i - self.md * self.r) * v + self.mr * self.q2 * dv),
             self.m2 * self.sigma * k * (self.q2 * dv + self.d * self.u),
+        )
+    }
+
+    /// [`RpTerms::bias`] at v = u, M Gdot(q, G u) u + c(q, G u), the velocity terms of (24):
+    /// sigma u^2 / q2^2 (2 delta (I - m2 r d), m2 d sigma).
+    #[inline(always)]
+    pub fn bias_at_u(&self) -> Vector2<f32> {
+        let ku = self.kv * self.u;
+        Vector2::new(
+            2.0 * self.delta * ku * (self.i - self.md * self.r),
+            self.md * self.sigma * ku,
         )
     }
 
@@ -304,8 +333,7 @@ impl RpTerms {
     /// its stray factor q1).
     #[inline(always)]
     pub fn reduced_inertia(&self) -> f32 {
-        let k = self.sigma * self.inv;
-        self.m11 * k * k + self.m2 * self.delta * self.delta
+        self.m11 * self.sinv * self.sinv + self.m2 * self.delta * self.delta
     }
 
     /// Reduced acceleration udot of seed (17), G^T M G udot = G^T (tau - M Gdot u - c), as
@@ -313,8 +341,8 @@ impl RpTerms {
     #[inline(always)]
     pub fn udot(&self, tau: &Vector2<f32>) -> f32 {
         let t = self.q2 * (self.q2 * self.delta * tau.y - self.sigma * tau.x);
-        let w = self.sigma * self.sigma * self.delta * self.u * self.u * self.inv
-            * (self.m2 * self.d * (self.q2 + 2.0 * self.r) - 2.0 * self.i);
+        let w = self.sigma * self.delta * self.kv * self.q2 * self.u
+            * (self.md * (self.q2 + 2.0 * self.r) - 2.0 * self.i);
         (t - w) / self.den()
     }
 
@@ -324,9 +352,8 @@ impl RpTerms {
     #[inline(always)]
     pub fn lambda(&self, tau: &Vector2<f32>) -> f32 {
         let (s, dl) = (self.sigma, self.delta);
-        let v = 2.0 * dl * dl * (self.i - self.m2 * self.r * self.d)
-            + self.m11 * s * s * self.d * self.inv;
-        let vel = self.m2 * s * self.u * self.u * self.inv * v;
+        let v = 2.0 * dl * dl * (self.i - self.md * self.r) + self.m11 * self.sinv * s * self.d;
+        let vel = self.m2 * self.kv * self.q2 * self.u * v;
         let t = self.m2 * self.q2 * dl * tau.x + self.m11 * s * tau.y;
         (vel - t) / self.den()
     }
@@ -335,7 +362,7 @@ impl RpTerms {
     /// estimated acceleration `qdd` (no use of (17)); c at qdot = G u.
     #[inline(always)]
     pub fn lambda_from_accel(&self, qdd: &Vector2<f32>, tau: &Vector2<f32>) -> f32 {
-        self.e().dot(&(self.m_diag().component_mul(qdd) - tau)) + self.e_t_c()
+        0.5 * (self.e2().dot(&(self.m_diag().component_mul(qdd) - tau)) + self.e2_t_c())
     }
 }
 
@@ -346,13 +373,19 @@ pub struct RpArm {
     p: RpParams,
     /// I1 + I2 (kg m^2).
     i12: f32,
+    /// m2 d (kg m).
+    md: f32,
 }
 
 impl RpArm {
     /// Validates `p` (see [`RpParams::validate`]).
     pub fn new(p: RpParams) -> Result<Self, ModelError> {
         p.validate()?;
-        Ok(Self { p, i12: p.i1 + p.i2 })
+        Ok(Self {
+            p,
+            i12: p.i1 + p.i2,
+            md: p.m2 * p.d,
+        })
     }
 
     /// The validated parameters.
@@ -362,15 +395,59 @@ impl RpArm {
     }
 
     /// The terms of (12)-(19) at (q, qdot) ([`RpTerms::at`]).
-    #[inline]
+    #[inline(always)]
     pub fn terms(&self, q: &Vector2<f32>, qd: &Vector2<f32>) -> Result<RpTerms, ModelError> {
         RpTerms::at(self, q, qd)
     }
 
+    /// The terms for this type's methods: the finite and |q2| checks of [`RpTerms::at`], the
+    /// angle left to [`RpArm::out`] (an angle beyond [`crate::math::ANGLE_MAX`] makes every
+    /// term NaN; named there, off the nominal path).
+    #[inline(always)]
+    fn terms_for(&self, q: &Vector2<f32>, qd: &Vector2<f32>) -> Result<RpTerms, ModelError> {
+        check("q", q)?;
+        check("qdot", qd)?;
+        Self::q2_invertible(q.y)?;
+        Ok(RpTerms::new_unchecked(self, q, qd))
+    }
+
     /// The terms at q alone (qdot = 0), for the quantities that do not depend on the velocity.
-    #[inline]
+    #[inline(always)]
     fn at_q(&self, q: &Vector2<f32>) -> Result<RpTerms, ModelError> {
-        RpTerms::at(self, q, &Vector2::zeros())
+        self.terms_for(q, &Vector2::zeros())
+    }
+
+    /// Passes a result on when every entry is finite; else the typed error: `AngleOutOfRange`
+    /// when |q1| > [`crate::math::ANGLE_MAX`], `NonFiniteState` (overflow) otherwise.
+    #[inline(always)]
+    fn out<const R: usize, const C: usize>(
+        q1: f32,
+        name: &'static str,
+        m: nalgebra::SMatrix<f32, R, C>,
+    ) -> Result<nalgebra::SMatrix<f32, R, C>, ModelError> {
+        if super::all_finite(m.as_slice()) {
+            Ok(m)
+        } else {
+            Err(Self::refused(q1, name, m.as_slice()))
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn refused(q1: f32, name: &'static str, m: &[f32]) -> ModelError {
+        match angle_in_range("q1", q1) {
+            Err(e) => e,
+            Ok(_) => ModelError::NonFiniteState {
+                name,
+                value: m.iter().copied().find(|x| !x.is_finite()).unwrap_or(f32::NAN),
+            },
+        }
+    }
+
+    /// [`RpArm::out`] for a scalar.
+    #[inline(always)]
+    fn out1(q1: f32, name: &'static str, x: f32) -> Result<f32, ModelError> {
+        Self::out(q1, name, nalgebra::SMatrix::<f32, 1, 1>::new(x)).map(|m| m.x)
     }
 
     /// Refuses |q2| < [`Q2_MIN`], where (A; D) is singular.
@@ -431,11 +508,8 @@ impl RpArm {
     pub fn h(&self, q: &Vector2<f32>) -> Result<f32, ModelError> {
         check("q", q)?;
         angle_in_range("q1", q.x)?;
-        let (s4, _) = sin_cos_pi_4(q.x);
-        output_scalar(
-            "h(q)",
-            q.y * (core::f32::consts::SQRT_2 * s4) - self.p.l,
-        )
+        let (sigma, _) = sigma_delta(q.x);
+        output_scalar("h(q)", q.y * sigma - self.p.l)
     }
 
     /// A qdot = q2 delta qd1 + sigma qd2 (m/s): the normal velocity, zero on the guide (21).
@@ -450,9 +524,8 @@ impl RpArm {
     pub fn a(&self, q: &Vector2<f32>) -> Result<RowVector2<f32>, ModelError> {
         check("q", q)?;
         angle_in_range("q1", q.x)?;
-        let (s4, c4) = sin_cos_pi_4(q.x);
-        let sqrt2 = core::f32::consts::SQRT_2;
-        output("A(q)", RowVector2::new(q.y * (sqrt2 * c4), sqrt2 * s4))
+        let (sigma, delta) = sigma_delta(q.x);
+        output("A(q)", RowVector2::new(q.y * delta, sigma))
     }
 
     /// Complement D(q) = (-q2 sigma / 2, delta / 2) of A, seed eq. (13): det (A; D) = q2.
@@ -460,26 +533,22 @@ impl RpArm {
     pub fn d(&self, q: &Vector2<f32>) -> Result<RowVector2<f32>, ModelError> {
         check("q", q)?;
         angle_in_range("q1", q.x)?;
-        let (s4, c4) = sin_cos_pi_4(q.x);
-        let sqrt2 = core::f32::consts::SQRT_2;
-        output(
-            "D(q)",
-            RowVector2::new(-0.5 * q.y * (sqrt2 * s4), 0.5 * (sqrt2 * c4)),
-        )
+        let (sigma, delta) = sigma_delta(q.x);
+        output("D(q)", RowVector2::new(-0.5 * q.y * sigma, 0.5 * delta))
     }
 
     /// First column E(q) = (delta / (2 q2), sigma / 2) of (A; D)^-1 (seed, before (16)).
     /// `Singular` when |q2| < [`Q2_MIN`].
     #[inline]
     pub fn e(&self, q: &Vector2<f32>) -> Result<Vector2<f32>, ModelError> {
-        output("E(q)", self.at_q(q)?.e())
+        Self::out(q.x, "E(q)", self.at_q(q)?.e())
     }
 
     /// Second column G(q) = (-sigma / q2, delta) of (A; D)^-1 (seed, before (16)): qdot = G u.
     /// G is NOT gravity (this robot is horizontal). `Singular` when |q2| < [`Q2_MIN`].
     #[inline]
     pub fn g(&self, q: &Vector2<f32>) -> Result<Vector2<f32>, ModelError> {
-        output("G(q)", self.at_q(q)?.g())
+        Self::out(q.x, "G(q)", self.at_q(q)?.g())
     }
 
     /// Reduced (tangent) velocity u = D(q) qdot, seed eq. (14), in m/s.
@@ -502,14 +571,14 @@ impl RpArm {
         u: f32,
     ) -> Result<Vector2<f32>, ModelError> {
         let u = finite_state("u", u)?;
-        output("Gdot u", self.terms(q, qd)?.gdot_along(qd, u))
+        Self::out(q.x, "Gdot u", self.terms_for(q, qd)?.gdot_along(qd, u))
     }
 
     /// Reduced inertia G^T M G = (I1 + I2 + m2 (q2 - d)^2) (sigma / q2)^2 + m2 delta^2 > 0
     /// (seed after (17), without its stray factor q1; see ARCHITECTURE.md).
     #[inline]
     pub fn reduced_inertia(&self, q: &Vector2<f32>) -> Result<f32, ModelError> {
-        output_scalar("G^T M G", self.at_q(q)?.reduced_inertia())
+        Self::out1(q.x, "G^T M G", self.at_q(q)?.reduced_inertia())
     }
 
     /// Reduced acceleration udot of seed eq. (17):
@@ -522,7 +591,7 @@ impl RpArm {
         tau: &Vector2<f32>,
     ) -> Result<f32, ModelError> {
         check("tau", tau)?;
-        output_scalar("udot", self.terms(q, qd)?.udot(tau))
+        Self::out1(q.x, "udot", self.terms_for(q, qd)?.udot(tau))
     }
 
     /// Constraint force multiplier lambda of seed eq. (18), in the form
@@ -535,7 +604,7 @@ impl RpArm {
         tau: &Vector2<f32>,
     ) -> Result<f32, ModelError> {
         check("tau", tau)?;
-        output_scalar("lambda", self.terms(q, qd)?.lambda(tau))
+        Self::out1(q.x, "lambda", self.terms_for(q, qd)?.lambda(tau))
     }
 
     /// lambda = E^T (M qdd + c - tau): seed (12) premultiplied by E^T, for a measured or
@@ -550,7 +619,11 @@ impl RpArm {
     ) -> Result<f32, ModelError> {
         check("qddot", qdd)?;
         check("tau", tau)?;
-        output_scalar("lambda", self.terms(q, qd)?.lambda_from_accel(qdd, tau))
+        Self::out1(
+            q.x,
+            "lambda",
+            self.terms_for(q, qd)?.lambda_from_accel(qdd, tau),
+        )
     }
 
     /// Nominal torque tau_d = M Gdot u_d + c(q, qdot), seed eq. (19) at qdot = G u, u = D qdot
@@ -564,7 +637,7 @@ impl RpArm {
         u_d: f32,
     ) -> Result<Vector2<f32>, ModelError> {
         let u_d = finite_state("u_d", u_d)?;
-        output("tau_d", self.terms(q, qd)?.bias(u_d))
+        Self::out(q.x, "tau_d", self.terms_for(q, qd)?.bias(u_d))
     }
 
     /// Initial state on the guide for a given q1 and tangent speed u_d, seed (20)-(22):
@@ -578,8 +651,7 @@ impl RpArm {
         let q1 = finite_state("q1", q1)?;
         let u_d = finite_state("u_d", u_d)?;
         angle_in_range("q1", q1)?;
-        let (s4, _) = sin_cos_pi_4(q1);
-        let sigma = core::f32::consts::SQRT_2 * s4;
+        let (sigma, _) = sigma_delta(q1);
         if sigma <= 0.0 {
             return Err(ModelError::OffGuide { q1 });
         }

@@ -16,6 +16,7 @@ use nalgebra::{Matrix2x3, Matrix3, SymmetricEigen, Vector2, Vector3};
 
 use super::{check, christoffel_matrix, output, output_scalar, param_non_negative, param_positive};
 use crate::error::{finite_state, ModelError};
+use crate::error::angle_in_range;
 use crate::math::sin_cos;
 
 /// Dynamic and geometric parameters of the RRP arm (SI units; names as in the seed).
@@ -144,7 +145,7 @@ struct Trig {
 }
 
 impl Trig {
-    #[inline]
+    #[inline(always)]
     fn of(q: &Vector3<f32>) -> Self {
         let (s1, c1) = sin_cos(q.x);
         let (s2, c2) = sin_cos(q.y);
@@ -223,6 +224,9 @@ impl RrpTerms<'_> {
         }
         if let Some(q) = q {
             check("q", q)?;
+            // an angle beyond ANGLE_MAX makes sin_cos NaN: named here, off the nominal path
+            angle_in_range("q1", q.x)?;
+            angle_in_range("q2", q.y)?;
         }
         check("qdot", qd)?;
         Ok(RrpDynamics {
@@ -299,11 +303,14 @@ impl RrpArm {
         &self.p
     }
 
-    /// The arm at configuration q (refused when not finite): M, c, g, Y_g, k and J there from
-    /// one evaluation of the sines and cosines (see [`RrpTerms`]).
+    /// The arm at configuration q (refused when not finite, or when |q1| or |q2| exceeds
+    /// [`crate::math::ANGLE_MAX`]): M, c, g, Y_g, k and J there from one evaluation of the sines
+    /// and cosines (see [`RrpTerms`]).
     #[inline]
     pub fn terms(&self, q: &Vector3<f32>) -> Result<RrpTerms<'_>, ModelError> {
         check("q", q)?;
+        angle_in_range("q1", q.x)?;
+        angle_in_range("q2", q.y)?;
         Ok(RrpTerms {
             arm: self,
             q: *q,

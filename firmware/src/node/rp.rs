@@ -132,7 +132,7 @@ fn fault_code(f: Fault) -> FaultCode {
     match f {
         Fault::NonFiniteInput | Fault::NonFiniteOutput => FaultCode::NonFinite,
         Fault::StaleJoints | Fault::StaleForce => FaultCode::Watchdog,
-        Fault::Singular => FaultCode::Model,
+        Fault::Singular | Fault::AngleOutOfRange => FaultCode::Model,
     }
 }
 
