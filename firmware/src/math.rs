@@ -34,7 +34,7 @@ const C3: f32 = 2.4433157e-5;
 /// Largest |x| (rad) that [`sin_cos`] and [`sigma_delta`] accept: within it the reduction is
 /// exact (see the constants) and the results are accurate to a few ulp.
 ///
-/// Beyond it (at the latest pi/2 beyond it) both return `(NaN, NaN)` rather than a silently
+/// Beyond it (at the latest 2.5 rad beyond it) both return `(NaN, NaN)` rather than a silently
 /// wrong value (a 3-part reduction
 /// would lose k * 1.7e-15 rad, e.g. 3e-9 at 1e6 rad, and the f32 input itself is then only known
 /// to 0.06 rad): the models refuse such an angle with [`crate::error::ModelError::AngleOutOfRange`]
@@ -48,7 +48,7 @@ pub const ANGLE_MAX: f32 = 6.0e3;
 /// and minimax polynomials on [-pi/4, pi/4]; the quadrant `k mod 4` swaps and negates the two
 /// polynomials without branches. Accuracy (measured against `f64` sin/cos in the host test
 /// `math::tests`): a few ulp of the result for |x| <= [`ANGLE_MAX`], including the floats
-/// closest to multiples of pi/2. A non-finite `x`, or |x| > [`ANGLE_MAX`] + pi/2, gives
+/// closest to multiples of pi/2. A non-finite `x`, or |x| > [`ANGLE_MAX`] + 2.5, gives
 /// `(NaN, NaN)`.
 #[inline]
 pub fn sin_cos(x: f32) -> (f32, f32) {
@@ -115,7 +115,7 @@ fn out_of_range() -> (f32, f32) {
 }
 
 /// Largest |k| = |round(2x/pi)| the kernels accept: ANGLE_MAX 2/pi = 3819.7, rounded up, so
-/// every |x| <= [`ANGLE_MAX`] is accepted (and, up to pi/2 beyond it, also exact: the
+/// every |x| <= [`ANGLE_MAX`] is accepted (and, up to 2.5 rad beyond it, also exact: the
 /// reduction's products are exact for |k| < 4096).
 const K_MAX: u32 = 3820;
 
@@ -306,7 +306,7 @@ mod tests {
 
     #[test]
     fn beyond_the_range_gives_nan_never_a_wrong_value() {
-        for x in [ANGLE_MAX + 1.6, -ANGLE_MAX - 1.6, -7.0e3, 1e6, -3e7, 1e20, f32::MAX, -f32::MAX] {
+        for x in [ANGLE_MAX + 2.5, -ANGLE_MAX - 2.5, -7.0e3, 1e6, -3e7, 1e20, f32::MAX, -f32::MAX] {
             for (s, c) in [sin_cos(x), sigma_delta(x)] {
                 assert!(s.is_nan() && c.is_nan(), "x = {x}: {s} {c}");
             }

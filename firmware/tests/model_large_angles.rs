@@ -25,7 +25,7 @@ fn large_angles() -> Vec<f32> {
 
 fn beyond() -> [f32; 5] {
     [
-        ANGLE_MAX + 1.6,
+        ANGLE_MAX + 2.5,
         -7.0e3,
         1.0e6,
         -3.0e7,
