@@ -92,22 +92,63 @@ fn rrp_json_has_all_keys() {
     assert_eq!(v["robot"], "rrp");
 }
 
+/// q1 = 0.3 rad on the guide of the default L = 1 m: q2 = L / (sin q1 + cos q1).
+const ON_GUIDE_Q: &str = "0.3,0.79945209";
+/// qd = G(q) u for u = 0.1 m/s at [`ON_GUIDE_Q`]: (-(sin q1 + cos q1) / q2, cos q1 - sin q1) u.
+const ON_GUIDE_QD: &str = "-0.156464247,0.0659816282";
+
+#[test]
+fn rp_refuses_states_off_the_guide_naming_the_residual() {
+    // h(q) = 1.2 (sin 0.3 + cos 0.3) - 1 = 0.501 m
+    let err = failure(&["model", "rp", "--q", "0.3,1.2"]);
+    assert!(err.contains("off the guide") && err.contains("h(q)"), "{err}");
+    assert!(err.contains("5.01"), "names the residual: {err}");
+    // on the guide, but qd has a normal part: A qdot = q2 (cos - sin) qd1 + (sin + cos) qd2
+    let err = failure(&["model", "rp", "--q", ON_GUIDE_Q, "--qd", "0.1,0.3"]);
+    let expected = 0.79945209f64 * (0.3f64.cos() - 0.3f64.sin()) * 0.1
+        + (0.3f64.sin() + 0.3f64.cos()) * 0.3;
+    assert!(err.contains("A qdot"), "{err}");
+    assert!(err.contains(&format!("{expected:e}")[..4]), "names {expected}: {err}");
+    // the raw formulas on request
+    let v = json_of(&["model", "rp", "--q", "0.3,1.2", "--unconstrained", "--json"]);
+    let h = v["h"].as_f64().unwrap();
+    assert!((h - (1.2 * (0.3f64.sin() + 0.3f64.cos()) - 1.0)).abs() < 1e-6, "{h}");
+    // flags of rp only
+    let err = failure(&["model", "rrp", "--q", "0,0,0", "--lambda0", "1"]);
+    assert!(err.contains("--lambda0"), "{err}");
+}
+
+#[test]
+fn rp_tau_0_is_minus_a_transpose_lambda0_and_the_state_is_on_the_guide() {
+    let v = json_of(&["model", "rp", "--q", ON_GUIDE_Q, "--qd", ON_GUIDE_QD, "--lambda0", "-3.5", "--json"]);
+    let (q1, q2) = (0.3f64, 0.79945209f64);
+    // A = dh/dq of h = q2 (cos q1 + sin q1) - L, written out here
+    let a = [q2 * (q1.cos() - q1.sin()), q1.sin() + q1.cos()];
+    let tau_0 = numbers(&v["tau_0"]);
+    for i in 0..2 {
+        assert!((tau_0[i] - 3.5 * a[i]).abs() < 1e-5, "tau_0 {tau_0:?} vs {a:?}");
+    }
+    assert!(v["h"].as_f64().unwrap().abs() < 1e-6);
+    assert!(v["A_qdot"].as_f64().unwrap().abs() < 1e-6);
+    assert!((v["u"].as_f64().unwrap() - 0.1).abs() < 1e-6);
+}
+
 #[test]
 fn rp_json_has_all_keys() {
     let v = json_of(&[
-        "model", "rp", "--q", "0.3,1.2", "--qd", "0.1,-0.2", "--tau", "1,-1", "--u-d", "0.5",
-        "--json",
+        "model", "rp", "--q", ON_GUIDE_Q, "--qd", ON_GUIDE_QD, "--tau", "1,-1", "--u-d", "0.5",
+        "--lambda0", "2", "--json",
     ]);
     matrix(&v["M"], 2, 2);
-    for key in ["c", "A", "D", "E", "G", "Gdot_u", "tau", "tau_d"] {
+    for key in ["c", "A", "D", "E", "G", "Gdot_u", "tau", "tau_d", "tau_0"] {
         assert_eq!(numbers(&v[key]).len(), 2, "{key}");
     }
-    for key in ["h", "u", "reduced_inertia", "lambda", "udot", "u_d"] {
+    for key in ["h", "A_qdot", "u", "reduced_inertia", "lambda", "udot", "u_d", "lambda0"] {
         assert!(v[key].is_number(), "{key}: {}", v[key]);
     }
     assert_eq!(numbers(&v["tau"]), vec![1.0, -1.0]);
     // Without --tau the torque defaults to 0; without --u-d there is no tau_d.
-    let v0 = json_of(&["model", "rp", "--q", "0.3,1.2", "--json"]);
+    let v0 = json_of(&["model", "rp", "--q", ON_GUIDE_Q, "--json"]);
     assert_eq!(numbers(&v0["tau"]), vec![0.0, 0.0]);
     assert!(v0.get("tau_d").is_none());
 }
@@ -159,7 +200,7 @@ fn link_json_has_all_keys() {
 fn table_output_is_readable() {
     for args in [
         &["model", "rrp", "--q", "0,0,0"][..],
-        &["model", "rp", "--q", "0.2,1"][..],
+        &["model", "rp", "--q", "0,1"][..],
         &["model", "link", "--q", "0.1"][..],
     ] {
         let out = host_sim(args);
@@ -239,7 +280,7 @@ fn bad_states_fail_with_a_message() {
     assert!(err.contains("--tau"), "{err}");
     let err = failure(&["model", "rrp", "--q", "0,x,0"]);
     assert!(err.contains("not a number"), "{err}");
-    let err = failure(&["model", "rp", "--q", "0,0"]);
+    let err = failure(&["model", "rp", "--q", "0,0", "--unconstrained"]);
     assert!(err.contains("singular"), "{err}");
     let err = failure(&["model", "rrp", "--q", "0,0,0", "--u-d", "1"]);
     assert!(err.contains("--u-d"), "{err}");

@@ -605,10 +605,9 @@ impl HybridState {
 
         // tau = M G w + M Gdot v + c - A^T (lambda_d + k_lambda z): (24) with w = k_u e_u and
         // v = u; (19) - A^T lambda_d with w = 0, v = u_d and z = 0.
-        // The velocity terms M Gdot v + c come from the model's cancellation-free forms
-        // (RpTerms::bias, bias_at_u).
-        let (base, z_old, z_new) = match c.cfg.law {
-            Law::Feedforward => (t.bias(input.u_d), 0.0, 0.0),
+        // The torques come from the model's cancellation-free forms (RpTerms::tau_19, tau_24).
+        let (tau_new, z_old, z_new) = match c.cfg.law {
+            Law::Feedforward => (t.tau_19(input.u_d, input.lambda_d), 0.0, 0.0),
             Law::Feedback => {
                 let (z_old, z_new) = if first {
                     // z(0) = -e_lambda(0) / k_lambda: the first torque applies lambda_fb.
@@ -617,11 +616,11 @@ impl HybridState {
                 } else {
                     (self.z, self.z + k.t_c * e_lambda)
                 };
-                (t.m_g(k.k_u * e_u) + t.bias_at_u(), z_old, z_new)
+                let big_lambda = input.lambda_d + k.k_lambda * z_new;
+                (t.tau_24(k.k_u * e_u, big_lambda), z_old, z_new)
             }
         };
         let a = t.a_t();
-        let tau_new = base - a * (input.lambda_d + k.k_lambda * z_new);
         let out = HybridOutput {
             tau: tau_new,
             e_u,

@@ -321,6 +321,26 @@ impl RpTerms {
         )
     }
 
+    /// The torque of the feedback law (24), M G w + M Gdot u + c - A^T Lambda, for w = k_u e_u and
+    /// Lambda = lambda_d + k_lambda z ([`RpTerms::m_g`], [`RpTerms::bias_at_u`], A^T, with delta
+    /// and sigma factored out of the last two terms).
+    #[inline(always)]
+    pub fn tau_24(&self, w: f32, big_lambda: f32) -> Vector2<f32> {
+        let ku = self.kv * self.u;
+        Vector2::new(
+            self.delta * (2.0 * ku * (self.i - self.md * self.r) - self.q2 * big_lambda)
+                - self.m11 * self.sinv * w,
+            self.sigma * (self.md * ku - big_lambda) + self.m2 * self.delta * w,
+        )
+    }
+
+    /// The feedforward torque (19) - A^T lambda_d = M Gdot u_d + c - A^T lambda_d
+    /// ([`RpTerms::bias`], A^T); (23) at rest.
+    #[inline(always)]
+    pub fn tau_19(&self, u_d: f32, lambda_d: f32) -> Vector2<f32> {
+        self.bias(u_d) - self.a_t() * lambda_d
+    }
+
     /// den = M11 sigma^2 + m2 q2^2 delta^2 > 0, the common denominator of (17) and (18)
     /// (= q2^2 G^T M G = m2 M11 A M^-1 A^T).
     #[inline(always)]

@@ -5,8 +5,11 @@
 //! - all: `robot`, `params` (the TOML keys and values used), `q`, `qd`;
 //! - `rrp` (Ex. 1): `M`, `C`, `c`, `g`, `U`, `Yg`, `rho_g`, `p`, `J`, `hessian_U`,
 //!   `equilibria` (list of `{q, eigenvalues, kind}`);
-//! - `rp` (Ex. 3): `M`, `c`, `h`, `A`, `D`, `E`, `G`, `u` (= D qd), `Gdot_u` (at that u),
-//!   `reduced_inertia`, `tau`, `udot`, `lambda` (at `--tau`, default 0), `tau_d` (with `--u-d`);
+//! - `rp` (Ex. 3): `M`, `c`, `h`, `A_qdot`, `A`, `D`, `E`, `G`, `u` (= D qd), `Gdot_u` (at that
+//!   u), `reduced_inertia`, `tau`, `udot`, `lambda` (at `--tau`, default 0), `tau_d` (with
+//!   `--u-d`), `tau_0` (with `--lambda0`). The state must lie on the guide (|h| <= [`GUIDE_TOL`] L)
+//!   with qd tangent to it (A qdot = 0 to [`GUIDE_TOL`] of its terms) unless `--unconstrained`;
+//!   otherwise the command fails naming the residual.
 //! - `link` (Ex. 2): `qdd`, `tau` (inputs), `inertia`, `mass_moment`, `gravity`, `tau_id`
 //!   (tau of (7) at qdd), `qdd_fd` (qdd of (7) at tau), `energy`, `Y_p`, `tau_p`, `rho_p` (8),
 //!   `Y_p0`, `tau_p0`, `rho_p0` (10), `Y`, `rho` (11), `Y_prime`, `rho_prime`.
@@ -72,6 +75,13 @@ pub struct Args {
     /// Desired tangent speed u_d on the guide, m/s (rp only): adds tau_d of (19).
     #[arg(long = "u-d", allow_hyphen_values = true)]
     pub u_d: Option<String>,
+    /// Normal force lambda0 on the guide, N (rp only): adds the static torque tau_0 of (23).
+    #[arg(long, allow_hyphen_values = true)]
+    pub lambda0: Option<String>,
+    /// rp only: evaluate the raw formulas at any state (no check that q is on the guide and
+    /// qdot tangent to it; the reduced model (14)-(19) then means little).
+    #[arg(long)]
+    pub unconstrained: bool,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -103,6 +113,9 @@ pub fn evaluate(args: &Args) -> anyhow::Result<Output> {
     if robot != Robot::Rp && args.u_d.is_some() {
         bail!("--u-d is only used by `rp`");
     }
+    if robot != Robot::Rp && (args.lambda0.is_some() || args.unconstrained) {
+        bail!("--lambda0 and --unconstrained are only used by `rp`");
+    }
     if robot == Robot::Rrp && args.tau.is_some() {
         bail!("--tau is not used by `rrp`");
     }
@@ -117,12 +130,16 @@ pub fn evaluate(args: &Args) -> anyhow::Result<Output> {
     match robot {
         Robot::Rrp => rrp(&mut out, path, vector(&q), vector(&qd))?,
         Robot::Rp => {
-            let u_d = args
-                .u_d
-                .as_deref()
-                .map(|s| parse_list("--u-d", s, 1).map(|v| v.first().copied().unwrap_or(0.0)))
-                .transpose()?;
-            rp(&mut out, path, vector(&q), vector(&qd), vector(&tau), u_d)?;
+            let scalar = |name: &str, s: Option<&str>| {
+                s.map(|s| parse_list(name, s, 1).map(|v| v.first().copied().unwrap_or(0.0)))
+                    .transpose()
+            };
+            let extra = RpExtra {
+                u_d: scalar("--u-d", args.u_d.as_deref())?,
+                lambda0: scalar("--lambda0", args.lambda0.as_deref())?,
+                unconstrained: args.unconstrained,
+            };
+            rp(&mut out, path, vector(&q), vector(&qd), vector(&tau), extra)?;
         }
         Robot::Link => {
             let qdd = optional_list("--qdd", args.qdd.as_deref(), 1)?;
@@ -214,13 +231,26 @@ fn kind_name(k: EquilibriumKind) -> &'static str {
     }
 }
 
+/// Relative tolerance of the guide checks of `model rp`: |h(q)| <= GUIDE_TOL L and
+/// |A qdot| <= GUIDE_TOL (|q2 delta qd1| + |sigma qd2|) (the size of the two terms that cancel).
+/// Loose enough for states typed with 4-5 digits, tight enough that the reduced model's lambda
+/// is within ~1e-3 of the constrained dynamics.
+pub const GUIDE_TOL: f32 = 1e-4;
+
+/// The optional inputs of `model rp`.
+struct RpExtra {
+    u_d: Option<f32>,
+    lambda0: Option<f32>,
+    unconstrained: bool,
+}
+
 fn rp(
     out: &mut Output,
     path: Option<&std::path::Path>,
     q: SVector<f32, 2>,
     qd: SVector<f32, 2>,
     tau: SVector<f32, 2>,
-    u_d: Option<f32>,
+    extra: RpExtra,
 ) -> anyhow::Result<()> {
     let (toml, arm) = params::rp_arm(path)?;
     let at = || {
@@ -231,10 +261,32 @@ fn rp(
         )
     };
     out.push(("params".into(), serde_json::to_value(toml)?));
+    // On the guide (20) and tangent to it (21), unless told otherwise.
+    let h = arm.h(&q).with_context(at)?;
+    let a = arm.a(&q).with_context(at)?;
+    let a_qd = arm.a_qdot(&q, &qd).with_context(at)?;
+    if !extra.unconstrained {
+        let l = arm.params().l;
+        if h.abs() > GUIDE_TOL * l {
+            bail!(
+                "q = {:?} is off the guide x + y = L: h(q) = q2 (sin q1 + cos q1) - L = {h:e} m                  (tolerance {GUIDE_TOL:e} L = {:e} m); pass --unconstrained for the raw formulas",
+                q.as_slice(),
+                GUIDE_TOL * l
+            );
+        }
+        let scale = (a.x * qd.x).abs() + (a.y * qd.y).abs();
+        if a_qd.abs() > GUIDE_TOL * scale {
+            bail!(
+                "qd = {:?} is not tangent to the guide: A qdot = {a_qd:e} m/s (tolerance                  {GUIDE_TOL:e} x {scale:e}); use qd = G(q) u, or pass --unconstrained for the raw                  formulas",
+                qd.as_slice()
+            );
+        }
+    }
     put(out, "M", rows(&arm.m(&q).with_context(at)?));
     put(out, "c", arm.c(&q, &qd).with_context(at)?.as_slice());
-    put(out, "h", arm.h(&q).with_context(at)?);
-    put(out, "A", arm.a(&q).with_context(at)?.as_slice());
+    put(out, "h", h);
+    put(out, "A_qdot", a_qd);
+    put(out, "A", a.as_slice());
     put(out, "D", arm.d(&q).with_context(at)?.as_slice());
     put(out, "E", arm.e(&q).with_context(at)?.as_slice());
     put(out, "G", arm.g(&q).with_context(at)?.as_slice());
@@ -253,12 +305,20 @@ fn rp(
     put(out, "tau", tau.as_slice());
     put(out, "udot", arm.udot(&q, &qd, &tau).with_context(at)?);
     put(out, "lambda", arm.lambda(&q, &qd, &tau).with_context(at)?);
-    if let Some(u_d) = u_d {
+    if let Some(u_d) = extra.u_d {
         put(out, "u_d", u_d);
         put(
             out,
             "tau_d",
             arm.tau_d(&q, &qd, u_d).with_context(at)?.as_slice(),
+        );
+    }
+    if let Some(lambda0) = extra.lambda0 {
+        put(out, "lambda0", lambda0);
+        put(
+            out,
+            "tau_0",
+            arm.tau_0(&q, lambda0).with_context(at)?.as_slice(),
         );
     }
     Ok(())

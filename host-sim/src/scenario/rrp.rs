@@ -306,7 +306,10 @@ pub fn mass_sweep(base: &RrpDescription, px: f64, ratios: &[f64]) -> Result<Vec<
             })?;
             let numeric = constrained_minimum(&chain, &p0)?;
             let seed = firmware_arm(&d)?.q_m(narrow(px))?.map(f64::from);
-            let u_seed = chain.at(&seed)?.potential_energy();
+            // on the fiber: the f32 seed q_m lies off it by its rounding
+            let u_seed = chain
+                .at(&on_manifold(&chain, &p0, seed.x)?)?
+                .potential_energy();
             Ok(MassSweepRow {
                 ratio,
                 numeric: numeric.q,
@@ -576,10 +579,9 @@ fn max_rise(table: &Table, col: &str) -> Result<f64> {
 
 /// Runs one scenario. Summary keys: `scenario`, `rate_hz`, `duration_s`; gravity-hold:
 /// `rho_source`, `rho_g_hat_{1,2,3}`, `rho_g_true_{1,2,3}`, `max_rel_rho_error`,
-/// `max_drift_q{1,2,3}`, `max_abs_tau{1,2,3}`; self-motion: `px`, `seed_q_m_{1,2,3}`,
-/// `numeric_q_m_{1,2,3}`, `final_q_{1,2,3}`, `dist_to_seed_q_m`, `dist_to_numeric_q_m`,
-/// `max_p_err`, `U_start`, `U_final`, `max_U_rise`; analysis: the equilibria's eigenvalues
-/// `eq{i}_eig_{1,2,3}` and kinds, `seed_q_m_*`, `numeric_q_m_*`, `dist_to_seed_q_m`.
+/// `max_drift_q{1,2,3}`, `max_abs_tau{1,2,3}`; self-motion: see [`self_motion_summary`];
+/// analysis: the equilibria's eigenvalues `eq{i}_eig_{1,2,3}` and kinds, `seed_q_m_*`,
+/// `numeric_q_m_*`, `dist_to_seed_q_m`, `U_gap_seed`.
 pub fn simulate(cfg: &RrpConfig) -> Result<RrpRun> {
     let mut s = Summary::new();
     s.text("scenario", cfg.scenario.name());
@@ -619,35 +621,89 @@ pub fn simulate(cfg: &RrpConfig) -> Result<RrpRun> {
                 s.num(&format!("max_drift_q{}", i + 1), drift);
             }
         }
-        (Controller::SelfMotion { .. }, _) => {
-            let p0 = lp.p0;
-            let seed_qm = lp.arm.q_m(narrow(cfg.px))?.map(f64::from);
-            let chain = lp.plant.chain();
-            let numeric = constrained_minimum(chain, &p0)?;
-            let (q_end, _) = lp.plant.state();
-            s.num("px", cfg.px);
-            put_vec(&mut s, "seed_q_m", &seed_qm);
-            put_vec(&mut s, "numeric_q_m", &numeric.q);
-            put_vec(&mut s, "final_q", &q_end);
-            s.num("dist_to_seed_q_m", config_distance(&q_end, &seed_qm))
-                .num("dist_to_numeric_q_m", config_distance(&q_end, &numeric.q))
-                .num("max_p_err", table.max_abs("p_err")?)
-                .num(
-                    "U_start",
-                    table.require("U")?.first().copied().unwrap_or(f64::NAN),
-                )
-                .num(
-                    "U_final",
-                    table.require("U")?.last().copied().unwrap_or(f64::NAN),
-                )
-                .num("U_numeric_min", numeric.u)
-                .num("max_U_rise", max_rise(&table, "U")?);
-        }
+        (Controller::SelfMotion { .. }, _) => self_motion_summary(cfg, &lp, &table, &mut s)?,
     }
     for (i, col) in ["tau1", "tau2", "tau3"].iter().enumerate() {
         s.num(&format!("max_abs_tau{}", i + 1), table.max_abs(col)?);
     }
     Ok(RrpRun { table, summary: s })
+}
+
+/// Distance (rad or m) within which the self-motion counts as at the minimum.
+pub const CONVERGED: f64 = 1e-5;
+
+/// The self-motion's verdict: where it ended against the exact constrained minimum of U with p
+/// fixed (numerical, on the plant, with an unbounded stroke), and the joint limit that stopped
+/// it when the minimum lies beyond the stroke. Keys: `px`, `seed_q_m_*`, `numeric_q_m_*`,
+/// `final_q_*` (angles in (-pi, pi]), `dist_to_seed_q_m`, `dist_to_numeric_q_m`, `converged`
+/// (0/1: within [`CONVERGED`]), `converged_at_s` (from then on within it; NaN if never),
+/// `stopped_by` (`none`, `q3_max` or `q3_min`), `q3_needed`, `beyond_limit` (m the minimum
+/// lies beyond the stroke; 0 if none), `max_p_err`, `U_start`, `U_final`, `U_numeric_min`,
+/// `max_U_rise`.
+fn self_motion_summary(cfg: &RrpConfig, lp: &RrpLoop, table: &Table, s: &mut Summary) -> Result<()> {
+    let p0 = lp.p0;
+    let seed_qm = wrap_angles(&lp.arm.q_m(narrow(cfg.px))?.map(f64::from));
+    let free = robots::rrp(&RrpDescription {
+        q3_max: UNBOUNDED_STROKE,
+        ..cfg.params
+    })?;
+    let numeric = constrained_minimum(&free, &p0)?;
+    let (q_end, _) = lp.plant.state();
+    let q_end = wrap_angles(&q_end);
+    let (stopped_by, beyond) = if numeric.q.z > cfg.params.q3_max {
+        ("q3_max", numeric.q.z - cfg.params.q3_max)
+    } else if numeric.q.z < cfg.params.q3_min {
+        ("q3_min", cfg.params.q3_min - numeric.q.z)
+    } else {
+        ("none", 0.0)
+    };
+    let dist = config_distance(&q_end, &numeric.q);
+    // The first time from which every later sample is within CONVERGED of the minimum.
+    let (q1, q2, q3, t) = (
+        table.require("q1")?,
+        table.require("q2")?,
+        table.require("q3")?,
+        table.require("t")?,
+    );
+    let mut converged_at = f64::NAN;
+    for i in (0..t.len()).rev() {
+        let (Some(&a), Some(&b), Some(&c), Some(&ti)) = (q1.get(i), q2.get(i), q3.get(i), t.get(i))
+        else {
+            break;
+        };
+        if config_distance(&Vector3::new(a, b, c), &numeric.q) > CONVERGED {
+            break;
+        }
+        converged_at = ti;
+    }
+    s.num("px", cfg.px);
+    put_vec(s, "seed_q_m", &seed_qm);
+    put_vec(s, "numeric_q_m", &numeric.q);
+    put_vec(s, "final_q", &q_end);
+    s.num("dist_to_seed_q_m", config_distance(&q_end, &seed_qm))
+        .num("dist_to_numeric_q_m", dist)
+        .num("converged", if dist <= CONVERGED { 1.0 } else { 0.0 })
+        .num("converged_at_s", converged_at);
+    s.text("stopped_by", stopped_by);
+    s.num("q3_needed", numeric.q.z)
+        .num("beyond_limit", beyond)
+        .num("max_p_err", table.max_abs("p_err")?)
+        .num(
+            "U_start",
+            table.require("U")?.first().copied().unwrap_or(f64::NAN),
+        )
+        .num(
+            "U_final",
+            table.require("U")?.last().copied().unwrap_or(f64::NAN),
+        )
+        .num("U_numeric_min", numeric.u)
+        .num("max_U_rise", max_rise(table, "U")?);
+    Ok(())
+}
+
+/// q with q1, q2 wrapped into (-pi, pi].
+fn wrap_angles(q: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(wrap(q.x), wrap(q.y), q.z)
 }
 
 fn analysis_summary(cfg: &RrpConfig, s: &mut Summary) -> Result<()> {
@@ -664,10 +720,14 @@ fn analysis_summary(cfg: &RrpConfig, s: &mut Summary) -> Result<()> {
     })?;
     let p0 = Vector2::new(cfg.px, 0.0);
     let numeric = constrained_minimum(&chain, &p0)?;
-    let seed_qm = arm.q_m(narrow(cfg.px))?.map(f64::from);
+    let seed_qm = wrap_angles(&arm.q_m(narrow(cfg.px))?.map(f64::from));
     s.num("px", cfg.px);
     put_vec(s, "seed_q_m", &seed_qm);
     put_vec(s, "numeric_q_m", &numeric.q);
     s.num("dist_to_seed_q_m", config_distance(&numeric.q, &seed_qm));
+    // U(seed q_m) - U(exact) >= 0, both on the fiber k(q) = p0 (the f32 seed q_m lies off it by
+    // its rounding): the seed's q1 carried onto the fiber.
+    let on_fiber = on_manifold(&chain, &p0, seed_qm.x)?;
+    s.num("U_gap_seed", chain.at(&on_fiber)?.potential_energy() - numeric.u);
     Ok(())
 }
