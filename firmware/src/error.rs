@@ -139,10 +139,7 @@ pub fn angle_in_range(name: &'static str, value: f32) -> Result<f32, ModelError>
 
 /// Refuses a state vector (q, qdot, tau, ...) with a NaN or infinite component.
 #[inline]
-pub fn check<const N: usize>(
-    name: &'static str,
-    v: &SVector<f32, N>,
-) -> Result<(), ModelError> {
+pub fn check<const N: usize>(name: &'static str, v: &SVector<f32, N>) -> Result<(), ModelError> {
     if all_finite(v.as_slice()) {
         return Ok(());
     }
@@ -209,4 +206,3 @@ pub fn param_non_negative(name: &'static str, value: f32) -> Result<f32, ModelEr
 pub fn param_finite(name: &'static str, value: f32) -> Result<f32, ModelError> {
     finite(name, value).and_then(|v| within_bound(name, v, "a number in [-1e6, 1e6]"))
 }
-

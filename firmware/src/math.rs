@@ -73,8 +73,8 @@ pub fn sigma_delta(x: f32) -> (f32, f32) {
     // x + pi/4 = r + k pi/2, k = round(2x/pi + 1/2)
     let kf = ((x * core::f32::consts::FRAC_2_PI + 0.5) + ROUND_MAGIC) - ROUND_MAGIC;
     let m = kf + kf - 1.0;
-    let r = (((x - m * (0.5 * PIO2_1)) - m * (0.5 * PIO2_2)) - m * (0.5 * PIO2_3))
-        - m * (0.5 * PIO2_4);
+    let r =
+        (((x - m * (0.5 * PIO2_1)) - m * (0.5 * PIO2_2)) - m * (0.5 * PIO2_3)) - m * (0.5 * PIO2_4);
     kernel(r, kf, core::f32::consts::SQRT_2)
 }
 
@@ -86,8 +86,8 @@ fn kernel(r: f32, kf: f32, scale: f32) -> (f32, f32) {
     let z = r * r;
     let rs = scale * r;
     let sin_r = rs + rs * z * (S1 + z * (S2 + z * S3));
-    let cos_r = scale - (0.5 * scale) * z
-        + z * z * (scale * C1 + z * (scale * C2 + z * (scale * C3)));
+    let cos_r =
+        scale - (0.5 * scale) * z + z * z * (scale * C1 + z * (scale * C2 + z * (scale * C3)));
     // Quadrant: sin(r + k pi/2), cos(r + k pi/2). `as` saturates (and maps NaN to 0; a NaN x
     // makes r, and so both results, NaN).
     let quadrant = (kf as i32) as u32;
@@ -306,7 +306,16 @@ mod tests {
 
     #[test]
     fn beyond_the_range_gives_nan_never_a_wrong_value() {
-        for x in [ANGLE_MAX + 2.5, -ANGLE_MAX - 2.5, -7.0e3, 1e6, -3e7, 1e20, f32::MAX, -f32::MAX] {
+        for x in [
+            ANGLE_MAX + 2.5,
+            -ANGLE_MAX - 2.5,
+            -7.0e3,
+            1e6,
+            -3e7,
+            1e20,
+            f32::MAX,
+            -f32::MAX,
+        ] {
             for (s, c) in [sin_cos(x), sigma_delta(x)] {
                 assert!(s.is_nan() && c.is_nan(), "x = {x}: {s} {c}");
             }

@@ -14,7 +14,7 @@ fn large_angles() -> Vec<f32> {
     let mut v: Vec<f32> = (0..=60)
         .flat_map(|k| {
             let x = 10f32.powf(k as f32 * 3.778 / 60.0).min(ANGLE_MAX);
-            [x, -x, x * 0.7071, -x * 1.3]
+            [x, -x, x * 0.6180, -x * 1.3]
         })
         .filter(|x| x.abs() <= ANGLE_MAX)
         .collect();
@@ -24,13 +24,7 @@ fn large_angles() -> Vec<f32> {
 }
 
 fn beyond() -> [f32; 5] {
-    [
-        ANGLE_MAX + 2.5,
-        -7.0e3,
-        1.0e6,
-        -3.0e7,
-        f32::MAX,
-    ]
+    [ANGLE_MAX + 2.5, -7.0e3, 1.0e6, -3.0e7, f32::MAX]
 }
 
 #[test]
@@ -46,7 +40,9 @@ fn rrp_position_and_gravity_match_f64_up_to_the_range() {
             let (q1, q12, q3) = (q.x as f64, q.x as f64 + q.y as f64, q.z as f64);
             // p = (L c1 + q3 s12, L s1 - q3 c12) (seed (6)), in f64 at the f32 inputs
             let exact = (l * q1.cos() + q3 * q12.sin(), l * q1.sin() - q3 * q12.cos());
-            let e = (pk.x as f64 - exact.0).abs().max((pk.y as f64 - exact.1).abs());
+            let e = (pk.x as f64 - exact.0)
+                .abs()
+                .max((pk.y as f64 - exact.1).abs());
             worst_p = worst_p.max(e);
             let g = t.g().unwrap();
             // g3 = -m3 g0 cos(q1 + q2) (3): the prismatic joint along (s12, -c12)
@@ -77,7 +73,8 @@ fn rrp_refuses_angles_beyond_the_range() {
                 }
                 other => panic!("q = {q:?}: {other:?}"),
             };
-            expect(arm.terms(&q).map(|_| ()));
+            expect(arm.terms(&q).and_then(|t| t.g()).map(|_| ()));
+            expect(arm.terms(&q).and_then(|t| t.k()).map(|_| ()));
             expect(arm.dynamics(&q, &Vector3::zeros()).map(|_| ()));
             // the single-quantity methods that depend on the angle refuse it too (as a
             // non-finite output at worst); M does not depend on q1
@@ -103,7 +100,10 @@ fn rp_on_the_guide_after_many_turns_matches_f64() {
         let q = Vector2::new(q1, q2);
         let h = arm.h(&q).unwrap() as f64;
         let exact_h = q2 as f64 * (s + c) - p.l as f64;
-        assert!((h - exact_h).abs() <= 3e-7, "h at q1 = {q1}: {h} vs {exact_h}");
+        assert!(
+            (h - exact_h).abs() <= 3e-7,
+            "h at q1 = {q1}: {h} vs {exact_h}"
+        );
         let a_row = arm.a(&q).unwrap();
         let exact_a = (q2 as f64 * (c - s), s + c);
         assert!((a_row.x as f64 - exact_a.0).abs() <= 3e-7 * exact_a.0.abs().max(1.0));

@@ -190,7 +190,8 @@ impl Ref {
         // Cross-check: the Schur complement of M (M is diagonal here).
         let minv = m.try_inverse().expect("M > 0");
         let lambda_schur = (rhs.z - a.dot(&(minv * f))) / a.dot(&(minv * a));
-        let tol = 1e-9 * (lambda_schur.abs() + (a.dot(&(minv * f)).abs() + rhs.z.abs()) / a.dot(&(minv * a)));
+        let tol = 1e-9
+            * (lambda_schur.abs() + (a.dot(&(minv * f)).abs() + rhs.z.abs()) / a.dot(&(minv * a)));
         assert!(
             (s.z - lambda_schur).abs() <= tol,
             "KKT LU {} vs Schur {lambda_schur}",
@@ -417,12 +418,22 @@ fn lambda_and_udot_match_the_kkt_solution_to_2e_5() {
         }
         let rl = (lambda - lambda_ref).abs() / lambda_ref.abs();
         let ru = (udot - udot_ref).abs() / udot_ref.abs();
-        wl.see(rl, 1.0, || format!("lambda {lambda:e} vs {lambda_ref:e}: {}", describe(c)));
-        wu.see(ru, 1.0, || format!("udot {udot:e} vs {udot_ref:e}: {}", describe(c)));
+        wl.see(rl, 1.0, || {
+            format!("lambda {lambda:e} vs {lambda_ref:e}: {}", describe(c))
+        });
+        wu.see(ru, 1.0, || {
+            format!("udot {udot:e} vs {udot_ref:e}: {}", describe(c))
+        });
     }
     println!("{N} states ({ends} with q2 > 20 L)");
-    println!("lambda (18): worst relative error {:.2e} at {}", wl.rel, wl.at);
-    println!("udot (17): worst relative error {:.2e} at {}", wu.rel, wu.at);
+    println!(
+        "lambda (18): worst relative error {:.2e} at {}",
+        wl.rel, wl.at
+    );
+    println!(
+        "udot (17): worst relative error {:.2e} at {}",
+        wu.rel, wu.at
+    );
     assert!(wl.rel <= 2e-5, "lambda: {:.3e} at {}", wl.rel, wl.at);
     assert!(wu.rel <= 2e-5, "udot: {:.3e} at {}", wu.rel, wu.at);
 }
@@ -444,7 +455,10 @@ fn tau_d_tau_0_and_reduced_inertia_are_within_the_input_rounding() {
         let sens = sensitivity(c, |r, q, qd, u, _| r.tau_d(q, qd, u));
         let rel = (got - ref_d).amax() / ref_d.amax();
         wd.see(rel, rel_bound(&ref_d, sens), || {
-            format!("tau_d {got:?} vs {ref_d:?} (sens {sens:e}): {}", describe(c))
+            format!(
+                "tau_d {got:?} vs {ref_d:?} (sens {sens:e}): {}",
+                describe(c)
+            )
         });
 
         let ref_0 = r.tau_0(&q, c.lambda0 as f64);
@@ -452,7 +466,10 @@ fn tau_d_tau_0_and_reduced_inertia_are_within_the_input_rounding() {
         let sens = sensitivity(c, |r, q, _, _, l0| r.tau_0(q, l0));
         let rel = (got - ref_0).amax() / ref_0.amax();
         w0.see(rel, rel_bound(&ref_0, sens), || {
-            format!("tau_0 {got:?} vs {ref_0:?} (sens {sens:e}): {}", describe(c))
+            format!(
+                "tau_0 {got:?} vs {ref_0:?} (sens {sens:e}): {}",
+                describe(c)
+            )
         });
 
         let ref_i = r.reduced_inertia(&q);
@@ -460,7 +477,10 @@ fn tau_d_tau_0_and_reduced_inertia_are_within_the_input_rounding() {
         let sens = sensitivity(c, |r, q, _, _, _| V2::new(r.reduced_inertia(q), 0.0));
         let rel = (got - ref_i).abs() / ref_i;
         wi.see(rel, (1e-6f64).max(2.0 * sens / ref_i), || {
-            format!("G^T M G {got:e} vs {ref_i:e} (sens {sens:e}): {}", describe(c))
+            format!(
+                "G^T M G {got:e} vs {ref_i:e} (sens {sens:e}): {}",
+                describe(c)
+            )
         });
     }
     for (name, w) in [("tau_d (19)", &wd), ("tau_0 (23)", &w0), ("G^T M G", &wi)] {
@@ -470,6 +490,11 @@ fn tau_d_tau_0_and_reduced_inertia_are_within_the_input_rounding() {
         );
     }
     for (name, w) in [("tau_d", &wd), ("tau_0", &w0), ("G^T M G", &wi)] {
-        assert!(w.of_bound <= 1.0, "{name}: {:.3} x the bound at {}", w.of_bound, w.at);
+        assert!(
+            w.of_bound <= 1.0,
+            "{name}: {:.3} x the bound at {}",
+            w.of_bound,
+            w.at
+        );
     }
 }

@@ -101,18 +101,27 @@ const ON_GUIDE_QD: &str = "-0.156464247,0.0659816282";
 fn rp_refuses_states_off_the_guide_naming_the_residual() {
     // h(q) = 1.2 (sin 0.3 + cos 0.3) - 1 = 0.501 m
     let err = failure(&["model", "rp", "--q", "0.3,1.2"]);
-    assert!(err.contains("off the guide") && err.contains("h(q)"), "{err}");
+    assert!(
+        err.contains("off the guide") && err.contains("h(q)"),
+        "{err}"
+    );
     assert!(err.contains("5.01"), "names the residual: {err}");
     // on the guide, but qd has a normal part: A qdot = q2 (cos - sin) qd1 + (sin + cos) qd2
     let err = failure(&["model", "rp", "--q", ON_GUIDE_Q, "--qd", "0.1,0.3"]);
-    let expected = 0.79945209f64 * (0.3f64.cos() - 0.3f64.sin()) * 0.1
-        + (0.3f64.sin() + 0.3f64.cos()) * 0.3;
+    let expected =
+        0.79945209f64 * (0.3f64.cos() - 0.3f64.sin()) * 0.1 + (0.3f64.sin() + 0.3f64.cos()) * 0.3;
     assert!(err.contains("A qdot"), "{err}");
-    assert!(err.contains(&format!("{expected:e}")[..4]), "names {expected}: {err}");
+    assert!(
+        err.contains(&format!("{expected:e}")[..4]),
+        "names {expected}: {err}"
+    );
     // the raw formulas on request
     let v = json_of(&["model", "rp", "--q", "0.3,1.2", "--unconstrained", "--json"]);
     let h = v["h"].as_f64().unwrap();
-    assert!((h - (1.2 * (0.3f64.sin() + 0.3f64.cos()) - 1.0)).abs() < 1e-6, "{h}");
+    assert!(
+        (h - (1.2 * (0.3f64.sin() + 0.3f64.cos()) - 1.0)).abs() < 1e-6,
+        "{h}"
+    );
     // flags of rp only
     let err = failure(&["model", "rrp", "--q", "0,0,0", "--lambda0", "1"]);
     assert!(err.contains("--lambda0"), "{err}");
@@ -120,13 +129,26 @@ fn rp_refuses_states_off_the_guide_naming_the_residual() {
 
 #[test]
 fn rp_tau_0_is_minus_a_transpose_lambda0_and_the_state_is_on_the_guide() {
-    let v = json_of(&["model", "rp", "--q", ON_GUIDE_Q, "--qd", ON_GUIDE_QD, "--lambda0", "-3.5", "--json"]);
+    let v = json_of(&[
+        "model",
+        "rp",
+        "--q",
+        ON_GUIDE_Q,
+        "--qd",
+        ON_GUIDE_QD,
+        "--lambda0",
+        "-3.5",
+        "--json",
+    ]);
     let (q1, q2) = (0.3f64, 0.79945209f64);
     // A = dh/dq of h = q2 (cos q1 + sin q1) - L, written out here
     let a = [q2 * (q1.cos() - q1.sin()), q1.sin() + q1.cos()];
     let tau_0 = numbers(&v["tau_0"]);
     for i in 0..2 {
-        assert!((tau_0[i] - 3.5 * a[i]).abs() < 1e-5, "tau_0 {tau_0:?} vs {a:?}");
+        assert!(
+            (tau_0[i] - 3.5 * a[i]).abs() < 1e-5,
+            "tau_0 {tau_0:?} vs {a:?}"
+        );
     }
     assert!(v["h"].as_f64().unwrap().abs() < 1e-6);
     assert!(v["A_qdot"].as_f64().unwrap().abs() < 1e-6);
@@ -136,14 +158,34 @@ fn rp_tau_0_is_minus_a_transpose_lambda0_and_the_state_is_on_the_guide() {
 #[test]
 fn rp_json_has_all_keys() {
     let v = json_of(&[
-        "model", "rp", "--q", ON_GUIDE_Q, "--qd", ON_GUIDE_QD, "--tau", "1,-1", "--u-d", "0.5",
-        "--lambda0", "2", "--json",
+        "model",
+        "rp",
+        "--q",
+        ON_GUIDE_Q,
+        "--qd",
+        ON_GUIDE_QD,
+        "--tau",
+        "1,-1",
+        "--u-d",
+        "0.5",
+        "--lambda0",
+        "2",
+        "--json",
     ]);
     matrix(&v["M"], 2, 2);
     for key in ["c", "A", "D", "E", "G", "Gdot_u", "tau", "tau_d", "tau_0"] {
         assert_eq!(numbers(&v[key]).len(), 2, "{key}");
     }
-    for key in ["h", "A_qdot", "u", "reduced_inertia", "lambda", "udot", "u_d", "lambda0"] {
+    for key in [
+        "h",
+        "A_qdot",
+        "u",
+        "reduced_inertia",
+        "lambda",
+        "udot",
+        "u_d",
+        "lambda0",
+    ] {
         assert!(v[key].is_number(), "{key}: {}", v[key]);
     }
     assert_eq!(numbers(&v["tau"]), vec![1.0, -1.0]);

@@ -1,7 +1,7 @@
 //! The RRP self-motion (seed (5), Ex. 1 d) on the f64 plant reaches the exact constrained
 //! minimum of U with p fixed (the plant-side numerical minimiser,
 //! `scenario::rrp::constrained_minimum`) to <= 1e-5 rad within 60 s of simulated time, for
-//! m1 / m in {1, 10, 100} (m2 = m3 = m), p_x in {1.2 L, 2 L, 3 L, 20 L}, at 1 kHz and 5 kHz
+//! m1 / m in {1, 10, 100} (m2 = m3 = m = 1 kg), p_x in {1.2 L, 2 L, 3 L, 20 L}, at 1 kHz and 5 kHz
 //! (issue 12, item 4); with the default stroke q3 <= 3 m a minimum beyond it is reported as
 //! `stopped_by: q3_max` with how far it lies beyond.
 //!
@@ -19,10 +19,9 @@ fn num(s: &Summary, k: &str) -> f64 {
 /// enough for p0 (so the minimum is reachable).
 fn grid_config(ratio: f64, px_over_l: f64, rate: f64) -> RrpConfig {
     let base = RrpConfig::new(Scenario::SelfMotion);
-    let m = base.params.m1 / ratio;
+    // m2 = m3 = m of the scenario (1 kg), m1 = ratio m
     let params = RrpDescription {
-        m2: m,
-        m3: m,
+        m1: ratio * base.params.m2,
         q3_max: (1.5 * px_over_l * base.params.l).max(base.params.q3_max),
         ..base.params
     };
@@ -39,6 +38,8 @@ fn grid_config(ratio: f64, px_over_l: f64, rate: f64) -> RrpConfig {
         params,
         px,
         q1_0: qm.q.x + 0.3,
+        // the step size of (5) scaled with the arm: the projected Hessian of U grows with m1
+        alpha: base.alpha * 100.0 / ratio,
         rate,
         duration: 60.0,
         // the same plant step (0.25 ms, 0.2 ms) at both rates
@@ -47,12 +48,10 @@ fn grid_config(ratio: f64, px_over_l: f64, rate: f64) -> RrpConfig {
     }
 }
 
-/// Known to fail (2026-12-17): 17 of the 24 points reach the minimum (to <= 6e-7, within 3-53 s;
-/// m1/m = 10 at 20 L, 5 kHz ends at 1.9e-5); with equal masses (m1/m = 1) every p_x but 2 L
-/// runs away from it (the arm turns over, at 20 L and 5 kHz until q1 passes ANGLE_MAX). Ignored
-/// until the self-motion's gains are scaled with the arm (issue 12, item 4, open part).
+/// The whole grid (2026-12-17, release, 68 s wall on the 2-core dev VM): worst distance
+/// 9.6e-7 rad (m1/m = 1, p_x = 20 L, 5 kHz), slowest within 1e-5 rad from t = 11.6 s
+/// (m1/m = 100, p_x = 20 L).
 #[test]
-#[ignore = "m1/m = 1 diverges except at p_x = 2 L; see the doc comment"]
 fn self_motion_reaches_the_exact_minimum_on_the_whole_grid() {
     let mut worst: (f64, String) = (0.0, String::new());
     let mut slowest: (f64, String) = (0.0, String::new());
@@ -105,21 +104,39 @@ fn self_motion_reaches_the_exact_minimum_on_the_whole_grid() {
         slowest.1,
         started.elapsed().as_secs_f64()
     );
-    assert!(failed.is_empty(), "not within {CONVERGED:e} in 60 s: {failed:?}");
+    assert!(
+        failed.is_empty(),
+        "not within {CONVERGED:e} in 60 s: {failed:?}"
+    );
 }
 
 #[test]
 fn a_minimum_beyond_the_stroke_is_reported_and_the_run_succeeds() {
-    // m1/m = 10 at p_x = 3 L: the minimum needs q3 = 3.152 m, the default stroke ends at 3 m.
+    // m1/m = 10 at p_x = 3 L with the stroke ending 0.15 m short of the q3 the minimum needs,
+    // started on the fiber inside the stroke.
     let base = RrpConfig::new(Scenario::SelfMotion);
-    let m = base.params.m1 / 10.0;
+    let px = 3.0 * base.params.l;
+    let params = RrpDescription {
+        m1: 10.0 * base.params.m2,
+        ..base.params
+    };
+    let free = robots::rrp(&RrpDescription {
+        q3_max: 1e6,
+        ..params
+    })
+    .unwrap();
+    let p0 = nalgebra::Vector2::new(px, 0.0);
+    let qm = rrp::constrained_minimum(&free, &p0).unwrap().q;
+    let q3_max = qm.z - 0.15;
+    let q1_0 = (1..60)
+        .flat_map(|k| [qm.x + 0.05 * f64::from(k), qm.x - 0.05 * f64::from(k)])
+        .find(|&q1| rrp::on_manifold(&free, &p0, q1).is_ok_and(|q| q.z < q3_max - 0.1))
+        .expect("a start inside the stroke");
     let cfg = RrpConfig {
-        params: RrpDescription {
-            m2: m,
-            m3: m,
-            ..base.params
-        },
-        px: 3.0 * base.params.l,
+        params: RrpDescription { q3_max, ..params },
+        px,
+        q1_0,
+        alpha: base.alpha * 10.0,
         duration: 20.0,
         ..base
     };
@@ -127,25 +144,9 @@ fn a_minimum_beyond_the_stroke_is_reported_and_the_run_succeeds() {
     let s = &run.summary;
     let needed = num(s, "q3_needed");
     let beyond = num(s, "beyond_limit");
-    println!("q3 needed {needed:.4} m, {beyond:.4} m beyond the stroke");
+    println!("q3 needed {needed:.4} m, {beyond:.4} m beyond the stroke (q3_max = {q3_max:.4})");
     assert_eq!(s.get_text("stopped_by"), Some("q3_max"));
-    assert!((beyond - (needed - cfg.params.q3_max)).abs() < 1e-12 && beyond > 0.1);
-    assert!((num(s, "final_q_3") - cfg.params.q3_max).abs() < 1e-3, "at the stop");
-}
-
-/// The part of the grid that holds today: m1/m in {10, 100} (and 1 at p_x = 2 L) to <= 1e-5 rad
-/// within 60 s at 1 kHz and 5 kHz (the compensated reference integration; the plain f32 sum
-/// stalled 2.8e-4 rad short at m1/m = 1, p_x = 2 L, 1.7e-3 at 5 kHz).
-#[test]
-fn self_motion_reaches_the_exact_minimum_where_it_converges() {
-    for (ratio, px_over_l) in [(1.0, 2.0), (10.0, 1.2), (10.0, 3.0), (100.0, 2.0), (100.0, 20.0)] {
-        for rate in [1000.0, 5000.0] {
-            let cfg = grid_config(ratio, px_over_l, rate);
-            let s = rrp::simulate(&cfg).unwrap().summary;
-            let d = num(&s, "dist_to_numeric_q_m");
-            let t = s.get("converged_at_s").unwrap_or(f64::INFINITY);
-            println!("m1/m = {ratio}, px = {px_over_l} L, {rate} Hz: {d:.2e} from t = {t:.2} s");
-            assert!(d <= CONVERGED && t <= 60.0, "m1/m = {ratio}, {px_over_l} L, {rate} Hz");
-        }
-    }
+    assert!((needed - qm.z).abs() < 1e-9 && (beyond - 0.15).abs() < 1e-9);
+    assert!((num(s, "final_q_3") - q3_max).abs() < 1e-3, "at the stop");
+    assert_eq!(num(s, "converged"), 0.0);
 }

@@ -218,9 +218,8 @@ impl TrackerConfig {
             .qd_ref_prev
             .map_or_else(Vector3::zeros, |prev| (qd_ref - prev) / self.t_c);
         let e = (q_ref - q) + lo;
-        let v = qdd_ref
-            + self.gains.kp.component_mul(&e)
-            + self.gains.kd.component_mul(&(qd_ref - qd));
+        let v =
+            qdd_ref + self.gains.kp.component_mul(&e) + self.gains.kd.component_mul(&(qd_ref - qd));
         let tau = crate::model::output("tau", m * v + c + g)?;
         state.q_ref = q_ref;
         state.lo = lo;

@@ -15,8 +15,8 @@
 use nalgebra::{Matrix2x3, Matrix3, SymmetricEigen, Vector2, Vector3};
 
 use super::{check, christoffel_matrix, output, output_scalar, param_non_negative, param_positive};
-use crate::error::{finite_state, ModelError};
 use crate::error::angle_in_range;
+use crate::error::{finite_state, ModelError};
 use crate::math::sin_cos;
 
 /// Dynamic and geometric parameters of the RRP arm (SI units; names as in the seed).
@@ -172,6 +172,22 @@ pub struct RrpTerms<'a> {
 }
 
 impl RrpTerms<'_> {
+    /// Passes a result on when every entry is finite; else the typed error: `AngleOutOfRange`
+    /// when |q1| or |q2| exceeds [`crate::math::ANGLE_MAX`] (sin_cos is NaN there), else
+    /// `NonFiniteState` (overflow). The angle test is off the nominal path.
+    #[inline(always)]
+    fn out<const R: usize, const C: usize>(
+        &self,
+        name: &'static str,
+        m: nalgebra::SMatrix<f32, R, C>,
+    ) -> Result<nalgebra::SMatrix<f32, R, C>, ModelError> {
+        if super::all_finite(m.as_slice()) {
+            Ok(m)
+        } else {
+            Err(refused(&self.q, name, m.as_slice()))
+        }
+    }
+
     /// The configuration q.
     #[inline]
     pub fn q(&self) -> &Vector3<f32> {
@@ -181,7 +197,7 @@ impl RrpTerms<'_> {
     /// Inertia matrix M(q), seed Ex. 1 part a) (see [`RrpArm::m`]).
     #[inline]
     pub fn m(&self) -> Result<Matrix3<f32>, ModelError> {
-        output("M(q)", self.arm.m_at(self.t.s2, self.t.c2, self.q.z))
+        self.out("M(q)", self.arm.m_at(self.t.s2, self.t.c2, self.q.z))
     }
 
     /// Coriolis and centrifugal vector c(q, qdot) (see [`RrpArm::c`]).
@@ -232,32 +248,32 @@ impl RrpTerms<'_> {
         Ok(RrpDynamics {
             m: output("M(q)", m)?,
             c: output("c(q, qdot)", c)?,
-            g: output("g(q)", g)?,
+            g: self.out("g(q)", g)?,
         })
     }
 
     /// Gravity vector g(q), seed eq. (3) (see [`RrpArm::g`]).
     #[inline]
     pub fn g(&self) -> Result<Vector3<f32>, ModelError> {
-        output("g(q)", self.arm.g_at(&self.t, self.q.z))
+        self.out("g(q)", self.arm.g_at(&self.t, self.q.z))
     }
 
     /// Gravity regressor Y_g(q), seed eq. (4) (see [`RrpArm::y_g`]).
     #[inline]
     pub fn y_g(&self) -> Result<Matrix3<f32>, ModelError> {
-        output("Y_g(q)", self.arm.y_g_at(&self.t, self.q.z))
+        self.out("Y_g(q)", self.arm.y_g_at(&self.t, self.q.z))
     }
 
     /// Direct kinematics p = k(q), part d) (see [`RrpArm::k`]).
     #[inline]
     pub fn k(&self) -> Result<Vector2<f32>, ModelError> {
-        output("k(q)", self.arm.k_at(&self.t, self.q.z))
+        self.out("k(q)", self.arm.k_at(&self.t, self.q.z))
     }
 
     /// Jacobian J(q), seed eq. (6) (see [`RrpArm::j`]).
     #[inline]
     pub fn j(&self) -> Result<Matrix2x3<f32>, ModelError> {
-        output("J(q)", self.arm.j_at(&self.t, self.q.z))
+        self.out("J(q)", self.arm.j_at(&self.t, self.q.z))
     }
 }
 
@@ -303,14 +319,12 @@ impl RrpArm {
         &self.p
     }
 
-    /// The arm at configuration q (refused when not finite, or when |q1| or |q2| exceeds
-    /// [`crate::math::ANGLE_MAX`]): M, c, g, Y_g, k and J there from one evaluation of the sines
-    /// and cosines (see [`RrpTerms`]).
+    /// The arm at configuration q (refused when not finite; an angle beyond
+    /// [`crate::math::ANGLE_MAX`] is refused by each result, `AngleOutOfRange`): M, c, g, Y_g, k
+    /// and J there from one evaluation of the sines and cosines (see [`RrpTerms`]).
     #[inline]
     pub fn terms(&self, q: &Vector3<f32>) -> Result<RrpTerms<'_>, ModelError> {
         check("q", q)?;
-        angle_in_range("q1", q.x)?;
-        angle_in_range("q2", q.y)?;
         Ok(RrpTerms {
             arm: self,
             q: *q,
@@ -585,4 +599,22 @@ fn sorted_eigenvalues(h: &Matrix3<f32>) -> Vector3<f32> {
     };
     ev.sort_unstable_by(f32::total_cmp);
     Vector3::from(ev)
+}
+
+/// The error of a non-finite result at q: `AngleOutOfRange` for an angle beyond
+/// [`crate::math::ANGLE_MAX`], else `NonFiniteState` naming the result.
+#[cold]
+#[inline(never)]
+fn refused(q: &Vector3<f32>, name: &'static str, m: &[f32]) -> ModelError {
+    match angle_in_range("q1", q.x).and_then(|_| angle_in_range("q2", q.y)) {
+        Err(e) => e,
+        Ok(_) => ModelError::NonFiniteState {
+            name,
+            value: m
+                .iter()
+                .copied()
+                .find(|x| !x.is_finite())
+                .unwrap_or(f32::NAN),
+        },
+    }
 }

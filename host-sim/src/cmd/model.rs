@@ -269,7 +269,7 @@ fn rp(
         let l = arm.params().l;
         if h.abs() > GUIDE_TOL * l {
             bail!(
-                "q = {:?} is off the guide x + y = L: h(q) = q2 (sin q1 + cos q1) - L = {h:e} m                  (tolerance {GUIDE_TOL:e} L = {:e} m); pass --unconstrained for the raw formulas",
+                "q = {:?} is off the guide x + y = L: h(q) = q2 (sin q1 + cos q1) - L = {h:e} m (tolerance {GUIDE_TOL:e} L = {:e} m); pass --unconstrained for the raw formulas",
                 q.as_slice(),
                 GUIDE_TOL * l
             );
@@ -277,7 +277,7 @@ fn rp(
         let scale = (a.x * qd.x).abs() + (a.y * qd.y).abs();
         if a_qd.abs() > GUIDE_TOL * scale {
             bail!(
-                "qd = {:?} is not tangent to the guide: A qdot = {a_qd:e} m/s (tolerance                  {GUIDE_TOL:e} x {scale:e}); use qd = G(q) u, or pass --unconstrained for the raw                  formulas",
+                "qd = {:?} is not tangent to the guide: A qdot = {a_qd:e} m/s (tolerance {GUIDE_TOL:e} x {scale:e}); use qd = G(q) u, or pass --unconstrained for the raw formulas",
                 qd.as_slice()
             );
         }

@@ -640,7 +640,12 @@ pub const CONVERGED: f64 = 1e-5;
 /// `stopped_by` (`none`, `q3_max` or `q3_min`), `q3_needed`, `beyond_limit` (m the minimum
 /// lies beyond the stroke; 0 if none), `max_p_err`, `U_start`, `U_final`, `U_numeric_min`,
 /// `max_U_rise`.
-fn self_motion_summary(cfg: &RrpConfig, lp: &RrpLoop, table: &Table, s: &mut Summary) -> Result<()> {
+fn self_motion_summary(
+    cfg: &RrpConfig,
+    lp: &RrpLoop,
+    table: &Table,
+    s: &mut Summary,
+) -> Result<()> {
     let p0 = lp.p0;
     let seed_qm = wrap_angles(&lp.arm.q_m(narrow(cfg.px))?.map(f64::from));
     let free = robots::rrp(&RrpDescription {
@@ -728,6 +733,9 @@ fn analysis_summary(cfg: &RrpConfig, s: &mut Summary) -> Result<()> {
     // U(seed q_m) - U(exact) >= 0, both on the fiber k(q) = p0 (the f32 seed q_m lies off it by
     // its rounding): the seed's q1 carried onto the fiber.
     let on_fiber = on_manifold(&chain, &p0, seed_qm.x)?;
-    s.num("U_gap_seed", chain.at(&on_fiber)?.potential_energy() - numeric.u);
+    s.num(
+        "U_gap_seed",
+        chain.at(&on_fiber)?.potential_energy() - numeric.u,
+    );
     Ok(())
 }
