@@ -206,3 +206,29 @@ pub fn param_non_negative(name: &'static str, value: f32) -> Result<f32, ModelEr
 pub fn param_finite(name: &'static str, value: f32) -> Result<f32, ModelError> {
     finite(name, value).and_then(|v| within_bound(name, v, "a number in [-1e6, 1e6]"))
 }
+
+/// The error of a non-finite model result: `AngleOutOfRange` for the first of `angles` beyond
+/// [`crate::math::ANGLE_MAX`] (whose sine and cosine are NaN), else `NonFiniteState` naming the
+/// result (a finite input that overflowed). Off the nominal path.
+#[cold]
+#[inline(never)]
+pub fn non_finite_result(
+    angles: &[(&'static str, f32)],
+    name: &'static str,
+    values: &[f32],
+) -> ModelError {
+    match angles
+        .iter()
+        .try_for_each(|&(n, a)| angle_in_range(n, a).map(|_| ()))
+    {
+        Err(e) => e,
+        Ok(()) => ModelError::NonFiniteState {
+            name,
+            value: values
+                .iter()
+                .copied()
+                .find(|x| !x.is_finite())
+                .unwrap_or(f32::NAN),
+        },
+    }
+}

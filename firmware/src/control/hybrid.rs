@@ -662,6 +662,10 @@ impl HybridState {
         if crate::error::angle_in_range("q1", input.q.x).is_err() {
             return self.trip(Fault::AngleOutOfRange);
         }
+        // An overflow (inf) would be clamped to a finite limit below: refuse it here.
+        if !crate::model::all_finite(&[out.tau.x, out.tau.y, out.z]) {
+            return self.trip(Fault::NonFiniteOutput);
+        }
         // the command with the previous integral: tau_new + A^T k_lambda (z_new - z_old)
         let tau_old = out.tau + a * (c.k.k_lambda * (out.z - z_old));
         let (tau, z, saturated, hold) = c.saturate(tau_old, out.tau, z_old, out.z);

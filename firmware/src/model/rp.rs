@@ -64,7 +64,7 @@
 use nalgebra::{Matrix2, RowVector2, Vector2};
 
 use super::{check, christoffel_matrix, output, output_scalar, param_finite, param_positive};
-use crate::error::{angle_in_range, finite_state, ModelError};
+use crate::error::{angle_in_range, finite_state, non_finite_result, ModelError};
 use crate::math::sigma_delta;
 
 /// Smallest |q2| (m) at which (A; D), whose determinant is q2, is inverted (E, G divide by q2).
@@ -455,23 +455,7 @@ impl RpArm {
         if super::all_finite(m.as_slice()) {
             Ok(m)
         } else {
-            Err(Self::refused(q1, name, m.as_slice()))
-        }
-    }
-
-    #[cold]
-    #[inline(never)]
-    fn refused(q1: f32, name: &'static str, m: &[f32]) -> ModelError {
-        match angle_in_range("q1", q1) {
-            Err(e) => e,
-            Ok(_) => ModelError::NonFiniteState {
-                name,
-                value: m
-                    .iter()
-                    .copied()
-                    .find(|x| !x.is_finite())
-                    .unwrap_or(f32::NAN),
-            },
+            Err(non_finite_result(&[("q1", q1)], name, m.as_slice()))
         }
     }
 

@@ -15,7 +15,7 @@
 use nalgebra::{Matrix2x3, Matrix3, SymmetricEigen, Vector2, Vector3};
 
 use super::{check, christoffel_matrix, output, output_scalar, param_non_negative, param_positive};
-use crate::error::angle_in_range;
+use crate::error::{angle_in_range, non_finite_result};
 use crate::error::{finite_state, ModelError};
 use crate::math::sin_cos;
 
@@ -184,7 +184,11 @@ impl RrpTerms<'_> {
         if super::all_finite(m.as_slice()) {
             Ok(m)
         } else {
-            Err(refused(&self.q, name, m.as_slice()))
+            Err(non_finite_result(
+                &[("q1", self.q.x), ("q2", self.q.y)],
+                name,
+                m.as_slice(),
+            ))
         }
     }
 
@@ -599,22 +603,4 @@ fn sorted_eigenvalues(h: &Matrix3<f32>) -> Vector3<f32> {
     };
     ev.sort_unstable_by(f32::total_cmp);
     Vector3::from(ev)
-}
-
-/// The error of a non-finite result at q: `AngleOutOfRange` for an angle beyond
-/// [`crate::math::ANGLE_MAX`], else `NonFiniteState` naming the result.
-#[cold]
-#[inline(never)]
-fn refused(q: &Vector3<f32>, name: &'static str, m: &[f32]) -> ModelError {
-    match angle_in_range("q1", q.x).and_then(|_| angle_in_range("q2", q.y)) {
-        Err(e) => e,
-        Ok(_) => ModelError::NonFiniteState {
-            name,
-            value: m
-                .iter()
-                .copied()
-                .find(|x| !x.is_finite())
-                .unwrap_or(f32::NAN),
-        },
-    }
 }
