@@ -15,6 +15,7 @@
 use nalgebra::{Matrix2x3, Matrix3, SymmetricEigen, Vector2, Vector3};
 
 use super::{check, christoffel_matrix, output, output_scalar, param_non_negative, param_positive};
+use crate::error::{angle_in_range, non_finite_result};
 use crate::error::{finite_state, ModelError};
 use crate::math::sin_cos;
 
@@ -127,7 +128,7 @@ struct Trig {
 }
 
 impl Trig {
-    #[inline]
+    #[inline(always)]
     fn of(q: &Vector3<f32>) -> Self {
         let (s1, c1) = sin_cos(q.x);
         let (s2, c2) = sin_cos(q.y);
@@ -154,6 +155,26 @@ pub struct RrpTerms<'a> {
 }
 
 impl RrpTerms<'_> {
+    /// Passes a result on when every entry is finite; else the typed error: `AngleOutOfRange`
+    /// when |q1| or |q2| exceeds [`crate::math::ANGLE_MAX`] (sin_cos is NaN there), else
+    /// `NonFiniteState` (overflow). The angle test is off the nominal path.
+    #[inline(always)]
+    fn out<const R: usize, const C: usize>(
+        &self,
+        name: &'static str,
+        m: nalgebra::SMatrix<f32, R, C>,
+    ) -> Result<nalgebra::SMatrix<f32, R, C>, ModelError> {
+        if super::all_finite(m.as_slice()) {
+            Ok(m)
+        } else {
+            Err(non_finite_result(
+                &[("q1", self.q.x), ("q2", self.q.y)],
+                name,
+                m.as_slice(),
+            ))
+        }
+    }
+
     /// The configuration q.
     #[inline]
     pub fn q(&self) -> &Vector3<f32> {
@@ -163,7 +184,7 @@ impl RrpTerms<'_> {
     /// Inertia matrix M(q), seed Ex. 1 part a) (see [`RrpArm::m`]).
     #[inline]
     pub fn m(&self) -> Result<Matrix3<f32>, ModelError> {
-        output("M(q)", self.arm.m_at(self.t.s2, self.t.c2, self.q.z))
+        self.out("M(q)", self.arm.m_at(self.t.s2, self.t.c2, self.q.z))
     }
 
     /// Coriolis and centrifugal vector c(q, qdot) (see [`RrpArm::c`]).
@@ -206,37 +227,40 @@ impl RrpTerms<'_> {
         }
         if let Some(q) = q {
             check("q", q)?;
+            // an angle beyond ANGLE_MAX makes sin_cos NaN: named here, off the nominal path
+            angle_in_range("q1", q.x)?;
+            angle_in_range("q2", q.y)?;
         }
         check("qdot", qd)?;
         Ok(RrpDynamics {
             m: output("M(q)", m)?,
             c: output("c(q, qdot)", c)?,
-            g: output("g(q)", g)?,
+            g: self.out("g(q)", g)?,
         })
     }
 
     /// Gravity vector g(q), seed eq. (3) (see [`RrpArm::g`]).
     #[inline]
     pub fn g(&self) -> Result<Vector3<f32>, ModelError> {
-        output("g(q)", self.arm.g_at(&self.t, self.q.z))
+        self.out("g(q)", self.arm.g_at(&self.t, self.q.z))
     }
 
     /// Gravity regressor Y_g(q), seed eq. (4) (see [`RrpArm::y_g`]).
     #[inline]
     pub fn y_g(&self) -> Result<Matrix3<f32>, ModelError> {
-        output("Y_g(q)", self.arm.y_g_at(&self.t, self.q.z))
+        self.out("Y_g(q)", self.arm.y_g_at(&self.t, self.q.z))
     }
 
     /// Direct kinematics p = k(q), part d) (see [`RrpArm::k`]).
     #[inline]
     pub fn k(&self) -> Result<Vector2<f32>, ModelError> {
-        output("k(q)", self.arm.k_at(&self.t, self.q.z))
+        self.out("k(q)", self.arm.k_at(&self.t, self.q.z))
     }
 
     /// Jacobian J(q), seed eq. (6) (see [`RrpArm::j`]).
     #[inline]
     pub fn j(&self) -> Result<Matrix2x3<f32>, ModelError> {
-        output("J(q)", self.arm.j_at(&self.t, self.q.z))
+        self.out("J(q)", self.arm.j_at(&self.t, self.q.z))
     }
 }
 
@@ -282,8 +306,9 @@ impl RrpArm {
         &self.p
     }
 
-    /// The arm at configuration q (refused when not finite): M, c, g, Y_g, k and J there from
-    /// one evaluation of the sines and cosines (see [`RrpTerms`]).
+    /// The arm at configuration q (refused when not finite; an angle beyond
+    /// [`crate::math::ANGLE_MAX`] is refused by each result, `AngleOutOfRange`): M, c, g, Y_g, k
+    /// and J there from one evaluation of the sines and cosines (see [`RrpTerms`]).
     #[inline]
     pub fn terms(&self, q: &Vector3<f32>) -> Result<RrpTerms<'_>, ModelError> {
         check("q", q)?;

@@ -14,8 +14,8 @@ use clap::Subcommand;
 
 use super::usage;
 use crate::output::RunFiles;
-use crate::plant::Plant;
 use crate::params::ParamFile;
+use crate::plant::Plant;
 use crate::scenario::rp_guide::{self, RpGuideConfig, Scenario, Source, SWEEP_KT};
 use crate::scenario::{rrp, Summary};
 

@@ -338,7 +338,10 @@ pub fn mass_sweep(base: &RrpDescription, px: f64, ratios: &[f64]) -> Result<Vec<
             })?;
             let numeric = constrained_minimum(&chain, &p0)?;
             let seed = firmware_arm(&d)?.q_m(narrow(px))?.map(f64::from);
-            let u_seed = chain.at(&seed)?.potential_energy();
+            // on the fiber: the f32 seed q_m lies off it by its rounding
+            let u_seed = chain
+                .at(&on_manifold(&chain, &p0, seed.x)?)?
+                .potential_energy();
             Ok(MassSweepRow {
                 ratio,
                 numeric: numeric.q,
@@ -675,6 +678,17 @@ pub struct SelfMotionFigures {
     pub dist_to_seed_q_m: f64,
     /// [`config_distance`] from the final q to the numerical minimum.
     pub dist_to_numeric_q_m: f64,
+    /// Whether the run ended within [`CONVERGED`] of the numerical minimum.
+    pub converged: bool,
+    /// Time (s) from which every later sample is within [`CONVERGED`] of the minimum (NaN if
+    /// never).
+    pub converged_at_s: f64,
+    /// The joint limit that keeps the arm from the minimum, if any.
+    pub stopped_by: StopReason,
+    /// q3 (m) the minimum needs (with an unbounded stroke).
+    pub q3_needed: f64,
+    /// How far (m) the minimum lies beyond the stroke (0 if within).
+    pub beyond_limit: f64,
     /// Largest |p - p0| (m).
     pub max_p_err: f64,
     /// U at the start (J).
@@ -683,7 +697,7 @@ pub struct SelfMotionFigures {
     pub u_final: f64,
     /// U at the numerical minimum (J).
     pub u_numeric_min: f64,
-    /// U at the seed's q_m (J), from the plant.
+    /// U at the seed's q_m carried onto the fiber k(q) = p0 (J), from the plant.
     pub u_seed_q_m: f64,
     /// Largest rise of U between consecutive ticks (J).
     pub max_u_rise: f64,
@@ -715,6 +729,39 @@ pub struct AnalysisFigures {
     pub numeric_q_m: [f64; 3],
     /// [`config_distance`] between them.
     pub dist_to_seed_q_m: f64,
+    /// U(seed q_m) - U(numerical minimum) (J), both on the fiber k(q) = p0: >= 0.
+    pub u_gap_seed: f64,
+}
+
+/// Distance (rad or m, [`config_distance`]) within which the self-motion counts as at the
+/// minimum.
+pub const CONVERGED: f64 = 1e-5;
+
+/// What keeps the self-motion from the exact constrained minimum.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopReason {
+    /// Nothing: the minimum lies within the stroke.
+    None,
+    /// The minimum needs q3 > q3_max.
+    Q3Max,
+    /// The minimum needs q3 < q3_min.
+    Q3Min,
+}
+
+impl StopReason {
+    /// The snake_case name used in summaries (`none`, `q3_max`, `q3_min`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::Q3Max => "q3_max",
+            Self::Q3Min => "q3_min",
+        }
+    }
+}
+
+/// q with q1, q2 wrapped into (-pi, pi].
+fn wrap_angles(q: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(wrap(q.x), wrap(q.y), q.z)
 }
 
 /// Figures that depend on the scenario.
@@ -782,6 +829,11 @@ impl RrpSummary {
                     .vector("final_q", &f.final_q, Q)
                     .num("dist_to_seed_q_m", f.dist_to_seed_q_m)
                     .num("dist_to_numeric_q_m", f.dist_to_numeric_q_m)
+                    .num("converged", if f.converged { 1.0 } else { 0.0 })
+                    .qty("converged_at", f.converged_at_s, "s")
+                    .text("stopped_by", f.stopped_by.name())
+                    .qty("q3_needed", f.q3_needed, "m")
+                    .qty("beyond_limit", f.beyond_limit, "m")
                     .qty("max_p_err", f.max_p_err, "m")
                     .qty("U_start", f.u_start, "J")
                     .qty("U_final", f.u_final, "J")
@@ -800,7 +852,8 @@ impl RrpSummary {
                 s.qty("px", f.px, "m")
                     .vector("seed_q_m", &f.seed_q_m, Q)
                     .vector("numeric_q_m", &f.numeric_q_m, Q)
-                    .num("dist_to_seed_q_m", f.dist_to_seed_q_m);
+                    .num("dist_to_seed_q_m", f.dist_to_seed_q_m)
+                    .qty("U_gap_seed", f.u_gap_seed, "J");
             }
         }
         s
@@ -864,6 +917,10 @@ struct RrpAnalyzer {
     u_first: Option<f64>,
     u_last: f64,
     u_rise: MaxRise,
+    /// Self-motion: the numerical minimum the run is judged against, and the time from which
+    /// every sample has been within [`CONVERGED`] of it.
+    target: Option<Vector3<f64>>,
+    converged_since: Option<f64>,
 }
 
 impl RrpAnalyzer {
@@ -876,6 +933,8 @@ impl RrpAnalyzer {
             u_first: None,
             u_last: f64::NAN,
             u_rise: MaxRise::default(),
+            target: None,
+            converged_since: None,
         }
     }
 
@@ -886,7 +945,7 @@ impl RrpAnalyzer {
 
 impl RowSink for RrpAnalyzer {
     fn push(&mut self, row: &[f64]) -> Result<()> {
-        let &[_t, q1, q2, q3, _, _, _, u, _, _, p_err, tau1, tau2, tau3] = row else {
+        let &[t, q1, q2, q3, _, _, _, u, _, _, p_err, tau1, tau2, tau3] = row else {
             bail!(
                 "an RRP row has {} columns, not {}",
                 COLUMNS.len(),
@@ -904,6 +963,13 @@ impl RowSink for RrpAnalyzer {
         self.u_first.get_or_insert(u);
         self.u_last = u;
         self.u_rise.push(u);
+        if let Some(target) = &self.target {
+            if config_distance(&Vector3::new(q1, q2, q3), target) > CONVERGED {
+                self.converged_since = None;
+            } else {
+                self.converged_since.get_or_insert(t);
+            }
+        }
         Ok(())
     }
 }
@@ -946,6 +1012,19 @@ pub fn simulate_to(
     let start = std::time::Instant::now();
     let mut lp = RrpLoop::new(cfg)?;
     let mut an = RrpAnalyzer::new(cfg);
+    // The self-motion is judged against the exact constrained minimum of U with p fixed, found
+    // on the plant with an unbounded stroke (so a minimum beyond q3_max is reported, not hidden).
+    let minimum = if cfg.scenario == Scenario::SelfMotion {
+        let free = robots::rrp(&RrpDescription {
+            q3_max: UNBOUNDED_STROKE,
+            ..cfg.params
+        })?;
+        let m = constrained_minimum(&free, &lp.p0)?;
+        an.target = Some(m.q);
+        Some((free, m))
+    } else {
+        None
+    };
     run(&mut lp, n, &mut an, sinks)?;
     let timing = Timing::new(cfg.duration, start.elapsed().as_secs_f64());
     let figures = match &lp.controller {
@@ -967,18 +1046,34 @@ pub fn simulate_to(
         }
         Controller::SelfMotion { .. } => {
             let p0 = lp.p0;
-            let seed_qm = lp.arm.q_m(narrow(cfg.px))?.map(f64::from);
-            let chain = lp.plant.chain();
-            let numeric = constrained_minimum(chain, &p0)?;
-            let u_seed_q_m = chain.at(&seed_qm)?.potential_energy();
+            let (free, numeric) = minimum.context("self-motion without its minimum")?;
+            let seed_qm = wrap_angles(&lp.arm.q_m(narrow(cfg.px))?.map(f64::from));
+            // on the fiber: the f32 seed q_m lies off it by its rounding
+            let u_seed_q_m = free
+                .at(&on_manifold(&free, &p0, seed_qm.x)?)?
+                .potential_energy();
             let (q_end, _) = lp.plant.state();
+            let q_end = wrap_angles(&q_end);
+            let (stopped_by, beyond_limit) = if numeric.q.z > cfg.params.q3_max {
+                (StopReason::Q3Max, numeric.q.z - cfg.params.q3_max)
+            } else if numeric.q.z < cfg.params.q3_min {
+                (StopReason::Q3Min, cfg.params.q3_min - numeric.q.z)
+            } else {
+                (StopReason::None, 0.0)
+            };
+            let dist = config_distance(&q_end, &numeric.q);
             RrpFigures::SelfMotion(SelfMotionFigures {
                 px: cfg.px,
                 seed_q_m: arr(&seed_qm),
                 numeric_q_m: arr(&numeric.q),
                 final_q: arr(&q_end),
                 dist_to_seed_q_m: config_distance(&q_end, &seed_qm),
-                dist_to_numeric_q_m: config_distance(&q_end, &numeric.q),
+                dist_to_numeric_q_m: dist,
+                converged: dist <= CONVERGED,
+                converged_at_s: an.converged_since.unwrap_or(f64::NAN),
+                stopped_by,
+                q3_needed: numeric.q.z,
+                beyond_limit,
                 max_p_err: an.p_err.get(),
                 u_start: an.u_first.unwrap_or(f64::NAN),
                 u_final: an.u_last,
@@ -1016,12 +1111,16 @@ fn analysis_figures(cfg: &RrpConfig) -> Result<AnalysisFigures> {
     })?;
     let p0 = Vector2::new(cfg.px, 0.0);
     let numeric = constrained_minimum(&chain, &p0)?;
-    let seed_qm = arm.q_m(narrow(cfg.px))?.map(f64::from);
+    let seed_qm = wrap_angles(&arm.q_m(narrow(cfg.px))?.map(f64::from));
+    // U(seed q_m) - U(exact) >= 0, both on the fiber k(q) = p0 (the f32 seed q_m lies off it by
+    // its rounding): the seed's q1 carried onto the fiber.
+    let on_fiber = on_manifold(&chain, &p0, seed_qm.x)?;
     Ok(AnalysisFigures {
         equilibria,
         px: cfg.px,
         seed_q_m: arr(&seed_qm),
         numeric_q_m: arr(&numeric.q),
         dist_to_seed_q_m: config_distance(&numeric.q, &seed_qm),
+        u_gap_seed: chain.at(&on_fiber)?.potential_energy() - numeric.u,
     })
 }
