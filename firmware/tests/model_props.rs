@@ -638,8 +638,15 @@ proptest! {
     #[test]
     fn rp_gdot_u_is_time_derivative_of_g(p in rp_params(), q in rp_q_any(), qd in vel2(), u in -3.0f32..3.0) {
         let arm = RpArm::new(p).unwrap();
+        // Central difference along qd with a fixed displacement |dq| = 1e-3 (a step in time
+        // of 1e-3 s would move q by a few ulp when |qd| is small, and the f32 difference would
+        // be rounding noise): dG/dt = |qd| (G(q + e h) - G(q - e h)) / 2h, e = qd / |qd|.
+        let speed = qd.norm();
+        prop_assume!(speed > 1e-6);
         let h = 1e-3f32;
-        let dg = (arm.g(&(q + qd * h)).unwrap() - arm.g(&(q - qd * h)).unwrap()).cast::<f64>() / (2.0 * h as f64);
+        let e = qd / speed;
+        let dg = (arm.g(&(q + e * h)).unwrap() - arm.g(&(q - e * h)).unwrap()).cast::<f64>()
+            * (speed as f64 / (2.0 * h as f64));
         let expected = dg * u as f64;
         let got = f64v(&arm.gdot_u(&q, &qd, u).unwrap());
         let scale = f64v(&qd).norm() * (u.abs() as f64) * (1.0 + 1.0 / (q.y.abs() as f64).powi(2));
