@@ -24,7 +24,9 @@ pub mod io;
 pub mod math;
 pub mod model;
 pub mod node;
-pub mod protocol;
+
+/// The CAN message set (the `robot-protocol` crate), under its old path `firmware::protocol`.
+pub use robot_protocol as protocol;
 
 pub use error::ModelError;
 

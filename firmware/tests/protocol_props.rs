@@ -170,7 +170,7 @@ fn frame_id(f: &CanFrame) -> u16 {
 /// Every frame id of the default topology.
 fn valid_ids() -> Vec<u16> {
     let mut ids = Vec::new();
-    firmware::protocol::dbc::for_each_instance(&T, |i| {
+    firmware::protocol::topology::for_each_instance(&T, |i| {
         ids.push(i.frame_id);
         Ok::<(), ()>(())
     })

@@ -24,6 +24,8 @@ enum Command {
     Plant(cmd::plant::Args),
     /// Hardware-in-the-loop run over SocketCAN: controller node and plant on one interface.
     Hil(cmd::hil::Args),
+    /// Print the protocol's DBC or the generated tables of docs/protocol.md.
+    Gen(cmd::gen::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -35,6 +37,7 @@ fn main() -> std::process::ExitCode {
         Command::Controller(a) => cmd::controller::run(a),
         Command::Plant(a) => cmd::plant::run(a),
         Command::Hil(a) => cmd::hil::run(a),
+        Command::Gen(a) => cmd::gen::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

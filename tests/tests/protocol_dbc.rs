@@ -1,12 +1,10 @@
-//! `docs/robot.dbc` and the generated tables of `docs/protocol.md` are outputs of the firmware's
-//! message table. This test FAILS when a committed file differs from the generated text;
-//! `UPDATE_DBC=1 cargo test -p robot-tests --test protocol_dbc` rewrites them.
+//! `docs/robot.dbc` and the generated tables of `docs/protocol.md` are outputs of the protocol's
+//! message table (`host-sim gen dbc`, `host-sim gen doc-tables`). This test FAILS when a
+//! committed file differs from the generated text; `UPDATE_DBC=1 cargo test -p robot-tests
+//! --test protocol_dbc` rewrites them (or `cargo run -p host-sim -- gen dbc > docs/robot.dbc`).
 use std::path::PathBuf;
 
-use firmware::protocol::bus_load::{rp_hybrid_schedule, rrp_schedule};
-use firmware::protocol::dbc::write_dbc;
-use firmware::protocol::doc_table::{write_load_table, write_message_table};
-use firmware::protocol::Topology;
+use host_sim::gen::{dbc_text, doc_tables_text};
 
 const BEGIN: &str =
     "<!-- BEGIN GENERATED (tests/tests/protocol_dbc.rs; UPDATE_DBC=1 to refresh) -->";
@@ -21,22 +19,11 @@ fn update() -> bool {
 }
 
 fn generated_dbc() -> String {
-    let mut s = String::new();
-    write_dbc(&mut s, &Topology::DEFAULT).unwrap();
-    s
+    dbc_text().unwrap()
 }
 
 fn generated_tables() -> String {
-    let mut s = String::new();
-    s.push_str("### Messages and signals (default node ids)\n\n");
-    write_message_table(&mut s, &Topology::DEFAULT).unwrap();
-    s.push_str(
-        "\n### Bus load, RP arm on the guide (Ex. 3, hybrid law (24)), 1 kHz tick, 1 Mbit/s\n\n",
-    );
-    write_load_table(&mut s, &rp_hybrid_schedule()).unwrap();
-    s.push_str("\n### Bus load, RRP arm (Ex. 1, self-motion (5)), 1 kHz tick, 1 Mbit/s\n\n");
-    write_load_table(&mut s, &rrp_schedule()).unwrap();
-    s
+    doc_tables_text().unwrap()
 }
 
 /// First line where `a` and `b` differ, for the failure message.
@@ -64,7 +51,7 @@ fn committed_dbc_is_the_generated_one() {
     let committed = std::fs::read_to_string(&path).unwrap_or_default();
     assert!(
         committed == gen,
-        "{} differs from the DBC generated from firmware::protocol::table ({}); run \
+        "{} differs from the DBC generated from the protocol's table (host-sim gen dbc) ({}); run \
          UPDATE_DBC=1 cargo test -p robot-tests --test protocol_dbc and commit it",
         path.display(),
         first_difference(&committed, &gen)

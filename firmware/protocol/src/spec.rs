@@ -446,7 +446,7 @@ mod tests {
     /// and lies inside the 64-bit payload.
     #[test]
     fn every_signal_fits_a_32_bit_word() {
-        for m in super::super::table::MESSAGES {
+        for m in crate::table::MESSAGES {
             for s in m.signals {
                 assert!(
                     (1..=32).contains(&s.len),

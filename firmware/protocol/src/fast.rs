@@ -423,11 +423,11 @@ mod tests {
     use proptest::prelude::*;
 
     use super::{Field, Layout, JOINT_STATE, TORQUE_COMMAND};
-    use crate::protocol::frame::NodeId;
-    use crate::protocol::spec::{Encoding, Payload, SignalSpec};
-    use crate::protocol::table;
-    use crate::protocol::Telemetry;
-    use crate::protocol::{CanFrame, JointState, Message, Node, Topology, TorqueCommand};
+    use crate::frame::NodeId;
+    use crate::spec::{Encoding, Payload, SignalSpec};
+    use crate::table;
+    use crate::Telemetry;
+    use crate::{CanFrame, JointState, Message, Node, Topology, TorqueCommand};
 
     /// Node ids 8, 9, 10 of the default topology plus a second topology with other ids, so a
     /// fast path that hard-coded the default ids would fail.
@@ -803,7 +803,7 @@ mod tests {
     /// as the generic codec reads from `table.rs`, and each row's command and DLC.
     #[test]
     fn layouts_are_the_table_rows() {
-        fn check<const N: usize>(layout: &Layout<N>, spec: &crate::protocol::MessageSpec) {
+        fn check<const N: usize>(layout: &Layout<N>, spec: &crate::MessageSpec) {
             assert!(layout.usable);
             assert_eq!((layout.cmd, layout.dlc), (spec.cmd, spec.dlc));
             assert_eq!(spec.signals.len(), N);

@@ -6,8 +6,8 @@ use super::error::{DecodeError, EncodeError};
 use super::fast;
 use super::frame::{compose_id, extended_raw, split_id, NodeId};
 use super::messages::{JointState, Message, Telemetry, TorqueCommand, MAX_JOINTS};
-use super::spec::Role;
-use super::table::spec_of;
+use super::spec::{MessageSpec, Role};
+use super::table::{spec_of, MESSAGES};
 
 /// A bus participant with a node id.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -278,4 +278,49 @@ impl Topology {
     fn encode_refused<F: Frame>(&self, msg: &Message) -> Result<F, EncodeError> {
         self.encode(Node::Controller, msg)
     }
+}
+
+/// One addressed instance of a message under a topology: its row, frame id and node.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Instance {
+    /// The table row.
+    pub spec: &'static MessageSpec,
+    /// 11-bit frame id under the topology.
+    pub frame_id: u16,
+    /// The node whose id addresses it.
+    pub node: Node,
+}
+
+/// Calls `f` for every addressed message instance of `topology`, in table order
+/// (a joint message once per joint).
+pub fn for_each_instance<E>(
+    topology: &Topology,
+    mut f: impl FnMut(Instance) -> Result<(), E>,
+) -> Result<(), E> {
+    for spec in MESSAGES.iter().copied() {
+        // MAX_JOINTS is 3: the range fits u8.
+        #[allow(clippy::cast_possible_truncation)]
+        let joints = 0..MAX_JOINTS as u8;
+        let mut one = |node: Node| -> Result<(), E> {
+            let id = topology.node_id(node).and_then(|n| compose_id(n, spec.cmd));
+            match id {
+                Some(id) => f(Instance {
+                    spec,
+                    frame_id: id.as_raw(),
+                    node,
+                }),
+                None => Ok(()),
+            }
+        };
+        match spec.role {
+            Role::Controller => one(Node::Controller)?,
+            Role::ForceSensor => one(Node::ForceSensor)?,
+            Role::Joint => {
+                for j in joints {
+                    one(Node::Joint(j))?;
+                }
+            }
+        }
+    }
+    Ok(())
 }

@@ -2,11 +2,13 @@
 //! (a test fails when the committed document's generated section differs).
 use core::fmt::{self, Write};
 
-use super::bus_load::{bus_load, frame_bits, Traffic, BITRATE};
-use super::dbc::{for_each_instance, write_signal_number, Num};
-use super::spec::{Encoding, Endpoint, MessageSpec};
-use super::table::MESSAGES;
-use super::topology::Topology;
+use firmware::protocol::bus_load::{bus_load, frame_bits, Traffic, BITRATE};
+use firmware::protocol::spec::{Encoding, Endpoint, MessageSpec};
+use firmware::protocol::{Topology, MESSAGES};
+
+use firmware::protocol::topology::for_each_instance;
+
+use super::dbc::{write_signal_number, Num};
 
 fn endpoint(e: Endpoint) -> &'static str {
     match e {

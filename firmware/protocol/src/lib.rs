@@ -2,8 +2,10 @@
 //!
 //! Classic CAN, 8-byte frames, 11-bit identifiers `id = node_id << 5 | cmd` (ODrive's
 //! CANSimple layout; node ids 0..=63, commands 0..=31), little-endian (Intel) signals.
-//! [`table`] is the single source of truth: [`spec`] encodes and decodes any row of it, [`dbc`]
-//! writes `docs/robot.dbc` from it and [`doc_table`] the tables of `docs/protocol.md`.
+//! [`table`] is the single source of truth: [`spec`] encodes and decodes any row of it; the
+//! host side (`host-sim gen`) writes `docs/robot.dbc` and the tables of `docs/protocol.md` from
+//! it. No I/O here: transports (`hal-socketcan`, the board's FDCAN) live apart, as in moteus'
+//! `moteus-protocol`.
 //!
 //! Receiving: [`Topology::decode`] takes any `embedded_can::Frame` and returns the node it
 //! concerns and a typed [`Message`], or a [`DecodeError`] (extended or remote frame, unknown
@@ -23,9 +25,18 @@
 //! Quantisation: a scaled-integer signal round-trips to within half its quantum plus f32
 //! rounding (`0.5 * scale + 2 * f32::EPSILON * |value|`); `f32` signals round-trip exactly.
 
+#![no_std]
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::indexing_slicing
+    )
+)]
+
 pub mod bus_load;
-pub mod dbc;
-pub mod doc_table;
 pub mod enums;
 pub mod error;
 pub mod fast;

@@ -1,6 +1,6 @@
 //! THE message table: every message and signal of the protocol (name, command, DLC, bit
 //! position, width, scale, offset, range, unit, choices). Encode/decode ([`super::spec`]), the
-//! DBC ([`super::dbc`]), the doc table and the bus-load figures are all driven by these rows.
+//! DBC (`host-sim gen dbc`), the doc table and the bus-load figures are all driven by these rows.
 //!
 //! Encoding choices (8-byte budget, 1 kHz tick on 1 Mbit/s): the per-tick frames use scaled
 //! integers sized to the physics (joint position 1 urad in 24 bits, velocity 0.1 mrad/s in 20

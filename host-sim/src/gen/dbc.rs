@@ -1,13 +1,10 @@
-//! DBC text generated from the message table (`docs/robot.dbc` is this output; a test fails
-//! when the committed file differs). Writes through `core::fmt::Write`, so no heap is needed.
+//! DBC text generated from the protocol's message table (`docs/robot.dbc` is this output,
+//! `host-sim gen dbc`; a test fails when the committed file differs).
 use core::fmt::{self, Write};
 
-use super::frame::compose_id;
-use super::messages::MAX_JOINTS;
-use super::spec::{Encoding, Endpoint, MessageSpec, Role, SignalSpec};
-use super::table::MESSAGES;
-use super::topology::{Node, Topology};
-use super::PROTOCOL_VERSION;
+use firmware::protocol::spec::{Encoding, Endpoint, MessageSpec, SignalSpec};
+use firmware::protocol::topology::{for_each_instance, Instance};
+use firmware::protocol::{Node, Topology, MAX_JOINTS, PROTOCOL_VERSION};
 
 /// DBC node names, in `BU_` order.
 const NODE_NAMES: [&str; MAX_JOINTS + 3] = [
@@ -32,59 +29,12 @@ fn endpoint_name(e: Endpoint, joint: u8) -> &'static str {
     }
 }
 
-/// One addressed instance of a message: its frame id, DBC name and sending joint (if any).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Instance {
-    /// The table row.
-    pub spec: &'static MessageSpec,
-    /// 11-bit frame id under the topology.
-    pub frame_id: u16,
-    /// The node whose id addresses it.
-    pub node: Node,
-}
-
-impl Instance {
-    /// DBC message name: the row's name, with `_<joint number>` for joint messages.
-    pub fn write_name<W: Write>(&self, w: &mut W) -> fmt::Result {
-        match self.node {
-            Node::Joint(j) => write!(w, "{}_{}", self.spec.name, u16::from(j) + 1),
-            _ => w.write_str(self.spec.name),
-        }
+/// DBC message name of an instance: the row's name, with `_<joint number>` for joint messages.
+pub fn write_name<W: Write>(w: &mut W, inst: &Instance) -> fmt::Result {
+    match inst.node {
+        Node::Joint(j) => write!(w, "{}_{}", inst.spec.name, u16::from(j) + 1),
+        _ => w.write_str(inst.spec.name),
     }
-}
-
-/// Calls `f` for every addressed message instance of `topology`, in table order
-/// (a joint message once per joint).
-pub fn for_each_instance<E>(
-    topology: &Topology,
-    mut f: impl FnMut(Instance) -> Result<(), E>,
-) -> Result<(), E> {
-    for spec in MESSAGES {
-        // MAX_JOINTS is 3: the range fits u8.
-        #[allow(clippy::cast_possible_truncation)]
-        let joints = 0..MAX_JOINTS as u8;
-        let mut one = |node: Node| -> Result<(), E> {
-            let id = topology.node_id(node).and_then(|n| compose_id(n, spec.cmd));
-            match id {
-                Some(id) => f(Instance {
-                    spec,
-                    frame_id: id.as_raw(),
-                    node,
-                }),
-                None => Ok(()),
-            }
-        };
-        match spec.role {
-            Role::Controller => one(Node::Controller)?,
-            Role::ForceSensor => one(Node::ForceSensor)?,
-            Role::Joint => {
-                for j in joints {
-                    one(Node::Joint(j))?;
-                }
-            }
-        }
-    }
-    Ok(())
 }
 
 /// Decimal places that represent `scale` exactly (a power-of-ten quantum times an integer),
@@ -94,8 +44,8 @@ fn decimal(scale: f32) -> (u32, i64) {
     let mut p10 = 1.0f64;
     for places in 0..=9 {
         let x = s * p10;
-        let m = libm::round(x);
-        if m >= 1.0 && libm::fabs(x - m) <= 1e-6 * x {
+        let m = x.round();
+        if m >= 1.0 && (x - m).abs() <= 1e-6 * x {
             // m < 1e10 here: the cast is exact.
             #[allow(clippy::cast_possible_truncation)]
             return (places, m as i64);
@@ -206,7 +156,7 @@ pub fn write_dbc<W: Write>(w: &mut W, topology: &Topology) -> fmt::Result {
             _ => 0,
         };
         write!(w, "BO_ {} ", inst.frame_id)?;
-        inst.write_name(w)?;
+        write_name(w, &inst)?;
         writeln!(
             w,
             ": {} {}",
@@ -261,7 +211,7 @@ pub fn write_dbc<W: Write>(w: &mut W, topology: &Topology) -> fmt::Result {
         if inst.spec.period_s > 0.0 {
             // Periods are whole milliseconds (1, 10, 100).
             #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-            let ms = libm::roundf(inst.spec.period_s * 1000.0) as u32;
+            let ms = (inst.spec.period_s * 1000.0).round() as u32;
             writeln!(w, "BA_ \"GenMsgCycleTime\" BO_ {} {ms};", inst.frame_id)?;
         }
         Ok(())
