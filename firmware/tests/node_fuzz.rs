@@ -34,12 +34,12 @@ const LAYOUT: [(u8, u8, u8); 12] = [
     (0x02, 8, 1),
     (0x03, 8, 1),
     (0x04, 1, 1),
-    (0x05, 7, 1),
-    (0x06, 8, 1),
+    (0x05, 12, 1),
+    (0x06, 12, 1),
     (0x07, 6, 1),
     (0x08, 2, 1),
     (0x09, 7, 1),
-    (0x10, 6, 8),
+    (0x10, 7, 8),
     (0x11, 4, 16),
 ];
 
@@ -226,8 +226,9 @@ fn hundred_thousand_random_frames() {
             if let Message::Torque(t) = msg {
                 torques_seen += 1;
                 for (x, m) in t.tau.iter().zip(tau_max) {
+                    // within the limit up to the wire's documented quantisation (1 mN m)
                     assert!(
-                        x.is_finite() && x.abs() <= m,
+                        x.is_finite() && x.abs() <= m + 0.5e-3 + 2.0 * f32::EPSILON * m,
                         "torque {:?} vs limits {tau_max:?}",
                         t.tau
                     );

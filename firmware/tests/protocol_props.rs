@@ -53,26 +53,28 @@ fn message() -> impl Strategy<Value = (Node, Message)> {
             .prop_map(move |source| (c, Message::LambdaSource(LambdaSourceSelect { source }))),
         (
             [
-                value(-32.767, 32.767),
-                value(-32.767, 32.767),
-                value(-32.767, 32.767)
+                value(-8388.607, 8388.607),
+                value(-8388.607, 8388.607),
+                value(-8388.607, 8388.607)
             ],
-            any::<u8>()
+            0u8..16
         )
             .prop_map(move |(tau, seq)| (c, Message::Torque(TorqueCommand { tau, seq }))),
         (
-            value(-3.2767, 3.2767),
-            value(-3.2767, 3.2767),
-            value(-327.67, 327.67),
-            value(-327.67, 327.67)
+            value(-20.971_51, 20.971_51),
+            value(-20.971_51, 20.971_51),
+            value(-8388.607, 8388.607),
+            value(-8388.607, 8388.607),
+            0u8..16
         )
-            .prop_map(move |(u, e_u, lambda, e_lambda)| (
+            .prop_map(move |(u, e_u, lambda, e_lambda, saturated)| (
                 c,
                 Message::Telemetry(Telemetry {
                     u,
                     e_u,
                     lambda,
-                    e_lambda
+                    e_lambda,
+                    saturated
                 })
             )),
         (any::<u16>(), value(-1e6, 1e6)).prop_map(move |(param_id, value)| (
@@ -92,8 +94,8 @@ fn message() -> impl Strategy<Value = (Node, Message)> {
         ),
         (
             0u8..3,
-            value(-8.388_607, 8.388_607),
-            value(-52.4287, 52.4287),
+            value(-134.217_73, 134.217_73),
+            value(-838.8607, 838.8607),
             0u8..16
         )
             .prop_map(|(j, q, qdot, seq)| (
@@ -210,11 +212,11 @@ proptest! {
         id in prop_oneof![0u16..0x800, select(valid_ids())],
         ext in prop::option::weighted(0.05, 0u32..0x2000_0000),
         remote in prop::bool::weighted(0.05),
-        data in prop_oneof![prop::collection::vec(any::<u8>(), 0..=8), (select(vec![1usize, 2, 4, 6, 7, 8])).prop_flat_map(|n| prop::collection::vec(any::<u8>(), n))],
+        data in prop_oneof![prop::collection::vec(any::<u8>(), 0..=8), (select(vec![1usize, 2, 4, 6, 7, 8, 12])).prop_flat_map(|n| prop::collection::vec(any::<u8>(), n))],
     ) {
         let f = match (ext, remote) {
             (Some(e), _) => CanFrame::new(ExtendedId::new(e).unwrap(), &data).unwrap(),
-            (None, true) => CanFrame::new_remote(std_id(id), data.len()).unwrap(),
+            (None, true) => CanFrame::new_remote(std_id(id), data.len().min(8)).unwrap(),
             (None, false) => CanFrame::new(std_id(id), &data).unwrap(),
         };
         match T.decode(&f) {
@@ -249,10 +251,10 @@ proptest! {
     }
 
     #[test]
-    fn a_wrong_length_is_refused_as_length((node, msg) in message(), len in 0usize..=8) {
+    fn a_wrong_length_is_refused_as_length((node, msg) in message(), len in select(vec![0usize, 1, 2, 3, 4, 5, 6, 7, 8, 12])) {
         let good: CanFrame = T.encode(node, &msg).unwrap();
         prop_assume!(len != good.dlc());
-        let mut data = [0u8; 8];
+        let mut data = [0u8; 12];
         data[..good.dlc()].copy_from_slice(good.data());
         let bad = CanFrame::new(std_id(frame_id(&good)), &data[..len]).unwrap();
         let e = T.decode(&bad).unwrap_err();
@@ -417,4 +419,95 @@ fn topology_refuses_duplicate_ids() {
     assert!(Topology::new(n(1), [n(2), n(3), n(4)], n(5)).is_ok());
     assert!(Topology::new(n(1), [n(2), n(1), n(4)], n(5)).is_err());
     assert!(NodeId::new(64).is_none());
+}
+
+/// Telemetry marks what it clamps: a value inside its range goes as it is with its flag clear;
+/// one beyond goes at the bound, a non-finite one as 0, each with its own flag set (the ranges
+/// written from the documented layout: 22 bits at 1e-5 m/s, 24 bits at 1 mN).
+#[test]
+fn telemetry_flags_every_saturated_value() {
+    let u_max = 2_097_151.0 * 1e-5_f64;
+    let l_max = 8_388_607.0 * 1e-3_f64;
+    let t = Telemetry::saturating([0.25, 5.0e3, -9000.0, f32::NAN]);
+    assert_eq!(t.saturated, 0b1110);
+    assert_eq!(t.u, 0.25);
+    assert!((f64::from(t.e_u) - u_max).abs() < 1e-5, "{}", t.e_u);
+    assert!((f64::from(t.lambda) + l_max).abs() < 1e-3, "{}", t.lambda);
+    assert_eq!(t.e_lambda, 0.0);
+    let ok = Telemetry::saturating([-20.0, 20.0, 8000.0, -8000.0]);
+    assert_eq!(ok.saturated, 0);
+    assert_eq!(
+        (ok.u, ok.e_u, ok.lambda, ok.e_lambda),
+        (-20.0, 20.0, 8000.0, -8000.0)
+    );
+    // the flags survive the wire
+    for x in [ok, t] {
+        let f: CanFrame = T.encode(Node::Controller, &Message::Telemetry(x)).unwrap();
+        let (_, Message::Telemetry(back)) = T.decode(&f).unwrap() else {
+            panic!("not telemetry")
+        };
+        assert_eq!(back.saturated, x.saturated);
+    }
+    // e_u = 5 m/s (u_d = 5) now fits: the v1 wire clamped it at 3.2767 without a flag
+    assert_eq!(Telemetry::saturating([0.0, 5.0, 0.0, 0.0]).saturated, 0);
+}
+
+/// Torques of the RRP arm (272..420 N m in the scenarios) and of a user's arm up to 1000 N m,
+/// positions of +-100 rad or m: on the wire at 1 mN m and 1 urad (v1 refused all of them).
+#[test]
+fn the_wire_carries_every_robot() {
+    for tau in [272.0_f32, -420.0, 1000.0, -1000.0] {
+        let cmd = TorqueCommand {
+            tau: [tau, -tau, 0.001],
+            seq: 15,
+        };
+        let f: CanFrame = T.encode_torque(&cmd).unwrap();
+        let (_, Message::Torque(back)) = T.decode(&f).unwrap() else {
+            panic!("not a torque command")
+        };
+        for (a, b) in back.tau.iter().zip(cmd.tau) {
+            assert!(
+                (a - b).abs() <= 0.0005 + 2.0 * f32::EPSILON * b.abs(),
+                "{a} vs {b}"
+            );
+        }
+    }
+    for q in [100.0_f32, -100.0, 8.5] {
+        let js = JointState {
+            q,
+            qdot: -100.0,
+            seq: 1,
+        };
+        let f: CanFrame = T.encode(Node::Joint(2), &Message::JointState(js)).unwrap();
+        let (_, back) = T.decode_joint_state(&f).unwrap();
+        assert!((back.q - q).abs() <= 0.5e-6 + 2.0 * f32::EPSILON * q.abs());
+        assert!((back.qdot + 100.0).abs() <= 0.5e-4 + 2.0 * f32::EPSILON * 100.0);
+    }
+    // the torque command's seq is the sample's 4-bit seq: 16 and above are refused
+    let bad = TorqueCommand {
+        tau: [0.0; 3],
+        seq: 16,
+    };
+    assert!(T.encode_torque::<CanFrame>(&bad).is_err());
+}
+
+/// The node's refusal of an extended-id frame holds for every message's id: a 29-bit 0x110
+/// is not joint 1's state (the DBC marks its messages as standard-id CAN FD frames).
+#[test]
+fn extended_ids_are_refused_for_every_message() {
+    for id in valid_ids() {
+        let good: CanFrame = T
+            .encode(
+                Node::Joint(0),
+                &Message::JointState(JointState {
+                    q: 0.0,
+                    qdot: 0.0,
+                    seq: 0,
+                }),
+            )
+            .unwrap();
+        let f = CanFrame::new(ExtendedId::new(u32::from(id)).unwrap(), good.data()).unwrap();
+        assert!(matches!(T.decode(&f), Err(DecodeError::ExtendedId { .. })));
+        assert!(T.decode_joint_state(&f).is_none());
+    }
 }

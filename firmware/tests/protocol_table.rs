@@ -4,9 +4,9 @@ use embedded_can::{Frame, Id, StandardId};
 use firmware::protocol::messages::VARIANT_SPECS;
 use firmware::protocol::spec::{Encoding, MAX_SIGNALS};
 use firmware::protocol::{
-    CanFrame, ErrorCounters, FaultCode, ForceReading, ForceStatus, Heartbeat, JointState, Message,
-    ModeCommand, ModeRequest, Node, NodeState, Setpoint, Topology, TorqueCommand, MESSAGES,
-    PROTOCOL_VERSION,
+    is_fd_length, CanFrame, ErrorCounters, FaultCode, ForceReading, ForceStatus, Heartbeat,
+    JointKind, JointState, Message, ModeCommand, ModeRequest, Node, NodeState, Setpoint, Telemetry,
+    Topology, TorqueCommand, Unit, MAX_DLC, MESSAGES, PROTOCOL_VERSION,
 };
 
 fn is_c_ident(s: &str) -> bool {
@@ -46,8 +46,9 @@ fn every_message_variant_has_exactly_its_table_row() {
 #[test]
 fn signals_fit_their_frame_without_overlap_and_their_raw_range_fits_their_width() {
     for m in MESSAGES {
-        assert!(m.dlc <= 8 && !m.signals.is_empty() && m.signals.len() <= MAX_SIGNALS);
-        let mut used = 0u64;
+        assert!(is_fd_length(usize::from(m.dlc)) && usize::from(m.dlc) <= MAX_DLC);
+        assert!(!m.signals.is_empty() && m.signals.len() <= MAX_SIGNALS);
+        let mut used = 0u128;
         for (i, s) in m.signals.iter().enumerate() {
             assert!(is_c_ident(s.name), "{}.{}", m.name, s.name);
             assert!(
@@ -65,10 +66,13 @@ fn signals_fit_their_frame_without_overlap_and_their_raw_range_fits_their_width(
                 s.name
             );
             let bits = ((1u128 << s.len) - 1) << s.start;
-            let bits = u64::try_from(bits).unwrap();
             assert_eq!(used & bits, 0, "{}.{} overlaps", m.name, s.name);
             used |= bits;
-            assert!(!s.comment.contains('"') && !s.unit.contains('"'));
+            let unit = match s.unit {
+                Unit::Si(u) => u,
+                Unit::Joint(q, _) => q.unit(JointKind::Revolute),
+            };
+            assert!(!s.comment.contains('"') && !unit.contains('"') && !unit.contains('|'));
             match s.encoding {
                 Encoding::F32 { min, max } => {
                     assert_eq!(s.len, 32);
@@ -140,8 +144,8 @@ fn raw_id(f: &CanFrame) -> u32 {
     }
 }
 
-// Joint 1 is node 8: id = 8 << 5 | 0x10 = 0x110. q = 1.0 rad -> 1_000_000 = 0x0F4240;
-// qdot = -0.5 rad/s -> -5000 in 20 bits = 0xFEC78 at bit 24; seq 3 in bits 44..48.
+// Joint 1 is node 8: id = 8 << 5 | 0x10 = 0x110. q = 1.0 rad -> 1_000_000 = 0x0F4240 in 28
+// bits; qdot = -0.5 rad/s -> -5000 in 24 bits = 0xFFEC78 at bit 28; seq 3 in bits 52..56.
 #[test]
 fn joint_state_known_answer() {
     let f = encode(
@@ -153,7 +157,7 @@ fn joint_state_known_answer() {
         }),
     );
     assert_eq!(raw_id(&f), 0x110);
-    assert_eq!(f.data(), &[0x40, 0x42, 0x0F, 0x78, 0xEC, 0x3F]);
+    assert_eq!(f.data(), &[0x40, 0x42, 0x0F, 0x80, 0xC7, 0xFE, 0x3F]);
     // Third joint: node 10 -> 0x150.
     let f3 = encode(
         Node::Joint(2),
@@ -166,7 +170,8 @@ fn joint_state_known_answer() {
     assert_eq!(raw_id(&f3), 0x150);
 }
 
-// Controller node 1, cmd 5: id 0x25. 1.0 N m -> 1000 = 0x03E8; -1.0 -> 0xFC18; seq 7.
+// Controller node 1, cmd 5: id 0x25, 12 bytes. 1.0 N m -> 1000 = 0x0003E8 (24 bits); -1.0 ->
+// 0xFFFC18; 0; seq 7 in bits 72..76.
 #[test]
 fn torque_command_known_answer() {
     let f = encode(
@@ -177,7 +182,32 @@ fn torque_command_known_answer() {
         }),
     );
     assert_eq!(raw_id(&f), 0x25);
-    assert_eq!(f.data(), &[0xE8, 0x03, 0x18, 0xFC, 0x00, 0x00, 0x07]);
+    assert_eq!(
+        f.data(),
+        &[0xE8, 0x03, 0x00, 0x18, 0xFC, 0xFF, 0x00, 0x00, 0x00, 0x07, 0x00, 0x00]
+    );
+}
+
+// Controller node 1, cmd 6: id 0x26, 12 bytes. u = 0.5 m/s -> 50000 (22 bits); e_u = -0.25 ->
+// -25000 = 0x3F9E58 at bit 22; lambda = 10 N -> 10000 (24 bits) at 44; e_lambda = -1.5 ->
+// 0xFFFA24 at 68; saturated = 0b0101 at 92.
+#[test]
+fn telemetry_known_answer() {
+    let f = encode(
+        Node::Controller,
+        Message::Telemetry(Telemetry {
+            u: 0.5,
+            e_u: -0.25,
+            lambda: 10.0,
+            e_lambda: -1.5,
+            saturated: 0b0101,
+        }),
+    );
+    assert_eq!(raw_id(&f), 0x26);
+    assert_eq!(
+        f.data(),
+        &[0x50, 0xC3, 0x00, 0x96, 0xE7, 0x0F, 0x71, 0x02, 0x40, 0xA2, 0xFF, 0x5F]
+    );
 }
 
 // Force sensor node 16, cmd 0x11: id 0x211. -2.5 N -> -2500 = 0xFFF63C (24 bits);
@@ -242,7 +272,7 @@ fn heartbeat_and_mode_known_answer() {
 fn hand_built_frames_decode_to_the_documented_values() {
     let t = Topology::DEFAULT;
     let (node, msg) = t
-        .decode(&frame(0x130, &[0x40, 0x42, 0x0F, 0x78, 0xEC, 0x3F]))
+        .decode(&frame(0x130, &[0x40, 0x42, 0x0F, 0x80, 0xC7, 0xFE, 0x3F]))
         .unwrap();
     assert_eq!(node, Node::Joint(1));
     let Message::JointState(js) = msg else {

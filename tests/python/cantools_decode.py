@@ -3,9 +3,14 @@
 
 usage: cantools_decode.py DBC FRAMES
 
-FRAMES holds JSON lines {"id": <11-bit id>, "data": "<hex>"}. Prints one JSON object:
+FRAMES holds JSON lines {"id": <id>, "data": "<hex>", "extended": <bool, default false>}.
+Prints one JSON object:
 {"messages": [<each DBC message's definition as cantools parsed it>],
- "decoded": [{"id", "name", "signals": {name: physical value}} for each frame, in order]}.
+ "decoded": [{"id", "name", "signals": {name: physical value}} for each frame, in order,
+             or {"id", "refused": <why>} for a frame no DBC message describes]}.
+A frame matches a DBC message only if its id *and* its id format (11 or 29 bits) are the
+message's: cantools looks messages up by the id's number alone, so a 29-bit 0x110 would
+otherwise decode as JointState_1, a frame the node refuses.
 Exit status 3 if cantools is not installed (install it with scripts/setup).
 """
 import json
@@ -47,6 +52,8 @@ def main():
             "length": m.length,
             "senders": list(m.senders),
             "cycle_time": m.cycle_time,
+            "is_fd": m.is_fd,
+            "is_extended_frame": m.is_extended_frame,
             "signals": [signal_def(s) for s in m.signals],
         }
         for m in db.messages
@@ -58,7 +65,15 @@ def main():
                 continue
             frame = json.loads(line)
             data = bytes.fromhex(frame["data"])
-            msg = db.get_message_by_frame_id(frame["id"])
+            extended = bool(frame.get("extended", False))
+            try:
+                msg = db.get_message_by_frame_id(frame["id"])
+            except KeyError:
+                decoded.append({"id": frame["id"], "refused": "no message has this id"})
+                continue
+            if msg.is_extended_frame != extended:
+                decoded.append({"id": frame["id"], "refused": "id format differs from the DBC"})
+                continue
             values = msg.decode(data, decode_choices=False, scaling=True)
             decoded.append(
                 {

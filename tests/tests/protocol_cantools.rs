@@ -9,6 +9,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use firmware::protocol::embedded_can::{Frame, Id};
+use firmware::protocol::profile::RP;
 use firmware::protocol::spec::Encoding;
 use firmware::protocol::{
     CanFrame, ErrorCounters, FaultCode, ForceReading, ForceStatus, Gains, Heartbeat, JointState,
@@ -109,8 +110,8 @@ fn random_case(r: &mut Rng) -> Case {
             (c, Message::LambdaSource(LambdaSourceSelect { source }), v)
         }
         5 => {
-            let tau = [0; 3].map(|_| r.uniform(-32.767, 32.767));
-            let seq = r.next() as u8;
+            let tau = [0; 3].map(|_| r.uniform(-8388.607, 8388.607));
+            let seq = r.below(16) as u8;
             let v = vec![
                 ("tau_1", f(tau[0])),
                 ("tau_2", f(tau[1])),
@@ -120,19 +121,28 @@ fn random_case(r: &mut Rng) -> Case {
             (c, Message::Torque(TorqueCommand { tau, seq }), v)
         }
         6 => {
-            let (u, e_u) = (r.uniform(-3.2767, 3.2767), r.uniform(-3.2767, 3.2767));
-            let (lambda, e_lambda) = (r.uniform(-327.67, 327.67), r.uniform(-327.67, 327.67));
+            let (u, e_u) = (
+                r.uniform(-20.97151, 20.97151),
+                r.uniform(-20.97151, 20.97151),
+            );
+            let (lambda, e_lambda) = (
+                r.uniform(-8388.607, 8388.607),
+                r.uniform(-8388.607, 8388.607),
+            );
+            let saturated = r.below(16) as u8;
             let v = vec![
                 ("u", f(u)),
                 ("e_u", f(e_u)),
                 ("lambda", f(lambda)),
                 ("e_lambda", f(e_lambda)),
+                ("saturated", f(saturated)),
             ];
             let t = Telemetry {
                 u,
                 e_u,
                 lambda,
                 e_lambda,
+                saturated,
             };
             (c, Message::Telemetry(t), v)
         }
@@ -168,10 +178,11 @@ fn random_case(r: &mut Rng) -> Case {
             (c, Message::ParamAck(a), v)
         }
         10 => {
-            let joint = r.below(3) as u8;
+            // the RP arm's DBC: joints 1 and 2
+            let joint = r.below(2) as u8;
             let (q, qdot) = (
-                r.uniform(-8.388_607, 8.388_607),
-                r.uniform(-52.4287, 52.4287),
+                r.uniform(-134.217_727, 134.217_727),
+                r.uniform(-838.8607, 838.8607),
             );
             let seq = r.below(16) as u8;
             let v = vec![("q", f(q)), ("qdot", f(qdot)), ("seq", f(seq))];
@@ -255,6 +266,10 @@ fn cantools_decodes_what_the_firmware_encodes() {
     let out = cantools("frames", &frames);
     let decoded = out["decoded"].as_array().unwrap();
     assert_eq!(decoded.len(), cases.len());
+    assert!(
+        decoded.iter().all(|d| d.get("refused").is_none()),
+        "{decoded:?}"
+    );
     let mut seen = BTreeMap::new();
     for (((_, msg, expected), frame), got) in cases.iter().zip(decoded) {
         let spec = msg.spec();
@@ -299,7 +314,8 @@ fn cantools_decodes_what_the_firmware_encodes() {
 fn cantools_reads_the_dbc_as_the_rust_table() {
     let out = cantools("defs", "");
     let messages = out["messages"].as_array().unwrap();
-    assert_eq!(messages.len(), 14);
+    // the RP arm's bus: 10 controller messages, 2 joint states, the force reading
+    assert_eq!(messages.len(), 13);
     for m in messages {
         let name = m["name"].as_str().unwrap();
         let id = m["id"].as_u64().unwrap();
@@ -307,6 +323,9 @@ fn cantools_reads_the_dbc_as_the_rust_table() {
         let spec = MESSAGES.iter().find(|s| s.cmd == cmd).unwrap();
         assert!(name.starts_with(spec.name), "{name} vs {}", spec.name);
         assert_eq!(m["length"].as_u64(), Some(u64::from(spec.dlc)), "{name}");
+        // every message a standard-id CAN FD frame
+        assert_eq!(m["is_fd"], true, "{name}");
+        assert_eq!(m["is_extended_frame"], false, "{name}");
         let cycle = m["cycle_time"].as_f64().unwrap_or(0.0);
         assert!(
             (cycle - f64::from(spec.period_s) * 1000.0).abs() < 1e-3,
@@ -329,7 +348,12 @@ fn cantools_reads_the_dbc_as_the_rust_table() {
             );
             assert_eq!(s["byte_order"], "little_endian", "{name}.{sn}");
             let unit = s["unit"].as_str().unwrap_or("");
-            assert_eq!(unit, want.unit, "{name}.{sn}");
+            // JointState_<k>: joint k - 1 of the RP arm (revolute, prismatic)
+            let sender = name
+                .strip_prefix("JointState_")
+                .map(|k| k.parse::<u8>().unwrap() - 1);
+            let want_unit = want.unit.resolve(RP.joints, sender).unwrap_or("");
+            assert_eq!(unit, want_unit, "{name}.{sn}");
             let (lo, hi) = want.encoding.range();
             let close =
                 |a: f64, b: f32| (a - f64::from(b)).abs() <= 1e-6 * f64::from(b).abs().max(1.0);
@@ -370,4 +394,29 @@ fn cantools_reads_the_dbc_as_the_rust_table() {
             }
         }
     }
+}
+
+/// A 29-bit id with a DBC message's number (0x110, JointState_1's) is no message of the DBC
+/// for the reader, as it is none for the node (`DecodeError::ExtendedId`); the 11-bit one is.
+#[test]
+fn cantools_with_the_dbc_refuses_what_the_node_refuses() {
+    use firmware::protocol::embedded_can::ExtendedId;
+    let t = Topology::DEFAULT;
+    let js = JointState {
+        q: 0.5,
+        qdot: -1.0,
+        seq: 3,
+    };
+    let good: CanFrame = t.encode(Node::Joint(0), &Message::JointState(js)).unwrap();
+    let hex: String = good.data().iter().map(|b| format!("{b:02x}")).collect();
+    let ext = CanFrame::new(ExtendedId::new(0x110).unwrap(), good.data()).unwrap();
+    assert!(t.decode(&ext).is_err());
+    let frames = format!(
+        "{{\"id\": 272, \"data\": \"{hex}\", \"extended\": true}}\n\
+         {{\"id\": 272, \"data\": \"{hex}\"}}\n"
+    );
+    let out = cantools("extended", &frames);
+    let decoded = out["decoded"].as_array().unwrap();
+    assert!(decoded[0]["refused"].is_string(), "{decoded:?}");
+    assert_eq!(decoded[1]["name"], "JointState_1");
 }

@@ -12,6 +12,7 @@
 //! Equivalence with the generic codec, value for value and error for error, is what the tests
 //! of this module check; [`super::Topology::decode_joint_state`] and
 //! [`super::Topology::encode_torque`] are the entry points.
+use super::frame::MAX_DLC;
 use super::messages::{JointState, Telemetry, TorqueCommand};
 use super::spec::{raw_to_phys, round_half_away, Encoding, MessageSpec, Payload, Role};
 use super::spec::{SignalSpec, MAX_SIGNALS};
@@ -53,6 +54,19 @@ pub struct Field {
     /// The fast path can handle this signal (integer, no choices, not the version byte,
     /// 1..=32 bits inside one 32-bit window of a payload of at least 4 bytes).
     pub usable: bool,
+}
+
+/// The payload as little-endian 32-bit words (the largest frame's, [`MAX_DLC`] bytes).
+pub type Words = [u32; MAX_DLC / 4];
+
+/// The bytes of payload words.
+#[inline(always)]
+fn bytes(words: &Words) -> [u8; MAX_DLC] {
+    let [w0, w1, w2] = *words;
+    let [a, b, c, d] = w0.to_le_bytes();
+    let [e, f, g, h] = w1.to_le_bytes();
+    let [i, j, k, l] = w2.to_le_bytes();
+    [a, b, c, d, e, f, g, h, i, j, k, l]
 }
 
 /// The empty descriptor (what [`Field::of`] returns for a signal it cannot handle).
@@ -209,15 +223,19 @@ impl Field {
         }
     }
 
-    /// ORs right-aligned `bits` into the payload words (`lo`: bytes 0..4, `hi`: bytes 4..8).
+    /// ORs right-aligned `bits` into the little-endian payload words (`words[k]`: bytes
+    /// `4k..4k + 4`); a field that crosses a word boundary goes into two. All positions are
+    /// constants of the table, so this folds to one or two shift-or pairs.
     #[inline(always)]
-    fn place(&self, bits: u32, lo: &mut u32, hi: &mut u32) {
-        if self.start >= 32 {
-            *hi |= bits << (self.start - 32);
-        } else {
-            *lo |= bits << self.start;
-            if self.start + self.len > 32 {
-                *hi |= bits >> (32 - self.start);
+    fn place(&self, bits: u32, words: &mut Words) {
+        let k = (self.start / 32) as usize;
+        let shift = self.start % 32;
+        if let Some(w) = words.get_mut(k) {
+            *w |= bits << shift;
+        }
+        if shift + self.len > 32 {
+            if let Some(w) = words.get_mut(k + 1) {
+                *w |= bits >> (32 - shift);
             }
         }
     }
@@ -278,7 +296,7 @@ pub const JOINT_STATE: Layout<3> = Layout::of(<JointState as Payload>::SPEC);
 pub const TORQUE_COMMAND: Layout<4> = Layout::of(<TorqueCommand as Payload>::SPEC);
 /// The `Telemetry` row ([`table::TELEMETRY`]), as [`super::Topology::encode_telemetry`] writes
 /// it.
-pub const TELEMETRY: Layout<4> = Layout::of(<Telemetry as Payload>::SPEC);
+pub const TELEMETRY: Layout<5> = Layout::of(<Telemetry as Payload>::SPEC);
 
 // The addressing the entry points assume: a joint state under a joint's id, a torque command
 // under the controller's.
@@ -354,7 +372,18 @@ const _: () = assert!(
     ),
     "TorqueCommand row: the fast encode maps tau_1..3, seq"
 );
-const _: () = assert!(JOINT_STATE.fields[2].is_count() && TORQUE_COMMAND.fields[3].is_count());
+const _: () = assert!(
+    named(
+        <Telemetry as Payload>::SPEC,
+        &["u", "e_u", "lambda", "e_lambda", "saturated"]
+    ),
+    "Telemetry row: the fast encode maps u, e_u, lambda, e_lambda, saturated"
+);
+const _: () = assert!(
+    JOINT_STATE.fields[2].is_count()
+        && TORQUE_COMMAND.fields[3].is_count()
+        && TELEMETRY.fields[4].is_count()
+);
 
 /// Decodes a `JointState` payload: `Some` exactly where [`super::spec::decode_payload`] gives
 /// `Ok`, with the same values (`raw * scale` per [`JOINT_STATE`] field; the sequence count is
@@ -375,41 +404,45 @@ pub fn decode_joint_state(data: &[u8]) -> Option<JointState> {
 
 impl<const N: usize> Layout<N> {
     /// Encodes the physical values `v` (in the row's signal order) of a row of numeric
-    /// signals: the 8 data bytes (the first `dlc` sent), `Some` exactly where
+    /// signals: the [`MAX_DLC`] data bytes (the first `dlc` sent), `Some` exactly where
     /// [`super::spec::encode_payload`] gives `Ok`, with the same bytes.
     #[inline(always)]
-    pub fn encode(&self, v: &[f32; N]) -> Option<[u8; 8]> {
-        let (mut lo, mut hi) = (0u32, 0u32);
+    pub fn encode(&self, v: &[f32; N]) -> Option<[u8; MAX_DLC]> {
+        let mut words: Words = [0; MAX_DLC / 4];
         for (f, &x) in self.fields.iter().zip(v) {
-            f.place(f.encode(x)?, &mut lo, &mut hi);
+            f.place(f.encode(x)?, &mut words);
         }
-        let [a, b, c, d] = lo.to_le_bytes();
-        let [e, f, g, h] = hi.to_le_bytes();
-        Some([a, b, c, d, e, f, g, h])
+        Some(bytes(&words))
     }
 }
 
 /// Encodes a `Telemetry` payload ([`TELEMETRY`]): `Some` exactly where
 /// [`super::spec::encode_payload`] gives `Ok`, with the same bytes.
 #[inline(always)]
-pub fn encode_telemetry(t: &Telemetry) -> Option<[u8; 8]> {
-    TELEMETRY.encode(&[t.u, t.e_u, t.lambda, t.e_lambda])
+pub fn encode_telemetry(t: &Telemetry) -> Option<[u8; MAX_DLC]> {
+    let [u, e_u, lambda, e_lambda, saturated] = &TELEMETRY.fields;
+    let mut words: Words = [0; MAX_DLC / 4];
+    u.place(u.encode(t.u)?, &mut words);
+    e_u.place(e_u.encode(t.e_u)?, &mut words);
+    lambda.place(lambda.encode(t.lambda)?, &mut words);
+    e_lambda.place(e_lambda.encode(t.e_lambda)?, &mut words);
+    saturated.place(saturated.encode_count(t.saturated)?, &mut words);
+    Some(bytes(&words))
 }
 
-/// Encodes a `TorqueCommand` payload: the 8 data bytes (the first [`TORQUE_COMMAND`]`.dlc`
-/// sent), `Some` exactly where [`super::spec::encode_payload`] gives `Ok`, with the same bytes.
+/// Encodes a `TorqueCommand` payload: the [`MAX_DLC`] data bytes (the first
+/// [`TORQUE_COMMAND`]`.dlc` sent), `Some` exactly where [`super::spec::encode_payload`] gives
+/// `Ok`, with the same bytes.
 #[inline(always)]
-pub fn encode_torque_command(cmd: &TorqueCommand) -> Option<[u8; 8]> {
+pub fn encode_torque_command(cmd: &TorqueCommand) -> Option<[u8; MAX_DLC]> {
     let [t1, t2, t3, seq] = &TORQUE_COMMAND.fields;
     let [v1, v2, v3] = cmd.tau;
-    let (mut lo, mut hi) = (0u32, 0u32);
-    t1.place(t1.encode(v1)?, &mut lo, &mut hi);
-    t2.place(t2.encode(v2)?, &mut lo, &mut hi);
-    t3.place(t3.encode(v3)?, &mut lo, &mut hi);
-    seq.place(seq.encode_count(cmd.seq)?, &mut lo, &mut hi);
-    let [a, b, c, d] = lo.to_le_bytes();
-    let [e, f, g, h] = hi.to_le_bytes();
-    Some([a, b, c, d, e, f, g, h])
+    let mut words: Words = [0; MAX_DLC / 4];
+    t1.place(t1.encode(v1)?, &mut words);
+    t2.place(t2.encode(v2)?, &mut words);
+    t3.place(t3.encode(v3)?, &mut words);
+    seq.place(seq.encode_count(cmd.seq)?, &mut words);
+    Some(bytes(&words))
 }
 
 #[cfg(test)]
@@ -477,34 +510,44 @@ mod tests {
     }
 
     /// A frame from its parts: 11- or 29-bit id, data or remote, `dlc` bytes of `data`.
-    fn frame(raw_id: u32, extended: bool, remote: bool, dlc: usize, data: [u8; 8]) -> CanFrame {
+    fn frame(raw_id: u32, extended: bool, remote: bool, dlc: usize, data: [u8; 12]) -> CanFrame {
         let id = if extended {
             Id::Extended(ExtendedId::new(raw_id & 0x1FFF_FFFF).unwrap())
         } else {
             Id::Standard(StandardId::new((raw_id & 0x7FF) as u16).unwrap())
         };
         if remote {
-            CanFrame::new_remote(id, dlc).unwrap()
+            CanFrame::new_remote(id, dlc.min(8)).unwrap()
         } else {
             CanFrame::new(id, &data[..dlc]).unwrap()
         }
     }
 
     /// A joint-state payload from raw codes (two's complement truncated to the fields).
-    fn joint_payload(q: i32, qdot: i32, seq: u32) -> [u8; 8] {
-        let word = (q as u32 as u64 & 0xFF_FFFF)
-            | (qdot as u32 as u64 & 0xF_FFFF) << 24
-            | (u64::from(seq) & 0xF) << 44;
-        word.to_le_bytes()
+    fn joint_payload(q: i32, qdot: i32, seq: u32) -> [u8; 12] {
+        let word = (q as u32 as u128 & 0xFFF_FFFF)
+            | (qdot as u32 as u128 & 0xFF_FFFF) << 28
+            | (u128::from(seq) & 0xF) << 52;
+        let mut d = [0; 12];
+        d.copy_from_slice(&word.to_le_bytes()[..12]);
+        d
     }
 
     /// Every node id of both topologies and a few others, every command around the joint
-    /// state's, the DLCs around 6, and the boundary raw codes of q (24 bits) and qdot (20 bits):
+    /// state's, the DLCs around 7, and the boundary raw codes of q (28 bits) and qdot (24 bits):
     /// -2^(n-1) (refused), -2^(n-1) + 1, -1, 0, 1, 2^(n-1) - 1, with every sequence count.
     #[test]
     fn fast_decode_agrees_on_the_boundary_codes() {
-        let q_codes = [-(1 << 23), -(1 << 23) + 1, -1, 0, 1, (1 << 23) - 1, 1234567];
-        let qdot_codes = [-(1 << 19), -(1 << 19) + 1, -1, 0, 1, (1 << 19) - 1, -98765];
+        let q_codes = [
+            -(1 << 27),
+            -(1 << 27) + 1,
+            -1,
+            0,
+            1,
+            (1 << 27) - 1,
+            123456789,
+        ];
+        let qdot_codes = [-(1 << 23), -(1 << 23) + 1, -1, 0, 1, (1 << 23) - 1, -987654];
         let mut n = 0;
         for t in topologies() {
             for node_id in [0_u32, 1, 5, 8, 9, 10, 16, 33, 63, 62] {
@@ -514,8 +557,8 @@ mod tests {
                         for &qd in &qdot_codes {
                             for seq in 0..16 {
                                 let data = joint_payload(q, qd, seq);
-                                for dlc in 5..=7 {
-                                    if dlc != 6 && (seq != 3 || cmd != 0x10) {
+                                for dlc in [6, 7, 8, 12] {
+                                    if dlc != 7 && (seq != 3 || cmd != 0x10) {
                                         continue;
                                     }
                                     for (ext, rem) in [(false, false), (true, false), (false, true)]
@@ -547,11 +590,14 @@ mod tests {
             for joint in 0..3_u8 {
                 let node_id = u32::from(t.node_id(Node::Joint(joint)).unwrap().get());
                 let raw_id = node_id << 5 | u32::from(table::cmd::JOINT_STATE);
-                let mut payloads: Vec<u64> = (0..48).map(|b| 1_u64 << b).collect();
-                payloads.extend((0..48).map(|b| !(1_u64 << b) & 0xFFFF_FFFF_FFFF));
-                payloads.extend([0, 0xFFFF_FFFF_FFFF, 0x5555_5555_5555, 0xAAAA_AAAA_AAAA]);
+                let all = (1_u64 << 56) - 1;
+                let mut payloads: Vec<u64> = (0..56).map(|b| 1_u64 << b).collect();
+                payloads.extend((0..56).map(|b| !(1_u64 << b) & all));
+                payloads.extend([0, all, 0x55_5555_5555_5555, 0xAA_AAAA_AAAA_AAAA]);
                 for p in payloads {
-                    let f = frame(raw_id, false, false, 6, p.to_le_bytes());
+                    let mut data = [0; 12];
+                    data[..8].copy_from_slice(&p.to_le_bytes());
+                    let f = frame(raw_id, false, false, 7, data);
                     assert_decode_agrees(&t, &f);
                     // A valid pattern must actually decode (the test is not vacuous).
                     if generic_joint_state(&t, &f).is_some() {
@@ -562,19 +608,28 @@ mod tests {
         }
     }
 
-    /// Values near the range ends (+-32.767 and their neighbouring floats), every exact half of
-    /// the 1 mN m quantum up to +-33 and its neighbours, zeros, NaN, infinities, every seq.
+    /// Values near the range ends (+-8388.607 and their neighbouring floats), every exact half
+    /// of the 1 mN m quantum up to +-33 and near the range ends, and its neighbours, zeros, NaN,
+    /// infinities, every seq (valid 0..=15 and refused above).
     #[test]
     fn fast_encode_agrees_on_the_edges() {
         let mut taus: Vec<f32> = Vec::new();
         for edge in [
-            32.767_f32, -32.767, 32.7675, -32.7675, 32.768, -32.768, 0.0005, -0.0005,
+            8388.607_f32,
+            -8388.607,
+            8388.6075,
+            -8388.6075,
+            8388.608,
+            -8388.608,
+            0.0005,
+            -0.0005,
         ] {
             for d in -40_i32..=40 {
                 taus.push(f32::from_bits(edge.to_bits().wrapping_add_signed(d)));
             }
         }
-        for k in -33_000_i32..=33_000 {
+        let edges = (8_388_000_i32..8_388_608).flat_map(|k| [k, -k - 1]);
+        for k in (-33_000_i32..=33_000).chain(edges) {
             let half = (k as f32 + 0.5) * 0.001;
             let half_div = (k as f32 + 0.5) / 1000.0;
             for x in [half, half_div] {
@@ -641,26 +696,26 @@ mod tests {
     }
 
     /// Raw payloads, biased to the refused and extreme codes of q and qdot.
-    fn payload() -> impl Strategy<Value = [u8; 8]> {
+    fn payload() -> impl Strategy<Value = [u8; 12]> {
         let q = prop_oneof![
+            Just(-(1_i32 << 27)),
+            Just(-(1_i32 << 27) + 1),
+            Just((1_i32 << 27) - 1),
+            any::<i32>()
+        ];
+        let qdot = prop_oneof![
             Just(-(1_i32 << 23)),
             Just(-(1_i32 << 23) + 1),
             Just((1_i32 << 23) - 1),
             any::<i32>()
         ];
-        let qdot = prop_oneof![
-            Just(-(1_i32 << 19)),
-            Just(-(1_i32 << 19) + 1),
-            Just((1_i32 << 19) - 1),
-            any::<i32>()
-        ];
         prop_oneof![
             (q, qdot, 0_u32..16, any::<u16>()).prop_map(|(q, qd, s, top)| {
                 let mut d = joint_payload(q, qd, s);
-                d[6..8].copy_from_slice(&top.to_le_bytes());
+                d[7..9].copy_from_slice(&top.to_le_bytes());
                 d
             }),
-            any::<[u8; 8]>(),
+            any::<[u8; 12]>(),
         ]
     }
 
@@ -668,14 +723,15 @@ mod tests {
     /// halves of the quantum, and the specials.
     /// Values for a 16-bit signed telemetry signal of quantum `q`: anything, the range, its
     /// edges and neighbours, halves of the quantum and their neighbours, non-finite values.
-    fn telemetry_value(q: f32) -> impl Strategy<Value = f32> {
-        let edge = 32_767.0 * q;
+    fn telemetry_value(bits: u32, q: f32) -> impl Strategy<Value = f32> {
+        let codes = (1_i32 << (bits - 1)) - 1;
+        let edge = codes as f32 * q;
         prop_oneof![
             any::<u32>().prop_map(f32::from_bits),
             -1.1 * edge..1.1 * edge,
             (proptest::sample::select(vec![edge, -edge]), -64_i32..=64)
                 .prop_map(|(e, d)| f32::from_bits(e.to_bits().wrapping_add_signed(d))),
-            (-32_768_i32..32_768, -3_i32..=3).prop_map(move |(k, d)| {
+            (-codes - 1..codes + 1, -3_i32..=3).prop_map(move |(k, d)| {
                 let x = (k as f32 + 0.5) * q;
                 f32::from_bits(x.to_bits().wrapping_add_signed(d))
             }),
@@ -686,13 +742,14 @@ mod tests {
     fn tau() -> impl Strategy<Value = f32> {
         prop_oneof![
             any::<u32>().prop_map(f32::from_bits),
+            -9000.0_f32..9000.0,
             -33.0_f32..33.0,
             (
-                proptest::sample::select(&[32.767_f32, -32.767][..]),
+                proptest::sample::select(&[8388.607_f32, -8388.607][..]),
                 -64_i32..=64
             )
                 .prop_map(|(e, d)| f32::from_bits(e.to_bits().wrapping_add_signed(d))),
-            (-32_768_i32..32_768, -3_i32..=3).prop_map(|(k, d)| {
+            (-8_388_608_i32..8_388_608, -3_i32..=3).prop_map(|(k, d)| {
                 let x = (k as f32 + 0.5) * 0.001;
                 f32::from_bits(x.to_bits().wrapping_add_signed(d))
             }),
@@ -719,7 +776,7 @@ mod tests {
             raw_id in raw_id(),
             extended in proptest::bool::weighted(0.1),
             remote in proptest::bool::weighted(0.1),
-            dlc in prop_oneof![Just(6_usize), 0_usize..=8],
+            dlc in prop_oneof![Just(7_usize), 0_usize..=8, Just(12_usize)],
             data in payload(),
             which in 0_usize..2,
         ) {
@@ -731,7 +788,7 @@ mod tests {
         #[test]
         fn fast_encode_agrees_with_encode(
             tau in [tau(), tau(), tau()],
-            seq in any::<u8>(),
+            seq in prop_oneof![0_u8..16, any::<u8>()],
             which in 0_usize..2,
         ) {
             let t = topologies()[which];
@@ -743,12 +800,13 @@ mod tests {
         /// same error.
         #[test]
         fn fast_telemetry_agrees_with_encode(
-            v in [telemetry_value(1e-4), telemetry_value(1e-4), telemetry_value(0.01), telemetry_value(0.01)],
+            v in [telemetry_value(22, 1e-5), telemetry_value(22, 1e-5), telemetry_value(24, 1e-3), telemetry_value(24, 1e-3)],
+            saturated in prop_oneof![0_u8..16, any::<u8>()],
             which in 0_usize..2,
         ) {
             let t = topologies()[which];
             let [u, e_u, lambda, e_lambda] = v;
-            assert_telemetry_agrees(&t, &Telemetry { u, e_u, lambda, e_lambda });
+            assert_telemetry_agrees(&t, &Telemetry { u, e_u, lambda, e_lambda, saturated });
         }
 
         /// The field machinery against the generic `SignalSpec` codec for arbitrary integer
@@ -756,12 +814,12 @@ mod tests {
         /// window of the payload), so a changed row keeps working, not only today's.
         #[test]
         fn field_agrees_with_signal_spec(
-            dlc in 4_u8..=8,
-            start in 0_u8..64,
+            dlc in prop_oneof![4_u8..=8, Just(12)],
+            start in 0_u8..96,
             len in 1_u8..=24,
             signed in any::<bool>(),
             scale in prop_oneof![Just(1.0_f32), Just(1e-3), Just(1e-6), Just(0.01), 1e-4_f32..10.0],
-            word in any::<u64>(),
+            word in any::<u128>(),
             value in prop_oneof![any::<u32>().prop_map(f32::from_bits), -1e4_f32..1e4],
         ) {
             let half = (1_i32 << (len - 1)) - 1;
@@ -771,7 +829,7 @@ mod tests {
                 start,
                 len,
                 encoding: Encoding::Int { signed, scale, offset: 0.0, raw_min, raw_max },
-                unit: "",
+                unit: crate::Unit::Si(""),
                 choices: &[],
                 is_version: false,
                 comment: "",
@@ -782,18 +840,19 @@ mod tests {
                     + u32::from(len) <= 32;
             prop_assert_eq!(f.usable, fits);
             if f.usable {
-                let word = word & (u64::MAX >> (64 - 8 * u32::from(dlc)));
+                let word = word & (u128::MAX >> (128 - 8 * u32::from(dlc)));
                 let data = word.to_le_bytes();
                 let fast = f.raw(&data[..usize::from(dlc)]).map(|r| f.value(r).to_bits());
-                let generic = sig.from_raw("m", word >> start).ok().map(f32::to_bits);
+                let generic = sig.from_raw("m", (word >> start) as u64).ok().map(f32::to_bits);
                 prop_assert_eq!(fast, generic);
                 let value = value * scale;
                 let bits = f.encode(value);
                 prop_assert_eq!(bits, sig.to_raw("m", value).ok().map(|b| b as u32));
                 if let Some(bits) = bits {
-                    let (mut lo, mut hi) = (0_u32, 0_u32);
-                    f.place(bits, &mut lo, &mut hi);
-                    prop_assert_eq!(u64::from(hi) << 32 | u64::from(lo), u64::from(bits) << start);
+                    let mut words = [0_u32; 3];
+                    f.place(bits, &mut words);
+                    let [w0, w1, w2] = words.map(u128::from);
+                    prop_assert_eq!(w2 << 64 | w1 << 32 | w0, u128::from(bits) << start);
                 }
             }
         }

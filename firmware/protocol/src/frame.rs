@@ -1,5 +1,5 @@
-//! The protocol's own classic-CAN frame (array based, `Copy`) and the identifier layout
-//! `id = node_id << 5 | cmd` (as ODrive's CANSimple).
+//! The protocol's own CAN FD frame (array based, `Copy`, at most [`MAX_DLC`] = 12 data bytes)
+//! and the identifier layout `id = node_id << 5 | cmd` (as ODrive's CANSimple).
 use core::num::NonZeroU32;
 
 use embedded_can::{ExtendedId, Frame, Id, StandardId};
@@ -10,8 +10,14 @@ pub const CMD_BITS: u32 = 5;
 pub const NODE_ID_MAX: u8 = 63;
 /// Largest command number (5 bits).
 pub const CMD_MAX: u8 = 31;
-/// Classic CAN payload limit, bytes.
-pub const MAX_DLC: usize = 8;
+/// Largest payload of this protocol, bytes: the 12-byte CAN FD frames (torque command,
+/// telemetry); every other message fits a classic 8-byte frame. Checked against the table.
+pub const MAX_DLC: usize = 12;
+
+/// Data lengths a CAN FD frame can have up to [`MAX_DLC`]: 0..=8 and 12 (the DLC codes 0..=9).
+pub const fn is_fd_length(n: usize) -> bool {
+    n <= 8 || n == 12
+}
 
 /// A node address on the bus, 0..=63 (the upper 6 bits of the 11-bit identifier).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -56,13 +62,15 @@ pub fn split_id(id: StandardId) -> (NodeId, u8) {
     (node, cmd)
 }
 
-/// A classic CAN frame held in a fixed array: 11- or 29-bit id, data or remote, 0..=8 bytes.
+/// A CAN FD frame held in a fixed array: 11- or 29-bit id, data or remote, 0..=8 or 12 bytes.
+/// Whether it travels as an FD frame (with bit-rate switch) or, up to 8 bytes, as a classic
+/// one is the transport's business (`hal-socketcan`, the board's FDCAN: FD with BRS, see
+/// `docs/protocol.md`); the protocol accepts either.
 ///
-/// 16 bytes (the id packed in one word with the extended flag), so that a copy is four word
-/// moves: an `embedded_can::Id` field would make it 20 bytes, which the Cortex-M4 build copies
-/// with a `memcpy` call.
+/// 20 bytes (the id packed in one word with the extended flag): an `embedded_can::Id` field
+/// would make it 24.
 ///
-/// `repr(C)` with the data right after the id: a copy is four aligned word moves, and the
+/// `repr(C)` with the data right after the id: a copy is five aligned word moves, and the
 /// payload starts on a word boundary. The id word is never zero (bit 30 is always set) and the
 /// remote flag is a plain byte, so the only niche is the id word: an `Option<CanFrame>` or the
 /// bus's `nb::Result<CanFrame, _>` is still 16 bytes, tested by one word compare, and copied as
@@ -103,7 +111,7 @@ fn pack_id(id: Id) -> NonZeroU32 {
 }
 
 impl CanFrame {
-    /// A data frame with an 11-bit id; `None` if `data` is longer than 8 bytes.
+    /// A data frame with an 11-bit id; `None` if `data` has no CAN FD length up to 12 bytes.
     pub fn standard(id: StandardId, data: &[u8]) -> Option<Self> {
         Self::new(id, data)
     }
@@ -117,23 +125,28 @@ impl CanFrame {
     };
 }
 
-/// `data` (at most 8 bytes) left-aligned in a zeroed 8-byte array; `None` if longer. For 4..=8
-/// bytes two overlapping 4-byte copies (no variable-length `memcpy` call).
+/// `data` (a CAN FD length, at most 12 bytes) left-aligned in a zeroed 12-byte array; `None`
+/// otherwise. For 4..=8 bytes two overlapping 4-byte copies, for 12 three (no variable-length
+/// `memcpy` call).
 #[inline]
 fn payload(data: &[u8]) -> Option<[u8; MAX_DLC]> {
     let mut buf = [0u8; MAX_DLC];
     let n = data.len();
-    if (4..=MAX_DLC).contains(&n) {
+    if !is_fd_length(n) {
+        return None;
+    }
+    if n >= 4 {
         let head = data.get(..4)?;
         let tail = data.get(n - 4..)?;
         buf.get_mut(..4)?.copy_from_slice(head);
+        if n > 8 {
+            buf.get_mut(4..8)?.copy_from_slice(data.get(4..8)?);
+        }
         buf.get_mut(n - 4..n)?.copy_from_slice(tail);
-    } else if n < 4 {
+    } else {
         for (b, &d) in buf.iter_mut().zip(data) {
             *b = d;
         }
-    } else {
-        return None;
     }
     Some(buf)
 }
@@ -151,7 +164,8 @@ impl Frame for CanFrame {
     }
 
     fn new_remote(id: impl Into<Id>, dlc: usize) -> Option<Self> {
-        if dlc > MAX_DLC {
+        // CAN FD has no remote frames: a classic one, 0..=8.
+        if dlc > 8 {
             return None;
         }
         Some(Self {

@@ -1,7 +1,10 @@
 //! The CAN message set of the controller node and the robot's devices (`no_std`, no I/O).
 //!
-//! Classic CAN, 8-byte frames, 11-bit identifiers `id = node_id << 5 | cmd` (ODrive's
-//! CANSimple layout; node ids 0..=63, commands 0..=31), little-endian (Intel) signals.
+//! CAN FD (ISO 11898-1:2015) with bit-rate switch, 1 Mbit/s arbitration and 5 Mbit/s data
+//! ([`bus_load`]), frames of 1..=8 or 12 bytes, 11-bit identifiers `id = node_id << 5 | cmd`
+//! (ODrive's CANSimple layout; node ids 0..=63, commands 0..=31), little-endian (Intel)
+//! signals. Version 2 widened the per-tick frames so the wire carries every robot (the RRP
+//! arm's 272-420 N m, a user's arm up to 1000 N m and +-100 rad or m, see `docs/protocol.md`).
 //! [`table`] is the single source of truth: [`spec`] encodes and decodes any row of it; the
 //! host side (`host-sim gen`) writes `docs/robot.dbc` and the tables of `docs/protocol.md` from
 //! it. No I/O here: transports (`hal-socketcan`, the board's FDCAN) live apart, as in moteus'
@@ -20,7 +23,7 @@
 //!
 //! Versioning: [`PROTOCOL_VERSION`] travels in the heartbeat and in every mode command; a frame
 //! of those two with another version is refused, so a node never enters Run for a peer that
-//! speaks another protocol. The per-tick frames carry no version byte (8-byte budget).
+//! speaks another protocol. The per-tick frames carry no version byte (bus budget).
 //!
 //! Quantisation: a scaled-integer signal round-trips to within half its quantum plus f32
 //! rounding (`0.5 * scale + 2 * f32::EPSILON * |value|`); `f32` signals round-trip exactly.
@@ -42,6 +45,7 @@ pub mod error;
 pub mod fast;
 pub mod frame;
 pub mod messages;
+pub mod profile;
 pub mod spec;
 pub mod table;
 pub mod topology;
@@ -50,20 +54,23 @@ pub mod topology;
 pub use embedded_can;
 pub use enums::{FaultCode, ForceStatus, LambdaSource, ModeRequest, NodeState, ParamResult};
 pub use error::{DecodeError, EncodeError, ErrorCounters, ErrorKind, ValueError};
-pub use frame::{compose_id, split_id, CanFrame, NodeId};
+pub use frame::{compose_id, is_fd_length, split_id, CanFrame, NodeId, MAX_DLC};
 pub use messages::{
     ForceReading, Gains, Heartbeat, JointState, LambdaSourceSelect, Message, ModeCommand, ParamAck,
     ParamGet, ParamSet, Setpoint, Telemetry, TorqueCommand, MAX_JOINTS,
 };
-pub use spec::{Encoding, MessageSpec, Payload, SignalSpec};
+pub use profile::{Profile, PROFILES};
+pub use spec::{
+    Encoding, JointKind, JointQuantity, JointRef, MessageSpec, Payload, SignalSpec, Unit,
+};
 pub use table::MESSAGES;
 pub use topology::{Node, Topology, TopologyError};
 
 /// Version of this message set; bump on any change of the table.
-pub const PROTOCOL_VERSION: u8 = 1;
+pub const PROTOCOL_VERSION: u8 = 2;
 
-/// Next value of a wrapping sequence counter of `bits` width (4 for joint states and force
-/// readings, 8 for heartbeat and torque command).
+/// Next value of a wrapping sequence counter of `bits` width (4 for joint states, force
+/// readings and the torque command, 8 for the heartbeat).
 pub const fn next_seq(seq: u8, bits: u32) -> u8 {
     let mask = if bits >= 8 { 0xFF } else { (1u8 << bits) - 1 };
     seq.wrapping_add(1) & mask

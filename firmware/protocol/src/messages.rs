@@ -4,6 +4,7 @@
 //! [`super::spec`] does all bit work, range and version checks.
 use super::enums::{FaultCode, ForceStatus, LambdaSource, ModeRequest, NodeState, ParamResult};
 use super::error::{DecodeError, ErrorCounters, ValueError};
+use super::frame::MAX_DLC;
 use super::spec::{decode_payload, encode_payload, MessageSpec, Payload, Values, MAX_SIGNALS};
 use super::table;
 use super::PROTOCOL_VERSION;
@@ -179,9 +180,10 @@ impl Payload for LambdaSourceSelect {
 /// (N·m, or N for a prismatic joint; unused joints 0).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TorqueCommand {
-    /// Joint torques, quantum 1 mN·m, range ±32.767.
+    /// Joint torques, quantum 1 mN·m, range ±8388.607.
     pub tau: [f32; MAX_JOINTS],
-    /// Tick counter (wraps at 255).
+    /// The seq (0..=15) of the joint sample set this torque answers, so a drive can match it
+    /// to its sample.
     pub seq: u8,
 }
 
@@ -200,23 +202,69 @@ impl Payload for TorqueCommand {
 }
 
 /// Task-space telemetry (100 Hz): u (14), lambda, e_u = u_d - u, e_lambda = lambda_d - lambda
-/// of seed (24). The torques of the same tick are the `TorqueCommand` frame.
+/// of seed (24), and which of them were saturated. The torques of the same tick are the
+/// `TorqueCommand` frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Telemetry {
-    /// u, m/s (quantum 0.1 mm/s, range ±3.2767).
+    /// u, m/s (quantum 0.01 mm/s, range ±20.97151).
     pub u: f32,
     /// e_u, m/s (as u).
     pub e_u: f32,
-    /// lambda, N (quantum 0.01 N, range ±327.67).
+    /// lambda, N (quantum 1 mN, range ±8388.607).
     pub lambda: f32,
     /// e_lambda, N (as lambda).
     pub e_lambda: f32,
+    /// Bit i (u, e_u, lambda, e_lambda = 0..=3) set: that value was outside the wire range
+    /// and is the bound, or was not finite and is 0 ([`Telemetry::saturating`]).
+    pub saturated: u8,
+}
+
+impl Telemetry {
+    /// The telemetry of the values `[u, e_u, lambda, e_lambda]`: each within its signal's
+    /// range as it is, else at the bound (a non-finite value as 0) with its bit of
+    /// [`Telemetry::saturated`] set, so a saturated value is never mistaken for a real one.
+    pub fn saturating(v: [f32; 4]) -> Self {
+        let mut out = [0.0; 4];
+        let mut saturated = 0_u8;
+        for (i, (o, &x)) in out.iter_mut().zip(&v).enumerate() {
+            let (lo, hi) = Self::SPEC
+                .signals
+                .get(i)
+                .map_or((0.0, 0.0), |s| s.encoding.range());
+            *o = if !x.is_finite() {
+                0.0
+            } else if x > hi {
+                hi
+            } else if x < lo {
+                lo
+            } else {
+                x
+            };
+            if *o != x || !x.is_finite() {
+                saturated |= 1 << i;
+            }
+        }
+        let [u, e_u, lambda, e_lambda] = out;
+        Self {
+            u,
+            e_u,
+            lambda,
+            e_lambda,
+            saturated,
+        }
+    }
 }
 
 impl Payload for Telemetry {
     const SPEC: &'static MessageSpec = &table::TELEMETRY;
     fn to_values(&self) -> Values {
-        values([self.u, self.e_u, self.lambda, self.e_lambda])
+        values([
+            self.u,
+            self.e_u,
+            self.lambda,
+            self.e_lambda,
+            f32::from(self.saturated),
+        ])
     }
     fn from_values(v: &Values) -> Result<Self, ValueError> {
         Ok(Self {
@@ -224,6 +272,7 @@ impl Payload for Telemetry {
             e_u: v[1],
             lambda: v[2],
             e_lambda: v[3],
+            saturated: small(v[4]),
         })
     }
 }
@@ -301,9 +350,9 @@ impl Payload for ParamAck {
 /// State of one joint (which joint follows from the sender's node id, see `Topology`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointState {
-    /// q, rad (revolute) or m (prismatic); quantum 1e-6, range ±8.388607.
+    /// q, rad (revolute) or m (prismatic); quantum 1e-6, range ±134.217727.
     pub q: f32,
-    /// qdot, rad/s or m/s; quantum 1e-4, range ±52.4287.
+    /// qdot, rad/s or m/s; quantum 1e-4, range ±838.8607.
     pub qdot: f32,
     /// Sample counter mod 16 (0..=15; the sender wraps it).
     pub seq: u8,
@@ -373,7 +422,7 @@ macro_rules! message_set {
             }
 
             /// Packs the payload: `(data, dlc)`.
-            pub fn encode_data(&self) -> Result<([u8; 8], u8), ValueError> {
+            pub fn encode_data(&self) -> Result<([u8; MAX_DLC], u8), ValueError> {
                 match self {
                     $(Self::$var(p) => encode_payload(p)),+
                 }

@@ -1,6 +1,7 @@
 //! Types of the machine-readable message table, and the one generic codec that packs and
 //! unpacks any row of it (little-endian / Intel bit numbering, as DBC `@1`).
 use super::error::{DecodeError, ValueError};
+use super::frame::MAX_DLC;
 use super::PROTOCOL_VERSION;
 
 /// Most signals in one message (one per byte at most in this set).
@@ -48,14 +49,84 @@ pub struct SignalSpec {
     pub len: u8,
     /// Integer or float encoding, with its range.
     pub encoding: Encoding,
-    /// SI unit (`rad|m` where a joint may be revolute or prismatic).
-    pub unit: &'static str,
+    /// SI unit (fixed, or the joint's: rad or m, rad/s or m/s, N m or N).
+    pub unit: Unit,
     /// For enumerated signals, the valid codes and their names (DBC `VAL_`); empty otherwise.
     pub choices: &'static [(u8, &'static str)],
     /// This signal carries the protocol version and must equal [`PROTOCOL_VERSION`].
     pub is_version: bool,
     /// One-line description (DBC comment).
     pub comment: &'static str,
+}
+
+/// The kind of a joint, which decides the unit of its position, velocity and effort.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum JointKind {
+    /// Revolute: rad, rad/s, N m.
+    Revolute,
+    /// Prismatic: m, m/s, N.
+    Prismatic,
+}
+
+/// A joint quantity whose unit follows the joint's kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum JointQuantity {
+    /// Position q: rad or m.
+    Position,
+    /// Velocity qdot: rad/s or m/s.
+    Velocity,
+    /// Effort tau: N m (written `Nm`) or N.
+    Effort,
+}
+
+impl JointQuantity {
+    /// The SI unit for a joint of `kind`.
+    pub const fn unit(self, kind: JointKind) -> &'static str {
+        match (self, kind) {
+            (Self::Position, JointKind::Revolute) => "rad",
+            (Self::Position, JointKind::Prismatic) => "m",
+            (Self::Velocity, JointKind::Revolute) => "rad/s",
+            (Self::Velocity, JointKind::Prismatic) => "m/s",
+            (Self::Effort, JointKind::Revolute) => "Nm",
+            (Self::Effort, JointKind::Prismatic) => "N",
+        }
+    }
+}
+
+/// Which joint a joint-dependent signal belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum JointRef {
+    /// The joint whose node id sends the message (a `JointState`).
+    Sender,
+    /// Joint `i` (0-based) of a controller message (the torque command's `tau_(i+1)`).
+    Index(u8),
+}
+
+/// The unit of a signal: one SI unit per signal, a joint's following that joint's kind (so a
+/// DBC written for a robot names one unit per signal, never `rad|m`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Unit {
+    /// A fixed SI unit (`""` for counts, codes and ids).
+    Si(&'static str),
+    /// The unit of a joint quantity of the referenced joint.
+    Joint(JointQuantity, JointRef),
+}
+
+impl Unit {
+    /// The unit string for joint kinds `kinds` (index = joint), with `sender` the sending
+    /// joint of the message instance; `None` for a joint the robot does not have.
+    pub fn resolve(self, kinds: &[JointKind], sender: Option<u8>) -> Option<&'static str> {
+        match self {
+            Self::Si(u) => Some(u),
+            Self::Joint(q, r) => {
+                let j = match r {
+                    JointRef::Sender => sender?,
+                    JointRef::Index(i) => i,
+                };
+                kinds.get(usize::from(j)).map(|&k| q.unit(k))
+            }
+        }
+    }
 }
 
 /// The node whose id addresses a message (`id = node_id << 5 | cmd`).
@@ -89,7 +160,7 @@ pub struct MessageSpec {
     pub name: &'static str,
     /// Command number, 0..=31 (lower 5 bits of the id).
     pub cmd: u8,
-    /// Fixed data length, bytes.
+    /// Fixed data length, bytes (a CAN FD length: 0..=8 or 12; the DLC code of 12 is 9).
     pub dlc: u8,
     /// Whose node id addresses the frame.
     pub role: Role,
@@ -155,7 +226,9 @@ impl Encoding {
     }
 }
 
-// Raw counts here are at most 24 bits wide, so `raw as f32` is exact.
+// Raw counts here are at most 28 bits wide: up to 2^24 `raw as f32` is exact, above it rounds
+// to 24 significant bits, below the f32 resolution of the physical value it scales to. Both
+// codecs (generic and fast) convert through this one function, so they agree bit for bit.
 #[allow(clippy::cast_precision_loss)]
 #[inline(always)]
 pub(crate) const fn raw_to_phys(raw: i32, scale: f32, offset: f32) -> f32 {
@@ -323,17 +396,24 @@ pub(crate) const fn round_half_away(x: f32) -> i32 {
     r
 }
 
-/// Packs a typed message into `(data, dlc)` using its table row.
+/// Packs a typed message into `(data, dlc)` using its table row (the payload as one
+/// little-endian 128-bit word, so a signal may sit anywhere in the 12 bytes).
 #[inline(always)]
-pub fn encode_payload<P: Payload>(p: &P) -> Result<([u8; 8], u8), ValueError> {
+pub fn encode_payload<P: Payload>(p: &P) -> Result<([u8; MAX_DLC], u8), ValueError> {
     let spec = P::SPEC;
     let values = p.to_values();
-    let mut word = 0u64;
+    let mut word = 0u128;
     for (sig, &v) in spec.signals.iter().zip(values.iter()) {
         let bits = sig.to_raw(spec.name, v)?;
-        word |= bits.checked_shl(u32::from(sig.start)).unwrap_or(0);
+        word |= u128::from(bits)
+            .checked_shl(u32::from(sig.start))
+            .unwrap_or(0);
     }
-    Ok((word.to_le_bytes(), spec.dlc))
+    let mut data = [0u8; MAX_DLC];
+    for (d, b) in data.iter_mut().zip(word.to_le_bytes()) {
+        *d = b;
+    }
+    Ok((data, spec.dlc))
 }
 
 /// Unpacks a typed message from a frame's data using its table row (length checked first).
@@ -347,7 +427,7 @@ pub fn decode_payload<P: Payload>(data: &[u8]) -> Result<P, DecodeError> {
             seen: data.len(),
         });
     }
-    let mut buf = [0u8; 8];
+    let mut buf = [0u8; 16];
     buf.get_mut(..data.len())
         .ok_or(DecodeError::WrongLength {
             message: spec.name,
@@ -355,10 +435,12 @@ pub fn decode_payload<P: Payload>(data: &[u8]) -> Result<P, DecodeError> {
             seen: data.len(),
         })?
         .copy_from_slice(data);
-    let word = u64::from_le_bytes(buf);
+    let word = u128::from_le_bytes(buf);
     let mut values: Values = [0.0; MAX_SIGNALS];
     for (sig, slot) in spec.signals.iter().zip(values.iter_mut()) {
-        let bits = word.checked_shr(u32::from(sig.start)).unwrap_or(0);
+        // at most 32 bits wide (`mask`): the truncation keeps the field and what lies above
+        #[allow(clippy::cast_possible_truncation)]
+        let bits = word.checked_shr(u32::from(sig.start)).unwrap_or(0) as u64;
         *slot = sig.from_raw(spec.name, bits)?;
     }
     Ok(P::from_values(&values)?)
@@ -443,7 +525,7 @@ mod tests {
     }
 
     /// The codec works on 32-bit words (`mask`): every signal of the table is 1..=32 bits wide
-    /// and lies inside the 64-bit payload.
+    /// and lies inside its message's payload.
     #[test]
     fn every_signal_fits_a_32_bit_word() {
         for m in crate::table::MESSAGES {
@@ -456,7 +538,7 @@ mod tests {
                     s.len
                 );
                 assert!(
-                    u32::from(s.start) + u32::from(s.len) <= 64,
+                    u32::from(s.start) + u32::from(s.len) <= 8 * u32::from(m.dlc),
                     "{}.{}",
                     m.name,
                     s.name

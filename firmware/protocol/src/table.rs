@@ -2,13 +2,21 @@
 //! position, width, scale, offset, range, unit, choices). Encode/decode ([`super::spec`]), the
 //! DBC (`host-sim gen dbc`), the doc table and the bus-load figures are all driven by these rows.
 //!
-//! Encoding choices (8-byte budget, 1 kHz tick on 1 Mbit/s): the per-tick frames use scaled
-//! integers sized to the physics (joint position 1 urad in 24 bits, velocity 0.1 mrad/s in 20
-//! bits, a 4-bit sequence; force 1 mN in 24 bits; three torques 1 mNm in 16 bits each) so the
-//! tick stays under half the bus; the rare configuration frames (set-point, gains, parameters)
-//! carry raw `f32`, lossless and with a wide range.
+//! Encoding choices (protocol version 2: CAN FD, 1 Mbit/s arbitration, 5 Mbit/s data, 1 kHz
+//! tick): the per-tick frames use scaled integers sized for any of the robots and a user's arm
+//! up to 1000 N m and +-100 rad or m: joint position 1 urad in 28 bits (+-134 rad), velocity
+//! 0.1 mrad/s in 24 bits (+-839 rad/s), a 4-bit sequence (7 bytes); force 1 mN in 24 bits
+//! (+-8389 N); three torques 1 mN m in 24 bits each (+-8389 N m) and the sample's 4-bit
+//! sequence (12 bytes, so CAN FD); the tick stays under a quarter of the bus (`bus_load`). The
+//! rare configuration frames (set-point, gains, parameters) carry raw `f32`, lossless and with
+//! a wide range.
 use super::enums::{FaultCode, ForceStatus, LambdaSource, ModeRequest, NodeState, ParamResult};
-use super::spec::{Encoding, Endpoint, MessageSpec, Role, SignalSpec};
+use super::frame::{is_fd_length, MAX_DLC};
+use super::spec::Unit;
+use super::spec::{Encoding, Endpoint, JointQuantity, JointRef, MessageSpec, Role, SignalSpec};
+
+/// No unit (counts, codes, ids).
+const NO_UNIT: Unit = Unit::Si("");
 
 /// Command numbers (lower 5 bits of the id).
 pub mod cmd {
@@ -57,7 +65,7 @@ const fn uint(
             raw_min: 0,
             raw_max,
         },
-        unit: "",
+        unit: NO_UNIT,
         choices: &[],
         is_version: false,
         comment,
@@ -71,7 +79,7 @@ const fn sint(
     start: u8,
     len: u8,
     scale: f32,
-    unit: &'static str,
+    unit: Unit,
     comment: &'static str,
 ) -> SignalSpec {
     let raw_max = (1 << (len - 1)) - 1;
@@ -128,7 +136,7 @@ const fn float(
     start: u8,
     min: f32,
     max: f32,
-    unit: &'static str,
+    unit: Unit,
     comment: &'static str,
 ) -> SignalSpec {
     SignalSpec {
@@ -222,13 +230,20 @@ pub static SETPOINT: MessageSpec = MessageSpec {
     period_s: 0.0,
     comment: "Desired tangent velocity u_d and normal force lambda_d, seed (19)/(24)",
     signals: &[
-        float("u_d", 0, -10.0, 10.0, "m/s", "Desired reduced velocity u_d"),
+        float(
+            "u_d",
+            0,
+            -10.0,
+            10.0,
+            Unit::Si("m/s"),
+            "Desired reduced velocity u_d",
+        ),
         float(
             "lambda_d",
             32,
             -1000.0,
             1000.0,
-            "N",
+            Unit::Si("N"),
             "Desired constraint force lambda_d",
         ),
     ],
@@ -245,13 +260,20 @@ pub static GAINS: MessageSpec = MessageSpec {
     period_s: 0.0,
     comment: "Feedback gains of seed (24); 0 disables that feedback term",
     signals: &[
-        float("k_u", 0, 0.0, 10000.0, "1/s", "Velocity-error gain k_u"),
+        float(
+            "k_u",
+            0,
+            0.0,
+            10000.0,
+            Unit::Si("1/s"),
+            "Velocity-error gain k_u",
+        ),
         float(
             "k_lambda",
             32,
             0.0,
             10000.0,
-            "1/s",
+            Unit::Si("1/s"),
             "Force-error integral gain k_lambda",
         ),
     ],
@@ -276,25 +298,37 @@ pub static LAMBDA_SOURCE: MessageSpec = MessageSpec {
     )],
 };
 
-/// Packed torque command for up to three joints, every tick.
+/// The effort of joint `i` (0-based) of the torque command: N m or N by the joint's kind.
+const fn effort(i: u8) -> Unit {
+    Unit::Joint(JointQuantity::Effort, JointRef::Index(i))
+}
+
+/// Packed torque command for up to three joints, every tick (12 bytes: a CAN FD frame).
 pub static TORQUE_COMMAND: MessageSpec = MessageSpec {
     name: "TorqueCommand",
     cmd: cmd::TORQUE,
-    dlc: 7,
+    dlc: 12,
     role: Role::Controller,
     sender: Endpoint::Controller,
     receivers: &[Endpoint::Joints, Endpoint::Host],
     period_s: 0.001,
     comment: "Joint torques (N for a prismatic joint) of all joints, one frame per tick",
     signals: &[
-        sint("tau_1", 0, 16, 0.001, "Nm|N", "Joint 1 torque"),
-        sint("tau_2", 16, 16, 0.001, "Nm|N", "Joint 2 torque"),
-        sint("tau_3", 32, 16, 0.001, "Nm|N", "Joint 3 torque"),
+        sint("tau_1", 0, 24, 0.001, effort(0), "Joint 1 torque"),
+        sint("tau_2", 24, 24, 0.001, effort(1), "Joint 2 torque"),
+        sint(
+            "tau_3",
+            48,
+            24,
+            0.001,
+            effort(2),
+            "Joint 3 torque (0 for a robot without)",
+        ),
         count(
             "seq",
-            48,
-            8,
-            "Tick counter (wraps); drives detect missed ticks",
+            72,
+            4,
+            "seq of the joint sample set this torque answers (mod 16)",
         ),
     ],
 };
@@ -303,23 +337,29 @@ pub static TORQUE_COMMAND: MessageSpec = MessageSpec {
 pub static TELEMETRY: MessageSpec = MessageSpec {
     name: "Telemetry",
     cmd: cmd::TELEMETRY,
-    dlc: 8,
+    dlc: 12,
     role: Role::Controller,
     sender: Endpoint::Controller,
     receivers: TO_HOST,
     period_s: 0.01,
-    comment: "Reduced velocity u (14), lambda, and the errors e_u, e_lambda of (24)",
+    comment: "Reduced velocity u (14), lambda, the errors e_u, e_lambda of (24), saturation flags",
     signals: &[
-        sint("u", 0, 16, 1e-4, "m/s", "Reduced velocity u, (14)"),
-        sint("e_u", 16, 16, 1e-4, "m/s", "e_u = u_d - u"),
-        sint("lambda", 32, 16, 0.01, "N", "Constraint force lambda"),
+        sint("u", 0, 22, 1e-5, Unit::Si("m/s"), "Reduced velocity u, (14)"),
+        sint("e_u", 22, 22, 1e-5, Unit::Si("m/s"), "e_u = u_d - u"),
+        sint("lambda", 44, 24, 1e-3, Unit::Si("N"), "Constraint force lambda"),
         sint(
             "e_lambda",
-            48,
-            16,
-            0.01,
-            "N",
+            68,
+            24,
+            1e-3,
+            Unit::Si("N"),
             "e_lambda = lambda_d - lambda",
+        ),
+        count(
+            "saturated",
+            92,
+            4,
+            "Bit i set: signal i (u, e_u, lambda, e_lambda) was outside its range (sent at the bound) or not finite (sent as 0)",
         ),
     ],
 };
@@ -336,7 +376,7 @@ pub static PARAM_SET: MessageSpec = MessageSpec {
     comment: "Write a parameter by id (ids are defined by the node)",
     signals: &[
         count("param_id", 0, 16, "Parameter id"),
-        float("value", 16, -1.0e6, 1.0e6, "", "New value (SI)"),
+        float("value", 16, -1.0e6, 1.0e6, Unit::Si(""), "New value (SI)"),
     ],
 };
 
@@ -370,7 +410,7 @@ pub static PARAM_ACK: MessageSpec = MessageSpec {
             16,
             -1.0e6,
             1.0e6,
-            "",
+            Unit::Si(""),
             "Current value (SI); 0 on error",
         ),
         choice("result", 48, 8, ParamResult::CHOICES, "Result code"),
@@ -381,18 +421,32 @@ pub static PARAM_ACK: MessageSpec = MessageSpec {
 pub static JOINT_STATE: MessageSpec = MessageSpec {
     name: "JointState",
     cmd: cmd::JOINT_STATE,
-    dlc: 6,
+    dlc: 7,
     role: Role::Joint,
     sender: Endpoint::Joints,
     receivers: CONTROLLER_AND_HOST,
     period_s: 0.001,
     comment: "Position and velocity of one joint (rad or m), one frame per joint per tick",
     signals: &[
-        sint("q", 0, 24, 1e-6, "rad|m", "Joint position q"),
-        sint("qdot", 24, 20, 1e-4, "rad/s|m/s", "Joint velocity qdot"),
+        sint(
+            "q",
+            0,
+            28,
+            1e-6,
+            Unit::Joint(JointQuantity::Position, JointRef::Sender),
+            "Joint position q",
+        ),
+        sint(
+            "qdot",
+            28,
+            24,
+            1e-4,
+            Unit::Joint(JointQuantity::Velocity, JointRef::Sender),
+            "Joint velocity qdot",
+        ),
         count(
             "seq",
-            44,
+            52,
             4,
             "Sample counter mod 16; a repeat means a stale sample",
         ),
@@ -410,7 +464,7 @@ pub static FORCE_READING: MessageSpec = MessageSpec {
     period_s: 0.001,
     comment: "Measured constraint force lambda_meas (sign of seed (12)), status, sequence",
     signals: &[
-        sint("lambda_meas", 0, 24, 1e-3, "N", "Measured lambda"),
+        sint("lambda_meas", 0, 24, 1e-3, Unit::Si("N"), "Measured lambda"),
         choice("status", 24, 4, ForceStatus::CHOICES, "Reading status"),
         count(
             "seq",
@@ -436,6 +490,27 @@ pub static MESSAGES: [&MessageSpec; 12] = [
     &JOINT_STATE,
     &FORCE_READING,
 ];
+
+/// The largest payload of the table: the frame type's capacity ([`MAX_DLC`]).
+const fn max_dlc() -> usize {
+    let mut max = 0;
+    let mut rest: &[&MessageSpec] = &MESSAGES;
+    while let Some((m, more)) = rest.split_first() {
+        assert!(
+            is_fd_length(m.dlc as usize),
+            "a DLC that is no CAN FD length"
+        );
+        if m.dlc as usize > max {
+            max = m.dlc as usize;
+        }
+        rest = more;
+    }
+    max
+}
+const _: () = assert!(
+    max_dlc() == MAX_DLC,
+    "MAX_DLC is not the table's largest payload"
+);
 
 /// The table row of a command number.
 pub fn spec_of(cmd: u8) -> Option<&'static MessageSpec> {

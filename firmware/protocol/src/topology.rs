@@ -4,7 +4,7 @@ use embedded_can::{Frame, Id};
 
 use super::error::{DecodeError, EncodeError};
 use super::fast;
-use super::frame::{compose_id, extended_raw, split_id, NodeId};
+use super::frame::{compose_id, extended_raw, split_id, NodeId, MAX_DLC};
 use super::messages::{JointState, Message, Telemetry, TorqueCommand, MAX_JOINTS};
 use super::spec::{MessageSpec, Role};
 use super::table::{spec_of, MESSAGES};
@@ -265,7 +265,7 @@ impl Topology {
         &self,
         cmd: u8,
         dlc: u8,
-        data: &[u8; 8],
+        data: &[u8; MAX_DLC],
     ) -> Result<F, EncodeError> {
         let id = compose_id(self.controller, cmd).ok_or(EncodeError::Frame)?;
         let bytes = data.get(..usize::from(dlc)).ok_or(EncodeError::Frame)?;

@@ -46,7 +46,7 @@ use embedded_can::nb::Can;
 
 use crate::math::clamp_abs;
 
-use crate::protocol::table::{TELEMETRY, TORQUE_COMMAND};
+use crate::protocol::table::TORQUE_COMMAND;
 use crate::protocol::{
     EncodeError, ErrorKind, FaultCode, Heartbeat, Message, MessageSpec, ModeRequest,
     Node as BusNode, NodeState, ParamAck, ParamResult, Setpoint, Telemetry, Topology,
@@ -102,12 +102,11 @@ pub struct Node<B, C, R> {
     /// A zero-torque frame is owed (after a fault or a stop) and not yet sent.
     zero_pending: bool,
     torque_seq: u8,
-    /// Wire limits of the torque signals and of the telemetry signals.
+    /// Wire limits of the torque signals.
     tau_wire: [f32; MAX_JOINTS],
     /// Per joint, max(min(robot limit, wire limit), 0): the torque clamp, set on entering Run
     /// (the robot's limits change only in Config).
     tau_limit: [f32; MAX_JOINTS],
-    telemetry_wire: [f32; 4],
     report: TickReport,
 }
 
@@ -148,7 +147,6 @@ where
             torque_seq: 0,
             tau_wire: [0, 1, 2].map(|i| wire_max(&TORQUE_COMMAND, i)),
             tau_limit: [0.0; MAX_JOINTS],
-            telemetry_wire: [0, 1, 2, 3].map(|i| wire_max(&TELEMETRY, i)),
             report: TickReport::default(),
         }
     }
@@ -484,18 +482,8 @@ where
     }
 
     fn send_telemetry(&mut self, t: [f32; 4]) {
-        let mut v = [0.0; 4];
-        for ((o, &x), &m) in v.iter_mut().zip(&t).zip(&self.telemetry_wire) {
-            // out-of-range values are shown at the bound, a non-finite one as 0
-            *o = if x.is_finite() { clamp_abs(x, m) } else { 0.0 };
-        }
-        let [u, e_u, lambda, e_lambda] = v;
-        let t = Telemetry {
-            u,
-            e_u,
-            lambda,
-            e_lambda,
-        };
+        // out-of-range values at the bound, a non-finite one as 0, each flagged as saturated
+        let t = Telemetry::saturating(t);
         self.transmit(self.topology.encode_telemetry(&t));
     }
 

@@ -109,8 +109,8 @@ fn bench(s: &SessionArgs) -> Result<()> {
     );
     println!("frames per control tick: {:.3}", g("frames_per_tick"));
     println!(
-        "worst-case bus load of the RP schedule on 1 Mbit/s classic CAN at 1 kHz: {:.2} %",
-        100.0 * g("bus_load_1mbit_1khz")
+        "worst-case bus load of the RP schedule on CAN FD 1/5 Mbit/s at 1 kHz: {:.2} %",
+        100.0 * g("bus_load_canfd_1khz")
     );
     println!("missed deadlines: {}", g("missed_deadlines"));
     Ok(())

@@ -1,28 +1,26 @@
-//! DBC text generated from the protocol's message table (`docs/robot.dbc` is this output,
-//! `host-sim gen dbc`; a test fails when the committed file differs).
+//! DBC text generated from the protocol's message table for one robot ([`Profile`]: its joints
+//! and their kinds, force sensor, telemetry), so every signal has one unit (rad or m by the
+//! joint's kind). `docs/robot.dbc` (RP arm), `docs/robot-rrp.dbc` and `docs/robot-link.dbc`
+//! are this output (`host-sim gen dbc --robot NAME`; a test fails when a committed file
+//! differs). Every message is a standard-id CAN FD frame with bit-rate switch (`VFrameFormat`
+//! `StandardCAN_FD`, `CANFD_BRS` 1; cantools reads them as FD frames).
 use core::fmt::{self, Write};
 
 use firmware::protocol::spec::{Encoding, Endpoint, MessageSpec, SignalSpec};
+use firmware::protocol::table::{FORCE_READING, TELEMETRY};
 use firmware::protocol::topology::{for_each_instance, Instance};
-use firmware::protocol::{Node, Topology, MAX_JOINTS, PROTOCOL_VERSION};
+use firmware::protocol::{Node, Profile, Topology, PROTOCOL_VERSION};
 
-/// DBC node names, in `BU_` order.
-const NODE_NAMES: [&str; MAX_JOINTS + 3] = [
-    "Host",
-    "Controller",
-    "Joint_1",
-    "Joint_2",
-    "Joint_3",
-    "ForceSensor",
-];
+/// DBC names of the joint devices, seed joint 1 first.
+const JOINT_NAMES: [&str; 3] = ["Joint_1", "Joint_2", "Joint_3"];
 
 /// Name of a bus participant; `joint` picks one joint device.
 fn endpoint_name(e: Endpoint, joint: u8) -> &'static str {
     match e {
         Endpoint::Host => "Host",
         Endpoint::Controller => "Controller",
-        Endpoint::Joints => NODE_NAMES
-            .get(2 + usize::from(joint))
+        Endpoint::Joints => JOINT_NAMES
+            .get(usize::from(joint))
             .copied()
             .unwrap_or("Vector__XXX"),
         Endpoint::ForceSensor => "ForceSensor",
@@ -35,6 +33,41 @@ pub fn write_name<W: Write>(w: &mut W, inst: &Instance) -> fmt::Result {
         Node::Joint(j) => write!(w, "{}_{}", inst.spec.name, u16::from(j) + 1),
         _ => w.write_str(inst.spec.name),
     }
+}
+
+/// The instance is on `robot`'s bus: a joint it has, the force reading if it has a sensor, the
+/// telemetry if it sends it, every other controller message.
+pub fn on_bus(inst: &Instance, robot: &Profile) -> bool {
+    match inst.node {
+        Node::Joint(j) => j < robot.joint_count(),
+        _ if core::ptr::eq(inst.spec, &FORCE_READING) => robot.force_sensor,
+        _ if core::ptr::eq(inst.spec, &TELEMETRY) => robot.telemetry,
+        _ => true,
+    }
+}
+
+/// Calls `f` for every instance on `robot`'s bus under `topology`, in table order.
+pub fn for_each_on_bus<E>(
+    topology: &Topology,
+    robot: &Profile,
+    mut f: impl FnMut(Instance) -> Result<(), E>,
+) -> Result<(), E> {
+    for_each_instance(topology, |inst| {
+        if on_bus(&inst, robot) {
+            f(inst)
+        } else {
+            Ok(())
+        }
+    })
+}
+
+/// The unit of `sig` in `inst` for `robot` (`""` for a joint the robot does not have).
+pub fn unit_of(sig: &SignalSpec, inst: &Instance, robot: &Profile) -> &'static str {
+    let sender = match inst.node {
+        Node::Joint(j) => Some(j),
+        _ => None,
+    };
+    sig.unit.resolve(robot.joints, sender).unwrap_or("")
 }
 
 /// Decimal places that represent `scale` exactly (a power-of-ten quantum times an integer),
@@ -114,19 +147,24 @@ pub fn write_signal_number<W: Write>(w: &mut W, sig: &SignalSpec, what: Num) -> 
     write_num(w, sig, what)
 }
 
-fn write_receivers<W: Write>(w: &mut W, spec: &MessageSpec) -> fmt::Result {
+fn write_receivers<W: Write>(w: &mut W, spec: &MessageSpec, robot: &Profile) -> fmt::Result {
     let mut first = true;
     for &r in spec.receivers {
-        let n = if r == Endpoint::Joints { MAX_JOINTS } else { 1 };
+        let n = match r {
+            Endpoint::Joints => robot.joint_count(),
+            Endpoint::ForceSensor if !robot.force_sensor => 0,
+            _ => 1,
+        };
         for j in 0..n {
             if !first {
                 w.write_char(',')?;
             }
             first = false;
-            // j < MAX_JOINTS = 3.
-            #[allow(clippy::cast_possible_truncation)]
-            w.write_str(endpoint_name(r, j as u8))?;
+            w.write_str(endpoint_name(r, j))?;
         }
+    }
+    if first {
+        w.write_str("Vector__XXX")?;
     }
     Ok(())
 }
@@ -138,19 +176,31 @@ const NS: &str =
 \tBO_TX_BU_\n\tBA_DEF_REL_\n\tBA_REL_\n\tBA_DEF_DEF_REL_\n\tBU_SG_REL_\n\tBU_EV_REL_\n\
 \tBU_BO_REL_\n\tSG_MUL_VAL_\n";
 
-/// Writes the DBC of the whole message set under `topology`.
-pub fn write_dbc<W: Write>(w: &mut W, topology: &Topology) -> fmt::Result {
-    writeln!(w, "VERSION \"robot-can protocol {PROTOCOL_VERSION}\"\n\n")?;
+/// The `VFrameFormat` choices (Vector's enumeration; 14 = `StandardCAN_FD`).
+const VFRAME_FORMATS: &str = "\"StandardCAN\",\"ExtendedCAN\",\"reserved\",\"J1939PG\",\
+\"reserved\",\"reserved\",\"reserved\",\"reserved\",\"reserved\",\"reserved\",\"reserved\",\
+\"reserved\",\"reserved\",\"reserved\",\"StandardCAN_FD\",\"ExtendedCAN_FD\"";
+
+/// Writes the DBC of the message set on `robot`'s bus under `topology`.
+pub fn write_dbc<W: Write>(w: &mut W, topology: &Topology, robot: &Profile) -> fmt::Result {
+    writeln!(
+        w,
+        "VERSION \"robot-can protocol {PROTOCOL_VERSION}, {}\"\n\n",
+        robot.name
+    )?;
     writeln!(w, "{NS}")?;
     writeln!(w, "BS_:\n")?;
-    write!(w, "BU_:")?;
-    for n in NODE_NAMES {
+    w.write_str("BU_: Host Controller")?;
+    for n in JOINT_NAMES.iter().take(usize::from(robot.joint_count())) {
         write!(w, " {n}")?;
+    }
+    if robot.force_sensor {
+        w.write_str(" ForceSensor")?;
     }
     writeln!(w, "\n\n")?;
 
     // Messages and signals.
-    for_each_instance(topology, |inst| {
+    for_each_on_bus(topology, robot, |inst| {
         let joint = match inst.node {
             Node::Joint(j) => j,
             _ => 0,
@@ -183,8 +233,8 @@ pub fn write_dbc<W: Write>(w: &mut W, topology: &Topology) -> fmt::Result {
             write_num(w, sig, Num::Min)?;
             w.write_char('|')?;
             write_num(w, sig, Num::Max)?;
-            write!(w, "] \"{}\" ", sig.unit)?;
-            write_receivers(w, inst.spec)?;
+            write!(w, "] \"{}\" ", unit_of(sig, &inst, robot))?;
+            write_receivers(w, inst.spec, robot)?;
             w.write_char('\n')?;
         }
         w.write_char('\n')
@@ -192,7 +242,13 @@ pub fn write_dbc<W: Write>(w: &mut W, topology: &Topology) -> fmt::Result {
     w.write_char('\n')?;
 
     // Comments.
-    for_each_instance(topology, |inst| {
+    writeln!(
+        w,
+        "CM_ \"robot-can protocol {PROTOCOL_VERSION} for the {}: CAN FD, 1 Mbit/s arbitration, \
+         5 Mbit/s data (BRS), 11-bit ids node_id << 5 | cmd\";",
+        robot.title
+    )?;
+    for_each_on_bus(topology, robot, |inst| {
         writeln!(w, "CM_ BO_ {} \"{}\";", inst.frame_id, inst.spec.comment)?;
         for sig in inst.spec.signals {
             writeln!(
@@ -204,10 +260,20 @@ pub fn write_dbc<W: Write>(w: &mut W, topology: &Topology) -> fmt::Result {
         Ok(())
     })?;
 
-    // Cycle times (ms) of the periodic messages.
+    // Attributes: the bus type, each message's frame format and bit-rate switch, the cycle
+    // times (ms) of the periodic messages.
+    writeln!(w, "BA_DEF_  \"BusType\" STRING ;")?;
+    writeln!(w, "BA_DEF_ BO_  \"VFrameFormat\" ENUM  {VFRAME_FORMATS};")?;
+    writeln!(w, "BA_DEF_ BO_  \"CANFD_BRS\" ENUM  \"0\",\"1\";")?;
     writeln!(w, "BA_DEF_ BO_  \"GenMsgCycleTime\" INT 0 65535;")?;
+    writeln!(w, "BA_DEF_DEF_  \"BusType\" \"CAN FD\";")?;
+    writeln!(w, "BA_DEF_DEF_  \"VFrameFormat\" \"StandardCAN_FD\";")?;
+    writeln!(w, "BA_DEF_DEF_  \"CANFD_BRS\" \"1\";")?;
     writeln!(w, "BA_DEF_DEF_  \"GenMsgCycleTime\" 0;")?;
-    for_each_instance(topology, |inst| {
+    writeln!(w, "BA_ \"BusType\" \"CAN FD\";")?;
+    for_each_on_bus(topology, robot, |inst| {
+        writeln!(w, "BA_ \"VFrameFormat\" BO_ {} 14;", inst.frame_id)?;
+        writeln!(w, "BA_ \"CANFD_BRS\" BO_ {} 1;", inst.frame_id)?;
         if inst.spec.period_s > 0.0 {
             // Periods are whole milliseconds (1, 10, 100).
             #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
@@ -218,7 +284,7 @@ pub fn write_dbc<W: Write>(w: &mut W, topology: &Topology) -> fmt::Result {
     })?;
 
     // Value tables of the enumerated signals.
-    for_each_instance(topology, |inst| {
+    for_each_on_bus(topology, robot, |inst| {
         for sig in inst.spec.signals.iter().filter(|s| !s.choices.is_empty()) {
             write!(w, "VAL_ {} {}", inst.frame_id, sig.name)?;
             for (code, name) in sig.choices.iter().rev() {
@@ -230,7 +296,7 @@ pub fn write_dbc<W: Write>(w: &mut W, topology: &Topology) -> fmt::Result {
     })?;
 
     // IEEE float signals.
-    for_each_instance(topology, |inst| {
+    for_each_on_bus(topology, robot, |inst| {
         for sig in inst.spec.signals {
             if matches!(sig.encoding, Encoding::F32 { .. }) {
                 writeln!(w, "SIG_VALTYPE_ {} {} : 1;", inst.frame_id, sig.name)?;

@@ -2,8 +2,8 @@
 //! (a test fails when the committed document's generated section differs).
 use core::fmt::{self, Write};
 
-use firmware::protocol::bus_load::{bus_load, frame_bits, Traffic, BITRATE};
-use firmware::protocol::spec::{Encoding, Endpoint, MessageSpec};
+use firmware::protocol::bus_load::{bus_load, frame_time_s, Traffic};
+use firmware::protocol::spec::{Encoding, Endpoint, JointKind, MessageSpec, Unit};
 use firmware::protocol::{Topology, MESSAGES};
 
 use firmware::protocol::topology::for_each_instance;
@@ -81,15 +81,15 @@ pub fn write_message_table<W: Write>(w: &mut W, topology: &Topology) -> fmt::Res
             w.write_str(" | ")?;
             write_signal_number(w, sig, Num::Max)?;
             w.write_str(" | ")?;
-            if sig.unit.is_empty() {
-                w.write_char('-')?;
-            }
-            // A '|' inside a cell would split the Markdown table: escape it.
-            for (k, part) in sig.unit.split('|').enumerate() {
-                if k > 0 {
-                    w.write_str("\\|")?;
-                }
-                w.write_str(part)?;
+            match sig.unit {
+                Unit::Si("") => w.write_char('-')?,
+                Unit::Si(u) => w.write_str(u)?,
+                Unit::Joint(q, _) => write!(
+                    w,
+                    "{} or {} (joint kind)",
+                    q.unit(JointKind::Revolute),
+                    q.unit(JointKind::Prismatic)
+                )?,
             }
             writeln!(w, " |")?;
         }
@@ -97,37 +97,28 @@ pub fn write_message_table<W: Write>(w: &mut W, topology: &Topology) -> fmt::Res
     Ok(())
 }
 
-/// Writes a bus-load table of `traffic` on a [`BITRATE`] bus.
+/// Writes a bus-load table of `traffic` (CAN FD, worst-case frame times).
 pub fn write_load_table<W: Write>(w: &mut W, traffic: &[Traffic]) -> fmt::Result {
     writeln!(
         w,
-        "| Message | DLC | Worst-case bits/frame | Frames/s | kbit/s | Load |"
+        "| Message | Bytes | Worst-case frame time | Frames/s | Load |"
     )?;
-    writeln!(w, "|---|---|---|---|---|---|")?;
+    writeln!(w, "|---|---|---|---|---|")?;
     for t in traffic.iter().filter(|t| t.count > 0) {
-        let bps = t.bits_per_second();
         writeln!(
             w,
-            "| {} x{} | {} | {} | {:.0} | {:.1} | {:.2} % |",
+            "| {} x{} | {} | {:.1} us | {:.0} | {:.2} % |",
             t.message.name,
             t.count,
             t.message.dlc,
-            frame_bits(t.message.dlc),
-            // frames per second
-            bps / frame_bits_f32(t.message.dlc),
-            bps / 1000.0,
-            bps / BITRATE * 100.0
+            frame_time_s(t.message.dlc) * 1e6,
+            t.frames_per_second(),
+            t.busy_fraction() * 100.0
         )?;
     }
     writeln!(
         w,
-        "| **total** | | | | | **{:.2} %** |",
-        bus_load(traffic, BITRATE) * 100.0
+        "| **total** | | | | **{:.2} %** |",
+        bus_load(traffic) * 100.0
     )
-}
-
-// Frame lengths are < 200 bits: exact in f32.
-#[allow(clippy::cast_precision_loss)]
-fn frame_bits_f32(dlc: u8) -> f32 {
-    frame_bits(dlc) as f32
 }

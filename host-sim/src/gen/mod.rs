@@ -5,27 +5,43 @@
 pub mod dbc;
 pub mod doc_table;
 
-use firmware::protocol::bus_load::{rp_hybrid_schedule, rrp_schedule};
-use firmware::protocol::Topology;
+use firmware::protocol::bus_load::{schedule, DATA_BITRATE, NOMINAL_BITRATE, TICK_HZ};
+use firmware::protocol::{Profile, Topology, PROFILES};
 
-/// The DBC of the message set under [`Topology::DEFAULT`] (the text of `docs/robot.dbc`).
-pub fn dbc_text() -> Result<String, core::fmt::Error> {
+/// The DBC of the message set on `robot`'s bus under [`Topology::DEFAULT`] (the text of
+/// `docs/robot.dbc` for the RP arm, `docs/robot-<name>.dbc` for the others).
+pub fn dbc_text(robot: &Profile) -> Result<String, core::fmt::Error> {
     let mut s = String::new();
-    dbc::write_dbc(&mut s, &Topology::DEFAULT)?;
+    dbc::write_dbc(&mut s, &Topology::DEFAULT, robot)?;
     Ok(s)
+}
+
+/// The repository path of `robot`'s DBC (relative to the workspace root).
+pub fn dbc_path(robot: &Profile) -> String {
+    if robot.name == "rp" {
+        "docs/robot.dbc".to_owned()
+    } else {
+        format!("docs/robot-{}.dbc", robot.name)
+    }
 }
 
 /// The generated section of `docs/protocol.md`: the message/signal table under the default
 /// node ids and the bus-load table of each robot's schedule.
 pub fn doc_tables_text() -> Result<String, core::fmt::Error> {
+    use core::fmt::Write as _;
     let mut s = String::new();
     s.push_str("### Messages and signals (default node ids)\n\n");
     doc_table::write_message_table(&mut s, &Topology::DEFAULT)?;
-    s.push_str(
-        "\n### Bus load, RP arm on the guide (Ex. 3, hybrid law (24)), 1 kHz tick, 1 Mbit/s\n\n",
-    );
-    doc_table::write_load_table(&mut s, &rp_hybrid_schedule())?;
-    s.push_str("\n### Bus load, RRP arm (Ex. 1, self-motion (5)), 1 kHz tick, 1 Mbit/s\n\n");
-    doc_table::write_load_table(&mut s, &rrp_schedule())?;
+    for robot in PROFILES {
+        write!(
+            s,
+            "\n### Bus load, {}, {} Hz tick, CAN FD {} / {} Mbit/s\n\n",
+            robot.title,
+            TICK_HZ,
+            NOMINAL_BITRATE / 1e6,
+            DATA_BITRATE / 1e6
+        )?;
+        doc_table::write_load_table(&mut s, &schedule(robot))?;
+    }
     Ok(s)
 }

@@ -10,7 +10,8 @@ use anyhow::{bail, Context, Result};
 use firmware::node::params::id as node_param;
 use firmware::node::rp::param;
 use firmware::node::NodeStats;
-use firmware::protocol::bus_load::{bus_load, rp_hybrid_schedule, BITRATE};
+use firmware::protocol::bus_load::{bus_load, schedule};
+use firmware::protocol::profile::RP;
 use firmware::protocol::{
     CanFrame, Message, ModeCommand, ModeRequest, Node as BusNode, NodeState, ParamResult, ParamSet,
     Setpoint, Topology,
@@ -274,10 +275,7 @@ fn summarize(
             "frames_per_tick",
             (dev.tx_frames + dev.rx_frames) as f64 / n as f64,
         )
-        .num(
-            "bus_load_1mbit_1khz",
-            bus_load(&rp_hybrid_schedule(), BITRATE).into(),
-        )
+        .num("bus_load_canfd_1khz", bus_load(&schedule(&RP)).into())
         .num("missed_deadlines", dev.missed_deadlines as f64)
         .num("stale_torques", dev.stale_torques as f64);
     if let Some(ns) = node {
