@@ -300,7 +300,7 @@ proptest! {
         let mut data = good.data().to_vec();
         data[0] = version;
         let e = T.decode(&CanFrame::new(std_id(frame_id(&good)), &data).unwrap()).unwrap_err();
-        prop_assert_eq!(e, DecodeError::WrongVersion { message: msg.spec().name, expected: 1, seen: version });
+        prop_assert_eq!(e, DecodeError::WrongVersion { message: msg.spec().name, expected: 2, seen: version });
         prop_assert_eq!(e.kind(), ErrorKind::Version);
     }
 
@@ -349,10 +349,10 @@ proptest! {
 
     #[test]
     fn integer_raw_codes_outside_the_table_are_refused_as_value(
-        raw_q in prop::sample::select(vec![0x80_0000u32]), status in 3u8..16, seq in 0u8..16,
+        raw_q in prop::sample::select(vec![0x800_0000u32]), status in 3u8..16, seq in 0u8..16,
     ) {
-        // JointState.q: the most negative 24-bit code is outside the symmetric range.
-        let data = [raw_q as u8, (raw_q >> 8) as u8, (raw_q >> 16) as u8, 0, 0, 0];
+        // JointState.q: the most negative 28-bit code is outside the symmetric range.
+        let data = [raw_q as u8, (raw_q >> 8) as u8, (raw_q >> 16) as u8, (raw_q >> 24) as u8, 0, 0, 0];
         let e = T.decode(&CanFrame::new(std_id(0x110), &data).unwrap()).unwrap_err();
         prop_assert!(matches!(e, DecodeError::Value(ValueError::OutOfRange { signal: "q", .. })), "{e}");
         // ForceReading.status: codes 3..15 name no status.
@@ -396,6 +396,13 @@ fn encoder_refuses_wrong_node_and_sequence_overflow() {
         seq: 16,
     });
     let r: Result<CanFrame, _> = T.encode(Node::Joint(0), &bad_seq);
+    assert!(r.is_err());
+    // the torque command's seq is the sample's 4-bit one (v1 took 0..=255, a tick counter)
+    let bad_seq = Message::Torque(TorqueCommand {
+        tau: [0.0; 3],
+        seq: 16,
+    });
+    let r: Result<CanFrame, _> = T.encode(Node::Controller, &bad_seq);
     assert!(r.is_err());
 }
 

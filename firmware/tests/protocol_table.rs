@@ -170,8 +170,8 @@ fn joint_state_known_answer() {
     assert_eq!(raw_id(&f3), 0x150);
 }
 
-// Controller node 1, cmd 5: id 0x25, 12 bytes. 1.0 N m -> 1000 = 0x0003E8 (24 bits); -1.0 ->
-// 0xFFFC18; 0; seq 7 in bits 72..76.
+// Controller node 1, cmd 5: id 0x25, 12 bytes, one torque in the top 24 bits of each 32-bit
+// word. seq 7 in bits 0..4; 1.0 N m -> 1000 = 0x0003E8 at bit 8; -1.0 -> 0xFFFC18 at 40; 0 at 72.
 #[test]
 fn torque_command_known_answer() {
     let f = encode(
@@ -184,7 +184,7 @@ fn torque_command_known_answer() {
     assert_eq!(raw_id(&f), 0x25);
     assert_eq!(
         f.data(),
-        &[0xE8, 0x03, 0x00, 0x18, 0xFC, 0xFF, 0x00, 0x00, 0x00, 0x07, 0x00, 0x00]
+        &[0x07, 0xE8, 0x03, 0x00, 0x00, 0x18, 0xFC, 0xFF, 0x00, 0x00, 0x00, 0x00]
     );
 }
 

@@ -1,4 +1,4 @@
-//! A classic-CAN raw socket with receive timeouts, bounded transmit retry and statistics.
+//! A CAN FD-capable raw socket with receive timeouts, bounded transmit retry and statistics.
 use std::io;
 use std::marker::PhantomData;
 use std::os::fd::AsFd;
@@ -8,9 +8,9 @@ use std::time::{Duration, Instant, SystemTime};
 use embedded_can::Frame;
 use nix::errno::Errno;
 use nix::poll::{poll, PollFd, PollFlags, PollTimeout};
-use socketcan::{CanSocket, Socket, SocketOptions};
+use socketcan::{CanFdSocket, Socket, SocketOptions};
 
-use crate::convert::{from_socketcan, to_socketcan};
+use crate::convert::{from_socketcan, to_socketcan, TxFormat};
 use crate::Error;
 
 /// Transmit retry policy for a full queue (ENOBUFS, or EAGAIN on the non-blocking socket).
@@ -61,11 +61,16 @@ pub struct Received<F> {
 }
 
 /// A SocketCAN raw socket on one interface, handing frames of type `F` (any
-/// `embedded_can::Frame`, e.g. `firmware::protocol::CanFrame`). Non-blocking underneath.
+/// `embedded_can::Frame`, e.g. `firmware::protocol::CanFrame`). Non-blocking underneath; it
+/// receives classic and CAN FD frames and writes data frames as CAN FD with bit-rate switch
+/// unless told otherwise ([`CanBus::set_tx_format`]). Writing an FD frame needs an FD-capable
+/// interface (a vcan has MTU 72 by default; a real one `ip link set can0 type can bitrate
+/// 1000000 dbitrate 5000000 fd on`).
 #[derive(Debug)]
 pub struct CanBus<F> {
-    socket: CanSocket,
+    socket: CanFdSocket,
     iface: String,
+    format: TxFormat,
     retry: TxRetry,
     timestamps: bool,
     stats: Stats,
@@ -106,19 +111,20 @@ pub fn write_with_retry(
 }
 
 impl<F: Frame> CanBus<F> {
-    /// Opens `iface` (e.g. "vcan0", "can0"), non-blocking, error frames delivered, default
-    /// transmit retry, timestamps off.
+    /// Opens `iface` (e.g. "vcan0", "can0") with CAN FD frames on, non-blocking, error frames
+    /// delivered, FD with bit-rate switch, default transmit retry, timestamps off.
     pub fn open(iface: &str) -> Result<Self, Error> {
         let open_err = |source| Error::Open {
             iface: iface.to_owned(),
             source,
         };
-        let socket = CanSocket::open(iface).map_err(open_err)?;
+        let socket = CanFdSocket::open(iface).map_err(open_err)?;
         socket.set_nonblocking(true).map_err(open_err)?;
         socket.set_error_filter_accept_all().map_err(open_err)?;
         Ok(Self {
             socket,
             iface: iface.to_owned(),
+            format: TxFormat::default(),
             retry: TxRetry::default(),
             timestamps: false,
             stats: Stats::default(),
@@ -129,6 +135,16 @@ impl<F: Frame> CanBus<F> {
     /// The interface name.
     pub fn iface(&self) -> &str {
         &self.iface
+    }
+
+    /// Sets how data frames are written (CAN FD with or without bit-rate switch, or classic).
+    pub fn set_tx_format(&mut self, format: TxFormat) {
+        self.format = format;
+    }
+
+    /// How data frames are written.
+    pub fn tx_format(&self) -> TxFormat {
+        self.format
     }
 
     /// Sets the transmit retry policy.
@@ -154,13 +170,13 @@ impl<F: Frame> CanBus<F> {
     }
 
     /// The underlying socket, for options this type does not wrap (filters, ...).
-    pub fn socket(&self) -> &CanSocket {
+    pub fn socket(&self) -> &CanFdSocket {
         &self.socket
     }
 
     /// Writes one frame; a full queue is retried per [`TxRetry`] and counted in [`Stats`].
     pub fn transmit(&mut self, frame: &F) -> Result<(), Error> {
-        let raw = to_socketcan(frame)?;
+        let raw = to_socketcan(frame, self.format)?;
         let socket = &self.socket;
         write_with_retry(|| socket.write_frame(&raw), self.retry, &mut self.stats)
     }

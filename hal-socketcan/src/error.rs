@@ -22,7 +22,8 @@ pub enum Error {
         /// Write attempts made.
         attempts: u32,
     },
-    /// A frame has more data than classic CAN carries (8 bytes).
+    /// A frame has a data length no frame of the transmit format has (classic: more than 8
+    /// bytes; CAN FD: more than 64 or between the FD lengths).
     Oversize {
         /// Its data length.
         len: usize,
@@ -42,7 +43,7 @@ impl fmt::Display for Error {
             Self::TxQueueFull { attempts } => {
                 write!(f, "CAN transmit queue full after {attempts} attempts")
             }
-            Self::Oversize { len } => write!(f, "{len} data bytes do not fit a classic CAN frame"),
+            Self::Oversize { len } => write!(f, "{len} data bytes fit no frame of the transmit format (classic: 0..=8; CAN FD: 0..=8, 12, 16, 20, 24, 32, 48, 64)"),
             Self::Unconvertible => f.write_str("the frame type refused a received frame"),
         }
     }

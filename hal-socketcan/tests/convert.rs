@@ -7,10 +7,10 @@ use std::time::Duration;
 use embedded_can::{ExtendedId, Frame, Id, StandardId};
 use firmware::protocol::CanFrame;
 use hal_socketcan::convert::{from_socketcan, to_socketcan};
-use hal_socketcan::{write_with_retry, CanBus, Error, Stats, TxRetry};
+use hal_socketcan::{write_with_retry, CanBus, Error, Stats, TxFormat, TxRetry};
+use socketcan::CanAnyFrame;
 
-/// A frame type that allows up to 64 data bytes (as a CAN FD frame would), to provoke the
-/// oversize refusal.
+/// A frame type that allows any number of data bytes, to provoke the oversize refusal.
 #[derive(Debug, Clone)]
 struct BigFrame {
     id: Id,
@@ -19,7 +19,7 @@ struct BigFrame {
 
 impl Frame for BigFrame {
     fn new(id: impl Into<Id>, data: &[u8]) -> Option<Self> {
-        (data.len() <= 64).then(|| Self {
+        (data.len() <= 100).then(|| Self {
             id: id.into(),
             data: data.to_vec(),
         })
@@ -44,38 +44,62 @@ impl Frame for BigFrame {
     }
 }
 
+const FD_BRS: TxFormat = TxFormat::Fd { brs: true };
+
 #[test]
 fn frames_convert_both_ways_unchanged() {
     let std = CanFrame::new(StandardId::new(0x123).unwrap(), &[1, 2, 3]).unwrap();
     let ext = CanFrame::new(ExtendedId::new(0x1ABC_DEF0).unwrap(), &[9; 8]).unwrap();
+    let fd = CanFrame::new(StandardId::new(0x25).unwrap(), &[7; 12]).unwrap();
     let rtr = CanFrame::new_remote(StandardId::new(0x7FF).unwrap(), 4).unwrap();
     let empty = CanFrame::new(StandardId::new(0).unwrap(), &[]).unwrap();
-    for f in [std, ext, rtr, empty] {
-        let s = to_socketcan(&f).unwrap();
-        assert_eq!(s.id(), f.id());
-        assert_eq!(s.is_remote_frame(), f.is_remote_frame());
-        assert_eq!(s.dlc(), f.dlc());
-        let back: CanFrame = from_socketcan(s).unwrap();
-        assert_eq!(back, f);
+    for format in [FD_BRS, TxFormat::Fd { brs: false }, TxFormat::Classic] {
+        for f in [std, ext, fd, rtr, empty] {
+            let Ok(s) = to_socketcan(&f, format) else {
+                // only the 12-byte frame has no classic form
+                assert!(format == TxFormat::Classic && f.dlc() == 12);
+                continue;
+            };
+            assert_eq!(s.id(), f.id());
+            assert_eq!(s.is_remote_frame(), f.is_remote_frame());
+            // (socketcan's `dlc()` of an FD frame is the DLC code: 9 for 12 bytes)
+            assert_eq!(s.data().len(), f.data().len());
+            match (&s, format) {
+                (CanAnyFrame::Remote(_), _) => assert!(f.is_remote_frame()),
+                (CanAnyFrame::Fd(x), TxFormat::Fd { brs }) => assert_eq!(x.is_brs(), brs),
+                (CanAnyFrame::Normal(_), TxFormat::Classic) => {}
+                other => panic!("{other:?} for {format:?}"),
+            }
+            let back: CanFrame = from_socketcan(s).unwrap();
+            assert_eq!(back, f);
+        }
     }
 }
 
 #[test]
-fn more_than_eight_bytes_is_refused_as_oversize() {
-    let big = BigFrame::new(StandardId::new(1).unwrap(), &[0; 12]).unwrap();
+fn lengths_no_frame_format_has_are_refused_as_oversize() {
+    let frame = |n: usize| BigFrame::new(StandardId::new(1).unwrap(), &vec![0; n]).unwrap();
     assert!(matches!(
-        to_socketcan(&big),
+        to_socketcan(&frame(12), TxFormat::Classic),
         Err(Error::Oversize { len: 12 })
     ));
-    let ok = BigFrame::new(StandardId::new(1).unwrap(), &[0; 8]).unwrap();
-    assert!(to_socketcan(&ok).is_ok());
+    assert!(to_socketcan(&frame(8), TxFormat::Classic).is_ok());
+    for n in [12, 16, 20, 24, 32, 48, 64] {
+        assert!(to_socketcan(&frame(n), FD_BRS).is_ok(), "{n}");
+    }
+    for n in [9, 10, 11, 13, 63, 65] {
+        assert!(
+            matches!(to_socketcan(&frame(n), FD_BRS), Err(Error::Oversize { len }) if len == n),
+            "{n}"
+        );
+    }
 }
 
 #[test]
 fn a_received_error_frame_becomes_a_bus_error() {
     use socketcan::{CanError, CanErrorFrame, CanFrame as S, ErrorCause};
     let e = CanErrorFrame::from(CanError::new(ErrorCause::BusOff));
-    let r: Result<CanFrame, _> = from_socketcan(S::Error(e));
+    let r: Result<CanFrame, _> = from_socketcan(CanAnyFrame::from(S::Error(e)));
     assert!(matches!(r, Err(Error::Bus(_))), "{r:?}");
 }
 

@@ -9,7 +9,7 @@ use firmware::protocol::{
     CanFrame, DecodeError, ForceReading, ForceStatus, JointState, Message, ModeCommand,
     ModeRequest, Node, Setpoint, Topology, TorqueCommand,
 };
-use hal_socketcan::{CanBus, Error};
+use hal_socketcan::{CanBus, Error, TxFormat};
 
 const IFACE: &str = "vcan0";
 
@@ -54,8 +54,8 @@ fn protocol_frames_round_trip_between_two_sockets() {
         (
             Node::Controller,
             Message::Torque(TorqueCommand {
-                tau: [0.5, -0.25, 0.0],
-                seq: 200,
+                tau: [0.5, -420.25, 1000.0],
+                seq: 9,
             }),
         ),
         (
@@ -153,8 +153,10 @@ fn error_frames_are_reported_and_counted() {
     assert_eq!(rx.stats().rx_error_frames, 1);
     // And the bus still works afterwards.
     let f = CanFrame::new(StandardId::new(0x10).unwrap(), &[7]).unwrap();
-    raw.write_frame(&hal_socketcan::convert::to_socketcan(&f).unwrap())
-        .unwrap();
+    raw.write_frame(&S::Data(
+        socketcan::CanDataFrame::new(f.id(), f.data()).unwrap(),
+    ))
+    .unwrap();
     let got = rx.receive_timeout(Duration::from_secs(2)).unwrap().unwrap();
     assert_eq!(got.frame, f);
 }
@@ -162,7 +164,7 @@ fn error_frames_are_reported_and_counted() {
 #[test]
 fn oversize_frames_are_refused_before_the_bus() {
     #[derive(Debug)]
-    struct Big([u8; 12]);
+    struct Big([u8; 13]);
     impl Frame for Big {
         fn new(_: impl Into<embedded_can::Id>, _: &[u8]) -> Option<Self> {
             None
@@ -180,7 +182,7 @@ fn oversize_frames_are_refused_before_the_bus() {
             StandardId::new(0x55).unwrap().into()
         }
         fn dlc(&self) -> usize {
-            12
+            13
         }
         fn data(&self) -> &[u8] {
             &self.0
@@ -190,7 +192,13 @@ fn oversize_frames_are_refused_before_the_bus() {
     let mut rx = open();
     drain(&mut rx);
     let mut tx: CanBus<Big> = CanBus::open(IFACE).unwrap();
-    let r = tx.transmit(&Big([0; 12]));
+    let r = tx.transmit(&Big([0; 13]));
+    assert!(matches!(r, Err(Error::Oversize { len: 13 })), "{r:?}");
+    // a 12-byte frame is an FD frame: refused in classic format
+    let mut classic: CanBus<CanFrame> = open();
+    classic.set_tx_format(TxFormat::Classic);
+    let fd = CanFrame::new(StandardId::new(0x25).unwrap(), &[1; 12]).unwrap();
+    let r = classic.transmit(&fd);
     assert!(matches!(r, Err(Error::Oversize { len: 12 })), "{r:?}");
     assert_eq!(tx.stats().tx_frames, 0);
     assert!(rx
@@ -233,4 +241,37 @@ fn kernel_timestamps_are_reported_when_enabled() {
         "{ts:?} not in [{before:?}, {after:?}]"
     );
     assert_eq!(got.frame, f);
+}
+
+/// The protocol's 12-byte frames cross vcan0 as CAN FD frames with bit-rate switch; a classic
+/// frame from another tool still arrives.
+#[test]
+fn fd_frames_cross_the_bus_with_the_bit_rate_switch() {
+    use socketcan::{CanAnyFrame, CanFdSocket, Socket};
+    let _g = bus_lock();
+    let mut tx = open();
+    let raw = CanFdSocket::open(IFACE).unwrap();
+    raw.set_nonblocking(false).unwrap();
+    raw.set_read_timeout(Duration::from_secs(2)).unwrap();
+    let t = Topology::DEFAULT;
+    let cmd = TorqueCommand {
+        tau: [272.0, -1000.0, 0.001],
+        seq: 15,
+    };
+    let f: CanFrame = t.encode_torque(&cmd).unwrap();
+    assert_eq!(f.dlc(), 12);
+    tx.transmit(&f).unwrap();
+    match raw.read_frame().unwrap() {
+        CanAnyFrame::Fd(got) => {
+            assert!(got.is_brs());
+            assert_eq!(got.data(), f.data());
+        }
+        other => panic!("not an FD frame: {other:?}"),
+    }
+    let mut rx = open();
+    drain(&mut rx);
+    let classic = socketcan::CanDataFrame::new(StandardId::new(0x7B).unwrap(), &[1, 2, 3]).unwrap();
+    raw.write_frame(&classic).unwrap();
+    let got = rx.receive_timeout(Duration::from_secs(2)).unwrap().unwrap();
+    assert_eq!(got.frame.data(), &[1, 2, 3]);
 }

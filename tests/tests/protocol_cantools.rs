@@ -333,9 +333,14 @@ fn cantools_reads_the_dbc_as_the_rust_table() {
         );
         let sigs = m["signals"].as_array().unwrap();
         assert_eq!(sigs.len(), spec.signals.len(), "{name}");
-        for (s, want) in sigs.iter().zip(spec.signals) {
+        // (cantools lists the signals by start bit; the table in field order)
+        for s in sigs {
             let sn = s["name"].as_str().unwrap();
-            assert_eq!(sn, want.name, "{name}");
+            let want = spec
+                .signals
+                .iter()
+                .find(|w| w.name == sn)
+                .unwrap_or_else(|| panic!("{name}.{sn} is not in the table"));
             assert_eq!(
                 s["start"].as_u64(),
                 Some(u64::from(want.start)),

@@ -1,7 +1,9 @@
-//! The board-specific CAN glue: embassy-stm32's buffered FDCAN (classic frames) behind the
+//! The board-specific CAN glue: embassy-stm32's buffered FDCAN in CAN FD mode (FD frames with
+//! bit-rate switch, the protocol's 12-byte torque and telemetry frames) behind the
 //! non-blocking `embedded_can::nb::Can` trait that `firmware::node` is generic over.
 use embassy_stm32::can::enums::BusError;
-use embassy_stm32::can::{BufferedCanReceiver, BufferedCanSender, Frame};
+use embassy_stm32::can::frame::FdFrame;
+use embassy_stm32::can::{BufferedFdCanReceiver, BufferedFdCanSender};
 use embassy_sync::channel::{TryReceiveError, TrySendError};
 
 /// A bus error reported by the FDCAN (protocol exception, error counters).
@@ -22,32 +24,33 @@ impl embedded_can::Error for CanError {
     }
 }
 
-/// FDCAN1 in classic mode as an `embedded_can::nb::Can`: transmit and receive through the
-/// driver's interrupt-fed queues, never waiting.
+/// FDCAN1 in CAN FD mode as an `embedded_can::nb::Can`: transmit and receive through the
+/// driver's interrupt-fed queues, never waiting. Frames are `FdFrame`s; the ones the node
+/// builds (`embedded_can::Frame::new`) are FD frames with bit-rate switch.
 pub struct FdCanBus {
-    tx: BufferedCanSender,
-    rx: BufferedCanReceiver,
+    tx: BufferedFdCanSender,
+    rx: BufferedFdCanReceiver,
 }
 
 impl FdCanBus {
     /// Wraps the queues of a running `BufferedCan` (which must outlive this value).
-    pub fn new(tx: BufferedCanSender, rx: BufferedCanReceiver) -> Self {
+    pub fn new(tx: BufferedFdCanSender, rx: BufferedFdCanReceiver) -> Self {
         Self { tx, rx }
     }
 }
 
 impl embedded_can::nb::Can for FdCanBus {
-    type Frame = Frame;
+    type Frame = FdFrame;
     type Error = CanError;
 
-    fn transmit(&mut self, frame: &Frame) -> nb::Result<Option<Frame>, CanError> {
+    fn transmit(&mut self, frame: &FdFrame) -> nb::Result<Option<FdFrame>, CanError> {
         match self.tx.try_write(*frame) {
             Ok(()) => Ok(None),
             Err(TrySendError::Full(_)) => Err(nb::Error::WouldBlock),
         }
     }
 
-    fn receive(&mut self) -> nb::Result<Frame, CanError> {
+    fn receive(&mut self) -> nb::Result<FdFrame, CanError> {
         match self.rx.try_receive() {
             Ok(Ok(envelope)) => Ok(envelope.frame),
             Ok(Err(e)) => Err(nb::Error::Other(CanError(e))),

@@ -1,7 +1,8 @@
 //! `firmware::node` on a B-G431B-ESC1 (STM32G431CB, 8 MHz crystal, 170 MHz core): the RP
 //! hybrid force/velocity controller of seed Ex. 3 as a CAN node.
 //!
-//! - FDCAN1 in classic mode at 1 Mbit/s (PA11 RX, PB9 TX) behind `embedded_can::nb::Can`
+//! - FDCAN1 in CAN FD mode, 1 Mbit/s arbitration and 5 Mbit/s data with bit-rate switch (PA11
+//!   RX, PB9 TX; protocol v2, docs/protocol.md) behind `embedded_can::nb::Can`
 //!   ([`can::FdCanBus`]); the node receives `JointState` frames and sends `TorqueCommand`,
 //!   telemetry and heartbeat frames (docs/protocol.md).
 //! - A timer-driven tick (embassy-time on TIM2, [`TICK_US`]) services the node: the control step
@@ -23,7 +24,7 @@ mod status;
 use embassy_executor::Spawner;
 use embassy_stm32::can::{
     filter::{StandardFilter, StandardFilterSlot},
-    BufferedCan, CanConfigurator, IT0InterruptHandler, IT1InterruptHandler, RxBuf, TxBuf,
+    BufferedCanFd, CanConfigurator, IT0InterruptHandler, IT1InterruptHandler, RxFdBuf, TxFdBuf,
 };
 use embassy_stm32::gpio::{Input, Level, Output, Pull, Speed};
 use embassy_stm32::peripherals::{FDCAN1, SPI3};
@@ -52,8 +53,19 @@ pub const TICK_US: u64 = 500;
 /// IWDG timeout, us (40 ticks).
 pub const IWDG_TIMEOUT_US: u32 = 20_000;
 
-/// CAN bit rate (classic CAN, the protocol's bus-load budget assumes 1 Mbit/s).
+/// CAN FD arbitration (nominal) bit rate: the protocol's bus-load figures assume 1 Mbit/s
+/// (`firmware::protocol::bus_load::NOMINAL_BITRATE`).
 pub const CAN_BITRATE: u32 = 1_000_000;
+
+/// CAN FD data-phase bit rate (bit-rate switch), 5 Mbit/s (`bus_load::DATA_BITRATE`); the
+/// transceiver delay compensation is on, as ST recommends above 1 Mbit/s.
+pub const CAN_DATA_BITRATE: u32 = 5_000_000;
+
+// The board runs the bus the protocol's bus-load figures assume.
+const _: () = assert!(
+    CAN_BITRATE as f32 == firmware::protocol::bus_load::NOMINAL_BITRATE
+        && CAN_DATA_BITRATE as f32 == firmware::protocol::bus_load::DATA_BITRATE
+);
 
 /// SPI clock of the ADS1220 (at most `ads1220::MAX_SCLK_HZ`).
 pub const ADC_SCLK_HZ: u32 = 4_000_000;
@@ -71,8 +83,8 @@ bind_interrupts!(struct Irqs {
     FDCAN1_IT1 => IT1InterruptHandler<FDCAN1>;
 });
 
-static CAN_TX: StaticCell<TxBuf<8>> = StaticCell::new();
-static CAN_RX: StaticCell<RxBuf<32>> = StaticCell::new();
+static CAN_TX: StaticCell<TxFdBuf<8>> = StaticCell::new();
+static CAN_RX: StaticCell<RxFdBuf<32>> = StaticCell::new();
 
 /// The node's clock: embassy-time's monotonic microseconds (TIM2).
 struct BoardClock;
@@ -182,15 +194,20 @@ async fn main(_spawner: Spawner) {
 
     let mut can_cfg = CanConfigurator::new(p.FDCAN1, p.PA11, p.PB9, Irqs);
     can_cfg.set_bitrate(CAN_BITRATE);
+    can_cfg.set_fd_data_bitrate(CAN_DATA_BITRATE, true);
     can_cfg.properties().set_standard_filter(
         StandardFilterSlot::_0,
         StandardFilter::accept_all_into_fifo0(),
     );
-    let can: BufferedCan<'static, 8, 32> = can_cfg
+    let can: BufferedCanFd<'static, 8, 32> = can_cfg
         .into_normal_mode()
-        .buffered(CAN_TX.init(TxBuf::new()), CAN_RX.init(RxBuf::new()));
+        .buffered_fd(CAN_TX.init(TxFdBuf::new()), CAN_RX.init(RxFdBuf::new()));
     let bus = FdCanBus::new(can.writer(), can.reader());
-    defmt::info!("FDCAN1 classic, {=u32} bit/s", CAN_BITRATE);
+    defmt::info!(
+        "FDCAN1 CAN FD, {=u32} / {=u32} bit/s (BRS)",
+        CAN_BITRATE,
+        CAN_DATA_BITRATE
+    );
 
     let mut adc = force_sensor(p.SPI3, p.PB3, p.PB4, p.PB5, p.PB6, p.PB7);
 

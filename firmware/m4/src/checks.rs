@@ -153,6 +153,7 @@ fn protocol_round_trip(ctx: &mut Ctx<'_>) -> Outcome {
         (0.123_456_7_f32, -1.234_5_f32, 3_u8),
         (-3.1, 40.0, 15),
         (8.0, -52.0, 0),
+        (-100.0, 700.0, 7),
     ];
     for (case, &(q, qdot, seq)) in states.iter().enumerate() {
         let msg = Message::JointState(JointState { q, qdot, seq });
@@ -179,8 +180,8 @@ fn protocol_round_trip(ctx: &mut Ctx<'_>) -> Outcome {
         )?;
         ctx.ensure(case, "seq", s.seq == seq)?;
     }
-    let tau = [1.2345_f32, -32.0, 0.0004];
-    let msg = Message::Torque(TorqueCommand { tau, seq: 200 });
+    let tau = [1.2345_f32, -420.0, 1000.0004];
+    let msg = Message::Torque(TorqueCommand { tau, seq: 9 });
     let frame = ctx.ok(3, "encode", topo.encode::<CanFrame>(Node::Controller, &msg))?;
     let back = ctx.ok(3, "decode", topo.decode(&frame))?;
     let (Node::Controller, Message::Torque(t)) = back else {
@@ -193,27 +194,27 @@ fn protocol_round_trip(ctx: &mut Ctx<'_>) -> Outcome {
         };
         ctx.close(3 + i, "tau", &[got], &[f64::from(sent)], tol)?;
     }
-    ctx.ensure(3, "seq", t.seq == 200)
+    ctx.ensure(3, "seq", t.seq == 9)
 }
 
 /// The per-tick hot paths on the target FPU: `Topology::decode_joint_state` answers exactly
 /// where `Topology::decode` gives a joint state, bit for bit (joint and other node ids, other
-/// commands, DLCs 5..=7, the refused and extreme codes of q and qdot), and
+/// commands, DLCs 6..=8, the refused and extreme codes of q and qdot), and
 /// `Topology::encode_torque` gives the frame or error of `Topology::encode` (range ends, exact
 /// halves of the 1 mN m quantum, NaN, infinities), its raw torques being `libm::roundf` of
 /// `tau / 0.001` (halves away from zero).
 fn protocol_fast_path(ctx: &mut Ctx<'_>) -> Outcome {
     let topo = Topology::DEFAULT;
-    // q (bits 0..24), qdot (24..44), seq (44..48) as 48-bit words.
+    // q (bits 0..28), qdot (28..52), seq (52..56) as 56-bit words.
     let payloads: [u64; 8] = [
         0,
-        0x80_0000,                  // q = -2^23: refused
-        0x80_0001,                  // q = -2^23 + 1
-        0x7F_FFFF | 0x7_FFFF << 24, // q, qdot at their maxima
-        0x8_0000 << 24,             // qdot = -2^19: refused
-        0x8_0001 << 24 | 0xF << 44, // qdot = -2^19 + 1, seq 15
-        0x1234_5678_9ABC,
-        0xFFFF_FFFF_FFFF, // q = qdot = -1, seq 15
+        0x800_0000,                   // q = -2^27: refused
+        0x800_0001,                   // q = -2^27 + 1
+        0x7FF_FFFF | 0x7F_FFFF << 28, // q, qdot at their maxima
+        0x80_0000 << 28,              // qdot = -2^23: refused
+        0x80_0001 << 28 | 0xF << 52,  // qdot = -2^23 + 1, seq 15
+        0x12_3456_789A_BCDE,
+        0xFF_FFFF_FFFF_FFFF, // q = qdot = -1, seq 15
     ];
     let mut case = 0;
     for node in [8_u16, 9, 10, 1, 16, 63] {
@@ -223,7 +224,7 @@ fn protocol_fast_path(ctx: &mut Ctx<'_>) -> Outcome {
             };
             for &p in &payloads {
                 let bytes = p.to_le_bytes();
-                for dlc in 5..=7 {
+                for dlc in 6..=8 {
                     let Some(frame) = bytes.get(..dlc).and_then(|d| CanFrame::new(id, d)) else {
                         return ctx.ensure(case, "frame", false);
                     };
@@ -250,9 +251,10 @@ fn protocol_fast_path(ctx: &mut Ctx<'_>) -> Outcome {
         -0.0005,
         0.0015,
         -0.0025,
-        32.767,
-        -32.767,
-        32.7675,
+        8388.607,
+        -8388.607,
+        8388.6075,
+        420.0005,
         1e-8,
         f32::NAN,
         f32::INFINITY,
@@ -260,7 +262,7 @@ fn protocol_fast_path(ctx: &mut Ctx<'_>) -> Outcome {
     for (k, &t) in taus.iter().enumerate() {
         let cmd = TorqueCommand {
             tau: [t, -t, 0.5 * t],
-            seq: (k * 37) as u8,
+            seq: (k * 37 % 16) as u8,
         };
         let fast = topo.encode_torque::<CanFrame>(&cmd);
         let generic = topo.encode::<CanFrame>(Node::Controller, &Message::Torque(cmd));
@@ -268,16 +270,13 @@ fn protocol_fast_path(ctx: &mut Ctx<'_>) -> Outcome {
         if let Ok(frame) = fast {
             let d = frame.data();
             for (i, &tau) in cmd.tau.iter().enumerate() {
-                let raw = match (d.get(2 * i), d.get(2 * i + 1)) {
-                    (Some(&lo), Some(&hi)) => i16::from_le_bytes([lo, hi]),
-                    _ => return ctx.ensure(case, "7 data bytes", false),
+                // 24-bit little-endian fields at bytes 4i + 1..4i + 4, sign-extended
+                let raw = match (d.get(4 * i + 1), d.get(4 * i + 2), d.get(4 * i + 3)) {
+                    (Some(&a), Some(&b), Some(&c)) => i32::from_le_bytes([0, a, b, c]) >> 8,
+                    _ => return ctx.ensure(case, "12 data bytes", false),
                 };
                 let expected = libm::roundf(tau / 0.001) as i32;
-                ctx.ensure(
-                    case,
-                    "raw torque == roundf(tau / 0.001)",
-                    i32::from(raw) == expected,
-                )?;
+                ctx.ensure(case, "raw torque == roundf(tau / 0.001)", raw == expected)?;
             }
         }
         case += 1;

@@ -180,6 +180,32 @@ impl Field {
         }
     }
 
+    /// `value` if it lies in the field's range, else the nearer bound (0 for NaN), and whether
+    /// it was changed (the saturation flag of [`Telemetry::saturating`]).
+    #[inline(always)]
+    pub fn saturate(&self, value: f32) -> (f32, bool) {
+        if value >= self.min && value <= self.max {
+            (value, false)
+        } else if value > self.max {
+            (self.max, true)
+        } else if value < self.min {
+            (self.min, true)
+        } else {
+            (0.0, true)
+        }
+    }
+
+    /// [`Field::encode`] of a value known to lie in the range (no check).
+    #[inline(always)]
+    fn encode_in_range(&self, value: f32) -> u32 {
+        let mut raw = round_half_away((value - self.offset) / self.scale);
+        if !self.clamp_free {
+            raw = raw.max(self.raw_min).min(self.raw_max);
+        }
+        #[allow(clippy::cast_sign_loss)]
+        self.masked(raw as u32)
+    }
+
     /// Encodes a physical value to the field's right-aligned raw bits, or `None` where
     /// [`SignalSpec::to_raw`] refuses it (non-finite or out of range). The rounding is
     /// [`round_half_away`] of `(value - offset) / scale`, as in the generic codec.
@@ -428,6 +454,28 @@ pub fn encode_telemetry(t: &Telemetry) -> Option<[u8; MAX_DLC]> {
     e_lambda.place(e_lambda.encode(t.e_lambda)?, &mut words);
     saturated.place(saturated.encode_count(t.saturated)?, &mut words);
     Some(bytes(&words))
+}
+
+/// Encodes the telemetry of `[u, e_u, lambda, e_lambda]` saturated to the wire
+/// ([`Telemetry::saturating`]): the bytes [`encode_telemetry`] gives for
+/// `Telemetry::saturating(v)`, for every input, without checking again what the saturation
+/// put in range.
+#[inline(always)]
+pub fn encode_telemetry_saturating(v: [f32; 4]) -> [u8; MAX_DLC] {
+    let [fu, fe, fl, fel, fs] = &TELEMETRY.fields;
+    let [u, e_u, lambda, e_lambda] = v;
+    let mut words: Words = [0; MAX_DLC / 4];
+    let mut saturated = 0_u32;
+    for (bit, (f, x)) in [(fu, u), (fe, e_u), (fl, lambda), (fel, e_lambda)]
+        .into_iter()
+        .enumerate()
+    {
+        let (y, clipped) = f.saturate(x);
+        saturated |= u32::from(clipped) << bit;
+        f.place(f.encode_in_range(y), &mut words);
+    }
+    fs.place(saturated, &mut words);
+    bytes(&words)
 }
 
 /// Encodes a `TorqueCommand` payload: the [`MAX_DLC`] data bytes (the first
@@ -807,6 +855,22 @@ mod tests {
             let t = topologies()[which];
             let [u, e_u, lambda, e_lambda] = v;
             assert_telemetry_agrees(&t, &Telemetry { u, e_u, lambda, e_lambda, saturated });
+        }
+
+        /// Saturating telemetry (any values, NaN, infinities, the range edges): the fused
+        /// encode gives the frame the generic encode gives for `Telemetry::saturating`.
+        #[test]
+        fn fused_saturating_telemetry_agrees_with_encode(
+            v in [telemetry_value(22, 1e-5), telemetry_value(22, 1e-5), telemetry_value(24, 1e-3), telemetry_value(24, 1e-3)],
+            which in 0_usize..2,
+        ) {
+            let t = topologies()[which];
+            let fused = t.encode_telemetry_saturating::<CanFrame>(v);
+            let generic = t.encode::<CanFrame>(
+                Node::Controller,
+                &Message::Telemetry(Telemetry::saturating(v)),
+            );
+            prop_assert_eq!(fused, generic);
         }
 
         /// The field machinery against the generic `SignalSpec` codec for arbitrary integer

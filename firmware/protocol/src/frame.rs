@@ -67,24 +67,32 @@ pub fn split_id(id: StandardId) -> (NodeId, u8) {
 /// one is the transport's business (`hal-socketcan`, the board's FDCAN: FD with BRS, see
 /// `docs/protocol.md`); the protocol accepts either.
 ///
-/// 20 bytes (the id packed in one word with the extended flag): an `embedded_can::Id` field
-/// would make it 24.
+/// 20 bytes (the id packed in one word with the extended flag; no padding): an
+/// `embedded_can::Id` field would make it 24.
 ///
-/// `repr(C)` with the data right after the id: a copy is five aligned word moves, and the
-/// payload starts on a word boundary. The id word is never zero (bit 30 is always set) and the
-/// remote flag is a plain byte, so the only niche is the id word: an `Option<CanFrame>` or the
-/// bus's `nb::Result<CanFrame, _>` is still 16 bytes, tested by one word compare, and copied as
-/// whole words.
+/// `repr(C)`, the id and the length byte in the first two words, then the payload on a word
+/// boundary: a copy is five aligned word moves. The id word is never zero (bit 30 is always set), so it
+/// is the niche: an `Option<CanFrame>` is still 20 bytes, tested by one word compare. The data
+/// length and the remote flag share one word ([`REMOTE`]): a data frame's length word is its
+/// length, so "a data frame of 7 bytes" is one compare on the per-tick decode path.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[repr(C)]
 pub struct CanFrame {
     /// Raw id | [`VALID`]; bit 31 set for a 29-bit (extended) id.
     id: NonZeroU32,
-    data: [u8; MAX_DLC],
-    dlc: u8,
-    /// 1 for a remote frame, else 0.
-    remote: u8,
+    /// The DLC (data length, 0..=12), | [`REMOTE`] for a remote frame. A whole word (no
+    /// padding anywhere), so a copy is five whole words and the length test one `cmp`.
+    len: u32,
+    data: Payload,
 }
+
+/// Bit of [`CanFrame`]'s length word that marks a remote frame (its data is then empty).
+const REMOTE: u32 = 0x80;
+
+/// The payload bytes, word-aligned (so the compiler copies a frame as whole aligned words).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(C, align(4))]
+struct Payload([u8; MAX_DLC]);
 
 /// Bit of [`CanFrame`]'s packed id that marks an extended id.
 const EXTENDED: u32 = 1 << 31;
@@ -119,9 +127,8 @@ impl CanFrame {
     /// The empty data frame with standard id 0 (a placeholder for fixed-size storage).
     pub const EMPTY: Self = Self {
         id: pack_raw(0),
-        remote: 0,
-        dlc: 0,
-        data: [0; MAX_DLC],
+        len: 0,
+        data: Payload([0; MAX_DLC]),
     };
 }
 
@@ -157,9 +164,9 @@ impl Frame for CanFrame {
         let buf = payload(data)?;
         Some(Self {
             id: pack_id(id.into()),
-            remote: 0,
-            dlc: u8::try_from(data.len()).ok()?,
-            data: buf,
+            // a CAN FD length (`payload` checked it): at most 12
+            len: u32::try_from(data.len()).ok()?,
+            data: Payload(buf),
         })
     }
 
@@ -170,9 +177,8 @@ impl Frame for CanFrame {
         }
         Some(Self {
             id: pack_id(id.into()),
-            remote: 1,
-            dlc: u8::try_from(dlc).ok()?,
-            data: [0; MAX_DLC],
+            len: u32::try_from(dlc).ok()? | REMOTE,
+            data: Payload([0; MAX_DLC]),
         })
     }
 
@@ -183,7 +189,7 @@ impl Frame for CanFrame {
 
     #[inline]
     fn is_remote_frame(&self) -> bool {
-        self.remote != 0
+        self.len & REMOTE != 0
     }
 
     #[inline]
@@ -202,16 +208,13 @@ impl Frame for CanFrame {
 
     #[inline]
     fn dlc(&self) -> usize {
-        usize::from(self.dlc)
+        (self.len & !REMOTE) as usize
     }
 
     #[inline]
     fn data(&self) -> &[u8] {
-        if self.remote != 0 {
-            &[]
-        } else {
-            self.data.get(..usize::from(self.dlc)).unwrap_or(&[])
-        }
+        // a remote frame's length is at least 0x80, beyond the array: no data
+        self.data.0.get(..self.len as usize).unwrap_or(&[])
     }
 }
 
@@ -219,3 +222,6 @@ impl Frame for CanFrame {
 pub(crate) fn extended_raw(id: ExtendedId) -> u32 {
     id.as_raw()
 }
+
+const _: () = assert!(core::mem::size_of::<CanFrame>() == 20);
+const _: () = assert!(core::mem::size_of::<Option<CanFrame>>() == 20);

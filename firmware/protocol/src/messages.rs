@@ -215,42 +215,28 @@ pub struct Telemetry {
     /// e_lambda, N (as lambda).
     pub e_lambda: f32,
     /// Bit i (u, e_u, lambda, e_lambda = 0..=3) set: that value was outside the wire range
-    /// and is the bound, or was not finite and is 0 ([`Telemetry::saturating`]).
+    /// and is the nearer bound (an infinity too), or was NaN and is 0 ([`Telemetry::saturating`]).
     pub saturated: u8,
 }
 
 impl Telemetry {
     /// The telemetry of the values `[u, e_u, lambda, e_lambda]`: each within its signal's
-    /// range as it is, else at the bound (a non-finite value as 0) with its bit of
+    /// range as it is, else at the nearer bound (NaN as 0) with its bit of
     /// [`Telemetry::saturated`] set, so a saturated value is never mistaken for a real one.
     pub fn saturating(v: [f32; 4]) -> Self {
-        let mut out = [0.0; 4];
-        let mut saturated = 0_u8;
-        for (i, (o, &x)) in out.iter_mut().zip(&v).enumerate() {
-            let (lo, hi) = Self::SPEC
-                .signals
-                .get(i)
-                .map_or((0.0, 0.0), |s| s.encoding.range());
-            *o = if !x.is_finite() {
-                0.0
-            } else if x > hi {
-                hi
-            } else if x < lo {
-                lo
-            } else {
-                x
-            };
-            if *o != x || !x.is_finite() {
-                saturated |= 1 << i;
-            }
-        }
-        let [u, e_u, lambda, e_lambda] = out;
+        // the signals' ranges, constants of the table (`fast::TELEMETRY`, computed at build time)
+        let [fu, fe, fl, fel, _] = &super::fast::TELEMETRY.fields;
+        let [u, e_u, lambda, e_lambda] = v;
+        let (u, su) = fu.saturate(u);
+        let (e_u, se) = fe.saturate(e_u);
+        let (lambda, sl) = fl.saturate(lambda);
+        let (e_lambda, sel) = fel.saturate(e_lambda);
         Self {
             u,
             e_u,
             lambda,
             e_lambda,
-            saturated,
+            saturated: u8::from(su) | u8::from(se) << 1 | u8::from(sl) << 2 | u8::from(sel) << 3,
         }
     }
 }

@@ -6,8 +6,8 @@
 //! tick): the per-tick frames use scaled integers sized for any of the robots and a user's arm
 //! up to 1000 N m and +-100 rad or m: joint position 1 urad in 28 bits (+-134 rad), velocity
 //! 0.1 mrad/s in 24 bits (+-839 rad/s), a 4-bit sequence (7 bytes); force 1 mN in 24 bits
-//! (+-8389 N); three torques 1 mN m in 24 bits each (+-8389 N m) and the sample's 4-bit
-//! sequence (12 bytes, so CAN FD); the tick stays under a quarter of the bus (`bus_load`). The
+//! (+-8389 N); three torques 1 mN m in 24 bits each (+-8389 N m), one in the top of each 32-bit
+//! word, and the sample's 4-bit sequence (12 bytes, so CAN FD); the tick stays under a quarter of the bus (`bus_load`). The
 //! rare configuration frames (set-point, gains, parameters) carry raw `f32`, lossless and with
 //! a wide range.
 use super::enums::{FaultCode, ForceStatus, LambdaSource, ModeRequest, NodeState, ParamResult};
@@ -303,7 +303,10 @@ const fn effort(i: u8) -> Unit {
     Unit::Joint(JointQuantity::Effort, JointRef::Index(i))
 }
 
-/// Packed torque command for up to three joints, every tick (12 bytes: a CAN FD frame).
+/// Packed torque command for up to three joints, every tick (12 bytes: a CAN FD frame). One
+/// torque in the top 24 bits of each 32-bit word (bits 8, 40, 72), the seq in the first
+/// word's low bits: no field crosses a word and the shift into place drops the sign bits, so
+/// the per-tick encode is a few instructions per torque.
 pub static TORQUE_COMMAND: MessageSpec = MessageSpec {
     name: "TorqueCommand",
     cmd: cmd::TORQUE,
@@ -314,11 +317,11 @@ pub static TORQUE_COMMAND: MessageSpec = MessageSpec {
     period_s: 0.001,
     comment: "Joint torques (N for a prismatic joint) of all joints, one frame per tick",
     signals: &[
-        sint("tau_1", 0, 24, 0.001, effort(0), "Joint 1 torque"),
-        sint("tau_2", 24, 24, 0.001, effort(1), "Joint 2 torque"),
+        sint("tau_1", 8, 24, 0.001, effort(0), "Joint 1 torque"),
+        sint("tau_2", 40, 24, 0.001, effort(1), "Joint 2 torque"),
         sint(
             "tau_3",
-            48,
+            72,
             24,
             0.001,
             effort(2),
@@ -326,7 +329,7 @@ pub static TORQUE_COMMAND: MessageSpec = MessageSpec {
         ),
         count(
             "seq",
-            72,
+            0,
             4,
             "seq of the joint sample set this torque answers (mod 16)",
         ),
@@ -359,7 +362,7 @@ pub static TELEMETRY: MessageSpec = MessageSpec {
             "saturated",
             92,
             4,
-            "Bit i set: signal i (u, e_u, lambda, e_lambda) was outside its range (sent at the bound) or not finite (sent as 0)",
+            "Bit i set: signal i (u, e_u, lambda, e_lambda) was outside its range (sent at the nearer bound) or NaN (sent as 0)",
         ),
     ],
 };

@@ -216,9 +216,6 @@ impl Topology {
         let Id::Standard(id) = frame.id() else {
             return None;
         };
-        if frame.is_remote_frame() {
-            return None;
-        }
         let (node_id, cmd) = split_id(id);
         if cmd != fast::JOINT_STATE.cmd {
             return None;
@@ -227,7 +224,13 @@ impl Topology {
             Some(&j) if j != NO_JOINT => j,
             _ => return None,
         };
-        let state = fast::decode_joint_state(frame.data())?;
+        // The length first: for `CanFrame` a data frame of the row's length is never a remote
+        // frame, so the compiler drops the second test (one compare for both).
+        let data = frame.data();
+        if data.len() != usize::from(fast::JOINT_STATE.dlc) || frame.is_remote_frame() {
+            return None;
+        }
+        let state = fast::decode_joint_state(data)?;
         Some((joint, state))
     }
 
@@ -257,6 +260,15 @@ impl Topology {
             Some(data) => self.controller_frame(fast::TELEMETRY.cmd, fast::TELEMETRY.dlc, &data),
             None => self.encode_refused(&Message::Telemetry(*t)),
         }
+    }
+
+    /// The telemetry frame of `[u, e_u, lambda, e_lambda]` saturated to the wire: the same
+    /// frame as `self.encode_telemetry(&Telemetry::saturating(v))` for every input (never an
+    /// error of the values: saturation puts each in range and flags it).
+    #[inline]
+    pub fn encode_telemetry_saturating<F: Frame>(&self, v: [f32; 4]) -> Result<F, EncodeError> {
+        let data = fast::encode_telemetry_saturating(v);
+        self.controller_frame(fast::TELEMETRY.cmd, fast::TELEMETRY.dlc, &data)
     }
 
     /// The frame `cmd` under the controller's id with the first `dlc` bytes of `data`.

@@ -49,8 +49,8 @@ use crate::math::clamp_abs;
 use crate::protocol::table::TORQUE_COMMAND;
 use crate::protocol::{
     EncodeError, ErrorKind, FaultCode, Heartbeat, Message, MessageSpec, ModeRequest,
-    Node as BusNode, NodeState, ParamAck, ParamResult, Setpoint, Telemetry, Topology,
-    TorqueCommand, MAX_JOINTS,
+    Node as BusNode, NodeState, ParamAck, ParamResult, Setpoint, Topology, TorqueCommand,
+    MAX_JOINTS,
 };
 use sample::{Sample, Sampler};
 use stats::bump;
@@ -482,9 +482,8 @@ where
     }
 
     fn send_telemetry(&mut self, t: [f32; 4]) {
-        // out-of-range values at the bound, a non-finite one as 0, each flagged as saturated
-        let t = Telemetry::saturating(t);
-        self.transmit(self.topology.encode_telemetry(&t));
+        // out-of-range values at the bound, NaN as 0, each flagged (`Telemetry::saturating`)
+        self.transmit(self.topology.encode_telemetry_saturating(t));
     }
 
     #[inline(always)]
