@@ -23,7 +23,8 @@ fn iface() -> String {
     std::env::var("HIL_IFACE").unwrap_or_else(|_| "vcan0".into())
 }
 
-/// candump lines `(1700000000.123456) vcan0 125#0102...` -> JSON lines `{"id", "data"}`.
+/// candump lines `(1700000000.123456) vcan0 125#0102...` (classic) or `... 025##1E803...`
+/// (CAN FD: `##`, one hex digit of FD flags, the data) -> JSON lines `{"id", "data"}`.
 fn candump_to_json(log: &str) -> (String, usize) {
     let mut out = String::new();
     let mut n = 0;
@@ -35,6 +36,10 @@ fn candump_to_json(log: &str) -> (String, usize) {
             continue;
         };
         let id = u32::from_str_radix(id, 16).expect("candump id");
+        // a CAN FD frame: drop the second '#' and the flags digit (BRS, ESI)
+        let data = data
+            .strip_prefix('#')
+            .map_or(data, |fd| fd.get(1..).unwrap_or(""));
         out.push_str(&format!("{{\"id\": {id}, \"data\": \"{data}\"}}\n"));
         n += 1;
     }
