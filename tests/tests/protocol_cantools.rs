@@ -181,7 +181,7 @@ fn random_case(r: &mut Rng) -> Case {
             // the RP arm's DBC: joints 1 and 2
             let joint = r.below(2) as u8;
             let (q, qdot) = (
-                r.uniform(-134.217_727, 134.217_727),
+                r.uniform(-134.217_73, 134.217_73),
                 r.uniform(-838.8607, 838.8607),
             );
             let seq = r.below(16) as u8;

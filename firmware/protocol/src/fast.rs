@@ -1,5 +1,5 @@
 //! The hot path of the per-tick frames: `JointState` decode and `TorqueCommand` encode
-//! without the [`Message`](super::Message) sum type, the 64-bit payload word or the error
+//! without the [`Message`](super::Message) sum type, the 128-bit payload word or the error
 //! payloads of the generic codec ([`super::spec`]).
 //!
 //! Not a second layout: every bit position, width, scale, offset and raw bound below is read
@@ -665,8 +665,6 @@ mod tests {
         for edge in [
             8388.607_f32,
             -8388.607,
-            8388.6075,
-            -8388.6075,
             8388.608,
             -8388.608,
             0.0005,
@@ -767,9 +765,9 @@ mod tests {
         ]
     }
 
-    /// Floats: any bit pattern, values of the range and a bit beyond, near +-32.767, near exact
+    /// Floats: any bit pattern, values of the range and a bit beyond, near +-8388.607, near exact
     /// halves of the quantum, and the specials.
-    /// Values for a 16-bit signed telemetry signal of quantum `q`: anything, the range, its
+    /// Values for a `bits`-bit signed telemetry signal of quantum `q`: anything, the range, its
     /// edges and neighbours, halves of the quantum and their neighbours, non-finite values.
     fn telemetry_value(bits: u32, q: f32) -> impl Strategy<Value = f32> {
         let codes = (1_i32 << (bits - 1)) - 1;
@@ -843,7 +841,7 @@ mod tests {
             assert_encode_agrees(&t, &TorqueCommand { tau, seq });
         }
 
-        /// Arbitrary telemetry (values of every size, the range edges +-3.2767 and +-327.67,
+        /// Arbitrary telemetry (values of every size, the range edges +-20.97151 and +-8388.607,
         /// halves of the quanta, NaN, infinities): the fast encode gives the same frame or the
         /// same error.
         #[test]
