@@ -56,7 +56,9 @@ fn feedback_lockstep_over_vcan_matches_in_process_and_cantools_decodes_the_traff
     let log_path = dir.join("candump.log");
     let log = std::fs::File::create(&log_path).unwrap();
     let mut candump = Command::new("candump")
-        .args(["-L", &iface()])
+        // a 4 MiB receive buffer: CAN FD frames take 72-byte socket buffers, and under the VM's
+        // emulated CPU the default one overflowed (candump missed ~8 % of the frames)
+        .args(["-L", "-r", "4194304", &iface()])
         .stdout(Stdio::from(log))
         .spawn()
         .expect("candump (can-utils) must be installed: scripts/setup");
