@@ -103,7 +103,7 @@ pub struct ControllerNode<B, C, R: Robot> {
     /// A zero-torque frame is owed (after a fault or a stop) and not yet sent.
     zero_pending: bool,
     torque_seq: u8,
-    /// Wire limits of the torque signals and of the telemetry signals.
+    /// Wire limits of the torque signals.
     tau_wire: [f32; MAX_JOINTS],
     /// Per joint, max(min(robot limit, wire limit), 0): the torque clamp, set on entering Run
     /// (the robot's limits change only in Config).

@@ -8,15 +8,12 @@
 //! scenario sets too).
 use nalgebra::Vector2;
 
-use super::robot::{ParamWrites, Robot, RobotInput, RobotOutput};
-use super::wire_max;
+use super::robot::{ParamWrites, Robot, RobotInput, RobotOutput, TaskTelemetry};
 use crate::config::{self, Described, Field};
 use crate::control::hybrid::{Fault, ForceSample, HybridConfig, HybridController, HybridInput};
 use crate::error::ModelError;
-use crate::math::clamp_abs;
 use crate::model::rp::{RpArm, RpParams};
-use crate::protocol::table::TELEMETRY;
-use crate::protocol::{FaultCode, Message, ParamResult, Setpoint, Telemetry, MAX_JOINTS};
+use crate::protocol::{FaultCode, Message, ParamResult, Setpoint, MAX_JOINTS};
 
 /// Wire id of k_u (the `Gains` message's first value), from the description.
 const K_U: u16 = config::id_of(HybridConfig::FIELDS, "k_u");
@@ -34,8 +31,6 @@ pub struct RpRobot {
     first: bool,
     /// (u, e_u, lambda, e_lambda) of the last step.
     telemetry: [f32; 4],
-    /// The largest |value| of each telemetry signal on the wire.
-    telemetry_wire: [f32; 4],
 }
 
 impl RpRobot {
@@ -48,7 +43,6 @@ impl RpRobot {
             ctl,
             first: true,
             telemetry: [0.0; 4],
-            telemetry_wire: [0, 1, 2, 3].map(|i| wire_max(&TELEMETRY, i)),
         })
     }
 
@@ -79,7 +73,7 @@ impl Robot for RpRobot {
         u_d: 0.0,
         lambda_d: 0.0,
     };
-    type Telemetry = Telemetry;
+    type Telemetry = TaskTelemetry;
 
     #[inline(always)]
     fn setpoint_of(msg: &Message) -> Option<Setpoint> {
@@ -126,7 +120,6 @@ impl Robot for RpRobot {
             ctl,
             first: true,
             telemetry: [0.0; 4],
-            telemetry_wire: self.telemetry_wire,
         };
         Ok(())
     }
@@ -171,19 +164,8 @@ impl Robot for RpRobot {
     }
 
     #[inline(always)]
-    fn telemetry(&self) -> Option<Telemetry> {
-        let mut v = [0.0; 4];
-        for ((o, &x), &m) in v.iter_mut().zip(&self.telemetry).zip(&self.telemetry_wire) {
-            // out-of-range values are shown at the bound, a non-finite one as 0
-            *o = if x.is_finite() { clamp_abs(x, m) } else { 0.0 };
-        }
-        let [u, e_u, lambda, e_lambda] = v;
-        Some(Telemetry {
-            u,
-            e_u,
-            lambda,
-            e_lambda,
-        })
+    fn telemetry(&self) -> Option<TaskTelemetry> {
+        Some(TaskTelemetry(self.telemetry))
     }
 
     fn tau_max(&self) -> [f32; MAX_JOINTS] {
