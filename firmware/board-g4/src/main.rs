@@ -9,8 +9,8 @@
 //! - The independent watchdog (IWDG, [`IWDG_TIMEOUT_US`]) is fed once per tick: a stuck loop
 //!   resets the MCU (the power-stage enable line has an external pull-down, docs/board.md).
 //! - The ADS1220 strain-gauge ADC on SPI3 (`firmware::io::ads1220`) is polled every tick; its
-//!   fresh readings reach the node as `ForceReading` frames through
-//!   `firmware::io::LocalForceBus`, so lambda_meas needs no CAN force sensor.
+//!   readings reach the node through its force input port (`firmware::io::LocalForce`, a
+//!   `firmware::node::ForceInput`), so lambda_meas needs no CAN force sensor.
 //! - The power-stage enable pin (`firmware::io::PowerStage`) is armed and enabled on entry into
 //!   Run (an explicit ModeCommand), disabled on leaving Run, tripped on any node fault.
 //! - defmt logs over RTT (`probe-rs run`), the green LED LD2 (PC6) shows the state.
@@ -35,7 +35,7 @@ use embassy_time::{Delay, Duration, Instant, Ticker};
 use embedded_hal_bus::spi::ExclusiveDevice;
 use firmware::control::hybrid::HybridConfig;
 use firmware::io::ads1220::{self, Ads1220, Ads1220Config, Calibration};
-use firmware::io::{LocalForceBus, PowerStage};
+use firmware::io::{LocalForce, PowerStage};
 use firmware::model::rp::RpParams;
 use firmware::node::{Clock, ControllerNode, NodeConfig, RpRobot};
 use firmware::protocol::{NodeState, Topology};
@@ -207,10 +207,11 @@ async fn main(_spawner: Spawner) {
             }
         }
     };
-    let mut node = ControllerNode::new(
-        LocalForceBus::new(bus, topology),
+    let mut node = ControllerNode::with_force_input(
+        bus,
         BoardClock,
         robot,
+        LocalForce::new(),
         topology,
         NodeConfig::default(),
     );
@@ -237,9 +238,7 @@ async fn main(_spawner: Spawner) {
             if err.is_some() {
                 error_seq = error_seq.wrapping_add(1);
             }
-            if node.bus_mut().publish(r, error_seq).is_err() {
-                defmt::warn!("force sensor: reading outside the protocol's range");
-            }
+            node.force_input_mut().publish(r, error_seq);
         }
 
         let report = node.tick();

@@ -7,12 +7,13 @@
 //!   lambda_meas (seed Ex. 3 c) to the hybrid controller on a board without a CAN force sensor.
 //! - [`power_stage`]: the power-stage enable pin: on only when explicitly armed, off on any
 //!   fault (latched).
-//! - [`force_bus`]: splices the local force readings into the CAN node's receive stream as
-//!   `ForceReading` frames, so `firmware::node` uses the local sensor like one on the bus.
+//! - [`local_force`]: the ADS1220's samples as the node's force input port
+//!   ([`crate::node::ForceInput`]), so `firmware::node` uses the local sensor like one on the
+//!   bus without a CAN frame in between.
 pub mod ads1220;
-pub mod force_bus;
+pub mod local_force;
 pub mod power_stage;
 
 pub use ads1220::{Ads1220, Ads1220Config, Ads1220Error, Calibration, LoadCellReading};
-pub use force_bus::LocalForceBus;
+pub use local_force::LocalForce;
 pub use power_stage::{PowerError, PowerFault, PowerStage, PowerState};

@@ -2,8 +2,9 @@
 //! on the MCU and behind `hal-socketcan` on the host (`no_std`, no heap).
 //!
 //! [`ControllerNode`] is generic over the bus (`embedded_can::nb::Can`: non-blocking transmit and
-//! receive, any frame type), a [`Clock`] (monotonic microseconds) and a [`Robot`] (parameters
-//! and control law; [`RpRobot`] drives the RP hybrid controller of seed Ex. 3).
+//! receive, any frame type), a [`Clock`] (monotonic microseconds), a [`Robot`] (parameters
+//! and control law; [`RpRobot`] drives the RP hybrid controller of seed Ex. 3) and a local
+//! force input port ([`ForceInput`], polled each tick; [`NoForceInput`] by default).
 //!
 //! - **State machine** ([`state::transition`]): Init -> Config -> Run <-> Fault, plus Stopped.
 //!   Faults are latched until `ClearFault` (moteus/ODrive style); the torque is zero outside Run.
@@ -28,6 +29,7 @@
 //! Cost: the tick does no allocation and no formatting; one control step is one
 //! [`Robot::step`] plus two or three frame encodings.
 pub mod clock;
+pub mod force;
 pub mod membus;
 pub mod params;
 pub mod robot;
@@ -37,6 +39,7 @@ pub mod state;
 pub mod stats;
 
 pub use clock::{Clock, ManualClock};
+pub use force::{ForceInput, NoForceInput};
 pub use membus::MemBus;
 pub use params::NodeConfig;
 pub use robot::{ParamWrites, Robot, RobotInput, RobotOutput, TelemetryFrame};
@@ -80,10 +83,11 @@ pub struct TickReport {
 
 /// The controller node; see the module docs.
 #[derive(Debug)]
-pub struct ControllerNode<B, C, R: Robot> {
+pub struct ControllerNode<B, C, R: Robot, F = NoForceInput> {
     bus: B,
     clock: C,
     robot: R,
+    force_input: F,
     topology: Topology,
     cfg: NodeConfig,
     state: NodeState,
@@ -117,12 +121,35 @@ where
     C: Clock,
     R: Robot,
 {
-    /// A node in Init on `bus`, addressed by `topology`, running `robot`.
+    /// A node in Init on `bus`, addressed by `topology`, running `robot`, without a local
+    /// force sensor (force samples, if any, come from the bus).
     pub fn new(bus: B, clock: C, robot: R, topology: Topology, cfg: NodeConfig) -> Self {
+        Self::with_force_input(bus, clock, robot, NoForceInput, topology, cfg)
+    }
+}
+
+impl<B, C, R, F> ControllerNode<B, C, R, F>
+where
+    B: Can,
+    C: Clock,
+    R: Robot,
+    F: ForceInput,
+{
+    /// A node in Init as [`ControllerNode::new`], with the local force sensor `force_input`
+    /// (polled each tick, ahead of the bus's frames).
+    pub fn with_force_input(
+        bus: B,
+        clock: C,
+        robot: R,
+        force_input: F,
+        topology: Topology,
+        cfg: NodeConfig,
+    ) -> Self {
         Self {
             bus,
             clock,
             robot,
+            force_input,
             topology,
             cfg,
             state: NodeState::Init,
@@ -189,6 +216,16 @@ where
         &mut self.bus
     }
 
+    /// The local force input port.
+    pub fn force_input(&self) -> &F {
+        &self.force_input
+    }
+
+    /// The local force input port, mutably (for a driver that fills it between ticks).
+    pub fn force_input_mut(&mut self) -> &mut F {
+        &mut self.force_input
+    }
+
     /// Takes the node apart into its bus, clock and robot.
     pub fn release(self) -> (B, C, R) {
         (self.bus, self.clock, self.robot)
@@ -204,6 +241,9 @@ where
         self.report.torque = None;
         self.report.tripped = None;
         let now = self.clock.now_us();
+        if let Some(f) = self.force_input.poll(now) {
+            self.sampler.force(&f);
+        }
         // frames received and accepted this tick, added to the counters once
         let (mut received, mut accepted) = (0_u32, 0_u32);
         for _ in 0..MAX_RX_PER_TICK {
