@@ -182,10 +182,12 @@ fn torque_only_in_run_and_equal_to_the_controller_fed_directly() {
     assert!(torques(&sent(&mut n)).is_empty(), "torque outside Run");
     inject(&mut n, &[mode(ModeRequest::Run)]);
     n.tick();
-    // the sample received in Config (k = 4) is the first one used
-    let first = torques(&sent(&mut n));
-    assert_eq!(first.len(), 1);
-    let (q, qd) = decoded(&sample_at(4));
+    // the sample received in Config (k = 4) is not used: the first one is received in Run
+    assert!(
+        torques(&sent(&mut n)).is_empty(),
+        "a Config sample drove a torque"
+    );
+    let (q, qd) = decoded(&sample_at(5));
     let l0 = reference.arm().lambda(&q, &qd, &Vector2::zeros()).unwrap();
     reference.set_initial_lambda(l0).unwrap();
     let mut sample_no = 1u32;
@@ -209,7 +211,6 @@ fn torque_only_in_run_and_equal_to_the_controller_fed_directly() {
         }
         assert_eq!(tau[2], 0.0);
     };
-    check(first[0], q, qd, &mut reference);
     for k in 5..40 {
         let s = sample_at(k);
         inject(&mut n, &s);
@@ -236,8 +237,8 @@ fn torque_only_in_run_and_equal_to_the_controller_fed_directly() {
     }
     assert!(torques(&sent(&mut n)).is_empty());
     assert_eq!(n.stats().errors.total(), 0);
-    // telemetry went out every 10th step
-    assert!(n.stats().steps >= 36);
+    // one step per sample received in Run
+    assert_eq!(n.stats().steps, 35);
 }
 
 #[test]

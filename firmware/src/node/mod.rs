@@ -12,11 +12,23 @@
 //!   [`MAX_RX_PER_TICK`] received frames; in Run, runs one control step per complete, fresh
 //!   joint sample set and sends one `TorqueCommand` (seq = the joint samples' sequence number,
 //!   so a drive can match the answer to its sample); telemetry every `telemetry_divider` steps,
-//!   the heartbeat (state, fault, refused-frame counters) every `heartbeat_period_s`.
+//!   the heartbeat (state, fault, refused-frame counters) every `heartbeat_period_s`. A set
+//!   with a joint frame received more than [`MAX_SAMPLE_AGE_PERIODS`] periods ago is not used;
+//!   the frames received before entering Run are forgotten on entry.
 //! - **Watchdog**: in Run, no fresh joint sample set for `watchdog_periods` control periods
 //!   (default 3) latches [`FaultCode::Watchdog`], sends zero torque at once, and drops the
 //!   set-point: set-points that arrive while faulted are ignored (counted), and Run needs a new
-//!   one after `ClearFault`.
+//!   one after `ClearFault`. The watchdog time T_c * `watchdog_periods` is at most
+//!   [`MAX_WATCHDOG_MS`]: a `watchdog_periods` beyond it is refused, and so is Run when T_c
+//!   was raised beyond it.
+//! - **Set-point**: entering Config or Stopped drops it too, so Run always needs a set-point
+//!   received after the last Config, Stop or fault (a bare Run frame cannot re-arm).
+//! - **Force samples** (from the bus's force sensor or the local [`ForceInput`] port): a
+//!   `Saturated`, non-finite or out-of-range (beyond the wire's range) sample latches
+//!   [`FaultCode::ForceRange`] in Run and is never used as a value; a law that finds its force
+//!   samples too old reports [`FaultCode::ForceStale`] (not the joint watchdog's code).
+//! - **Zero torque** after a fault or a stop: one `TorqueCommand` of zeros with a fresh seq
+//!   (the last torque's seq + 1), so a drive that drops repeated seqs takes it.
 //! - **Parameters** (the rows of [`NodeConfig`] and of the robot's description,
 //!   [`Robot::FIELDS`]; docs/parameters.md), gains and lambda source are writable
 //!   in Config only and validated (all or none); every write or read is answered with a
@@ -51,16 +63,38 @@ use embedded_can::nb::Can;
 use crate::config::Described;
 use crate::math::clamp_abs;
 
-use crate::protocol::table::TORQUE_COMMAND;
+use crate::protocol::table::{FORCE_READING, TORQUE_COMMAND};
 use crate::protocol::{
-    EncodeError, ErrorKind, FaultCode, Heartbeat, Message, MessageSpec, ModeRequest,
+    EncodeError, ErrorKind, FaultCode, ForceReading, Heartbeat, Message, MessageSpec, ModeRequest,
     Node as BusNode, NodeState, ParamAck, ParamResult, Topology, TorqueCommand, MAX_JOINTS,
 };
-use sample::{Sample, Sampler};
+use sample::{ForceVerdict, Sample, Sampler};
 use stats::bump;
 
 /// Most frames [`ControllerNode::tick`] reads from the bus in one call (bounds the tick's time).
 pub const MAX_RX_PER_TICK: usize = 32;
+
+/// Upper bound of the watchdog time T_c * `watchdog_periods`, ms (1 s: the lock-step HIL run's
+/// 1000 periods of 1 ms; a longer silence in Run is a fault whatever T_c and N).
+pub const MAX_WATCHDOG_MS: u64 = 1000;
+
+/// A joint frame received more than this many control periods before the tick is too old to
+/// be part of a sample set (the frames of one set arrive within a period; one tick of
+/// jitter is allowed).
+pub const MAX_SAMPLE_AGE_PERIODS: u64 = 2;
+
+/// T_c in us, rounded (T_c in [1e-4, 1] s by its description: exact enough).
+fn period_us(t_c: f32) -> u64 {
+    // a negative or NaN T_c (refused by the description) gives 0
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let us = libm::roundf(t_c * 1.0e6) as u64;
+    us
+}
+
+/// The watchdog time T_c * `periods`, us.
+fn watchdog_us(t_c: f32, periods: u32) -> u64 {
+    period_us(t_c).saturating_mul(u64::from(periods))
+}
 
 /// The largest |value| the wire carries for signal `i` of `spec` (0 if there is none).
 pub(crate) fn wire_max(spec: &MessageSpec, i: usize) -> f32 {
@@ -99,6 +133,12 @@ pub struct ControllerNode<B, C, R: Robot, F = NoForceInput> {
     stats: NodeStats,
     /// Watchdog reference: entry into Run or the last control step (us).
     last_sample_us: u64,
+    /// Watchdog time and joint-frame age bound (us), set on entering Run (T_c and
+    /// `watchdog_periods` change only in Config).
+    watchdog_us: u64,
+    sample_age_us: u64,
+    /// The largest |lambda_meas| the wire carries (N): the plausibility bound of a force sample.
+    force_wire: f32,
     /// When the next heartbeat is due (us); 0 at start: at once.
     next_heartbeat_us: u64,
     heartbeat_seq: u8,
@@ -165,6 +205,9 @@ where
             },
             stats: NodeStats::default(),
             last_sample_us: 0,
+            watchdog_us: 0,
+            sample_age_us: 0,
+            force_wire: wire_max(&FORCE_READING, 0),
             next_heartbeat_us: 0,
             heartbeat_seq: 0,
             telemetry_left: 0,
@@ -242,7 +285,7 @@ where
         self.report.tripped = None;
         let now = self.clock.now_us();
         if let Some(f) = self.force_input.poll(now) {
-            self.sampler.force(&f);
+            self.on_force(&f);
         }
         // frames received and accepted this tick, added to the counters once
         let (mut received, mut accepted) = (0_u32, 0_u32);
@@ -263,32 +306,40 @@ where
         self.stats.rx_frames = self.stats.rx_frames.saturating_add(received);
         self.stats.accepted = self.stats.accepted.saturating_add(accepted);
         if self.state == NodeState::Run {
-            match self
-                .sampler
-                .take(R::JOINTS, &mut self.input.q, &mut self.input.qd)
-            {
+            match self.sampler.take(
+                R::JOINTS,
+                &mut self.input.q,
+                &mut self.input.qd,
+                now,
+                self.sample_age_us,
+            ) {
                 Some(s) => self.control(&s, now),
                 None => {
-                    if now.saturating_sub(self.last_sample_us) >= self.watchdog_us() {
+                    if now.saturating_sub(self.last_sample_us) >= self.watchdog_us {
                         bump(&mut self.stats.watchdog_trips);
                         self.trip(FaultCode::Watchdog);
                     }
                 }
             }
         }
-        if self.zero_pending && self.send_torque([0.0; MAX_JOINTS]) {
-            self.zero_pending = false;
+        if self.zero_pending {
+            // a fresh seq for every zero-torque frame (a drive may drop a repeated one)
+            self.torque_seq = self.torque_seq.wrapping_add(1);
+            if self.send_torque([0.0; MAX_JOINTS]) {
+                self.zero_pending = false;
+            }
         }
         self.heartbeat(now);
         self.report
     }
 
-    /// Watchdog timeout, us.
-    fn watchdog_us(&self) -> u64 {
-        // T_c <= 1 s and N <= 10000: the product fits easily, rounding to 1 us.
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-        let period_us = libm::roundf(self.robot.period_s() * 1.0e6) as u64;
-        period_us.saturating_mul(u64::from(self.cfg.watchdog_periods))
+    /// A force sample from the bus or the local port: kept if plausible; an implausible one
+    /// latches [`FaultCode::ForceRange`] in Run.
+    fn on_force(&mut self, f: &ForceReading) {
+        let verdict = self.sampler.force(f, self.force_wire);
+        if verdict == ForceVerdict::Implausible && self.state == NodeState::Run {
+            self.trip(FaultCode::ForceRange);
+        }
     }
 
     fn heartbeat(&mut self, now: u64) {
@@ -317,7 +368,7 @@ where
         // (`Topology::decode_joint_state`, same result as `decode`), everything else takes the
         // generic table-driven decode.
         if let Some((i, js)) = self.topology.decode_joint_state(frame) {
-            if self.sampler.joint(usize::from(i), &js, R::JOINTS) {
+            if self.sampler.joint(usize::from(i), &js, R::JOINTS, now) {
                 return true;
             }
             self.stats.errors.record(ErrorKind::UnknownId);
@@ -358,9 +409,9 @@ where
         }
         match (node, msg) {
             (BusNode::Joint(i), Message::JointState(js)) => {
-                self.sampler.joint(usize::from(i), &js, R::JOINTS);
+                self.sampler.joint(usize::from(i), &js, R::JOINTS, now);
             }
-            (BusNode::ForceSensor, Message::Force(f)) => self.sampler.force(&f),
+            (BusNode::ForceSensor, Message::Force(f)) => self.on_force(&f),
             (BusNode::Controller, Message::Mode(m)) => self.on_mode(m.request, now),
             (BusNode::Controller, Message::Setpoint(_)) => match R::setpoint_of(&msg) {
                 Some(sp) if self.state != NodeState::Fault => self.setpoint = Some(sp),
@@ -396,7 +447,17 @@ where
             Err(ParamResult::WrongState)
         } else if let [(id, v)] = items {
             if NodeConfig::field(*id).is_some() {
-                self.cfg.set(*id, *v).map_err(ParamResult::from)
+                let mut cfg = self.cfg;
+                cfg.set(*id, *v).map_err(ParamResult::from).and_then(|()| {
+                    // the watchdog time stays within its bound
+                    if watchdog_us(self.robot.period_s(), cfg.watchdog_periods)
+                        > MAX_WATCHDOG_MS * 1000
+                    {
+                        return Err(ParamResult::OutOfRange);
+                    }
+                    self.cfg = cfg;
+                    Ok(())
+                })
             } else {
                 self.robot.set_params(items).map_err(|(_, e)| e)
             }
@@ -429,8 +490,15 @@ where
     }
 
     fn on_mode(&mut self, request: ModeRequest, now: u64) {
+        let watchdog = watchdog_us(self.robot.period_s(), self.cfg.watchdog_periods);
         let next = match state::transition(self.state, request) {
-            Some(NodeState::Run) if self.setpoint.is_none() => None,
+            // Run needs a set-point and a watchdog time within its bound (T_c may have been
+            // raised after `watchdog_periods` was set)
+            Some(NodeState::Run)
+                if self.setpoint.is_none() || watchdog > MAX_WATCHDOG_MS * 1000 =>
+            {
+                None
+            }
             other => other,
         };
         let Some(next) = next else {
@@ -440,6 +508,11 @@ where
         if next == NodeState::Run && self.state != NodeState::Run {
             self.tau_limit = self.torque_limits();
             self.robot.start();
+            // frames received before Run (in Config, Stopped) are not a sample of this run
+            self.sampler.clear_joints();
+            self.watchdog_us = watchdog;
+            self.sample_age_us =
+                period_us(self.robot.period_s()).saturating_mul(MAX_SAMPLE_AGE_PERIODS);
             self.last_sample_us = now;
             self.telemetry_left = self.cfg.telemetry_divider;
         }
@@ -448,6 +521,10 @@ where
         }
         if next != NodeState::Fault {
             self.fault = FaultCode::None;
+        }
+        if matches!(next, NodeState::Config | NodeState::Stopped) {
+            // Run needs a set-point received after this
+            self.setpoint = None;
         }
         self.state = next;
     }

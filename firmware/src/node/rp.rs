@@ -66,7 +66,8 @@ impl RpRobot {
 fn fault_code(f: Fault) -> FaultCode {
     match f {
         Fault::NonFiniteInput | Fault::NonFiniteOutput => FaultCode::NonFinite,
-        Fault::StaleJoints | Fault::StaleForce => FaultCode::Watchdog,
+        Fault::StaleJoints => FaultCode::Watchdog,
+        Fault::StaleForce => FaultCode::ForceStale,
         Fault::Singular => FaultCode::Model,
     }
 }

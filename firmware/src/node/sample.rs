@@ -4,6 +4,9 @@
 //! number; a set is complete when every joint's latest frame carries the same sequence number
 //! and that number has not been used yet. Gaps in the numbers are lost samples: the running
 //! sample number advances by the gap, so the law's backward differences use the right time.
+//! Each joint frame keeps its receive time (the node's clock): a set with a frame older than
+//! the node's bound is not used. Force readings are judged for plausibility (saturation,
+//! range) before they are kept.
 use crate::protocol::{ForceReading, ForceStatus, JointState, MAX_JOINTS};
 
 /// Width of the joint-state and force sequence numbers (bits).
@@ -19,6 +22,27 @@ struct Slot {
     qd: f32,
     /// Sequence number of the latest frame, or [`NONE`].
     seq: u8,
+    /// When the latest frame was received (node clock, us).
+    rx_us: u64,
+}
+
+/// No joint frame yet.
+const EMPTY: Slot = Slot {
+    q: 0.0,
+    qd: 0.0,
+    seq: NONE,
+    rx_us: 0,
+};
+
+/// What became of a force reading offered to [`Sampler::force`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ForceVerdict {
+    /// Kept (a new sequence number) or a repeat (dropped).
+    Kept,
+    /// Flagged `Fault` by the sensor: dropped, not a value (the law's stale check sees it).
+    Dropped,
+    /// Saturated, non-finite or beyond the bound: not kept, a fault in Run.
+    Implausible,
 }
 
 /// What [`Sampler::take`] reports of the sample set it completed (its positions and
@@ -56,11 +80,7 @@ impl Sampler {
     /// An empty sampler.
     pub const fn new() -> Self {
         Self {
-            slots: [Slot {
-                q: 0.0,
-                qd: 0.0,
-                seq: NONE,
-            }; MAX_JOINTS],
+            slots: [EMPTY; MAX_JOINTS],
             used: NONE,
             count: 0,
             force: None,
@@ -68,9 +88,17 @@ impl Sampler {
         }
     }
 
-    /// Stores joint `i`'s state; `false` if `i >= joints` (the robot has no joint `i`).
+    /// Forgets the joint frames (and which set was used last): the next set is made of frames
+    /// received from now on. The force reading is kept (its age is the law's to judge).
+    pub fn clear_joints(&mut self) {
+        self.slots = [EMPTY; MAX_JOINTS];
+        self.used = NONE;
+    }
+
+    /// Stores joint `i`'s state received at `now_us`; `false` if `i >= joints` (the robot has
+    /// no joint `i`).
     #[inline]
-    pub fn joint(&mut self, i: usize, s: &JointState, joints: usize) -> bool {
+    pub fn joint(&mut self, i: usize, s: &JointState, joints: usize, now_us: u64) -> bool {
         if i >= joints {
             return false;
         }
@@ -80,6 +108,7 @@ impl Sampler {
                     q: s.q,
                     qd: s.qdot,
                     seq: s.seq & SEQ_MASK,
+                    rx_us: now_us,
                 };
                 true
             }
@@ -87,14 +116,23 @@ impl Sampler {
         }
     }
 
-    /// Stores a force reading (a `Fault` reading is dropped: its value must not be used).
-    pub fn force(&mut self, f: &ForceReading) {
-        if f.status == ForceStatus::Fault {
-            return;
+    /// Stores a force reading if it is plausible: a `Fault` reading is dropped (its value
+    /// must not be used); a `Saturated` one, a non-finite one or one with |lambda_meas| >
+    /// `max_abs` (N) is refused as [`ForceVerdict::Implausible`] (the real force may be anything
+    /// beyond the sensor's range: never taken as a value).
+    pub fn force(&mut self, f: &ForceReading, max_abs: f32) -> ForceVerdict {
+        match f.status {
+            ForceStatus::Fault => return ForceVerdict::Dropped,
+            ForceStatus::Saturated => return ForceVerdict::Implausible,
+            ForceStatus::Ok => {}
+        }
+        // (false for NaN too)
+        if !(f.lambda_meas.abs() <= max_abs) {
+            return ForceVerdict::Implausible;
         }
         let seq = f.seq & SEQ_MASK;
         if self.force_seq == Some(seq) {
-            return;
+            return ForceVerdict::Kept;
         }
         let gap = self
             .force_seq
@@ -102,6 +140,7 @@ impl Sampler {
         let n = self.force.map_or(0, |(_, n)| n).wrapping_add(gap);
         self.force = Some((f.lambda_meas, n));
         self.force_seq = Some(seq);
+        ForceVerdict::Kept
     }
 
     /// The latest force reading and its running number.
@@ -110,14 +149,17 @@ impl Sampler {
     }
 
     /// The complete, not yet used sample set of the first `joints` joints (1..=`MAX_JOINTS`),
-    /// if there is one (then marked used): its positions and velocities are written to `q`
-    /// and `qd` (the other entries are left as they are).
+    /// if there is one whose frames were all received within `max_age_us` before `now_us`
+    /// (then marked used): its positions and velocities are written to `q` and `qd` (the other
+    /// entries are left as they are).
     #[inline]
     pub fn take(
         &mut self,
         joints: usize,
         q: &mut [f32; MAX_JOINTS],
         qd: &mut [f32; MAX_JOINTS],
+        now_us: u64,
+        max_age_us: u64,
     ) -> Option<Sample> {
         let [first, ..] = &self.slots;
         let seq = first.seq;
@@ -125,8 +167,9 @@ impl Sampler {
             return None;
         }
         // every joint's latest frame must carry `seq` (unrolled over the constant `joints`)
+        // and be young enough
         for s in self.slots.iter().take(joints) {
-            if s.seq != seq {
+            if s.seq != seq || now_us.saturating_sub(s.rx_us) > max_age_us {
                 return None;
             }
         }

@@ -67,6 +67,10 @@ wire_enum! {
         Bus = 5,
         /// The configuration is invalid.
         Config = 6,
+        /// The force sensor reported saturation, or a value outside its range.
+        ForceRange = 7,
+        /// The force sensor's samples stopped advancing (older than the law's bound).
+        ForceStale = 8,
     }
 }
 
