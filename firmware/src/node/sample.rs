@@ -126,8 +126,7 @@ impl Sampler {
             ForceStatus::Saturated => return ForceVerdict::Implausible,
             ForceStatus::Ok => {}
         }
-        // (false for NaN too)
-        if !(f.lambda_meas.abs() <= max_abs) {
+        if f.lambda_meas.is_nan() || f.lambda_meas.abs() > max_abs {
             return ForceVerdict::Implausible;
         }
         let seq = f.seq & SEQ_MASK;
