@@ -1,12 +1,32 @@
 //! 10^5 random frames at the node (random ids, lengths, payloads, NaN and infinite floats,
-//! wrong versions, interleaved with valid traffic that keeps it running): no panic, every bad
-//! frame counted in its kind, every torque finite and within the limits.
+//! wrong versions, interleaved with valid traffic that keeps it running, with silent gaps and a
+//! robot that now and then returns a NaN torque), one frame per tick, and after every tick the
+//! state machine's rules checked against the test's own model:
+//! - a mode request moves the state as the documented diagram says (or is refused, counted);
+//! - no parameter changes outside Config;
+//! - no torque outside Run but the one zero torque on leaving it (with a fresh seq), none
+//!   beyond min(robot limit, wire limit) (the limits are lowered so the law hits them);
+//! - in Run, no control step for the watchdog time trips it, never earlier;
+//! - a set-point only if one was received since the last entry into Config, Stopped or Fault
+//!   (none in Fault: Run cannot re-arm on an old one); a NaN torque is a NonFinite fault;
+//! - at the end the counters equal the test's own counts exactly (frames by kind from the
+//!   protocol's decode and the node's receive rules, steps, trips, refused requests).
 mod node_support;
 
-use firmware::node::{ManualClock, Robot};
+use firmware::config::{id_of, Described, Field};
+use firmware::control::hybrid::HybridConfig;
+use firmware::model::rp::RpParams;
+use firmware::node::{
+    ControllerNode, ManualClock, MemBus, NodeConfig, ParamWrites, Robot, RobotInput, RobotOutput,
+    RpRobot,
+};
 use firmware::protocol::embedded_can::{ExtendedId, Frame, StandardId};
-use firmware::protocol::{CanFrame, Message, ModeRequest, NodeState, Topology};
-use node_support::*;
+use firmware::protocol::table::TORQUE_COMMAND;
+use firmware::protocol::{
+    CanFrame, ErrorKind, FaultCode, Message, ModeRequest, Node as BusNode, NodeState, ParamResult,
+    ParamSet, Setpoint, Telemetry, Topology, MAX_JOINTS,
+};
+use node_support::{on_guide, param, sample, DEPTH, T_US};
 
 /// xorshift64*: a small deterministic generator (the test must be reproducible).
 struct Rng(u64);
@@ -175,87 +195,439 @@ fn random_frame(rng: &mut Rng) -> CanFrame {
     CanFrame::new(std_id(node, cmd), &rng.bytes(usize::from(dlc))).unwrap()
 }
 
+/// The RP robot, but every `NAN_EVERY`-th step returns a NaN torque and every `BIG_EVERY`-th
+/// one a torque 1000 times its own (beyond its limits and the wire's): a law gone wrong.
+struct Flaky {
+    inner: RpRobot,
+    steps: u32,
+    nans: u32,
+}
+
+const NAN_EVERY: u32 = 997;
+const BIG_EVERY: u32 = 101;
+
+impl Robot for Flaky {
+    const JOINTS: usize = RpRobot::JOINTS;
+    const FIELDS: &'static [&'static [Field]] = RpRobot::FIELDS;
+    type Setpoint = Setpoint;
+    const NO_SETPOINT: Setpoint = RpRobot::NO_SETPOINT;
+    type Telemetry = Telemetry;
+    fn setpoint_of(msg: &Message) -> Option<Setpoint> {
+        RpRobot::setpoint_of(msg)
+    }
+    fn param_writes(msg: &Message) -> Option<ParamWrites> {
+        RpRobot::param_writes(msg)
+    }
+    fn period_s(&self) -> f32 {
+        self.inner.period_s()
+    }
+    fn param(&self, id: u16) -> Option<f32> {
+        self.inner.param(id)
+    }
+    fn set_params(&mut self, items: &[(u16, f32)]) -> Result<(), (u16, ParamResult)> {
+        self.inner.set_params(items)
+    }
+    fn start(&mut self) {
+        self.inner.start();
+    }
+    fn step(&mut self, input: &RobotInput<Setpoint>) -> RobotOutput {
+        let mut out = self.inner.step(input);
+        self.steps += 1;
+        if self.steps.is_multiple_of(NAN_EVERY) && out.fault.is_none() {
+            self.nans += 1;
+            out.tau[1] = f32::NAN;
+        } else if self.steps.is_multiple_of(BIG_EVERY) {
+            out.tau = out.tau.map(|t| 1.0e3 * t);
+        }
+        out
+    }
+    fn telemetry(&self) -> Option<Telemetry> {
+        self.inner.telemetry()
+    }
+    fn tau_max(&self) -> [f32; MAX_JOINTS] {
+        self.inner.tau_max()
+    }
+}
+
+type FuzzNode<'c> = ControllerNode<MemBus<DEPTH>, &'c ManualClock, Flaky>;
+
+/// What the node should make of `f`: accepted, or refused with its kind. The protocol's decode
+/// decides validity; which valid messages a controller node of a 2-joint robot receives is the
+/// rule of docs/protocol.md, written out here.
+fn classify(f: &CanFrame) -> Result<(BusNode, Message), ErrorKind> {
+    let (node, msg) = Topology::DEFAULT.decode(f).map_err(|e| e.kind())?;
+    let receives = match (node, &msg) {
+        (BusNode::Joint(i), Message::JointState(_)) => i < 2,
+        (BusNode::ForceSensor, Message::Force(_)) => true,
+        (
+            BusNode::Controller,
+            Message::Mode(_)
+            | Message::Setpoint(_)
+            | Message::Gains(_)
+            | Message::LambdaSource(_)
+            | Message::ParamSet(_)
+            | Message::ParamGet(_),
+        ) => true,
+        _ => false,
+    };
+    if receives {
+        Ok((node, msg))
+    } else {
+        Err(ErrorKind::UnknownId)
+    }
+}
+
+/// The state diagram of docs/hil.md / node::state: the state after `req`, or `None` (refused).
+fn model(state: NodeState, req: ModeRequest, has_setpoint: bool) -> Option<NodeState> {
+    use NodeState::*;
+    match (req, state) {
+        (ModeRequest::Config, Init | Config | Stopped) => Some(Config),
+        (ModeRequest::Run, Config | Stopped) if has_setpoint => Some(Run),
+        (ModeRequest::Stop, Init | Config | Run | Stopped) => Some(Stopped),
+        (ModeRequest::ClearFault, Fault) => Some(Stopped),
+        _ => None,
+    }
+}
+
+/// Every parameter's value (node and robot rows).
+fn params(n: &FuzzNode<'_>) -> Vec<Option<f32>> {
+    let node_rows = NodeConfig::FIELDS.iter().map(|f| n.config().get(f.id));
+    let robot_rows = RpRobot::FIELDS
+        .iter()
+        .flat_map(|s| s.iter())
+        .map(|f| n.robot().param(f.id));
+    node_rows.chain(robot_rows).collect()
+}
+
+fn host(msg: Message) -> CanFrame {
+    Topology::DEFAULT.encode(BusNode::Controller, &msg).unwrap()
+}
+
+#[derive(Default, Debug, PartialEq, Eq)]
+struct Counts {
+    length: u32,
+    unknown_id: u32,
+    version: u32,
+    value: u32,
+}
+
+impl Counts {
+    fn add(&mut self, k: ErrorKind) {
+        *match k {
+            ErrorKind::Length => &mut self.length,
+            ErrorKind::UnknownId => &mut self.unknown_id,
+            ErrorKind::Version => &mut self.version,
+            ErrorKind::Value => &mut self.value,
+        } += 1;
+    }
+}
+
+/// The largest |value| of torque signal `i` on the wire.
+fn wire_max(i: usize) -> f32 {
+    let (lo, hi) = TORQUE_COMMAND.signals[i].encoding.range();
+    hi.min(-lo)
+}
+
 #[test]
-fn hundred_thousand_random_frames() {
+fn hundred_thousand_random_frames_against_the_state_machine() {
     const FRAMES: u32 = 100_000;
     let clock = ManualClock::new(0);
-    let mut n = node(&clock);
-    let tau_max = n.robot().tau_max();
+    let robot = Flaky {
+        inner: RpRobot::new(RpParams::default(), HybridConfig::default()).unwrap(),
+        steps: 0,
+        nans: 0,
+    };
+    let mut n: FuzzNode<'_> = ControllerNode::new(
+        MemBus::new(),
+        &clock,
+        robot,
+        Topology::DEFAULT,
+        NodeConfig::default(),
+    );
+    let tau_wire = [0, 1, 2].map(wire_max);
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    // the test's own counts
     let mut exp = Expected::default();
-    let mut thrown = 0u32;
-    let mut valid_sent = 0u32;
-    let mut torques_seen = 0u32;
-    let mut runs = 0u32;
+    let mut bad_seen = Counts::default();
+    let mut refused = Counts::default();
+    let (mut total, mut accepted) = (0u32, 0u32);
+    let (mut run_steps, mut refused_requests, mut watchdog_trips) = (0u32, 0u32, 0u32);
+    let (mut nonfinite_trips, mut clamped, mut runs, mut leaves) = (0u32, 0u32, 0u32, 0u32);
+    // watchdog reference (entry into Run or the last step) and time, us
+    let (mut last_ref, mut watchdog_us) = (0u64, 0u64);
+    let mut last_seq: Option<u8> = None;
+    // a set-point received since the last entry into Config, Stopped or Fault (the test's own
+    // account: Run needs one)
+    let mut fresh_setpoint = false;
     let mut k = 0u8;
+    let mut burst = 0u32;
+    let mut thrown = 0u32;
+    // the torque limits, set in Config: every other run lowered below what the law asks for
+    // (the robot's limit binds), else the defaults 50 N m / 200 N (above the wire's 32.767:
+    // the wire's binds)
+    let limits = |t1: f32, t2: f32| {
+        [("tau_max_1", t1), ("tau_max_2", t2)].map(|(name, value)| {
+            host(Message::ParamSet(ParamSet {
+                param_id: id_of(HybridConfig::FIELDS, name),
+                value,
+            }))
+        })
+    };
+    let d = HybridConfig::default();
+    let (low, high) = (limits(0.05, 0.5), limits(d.tau_max_1, d.tau_max_2));
     while thrown < FRAMES {
+        burst += 1;
+        let mut frames: Vec<(CanFrame, bool)> = Vec::new();
         // valid traffic: keep the node configured and running on a plausible state
-        if n.state() != NodeState::Run {
-            let req = match n.state() {
-                NodeState::Fault => ModeRequest::ClearFault,
-                NodeState::Init => ModeRequest::Config,
-                _ => ModeRequest::Run,
-            };
-            inject(&mut n, &[setpoint(0.1, 5.0), mode(req)]);
-            valid_sent += 2;
-            runs += u32::from(req == ModeRequest::Run);
+        match n.state() {
+            NodeState::Run => {}
+            NodeState::Fault => frames.push((mode(ModeRequest::ClearFault), false)),
+            NodeState::Init | NodeState::Stopped => frames.push((mode(ModeRequest::Config), false)),
+            NodeState::Config => {
+                let l = if runs % 2 == 0 { low } else { high };
+                frames.extend(l.iter().map(|f| (*f, false)));
+                frames.push((setpoint_frame(0.1, 5.0), false));
+                frames.push((mode(ModeRequest::Run), false));
+            }
         }
-        let q1 = 0.5 + 0.5 * (rng.below(1000) as f32 / 1000.0);
-        let (q, qd) = on_guide(q1, 0.1);
-        inject(&mut n, &sample(q, qd, k, 5.0));
-        valid_sent += 3;
-        k = k.wrapping_add(1);
+        // a silent gap of 4 periods now and then: the watchdog must trip
+        if burst % 200 >= 4 {
+            let q1 = 0.5 + 0.5 * (rng.below(1000) as f32 / 1000.0);
+            let (q, qd) = on_guide(q1, 0.1);
+            frames.extend(sample(q, qd, k, 5.0).map(|f| (f, false)));
+            k = k.wrapping_add(1);
+        }
+        // a random mode request now and then (the state model must follow it)
+        if rng.below(8) == 0 {
+            let req = [
+                ModeRequest::Config,
+                ModeRequest::Run,
+                ModeRequest::Stop,
+                ModeRequest::ClearFault,
+            ][rng.below(4) as usize];
+            frames.push((mode(req), false));
+        }
         // then a burst of random frames
         for _ in 0..20 {
             let f = match rng.below(4) {
-                0 => random_frame(&mut rng),
-                _ => bad_frame(&mut rng, &mut exp),
+                0 => (random_frame(&mut rng), false),
+                _ => (bad_frame(&mut rng, &mut exp), true),
             };
-            inject(&mut n, &[f]);
+            frames.push(f);
             thrown += 1;
         }
         clock.advance(T_US);
-        while n.bus().pending_rx() > 0 {
-            n.tick();
-        }
-        while let Some(f) = n.bus_mut().pop_sent() {
-            let (_, msg) = Topology::DEFAULT
-                .decode(&f)
-                .expect("the node sent an undecodable frame");
-            if let Message::Torque(t) = msg {
-                torques_seen += 1;
-                for (x, m) in t.tau.iter().zip(tau_max) {
-                    assert!(
-                        x.is_finite() && x.abs() <= m,
-                        "torque {:?} vs limits {tau_max:?}",
-                        t.tau
-                    );
+        let now = firmware::node::Clock::now_us(&&clock);
+        for (f, bad) in frames {
+            total += 1;
+            let class = classify(&f);
+            match &class {
+                Ok(_) => {
+                    assert!(!bad, "a bad-by-construction frame decoded: {f:?}");
+                    accepted += 1;
+                }
+                Err(kind) => {
+                    refused.add(*kind);
+                    if bad {
+                        bad_seen.add(*kind);
+                    }
                 }
             }
+            let before = n.state();
+            let params_before = params(&n);
+            let steps_before = n.stats().steps;
+            let nans_before = n.robot().nans;
+            assert!(n.bus_mut().inject(f));
+            let r = n.tick();
+            let after = n.state();
+            let stepped = n.stats().steps - steps_before;
+            // the mode request moves the state as the diagram says
+            let mut expected = before;
+            if let Ok((_, Message::Mode(m))) = &class {
+                match model(before, m.request, fresh_setpoint) {
+                    Some(s) => {
+                        expected = s;
+                        if matches!(s, NodeState::Config | NodeState::Stopped) {
+                            fresh_setpoint = false;
+                        }
+                    }
+                    None => refused_requests += 1,
+                }
+            }
+            if let Ok((_, Message::Setpoint(_))) = &class {
+                // ignored while faulted
+                fresh_setpoint |= before != NodeState::Fault;
+            }
+            if after == NodeState::Fault {
+                fresh_setpoint = false;
+            }
+            assert_eq!(
+                n.setpoint().is_some(),
+                fresh_setpoint,
+                "set-point in {after:?}"
+            );
+            if expected == NodeState::Run && after == NodeState::Fault {
+                // a fault in the same tick (watchdog, an implausible force, a NaN torque)
+                assert_ne!(n.fault(), FaultCode::None);
+            } else if let Ok((_, Message::Force(_))) = &class {
+                // a force frame may trip (ForceRange) in Run, nothing else
+                assert!(
+                    after == expected
+                        || (before == NodeState::Run && n.fault() == FaultCode::ForceRange),
+                    "{before:?} -> {after:?} on {class:?}"
+                );
+            } else {
+                assert!(
+                    after == expected || (before == NodeState::Run && after == NodeState::Fault),
+                    "{before:?} -> {after:?}, expected {expected:?} on {class:?}"
+                );
+            }
+            if before != NodeState::Run && after == NodeState::Run {
+                runs += 1;
+                last_ref = now;
+                let t_c = n.robot().period_s();
+                watchdog_us =
+                    (f64::from(t_c) * 1e6).round() as u64 * u64::from(n.config().watchdog_periods);
+            }
+            // parameters change in Config only
+            if before != NodeState::Config {
+                assert_eq!(
+                    params(&n),
+                    params_before,
+                    "a parameter changed in {before:?}"
+                );
+            }
+            // torques: only in Run, within the limits; the one zero torque on leaving Run
+            let mut sent_torques = Vec::new();
+            while let Some(out) = n.bus_mut().pop_sent() {
+                let (who, msg) = Topology::DEFAULT.decode(&out).expect("undecodable frame");
+                assert_eq!(who, BusNode::Controller);
+                if let Message::Torque(t) = msg {
+                    sent_torques.push(t);
+                }
+            }
+            let lim = n.robot().tau_max();
+            let nan_now = n.robot().nans - nans_before;
+            if before == NodeState::Run && after != NodeState::Run {
+                leaves += 1;
+                assert_eq!(sent_torques.len(), 1, "one zero torque on leaving Run");
+                let z = sent_torques[0];
+                assert_eq!(z.tau, [0.0; 3], "leaving Run");
+                assert_ne!(
+                    Some(z.seq),
+                    last_seq,
+                    "zero torque with the last torque's seq"
+                );
+                last_seq = Some(z.seq);
+                if nan_now > 0 {
+                    assert_eq!(n.fault(), FaultCode::NonFinite);
+                }
+                match n.fault() {
+                    FaultCode::Watchdog => {
+                        watchdog_trips += 1;
+                        assert!(now - last_ref >= watchdog_us, "watchdog early");
+                    }
+                    FaultCode::NonFinite => nonfinite_trips += 1,
+                    _ => {}
+                }
+            } else if before == NodeState::Run && after == NodeState::Run {
+                assert_eq!(sent_torques.len() as u32, stepped);
+                assert_eq!(nan_now, 0, "a NaN torque left the node in Run");
+                for t in &sent_torques {
+                    for i in 0..3 {
+                        let m = lim[i].min(tau_wire[i]);
+                        assert!(t.tau[i].abs() <= m, "torque {:?} vs limit {m}", t.tau);
+                        if i < 2 && t.tau[i].abs() == m {
+                            clamped += 1;
+                        }
+                    }
+                    last_seq = Some(t.seq);
+                }
+                run_steps += stepped;
+                if stepped > 0 {
+                    last_ref = now;
+                }
+                // the watchdog: no step for its time in Run is a trip
+                assert!(
+                    now - last_ref < watchdog_us,
+                    "still in Run {} us after the last step",
+                    now - last_ref
+                );
+            } else {
+                assert!(
+                    sent_torques.is_empty(),
+                    "torque {sent_torques:?} in {before:?}"
+                );
+                assert_eq!(stepped, 0);
+            }
+            assert_eq!(r.torque.is_some(), !sent_torques.is_empty());
         }
     }
     let s = *n.stats();
-    let total_rx = thrown + valid_sent;
-    assert_eq!(s.rx_frames, total_rx);
-    // every frame is either refused (counted by kind) or was decoded and addressed to the node
+    // exact counts
+    assert_eq!(s.rx_frames, total);
+    assert_eq!(s.accepted, accepted);
     assert_eq!(
-        u64::from(s.accepted) + s.errors.total(),
-        u64::from(total_rx)
+        (
+            s.errors.length,
+            s.errors.unknown_id,
+            s.errors.version,
+            s.errors.value
+        ),
+        (
+            refused.length,
+            refused.unknown_id,
+            refused.version,
+            refused.value
+        )
     );
-    // the bad-by-construction frames are all counted, each in its own kind (random payloads
-    // with a valid id and length can only add refusals of value/version/unknown-id kinds)
-    assert_eq!(s.errors.length, exp.length, "{s:?} vs {exp:?}");
-    assert!(s.errors.unknown_id >= exp.unknown_id, "{s:?} vs {exp:?}");
-    assert!(s.errors.version >= exp.version, "{s:?} vs {exp:?}");
-    assert!(s.errors.value >= exp.value, "{s:?} vs {exp:?}");
-    assert!(exp.length > 1000 && exp.value > 1000 && exp.version > 1000);
-    // and the node kept working through it
-    assert!(
-        torques_seen > 1000 && runs > 0,
-        "{torques_seen} torques, {runs} runs"
+    assert_eq!(
+        (
+            bad_seen.length,
+            bad_seen.unknown_id,
+            bad_seen.version,
+            bad_seen.value
+        ),
+        (exp.length, exp.unknown_id, exp.version, exp.value),
+        "a bad frame refused under another kind"
+    );
+    assert_eq!(s.steps, run_steps);
+    assert_eq!(s.watchdog_trips, watchdog_trips);
+    assert_eq!(s.refused_requests, refused_requests);
+    assert_eq!(s.tx_dropped, 0);
+    assert_eq!(nonfinite_trips, n.robot().nans);
+    // and the run exercised what it checks
+    eprintln!(
+        "{run_steps} steps, {runs} runs, {leaves} leaves, {watchdog_trips} watchdog and \
+         {nonfinite_trips} NaN trips, {clamped} clamped torques, {refused_requests} refused \
+         requests, {exp:?}"
     );
     assert!(
-        s.errors.counters().length == 255,
+        exp.length > 1000 && exp.value > 1000 && exp.version > 1000,
+        "{exp:?}"
+    );
+    assert!(
+        run_steps > 1000 && runs > 10 && leaves > 10,
+        "{run_steps} steps, {runs} runs"
+    );
+    assert!(
+        watchdog_trips >= 10 && nonfinite_trips >= 1 && refused_requests > 100,
+        "{watchdog_trips} {nonfinite_trips}"
+    );
+    assert!(clamped > 1000, "the clamp acted {clamped} times");
+    assert_eq!(
+        s.errors.counters().length,
+        255,
         "heartbeat counters saturate"
     );
+}
+
+fn mode(r: ModeRequest) -> CanFrame {
+    host(Message::Mode(firmware::protocol::ModeCommand {
+        request: r,
+    }))
+}
+
+fn setpoint_frame(u_d: f32, lambda_d: f32) -> CanFrame {
+    host(Message::Setpoint(Setpoint { u_d, lambda_d }))
 }
