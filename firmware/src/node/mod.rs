@@ -136,7 +136,7 @@ pub struct ControllerNode<B, C, R: Robot, F = NoForceInput> {
     /// Watchdog time and joint-frame age bound (us), set on entering Run (T_c and
     /// `watchdog_periods` change only in Config).
     watchdog_us: u64,
-    sample_age_us: u64,
+    sample_age_us: u32,
     /// The largest |lambda_meas| the wire carries (N): the plausibility bound of a force sample.
     force_wire: f32,
     /// When the next heartbeat is due (us); 0 at start: at once.
@@ -511,8 +511,11 @@ where
             // frames received before Run (in Config, Stopped) are not a sample of this run
             self.sampler.clear_joints();
             self.watchdog_us = watchdog;
-            self.sample_age_us =
-                period_us(self.robot.period_s()).saturating_mul(MAX_SAMPLE_AGE_PERIODS);
+            // T_c <= 1 s: 2 T_c fits in u32 us
+            self.sample_age_us = u32::try_from(
+                period_us(self.robot.period_s()).saturating_mul(MAX_SAMPLE_AGE_PERIODS),
+            )
+            .unwrap_or(u32::MAX);
             self.last_sample_us = now;
             self.telemetry_left = self.cfg.telemetry_divider;
         }

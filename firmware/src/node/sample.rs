@@ -22,8 +22,10 @@ struct Slot {
     qd: f32,
     /// Sequence number of the latest frame, or [`NONE`].
     seq: u8,
-    /// When the latest frame was received (node clock, us).
-    rx_us: u64,
+    /// When the latest frame was received (node clock, us, the low 32 bits: ages are
+    /// compared modulo 2^32 us = 71 min, and no slot older than the watchdog time is ever
+    /// judged in Run, where a silent joint trips the watchdog within ms).
+    rx_us: u32,
 }
 
 /// No joint frame yet.
@@ -108,7 +110,8 @@ impl Sampler {
                     q: s.q,
                     qd: s.qdot,
                     seq: s.seq & SEQ_MASK,
-                    rx_us: now_us,
+                    #[allow(clippy::cast_possible_truncation)] // the low 32 bits, see `Slot`
+                    rx_us: now_us as u32,
                 };
                 true
             }
@@ -158,7 +161,7 @@ impl Sampler {
         q: &mut [f32; MAX_JOINTS],
         qd: &mut [f32; MAX_JOINTS],
         now_us: u64,
-        max_age_us: u64,
+        max_age_us: u32,
     ) -> Option<Sample> {
         let [first, ..] = &self.slots;
         let seq = first.seq;
@@ -166,9 +169,11 @@ impl Sampler {
             return None;
         }
         // every joint's latest frame must carry `seq` (unrolled over the constant `joints`)
-        // and be young enough
+        // and be young enough (ages modulo 2^32 us, see `Slot`)
+        #[allow(clippy::cast_possible_truncation)]
+        let now = now_us as u32;
         for s in self.slots.iter().take(joints) {
-            if s.seq != seq || now_us.saturating_sub(s.rx_us) > max_age_us {
+            if s.seq != seq || now.wrapping_sub(s.rx_us) > max_age_us {
                 return None;
             }
         }
