@@ -24,7 +24,7 @@ use firmware::protocol::embedded_can::{ExtendedId, Frame, StandardId};
 use firmware::protocol::table::TORQUE_COMMAND;
 use firmware::protocol::{
     CanFrame, ErrorKind, FaultCode, Message, ModeRequest, Node as BusNode, NodeState, ParamResult,
-    ParamSet, Setpoint, Telemetry, Topology, MAX_JOINTS,
+    ParamSet, Setpoint, Topology, MAX_JOINTS,
 };
 use node_support::{on_guide, param, sample, DEPTH, T_US};
 
@@ -53,12 +53,12 @@ const LAYOUT: [(u8, u8, u8); 12] = [
     (0x02, 8, 1),
     (0x03, 8, 1),
     (0x04, 1, 1),
-    (0x05, 7, 1),
-    (0x06, 8, 1),
+    (0x05, 12, 1),
+    (0x06, 12, 1),
     (0x07, 6, 1),
     (0x08, 2, 1),
     (0x09, 7, 1),
-    (0x10, 6, 8),
+    (0x10, 7, 8),
     (0x11, 4, 16),
 ];
 
@@ -211,7 +211,7 @@ impl Robot for Flaky {
     const FIELDS: &'static [&'static [Field]] = RpRobot::FIELDS;
     type Setpoint = Setpoint;
     const NO_SETPOINT: Setpoint = RpRobot::NO_SETPOINT;
-    type Telemetry = Telemetry;
+    type Telemetry = <RpRobot as Robot>::Telemetry;
     fn setpoint_of(msg: &Message) -> Option<Setpoint> {
         RpRobot::setpoint_of(msg)
     }
@@ -241,7 +241,7 @@ impl Robot for Flaky {
         }
         out
     }
-    fn telemetry(&self) -> Option<Telemetry> {
+    fn telemetry(&self) -> Option<Self::Telemetry> {
         self.inner.telemetry()
     }
     fn tau_max(&self) -> [f32; MAX_JOINTS] {
@@ -510,7 +510,12 @@ fn hundred_thousand_random_frames_against_the_state_machine() {
             let nan_now = n.robot().nans - nans_before;
             if before == NodeState::Run && after != NodeState::Run {
                 leaves += 1;
-                assert_eq!(sent_torques.len(), 1, "one zero torque on leaving Run");
+                assert_eq!(
+                    sent_torques.len(),
+                    1,
+                    "one zero torque on leaving Run ({:?})",
+                    n.stats()
+                );
                 let z = sent_torques[0];
                 assert_eq!(z.tau, [0.0; 3], "leaving Run");
                 assert_ne!(
@@ -536,8 +541,10 @@ fn hundred_thousand_random_frames_against_the_state_machine() {
                 for t in &sent_torques {
                     for i in 0..3 {
                         let m = lim[i].min(tau_wire[i]);
-                        assert!(t.tau[i].abs() <= m, "torque {:?} vs limit {m}", t.tau);
-                        if i < 2 && t.tau[i].abs() == m {
+                        // within the limit up to the wire's quantisation (1 mN m)
+                        let q = 0.5e-3 + 2.0 * f32::EPSILON * m;
+                        assert!(t.tau[i].abs() <= m + q, "torque {:?} vs limit {m}", t.tau);
+                        if i < 2 && t.tau[i].abs() >= m - q {
                             clamped += 1;
                         }
                     }

@@ -30,16 +30,18 @@
 //! z is not integrated on a step where the new command would exceed a joint's limit and move
 //! further past it than the command with the old z.
 //!
-//! Faults ([`Fault`]) are latched: a non-finite or stale input, a state where (A; D) is
+//! Faults ([`Fault`]) are latched: a non-finite, stale or out-of-range (|q1| > ANGLE_MAX) input, a state where (A; D) is
 //! singular, or a non-finite result gives zero torque until [`HybridController::reset`].
 //!
-//! Cost: one [`sin_cos`] per step; every term of (19), (23), (24) and of the model-based lambda is
-//! built from it once (see `Frame`).
+//! One model path: every term of (19), (23), (24) and of the model-based lambda comes from one
+//! [`RpTerms`] of [`crate::model::rp`] (one `sigma_delta` per step, the model's
+//! cancellation-free forms); the controller keeps no formula of its own. The reduced model reads
+//! the velocity through u = D qdot: c and Gdot are evaluated at qdot = G u.
 use nalgebra::Vector2;
 
 use crate::error::{finite, positive, ModelError};
-use crate::math::{clamp_abs, sin_cos};
-use crate::model::rp::{RpArm, RpParams, Q2_MIN};
+use crate::math::clamp_abs;
+use crate::model::rp::{RpArm, RpTerms, Q2_MIN};
 
 crate::described_enum! {
     /// Which torque law the controller applies.
@@ -174,6 +176,9 @@ pub enum Fault {
     Singular = 4,
     /// A finite input overflowed into a non-finite torque.
     NonFiniteOutput = 5,
+    /// |q1| > [`crate::math::ANGLE_MAX`]: its sine and cosine are not exact in f32 (the model's
+    /// `AngleOutOfRange`).
+    AngleOutOfRange = 6,
 }
 
 impl Fault {
@@ -191,6 +196,7 @@ impl core::fmt::Display for Fault {
             Self::StaleForce => "force sample too old",
             Self::Singular => "(A; D) singular (|q2| too small)",
             Self::NonFiniteOutput => "non-finite torque",
+            Self::AngleOutOfRange => "|q1| beyond the exact range of sin/cos",
         };
         write!(f, "hybrid controller fault {}: {s}", self.code())
     }
@@ -236,35 +242,26 @@ impl HybridOutput {
     }
 }
 
-/// The parameters and gains one step reads, copied out of [`RpParams`] and [`HybridConfig`] once
-/// (with I1 + I2 and 1 / (4 T_c) precomputed) so that the step loads them from one place.
+/// The gains one step reads, copied out of [`HybridConfig`] once (with 1 / (4 T_c)
+/// precomputed) so that the step loads them from one place.
 #[derive(Debug, Clone, Copy)]
 struct Consts {
-    /// I1 + I2 (kg m^2).
-    i12: f32,
-    /// m2 (kg).
-    m2: f32,
-    /// d (m).
-    d: f32,
     /// k_u (1/s).
     k_u: f32,
     /// k_lambda (1/s).
     k_lambda: f32,
     /// T_c (s).
     t_c: f32,
-    /// 1 / (4 T_c) (1/s): the backward difference, the trapezoid's 1/2 and the 1/2 of E
-    /// (see [`Frame::e2`]) in one factor.
+    /// 1 / (4 T_c) (1/s): the backward difference, the trapezoid's 1/2 and the 1/2 of E (the
+    /// lambda form uses 2 E) in one factor.
     quarter_inv_t_c: f32,
     /// Per-joint limits (N m, N).
     tau_max: Vector2<f32>,
 }
 
 impl Consts {
-    fn new(p: &RpParams, cfg: &HybridConfig) -> Self {
+    fn new(cfg: &HybridConfig) -> Self {
         Self {
-            i12: p.i1 + p.i2,
-            m2: p.m2,
-            d: p.d,
             k_u: cfg.k_u,
             k_lambda: cfg.k_lambda,
             t_c: cfg.t_c,
@@ -274,106 +271,27 @@ impl Consts {
     }
 }
 
-/// Every term the laws need at one state, from one [`sin_cos`] (seed Ex. 3 a), (13)-(16)).
-///
-/// Written out here because the model's per-quantity methods ([`RpArm::a`], [`RpArm::e`],
-/// [`RpArm::g`], [`RpArm::gdot_u`], ...) each evaluate sin/cos again; the controller tests check
-/// the laws built from it against those methods. With s = sin q1, c = cos q1, sigma = s + c,
-/// delta = c - s: A = (q2 delta, sigma), E = (delta / q2, sigma) / 2, G = (-sigma / q2, delta),
-/// M = diag(I1 + I2 + m2 (q2 - d)^2, m2), Gdot u = ((sigma qd2 / q2 - delta qd1) / q2,
-/// -sigma qd1) u.
-#[derive(Debug, Clone, Copy)]
-struct Frame {
-    sigma: f32,
-    delta: f32,
-    /// 1 / q2.
-    inv: f32,
-    /// A1 = q2 delta (A2 = sigma).
-    a1: f32,
-    /// 2 E1 = delta / q2 (2 E2 = sigma).
-    e2_1: f32,
-    /// M11 (M22 = m2).
-    m11: f32,
-    /// c(q, qdot) = (2 m2 (q2 - d) qd1 qd2, -m2 (q2 - d) qd1^2).
-    c: Vector2<f32>,
-    /// sigma qd1.
-    sigma_qd1: f32,
-    /// q2 Gdot1 / u = sigma qd2 / q2 - delta qd1.
-    gdot1_q2: f32,
-    /// u = D(q) qdot = (delta qd2 - q2 sigma qd1) / 2, (14).
-    u: f32,
+/// 2 lambda = 2 E^T (M qdd + c - tau) = kk . qdd + kk0: seed (12) premultiplied by 2 E^T
+/// ([`RpTerms::lambda_from_accel`]) as a linear function of the acceleration: kk = 2 M E (M is
+/// diagonal) and kk0 = 2 E^T c - 2 E^T tau ([`kk0`], with `ec` = 2 E^T c, `e` = 2 E).
+#[inline(always)]
+fn kk(t: &RpTerms, e: &Vector2<f32>) -> Vector2<f32> {
+    t.m_diag().component_mul(e)
 }
 
-impl Frame {
-    #[inline(always)]
-    fn new(k: &Consts, q: &Vector2<f32>, qd: &Vector2<f32>) -> Self {
-        let (s, c) = sin_cos(q.x);
-        let sigma = s + c;
-        let delta = c - s;
-        let q2 = q.y;
-        let inv = 1.0 / q2;
-        let r = q2 - k.d;
-        let mr = k.m2 * r;
-        let mrq = mr * qd.x;
-        let sigma_qd1 = sigma * qd.x;
-        Self {
-            sigma,
-            delta,
-            inv,
-            a1: q2 * delta,
-            e2_1: delta * inv,
-            m11: k.i12 + mr * r,
-            c: Vector2::new((mrq + mrq) * qd.y, -mrq * qd.x),
-            sigma_qd1,
-            gdot1_q2: sigma * qd.y * inv - delta * qd.x,
-            u: 0.5 * (delta * qd.y - q2 * sigma_qd1),
-        }
-    }
-
-    /// 2 E.
-    #[inline(always)]
-    fn e2(&self) -> Vector2<f32> {
-        Vector2::new(self.e2_1, self.sigma)
-    }
-
-    /// A^T.
-    #[inline(always)]
-    fn a(&self) -> Vector2<f32> {
-        Vector2::new(self.a1, self.sigma)
-    }
-
-    /// M (G w + Gdot(q, qdot) v / u): with w = k_u e_u and v = u the velocity part of (24),
-    /// with w = 0 and v = u_d the M Gdot u_d of (19).
-    #[inline(always)]
-    fn m_g_gdot(&self, m2: f32, w: f32, v: f32) -> Vector2<f32> {
-        Vector2::new(
-            self.m11 * (self.inv * (self.gdot1_q2 * v - self.sigma * w)),
-            m2 * (self.delta * w - self.sigma_qd1 * v),
-        )
-    }
-
-    /// 2 lambda = 2 E^T (M qdd + c - tau) = kk . qdd + kk0: seed (12) premultiplied by 2 E^T, as
-    /// a linear function of the acceleration: kk = 2 E^T M (this function) and
-    /// kk0 = 2 E^T c - 2 E^T tau ([`Frame::kk0`]).
-    #[inline(always)]
-    fn kk(&self, m2: f32) -> Vector2<f32> {
-        Vector2::new(self.e2_1 * self.m11, self.sigma * m2)
-    }
-
-    /// kk0 = 2 E^T c - 2 E^T tau, with `ec2` = 2 E^T c.
-    #[inline(always)]
-    fn kk0(&self, ec2: f32, tau: &Vector2<f32>) -> f32 {
-        ec2 - self.e2_1 * tau.x - self.sigma * tau.y
-    }
+/// kk0 = 2 E^T c - 2 E^T tau, with `ec` = 2 E^T c and `e` = 2 E.
+#[inline(always)]
+fn kk0(ec: f32, e: &Vector2<f32>, tau: &Vector2<f32>) -> f32 {
+    ec - e.dot(tau)
 }
 
 /// The lambda form of one step, handed to the off-nominal end of the step (see
-/// [`HybridController::commit`]).
+/// [`HybridState::commit`]).
 #[derive(Debug, Clone, Copy)]
 struct Lambda {
     kk: Vector2<f32>,
-    e2: Vector2<f32>,
-    ec2: f32,
+    e: Vector2<f32>,
+    ec: f32,
 }
 
 /// What the previous step left for this one (meaningful once `valid`).
@@ -384,7 +302,7 @@ struct Previous {
     qd: Vector2<f32>,
     /// Torque applied over the last period (after saturation).
     tau: Vector2<f32>,
-    /// 2 lambda at the previous state under that torque as kk . qdd + kk0 ([`Frame::kk`]).
+    /// lambda at the previous state under that torque as kk . qdd + kk0 ([`kk`]).
     kk: Vector2<f32>,
     kk0: f32,
 }
@@ -400,37 +318,23 @@ impl Previous {
     };
 }
 
-/// The hybrid force/velocity controller (seed (19), (23), (24)); see the module docs.
-#[derive(Debug, Clone)]
-pub struct HybridController {
+/// The hybrid controller's validated configuration (the immutable half of the split, see
+/// [`super::Controller`]): the model, the settings, and the gains copied for the step.
+#[derive(Debug, Clone, Copy)]
+pub struct Hybrid {
     arm: RpArm,
     cfg: HybridConfig,
     k: Consts,
-    /// lambda(0^-) for the first step with the model source (default: lambda_d).
-    lambda_init: Option<f32>,
-    prev: Previous,
-    z: f32,
-    force_seq: Option<u32>,
-    force_lambda: f32,
-    force_age: u32,
-    fault: Option<Fault>,
 }
 
-impl HybridController {
-    /// A controller for `arm` with a validated `cfg` (see [`HybridConfig::validate`]).
+impl Hybrid {
+    /// Validates `cfg` (see [`HybridConfig::validate`]) for the model `arm`.
     pub fn new(arm: RpArm, cfg: HybridConfig) -> Result<Self, ModelError> {
         cfg.validate()?;
         Ok(Self {
-            k: Consts::new(arm.params(), &cfg),
+            k: Consts::new(&cfg),
             arm,
             cfg,
-            lambda_init: None,
-            prev: Previous::NONE,
-            z: 0.0,
-            force_seq: None,
-            force_lambda: 0.0,
-            force_age: 0,
-            fault: None,
         })
     }
 
@@ -444,83 +348,6 @@ impl HybridController {
         &self.arm
     }
 
-    /// Selects the lambda source at run time (takes effect at the next step; a switch to the
-    /// sensor needs a fresh sample).
-    pub fn set_lambda_source(&mut self, source: LambdaSource) {
-        if source != self.cfg.lambda_source {
-            self.cfg.lambda_source = source;
-            self.force_seq = None;
-            self.force_age = 0;
-        }
-    }
-
-    /// Sets lambda(0^-) (N), the multiplier before the first step, used by the model source at
-    /// the first step (no previous torque exists yet), so that z(0) = -e_lambda(0)/k_lambda makes
-    /// the first torque continue it. Default: lambda_d (z(0) = 0). Non-finite values are refused.
-    pub fn set_initial_lambda(&mut self, lambda0: f32) -> Result<(), ModelError> {
-        self.lambda_init = Some(finite("lambda0", lambda0)?);
-        Ok(())
-    }
-
-    /// The latched fault, if any.
-    pub fn fault(&self) -> Option<Fault> {
-        self.fault
-    }
-
-    /// The integral state z (N s).
-    pub fn z(&self) -> f32 {
-        self.z
-    }
-
-    /// Clears the fault and the history: the next step is a first step again.
-    pub fn reset(&mut self) {
-        self.prev = Previous::NONE;
-        self.z = 0.0;
-        self.force_seq = None;
-        self.force_age = 0;
-        self.fault = None;
-    }
-
-    #[cold]
-    #[inline(never)]
-    fn trip(&mut self, fault: Fault) -> HybridOutput {
-        self.fault = Some(fault);
-        HybridOutput::zero(fault)
-    }
-
-    /// Tracks the force samples; returns the latest lambda, or the stale or non-finite fault.
-    #[inline(never)]
-    fn force_feedback(&mut self, force: Option<ForceSample>) -> Result<f32, Fault> {
-        match force {
-            Some(f) if !f.lambda.is_finite() => return Err(Fault::NonFiniteInput),
-            Some(f) if self.force_seq != Some(f.seq) => {
-                self.force_seq = Some(f.seq);
-                self.force_lambda = f.lambda;
-                self.force_age = 0;
-            }
-            _ => self.force_age = self.force_age.saturating_add(1),
-        }
-        if self.force_seq.is_none() || self.force_age > self.cfg.max_force_age {
-            Err(Fault::StaleForce)
-        } else {
-            Ok(self.force_lambda)
-        }
-    }
-
-    /// Whether q, qdot, u_d and lambda_d are all finite.
-    #[cold]
-    #[inline(never)]
-    fn finite_input(input: &HybridInput) -> bool {
-        crate::model::all_finite(&[
-            input.q.x,
-            input.q.y,
-            input.qd.x,
-            input.qd.y,
-            input.u_d,
-            input.lambda_d,
-        ])
-    }
-
     /// 1 / (4 n T_c) for a gap of `n` > 1 sample periods (lost samples); see
     /// `Consts::quarter_inv_t_c`.
     #[cold]
@@ -529,145 +356,6 @@ impl HybridController {
         #[allow(clippy::cast_precision_loss)] // sample gaps are small integers
         let dt = self.k.t_c * n as f32;
         0.25 / dt
-    }
-
-    /// One control step at t_k: returns the saturated torque to hold over [t_k, t_k + T_c).
-    ///
-    /// Implements (19) - A^T lambda_d ([`Law::Feedforward`]; (23) at rest) or (24)
-    /// ([`Law::Feedback`]), with lambda_{k-1} from the model ((12) premultiplied by E^T,
-    /// trapezoid over the last interval) or the sensor (see the module docs).
-    pub fn step(&mut self, input: &HybridInput) -> HybridOutput {
-        self.step_inlined(input)
-    }
-
-    /// [`HybridController::step`], always inlined into the caller: the node's robot
-    /// ([`crate::node::RpRobot`]) calls it so that the step's input never goes through memory
-    /// and the board image has one copy of the law inside the node tick.
-    #[inline(always)]
-    pub fn step_inlined(&mut self, input: &HybridInput) -> HybridOutput {
-        if let Some(f) = self.fault {
-            return HybridOutput::zero(f);
-        }
-        let (q, qd) = (input.q, input.qd);
-        let first = !self.prev.valid;
-        let gap = input.joint_seq.wrapping_sub(self.prev.joint_seq);
-        if !first && gap == 0 {
-            return self.trip(Fault::StaleJoints);
-        }
-        if q.y.abs() < Q2_MIN {
-            return self.trip(Fault::Singular);
-        }
-
-        let k = self.k;
-        let fr = Frame::new(&k, &q, &qd);
-        let kk = fr.kk(k.m2);
-        let ec2 = fr.e2().dot(&fr.c);
-        // lambda_{k-1}: the one-step delay that breaks the algebraic loop.
-        let lambda_fb = match self.cfg.lambda_source {
-            LambdaSource::Sensor => match self.force_feedback(input.force) {
-                Ok(l) => l,
-                Err(f) => return self.trip(f),
-            },
-            LambdaSource::Model if first => self.lambda_init.unwrap_or(input.lambda_d),
-            LambdaSource::Model => {
-                // mean of lambda at both ends of the interval under the same torque p.tau, with
-                // qdd = (qdot_k - qdot_{k-1}) / T_c: (kk_p + kk) . qdd / 4 + (kk0_p + kk0) / 4
-                let p = &self.prev;
-                let f = if gap == 1 {
-                    k.quarter_inv_t_c
-                } else {
-                    self.quarter_inv_gap(gap)
-                };
-                let dqd = qd - p.qd;
-                (p.kk + kk).dot(&dqd) * f + 0.25 * (p.kk0 + fr.kk0(ec2, &p.tau))
-            }
-        };
-        let e_u = input.u_d - fr.u;
-        let e_lambda = input.lambda_d - lambda_fb;
-
-        // tau = M (G w + Gdot v) + c - A^T (lambda_d + k_lambda z): (24) with w = k_u e_u and
-        // v = u; (19) - A^T lambda_d with w = 0, v = u_d and z = 0.
-        let (w, v, z_old, z_new) = match self.cfg.law {
-            Law::Feedforward => (0.0, input.u_d, 0.0, 0.0),
-            Law::Feedback if first => {
-                // z(0) = -e_lambda(0) / k_lambda: the first torque applies lambda_fb.
-                let z0 = -e_lambda / k.k_lambda;
-                (k.k_u * e_u, fr.u, z0, z0)
-            }
-            Law::Feedback => (k.k_u * e_u, fr.u, self.z, self.z + k.t_c * e_lambda),
-        };
-        let base = fr.m_g_gdot(k.m2, w, v) + fr.c;
-        let a = fr.a();
-        let tau_new = base - a * (input.lambda_d + k.k_lambda * z_new);
-        let e2 = fr.e2();
-        let out = HybridOutput {
-            tau: tau_new,
-            e_u,
-            e_lambda,
-            lambda_fb,
-            z: z_new,
-            saturated: [false; 2],
-            windup_hold: false,
-            fault: None,
-        };
-        if tau_new.x.abs() <= k.tau_max.x && tau_new.y.abs() <= k.tau_max.y {
-            // inside both limits: finite, nothing to clamp, nothing to hold
-            self.commit(input, &out, kk, e2, ec2);
-            return out;
-        }
-        self.step_outside_limits(input, out, z_old, a, Lambda { kk, e2, ec2 })
-    }
-
-    /// The end of a step whose command `out.tau` lies outside a limit (or is not finite): the
-    /// input check, the anti-windup and the clamp ([`HybridController::saturate`]), the output
-    /// check, then [`HybridController::commit`].
-    #[cold]
-    #[inline(never)]
-    fn step_outside_limits(
-        &mut self,
-        input: &HybridInput,
-        mut out: HybridOutput,
-        z_old: f32,
-        a: Vector2<f32>,
-        l: Lambda,
-    ) -> HybridOutput {
-        // A non-finite q, qdot, u_d or lambda_d always reaches the torque (through sin_cos, c,
-        // u or A^T lambda_d), so it is classified here, off the nominal path.
-        if !Self::finite_input(input) {
-            return self.trip(Fault::NonFiniteInput);
-        }
-        // the command with the previous integral: tau_new + A^T k_lambda (z_new - z_old)
-        let tau_old = out.tau + a * (self.k.k_lambda * (out.z - z_old));
-        let (tau, z, saturated, hold) = self.saturate(tau_old, out.tau, z_old, out.z);
-        if !crate::model::all_finite(&[tau.x, tau.y, z]) {
-            return self.trip(Fault::NonFiniteOutput);
-        }
-        out.tau = tau;
-        out.z = z;
-        out.saturated = saturated;
-        out.windup_hold = hold;
-        self.commit(input, &out, l.kk, l.e2, l.ec2);
-        out
-    }
-
-    /// Keeps what the next step needs: z, and the sample, the torque and the lambda form
-    /// kk . qdd + kk0 of this one (kk0 = 2 E^T c - 2 E^T tau, with `ec2` = 2 E^T c).
-    #[inline(always)]
-    fn commit(
-        &mut self,
-        input: &HybridInput,
-        out: &HybridOutput,
-        kk: Vector2<f32>,
-        e2: Vector2<f32>,
-        ec2: f32,
-    ) {
-        self.z = out.z;
-        self.prev.valid = true;
-        self.prev.joint_seq = input.joint_seq;
-        self.prev.qd = input.qd;
-        self.prev.tau = out.tau;
-        self.prev.kk = kk;
-        self.prev.kk0 = ec2 - e2.dot(&out.tau);
     }
 
     /// A command `new` (integral z_new) outside a limit: conditional-integration anti-windup
@@ -689,5 +377,313 @@ impl HybridController {
         let (tau, z) = if hold { (old, z_old) } else { (new, z_new) };
         let t = Vector2::new(clamp_abs(tau.x, max.x), clamp_abs(tau.y, max.y));
         (t, z, [t.x != tau.x, t.y != tau.y], hold)
+    }
+}
+
+impl super::Controller for Hybrid {
+    type State = HybridState;
+    type Input = HybridInput;
+    type Output = HybridOutput;
+
+    /// One step of (19) - A^T lambda_d or (24) ([`HybridState::step`]).
+    #[inline(always)]
+    fn step(&self, state: &mut HybridState, input: &HybridInput) -> HybridOutput {
+        state.step(self, input)
+    }
+}
+
+/// The hybrid controller's state (the mutable half): the integral z, the previous sample and
+/// torque, the force-sample tracking and the latched fault.
+#[derive(Debug, Clone)]
+pub struct HybridState {
+    /// lambda(0^-) for the first step with the model source (default: lambda_d).
+    lambda_init: Option<f32>,
+    prev: Previous,
+    z: f32,
+    force_seq: Option<u32>,
+    force_lambda: f32,
+    force_age: u32,
+    fault: Option<Fault>,
+}
+
+impl Default for HybridState {
+    /// A first step next, no fault, z = 0.
+    fn default() -> Self {
+        Self {
+            lambda_init: None,
+            prev: Previous::NONE,
+            z: 0.0,
+            force_seq: None,
+            force_lambda: 0.0,
+            force_age: 0,
+            fault: None,
+        }
+    }
+}
+
+/// The hybrid force/velocity controller (seed (19), (23), (24)); see the module docs: a
+/// [`Hybrid`] configuration and its [`HybridState`] together.
+#[derive(Debug, Clone)]
+pub struct HybridController {
+    law: Hybrid,
+    state: HybridState,
+}
+
+impl HybridController {
+    /// A controller for `arm` with a validated `cfg` (see [`HybridConfig::validate`]).
+    pub fn new(arm: RpArm, cfg: HybridConfig) -> Result<Self, ModelError> {
+        Ok(Self {
+            law: Hybrid::new(arm, cfg)?,
+            state: HybridState::default(),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &HybridConfig {
+        self.law.config()
+    }
+
+    /// The model used by the laws.
+    pub fn arm(&self) -> &RpArm {
+        self.law.arm()
+    }
+
+    /// Selects the lambda source at run time (takes effect at the next step; a switch to the
+    /// sensor needs a fresh sample).
+    pub fn set_lambda_source(&mut self, source: LambdaSource) {
+        if source != self.law.cfg.lambda_source {
+            self.law.cfg.lambda_source = source;
+            self.state.force_seq = None;
+            self.state.force_age = 0;
+        }
+    }
+
+    /// Sets lambda(0^-) (N), the multiplier before the first step, used by the model source at
+    /// the first step (no previous torque exists yet), so that z(0) = -e_lambda(0)/k_lambda makes
+    /// the first torque continue it. Default: lambda_d (z(0) = 0). Non-finite values are refused.
+    pub fn set_initial_lambda(&mut self, lambda0: f32) -> Result<(), ModelError> {
+        self.state.lambda_init = Some(finite("lambda0", lambda0)?);
+        Ok(())
+    }
+
+    /// The latched fault, if any.
+    pub fn fault(&self) -> Option<Fault> {
+        self.state.fault
+    }
+
+    /// The integral state z (N s).
+    pub fn z(&self) -> f32 {
+        self.state.z
+    }
+
+    /// Clears the fault and the history: the next step is a first step again (lambda(0^-) is
+    /// kept).
+    pub fn reset(&mut self) {
+        self.state = HybridState {
+            lambda_init: self.state.lambda_init,
+            ..HybridState::default()
+        };
+    }
+
+    /// One control step at t_k: returns the saturated torque to hold over [t_k, t_k + T_c)
+    /// ([`HybridState::step`]).
+    pub fn step(&mut self, input: &HybridInput) -> HybridOutput {
+        self.state.step(&self.law, input)
+    }
+
+    /// [`HybridController::step`], always inlined into the caller: the node's robot
+    /// ([`crate::node::RpRobot`]) calls it so that the step's input never goes through memory
+    /// and the board image has one copy of the law inside the node tick.
+    #[inline(always)]
+    pub fn step_inlined(&mut self, input: &HybridInput) -> HybridOutput {
+        self.state.step(&self.law, input)
+    }
+}
+
+impl HybridState {
+    #[cold]
+    #[inline(never)]
+    fn trip(&mut self, fault: Fault) -> HybridOutput {
+        self.fault = Some(fault);
+        HybridOutput::zero(fault)
+    }
+
+    /// Tracks the force samples; returns the latest lambda, or the stale or non-finite fault.
+    #[inline(never)]
+    fn force_feedback(&mut self, c: &Hybrid, force: Option<ForceSample>) -> Result<f32, Fault> {
+        match force {
+            Some(f) if !f.lambda.is_finite() => return Err(Fault::NonFiniteInput),
+            Some(f) if self.force_seq != Some(f.seq) => {
+                self.force_seq = Some(f.seq);
+                self.force_lambda = f.lambda;
+                self.force_age = 0;
+            }
+            _ => self.force_age = self.force_age.saturating_add(1),
+        }
+        if self.force_seq.is_none() || self.force_age > c.cfg.max_force_age {
+            Err(Fault::StaleForce)
+        } else {
+            Ok(self.force_lambda)
+        }
+    }
+
+    /// Whether q, qdot, u_d and lambda_d are all finite.
+    #[cold]
+    #[inline(never)]
+    fn finite_input(input: &HybridInput) -> bool {
+        crate::model::all_finite(&[
+            input.q.x,
+            input.q.y,
+            input.qd.x,
+            input.qd.y,
+            input.u_d,
+            input.lambda_d,
+        ])
+    }
+
+    /// One control step at t_k: returns the saturated torque to hold over [t_k, t_k + T_c).
+    ///
+    /// Implements (19) - A^T lambda_d ([`Law::Feedforward`]; (23) at rest) or (24)
+    /// ([`Law::Feedback`]), with lambda_{k-1} from the model ((12) premultiplied by E^T,
+    /// trapezoid over the last interval) or the sensor (see the module docs).
+    #[inline(always)]
+    pub fn step(&mut self, c: &Hybrid, input: &HybridInput) -> HybridOutput {
+        if let Some(f) = self.fault {
+            return HybridOutput::zero(f);
+        }
+        let (q, qd) = (input.q, input.qd);
+        let first = !self.prev.valid;
+        let gap = input.joint_seq.wrapping_sub(self.prev.joint_seq);
+        if !first && gap == 0 {
+            return self.trip(Fault::StaleJoints);
+        }
+        if q.y.abs() < Q2_MIN {
+            return self.trip(Fault::Singular);
+        }
+
+        let k = c.k;
+        let t = RpTerms::new_unchecked(&c.arm, &q, &qd);
+        let e = t.e2();
+        let kk = kk(&t, &e);
+        let ec = t.e2_t_c();
+        // lambda_{k-1}: the one-step delay that breaks the algebraic loop.
+        let lambda_fb = match c.cfg.lambda_source {
+            LambdaSource::Sensor => match self.force_feedback(c, input.force) {
+                Ok(l) => l,
+                Err(f) => return self.trip(f),
+            },
+            LambdaSource::Model if first => self.lambda_init.unwrap_or(input.lambda_d),
+            LambdaSource::Model => {
+                // mean of lambda at both ends of the interval under the same torque p.tau, with
+                // qdd = (qdot_k - qdot_{k-1}) / T_c: (kk_p + kk) . qdd / 4 + (kk0_p + kk0) / 4
+                let p = &self.prev;
+                let f = if gap == 1 {
+                    k.quarter_inv_t_c
+                } else {
+                    c.quarter_inv_gap(gap)
+                };
+                let dqd = qd - p.qd;
+                (p.kk + kk).dot(&dqd) * f + 0.25 * (p.kk0 + kk0(ec, &e, &p.tau))
+            }
+        };
+        let u = t.u();
+        let e_u = input.u_d - u;
+        let e_lambda = input.lambda_d - lambda_fb;
+
+        // tau = M G w + M Gdot v + c - A^T (lambda_d + k_lambda z): (24) with w = k_u e_u and
+        // v = u; (19) - A^T lambda_d with w = 0, v = u_d and z = 0.
+        // The torques come from the model's cancellation-free forms (RpTerms::tau_19, tau_24).
+        let (tau_new, z_old, z_new) = match c.cfg.law {
+            Law::Feedforward => (t.tau_19(input.u_d, input.lambda_d), 0.0, 0.0),
+            Law::Feedback => {
+                let (z_old, z_new) = if first {
+                    // z(0) = -e_lambda(0) / k_lambda: the first torque applies lambda_fb.
+                    let z0 = -e_lambda / k.k_lambda;
+                    (z0, z0)
+                } else {
+                    (self.z, self.z + k.t_c * e_lambda)
+                };
+                let big_lambda = input.lambda_d + k.k_lambda * z_new;
+                (t.tau_24(k.k_u * e_u, big_lambda), z_old, z_new)
+            }
+        };
+        let a = t.a_t();
+        let out = HybridOutput {
+            tau: tau_new,
+            e_u,
+            e_lambda,
+            lambda_fb,
+            z: z_new,
+            saturated: [false; 2],
+            windup_hold: false,
+            fault: None,
+        };
+        if tau_new.x.abs() <= k.tau_max.x && tau_new.y.abs() <= k.tau_max.y {
+            // inside both limits: finite, nothing to clamp, nothing to hold
+            self.commit(input, &out, kk, e, ec);
+            return out;
+        }
+        self.step_outside_limits(c, input, out, z_old, a, Lambda { kk, e, ec })
+    }
+
+    /// The end of a step whose command `out.tau` lies outside a limit (or is not finite): the
+    /// input check, the anti-windup and the clamp ([`Hybrid::saturate`]), the output
+    /// check, then [`HybridState::commit`].
+    #[cold]
+    #[inline(never)]
+    fn step_outside_limits(
+        &mut self,
+        c: &Hybrid,
+        input: &HybridInput,
+        mut out: HybridOutput,
+        z_old: f32,
+        a: Vector2<f32>,
+        l: Lambda,
+    ) -> HybridOutput {
+        // A non-finite q, qdot, u_d or lambda_d always reaches the torque (through sin_cos, c,
+        // u or A^T lambda_d), so it is classified here, off the nominal path.
+        if !Self::finite_input(input) {
+            return self.trip(Fault::NonFiniteInput);
+        }
+        // An angle beyond ANGLE_MAX makes sin_cos_pi_4, and so the torque, NaN: also here.
+        if crate::error::angle_in_range("q1", input.q.x).is_err() {
+            return self.trip(Fault::AngleOutOfRange);
+        }
+        // An overflow (inf) would be clamped to a finite limit below: refuse it here.
+        if !crate::model::all_finite(&[out.tau.x, out.tau.y, out.z]) {
+            return self.trip(Fault::NonFiniteOutput);
+        }
+        // the command with the previous integral: tau_new + A^T k_lambda (z_new - z_old)
+        let tau_old = out.tau + a * (c.k.k_lambda * (out.z - z_old));
+        let (tau, z, saturated, hold) = c.saturate(tau_old, out.tau, z_old, out.z);
+        if !crate::model::all_finite(&[tau.x, tau.y, z]) {
+            return self.trip(Fault::NonFiniteOutput);
+        }
+        out.tau = tau;
+        out.z = z;
+        out.saturated = saturated;
+        out.windup_hold = hold;
+        self.commit(input, &out, l.kk, l.e, l.ec);
+        out
+    }
+
+    /// Keeps what the next step needs: z, and the sample, the torque and the lambda form
+    /// kk . qdd + kk0 of this one (kk0 = E^T c - E^T tau, with `ec` = E^T c).
+    #[inline(always)]
+    fn commit(
+        &mut self,
+        input: &HybridInput,
+        out: &HybridOutput,
+        kk: Vector2<f32>,
+        e: Vector2<f32>,
+        ec: f32,
+    ) {
+        self.z = out.z;
+        self.prev.valid = true;
+        self.prev.joint_seq = input.joint_seq;
+        self.prev.qd = input.qd;
+        self.prev.tau = out.tau;
+        self.prev.kk = kk;
+        self.prev.kk0 = kk0(ec, &e, &out.tau);
     }
 }

@@ -39,7 +39,7 @@ pub type ParamWrites = heapless::Vec<(u16, f32), 4>;
 
 /// A robot's telemetry as the node sends it: one frame from the node's topology.
 pub trait TelemetryFrame: Copy {
-    /// The frame (values outside the wire range already clamped by the robot).
+    /// The frame (values outside the wire range saturated and flagged, or refused).
     fn frame<F: Frame>(&self, topology: &Topology) -> Result<F, EncodeError>;
 }
 
@@ -47,6 +47,20 @@ impl TelemetryFrame for crate::protocol::Telemetry {
     #[inline(always)]
     fn frame<F: Frame>(&self, topology: &Topology) -> Result<F, EncodeError> {
         topology.encode_telemetry(self)
+    }
+}
+
+/// Task telemetry (u, e_u, lambda, e_lambda of seed (24)) as the law computed it: the frame
+/// shows an out-of-range value at the wire's bound and a non-finite one as 0, each with its
+/// bit set in the frame's `saturated` flag (`Telemetry::saturating`), so a clipped value can
+/// be told from a real one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TaskTelemetry(pub [f32; 4]);
+
+impl TelemetryFrame for TaskTelemetry {
+    #[inline(always)]
+    fn frame<F: Frame>(&self, topology: &Topology) -> Result<F, EncodeError> {
+        topology.encode_telemetry_saturating(self.0)
     }
 }
 

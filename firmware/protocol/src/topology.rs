@@ -4,10 +4,10 @@ use embedded_can::{Frame, Id};
 
 use super::error::{DecodeError, EncodeError};
 use super::fast;
-use super::frame::{compose_id, extended_raw, split_id, NodeId};
+use super::frame::{compose_id, extended_raw, split_id, NodeId, MAX_DLC};
 use super::messages::{JointState, Message, Telemetry, TorqueCommand, MAX_JOINTS};
-use super::spec::Role;
-use super::table::spec_of;
+use super::spec::{MessageSpec, Role};
+use super::table::{spec_of, MESSAGES};
 
 /// A bus participant with a node id.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -216,9 +216,6 @@ impl Topology {
         let Id::Standard(id) = frame.id() else {
             return None;
         };
-        if frame.is_remote_frame() {
-            return None;
-        }
         let (node_id, cmd) = split_id(id);
         if cmd != fast::JOINT_STATE.cmd {
             return None;
@@ -227,7 +224,13 @@ impl Topology {
             Some(&j) if j != NO_JOINT => j,
             _ => return None,
         };
-        let state = fast::decode_joint_state(frame.data())?;
+        // The length first: for `CanFrame` a data frame of the row's length is never a remote
+        // frame, so the compiler drops the second test (one compare for both).
+        let data = frame.data();
+        if data.len() != usize::from(fast::JOINT_STATE.dlc) || frame.is_remote_frame() {
+            return None;
+        }
+        let state = fast::decode_joint_state(data)?;
         Some((joint, state))
     }
 
@@ -259,13 +262,22 @@ impl Topology {
         }
     }
 
+    /// The telemetry frame of `[u, e_u, lambda, e_lambda]` saturated to the wire: the same
+    /// frame as `self.encode_telemetry(&Telemetry::saturating(v))` for every input (never an
+    /// error of the values: saturation puts each in range and flags it).
+    #[inline]
+    pub fn encode_telemetry_saturating<F: Frame>(&self, v: [f32; 4]) -> Result<F, EncodeError> {
+        let data = fast::encode_telemetry_saturating(v);
+        self.controller_frame(fast::TELEMETRY.cmd, fast::TELEMETRY.dlc, &data)
+    }
+
     /// The frame `cmd` under the controller's id with the first `dlc` bytes of `data`.
     #[inline(always)]
     fn controller_frame<F: Frame>(
         &self,
         cmd: u8,
         dlc: u8,
-        data: &[u8; 8],
+        data: &[u8; MAX_DLC],
     ) -> Result<F, EncodeError> {
         let id = compose_id(self.controller, cmd).ok_or(EncodeError::Frame)?;
         let bytes = data.get(..usize::from(dlc)).ok_or(EncodeError::Frame)?;
@@ -278,4 +290,49 @@ impl Topology {
     fn encode_refused<F: Frame>(&self, msg: &Message) -> Result<F, EncodeError> {
         self.encode(Node::Controller, msg)
     }
+}
+
+/// One addressed instance of a message under a topology: its row, frame id and node.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Instance {
+    /// The table row.
+    pub spec: &'static MessageSpec,
+    /// 11-bit frame id under the topology.
+    pub frame_id: u16,
+    /// The node whose id addresses it.
+    pub node: Node,
+}
+
+/// Calls `f` for every addressed message instance of `topology`, in table order
+/// (a joint message once per joint).
+pub fn for_each_instance<E>(
+    topology: &Topology,
+    mut f: impl FnMut(Instance) -> Result<(), E>,
+) -> Result<(), E> {
+    for spec in MESSAGES.iter().copied() {
+        // MAX_JOINTS is 3: the range fits u8.
+        #[allow(clippy::cast_possible_truncation)]
+        let joints = 0..MAX_JOINTS as u8;
+        let mut one = |node: Node| -> Result<(), E> {
+            let id = topology.node_id(node).and_then(|n| compose_id(n, spec.cmd));
+            match id {
+                Some(id) => f(Instance {
+                    spec,
+                    frame_id: id.as_raw(),
+                    node,
+                }),
+                None => Ok(()),
+            }
+        };
+        match spec.role {
+            Role::Controller => one(Node::Controller)?,
+            Role::ForceSensor => one(Node::ForceSensor)?,
+            Role::Joint => {
+                for j in joints {
+                    one(Node::Joint(j))?;
+                }
+            }
+        }
+    }
+    Ok(())
 }

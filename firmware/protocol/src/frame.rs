@@ -1,5 +1,5 @@
-//! The protocol's own classic-CAN frame (array based, `Copy`) and the identifier layout
-//! `id = node_id << 5 | cmd` (as ODrive's CANSimple).
+//! The protocol's own CAN FD frame (array based, `Copy`, at most [`MAX_DLC`] = 12 data bytes)
+//! and the identifier layout `id = node_id << 5 | cmd` (as ODrive's CANSimple).
 use core::num::NonZeroU32;
 
 use embedded_can::{ExtendedId, Frame, Id, StandardId};
@@ -10,8 +10,14 @@ pub const CMD_BITS: u32 = 5;
 pub const NODE_ID_MAX: u8 = 63;
 /// Largest command number (5 bits).
 pub const CMD_MAX: u8 = 31;
-/// Classic CAN payload limit, bytes.
-pub const MAX_DLC: usize = 8;
+/// Largest payload of this protocol, bytes: the 12-byte CAN FD frames (torque command,
+/// telemetry); every other message fits a classic 8-byte frame. Checked against the table.
+pub const MAX_DLC: usize = 12;
+
+/// Data lengths a CAN FD frame can have up to [`MAX_DLC`]: 0..=8 and 12 (the DLC codes 0..=9).
+pub const fn is_fd_length(n: usize) -> bool {
+    n <= 8 || n == 12
+}
 
 /// A node address on the bus, 0..=63 (the upper 6 bits of the 11-bit identifier).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -56,27 +62,37 @@ pub fn split_id(id: StandardId) -> (NodeId, u8) {
     (node, cmd)
 }
 
-/// A classic CAN frame held in a fixed array: 11- or 29-bit id, data or remote, 0..=8 bytes.
+/// A CAN FD frame held in a fixed array: 11- or 29-bit id, data or remote, 0..=8 or 12 bytes.
+/// Whether it travels as an FD frame (with bit-rate switch) or, up to 8 bytes, as a classic
+/// one is the transport's business (`hal-socketcan`, the board's FDCAN: FD with BRS, see
+/// `docs/protocol.md`); the protocol accepts either.
 ///
-/// 16 bytes (the id packed in one word with the extended flag), so that a copy is four word
-/// moves: an `embedded_can::Id` field would make it 20 bytes, which the Cortex-M4 build copies
-/// with a `memcpy` call.
+/// 20 bytes (the id packed in one word with the extended flag; no padding): an
+/// `embedded_can::Id` field would make it 24.
 ///
-/// `repr(C)` with the data right after the id: a copy is four aligned word moves, and the
-/// payload starts on a word boundary. The id word is never zero (bit 30 is always set) and the
-/// remote flag is a plain byte, so the only niche is the id word: an `Option<CanFrame>` or the
-/// bus's `nb::Result<CanFrame, _>` is still 16 bytes, tested by one word compare, and copied as
-/// whole words.
+/// `repr(C)`, the id and the length byte in the first two words, then the payload on a word
+/// boundary: a copy is five aligned word moves. The id word is never zero (bit 30 is always set), so it
+/// is the niche: an `Option<CanFrame>` is still 20 bytes, tested by one word compare. The data
+/// length and the remote flag share one word ([`REMOTE`]): a data frame's length word is its
+/// length, so "a data frame of 7 bytes" is one compare on the per-tick decode path.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[repr(C)]
 pub struct CanFrame {
     /// Raw id | [`VALID`]; bit 31 set for a 29-bit (extended) id.
     id: NonZeroU32,
-    data: [u8; MAX_DLC],
-    dlc: u8,
-    /// 1 for a remote frame, else 0.
-    remote: u8,
+    /// The DLC (data length, 0..=12), | [`REMOTE`] for a remote frame. A whole word (no
+    /// padding anywhere), so a copy is five whole words and the length test one `cmp`.
+    len: u32,
+    data: Payload,
 }
+
+/// Bit of [`CanFrame`]'s length word that marks a remote frame (its data is then empty).
+const REMOTE: u32 = 0x80;
+
+/// The payload bytes, word-aligned (so the compiler copies a frame as whole aligned words).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(C, align(4))]
+struct Payload([u8; MAX_DLC]);
 
 /// Bit of [`CanFrame`]'s packed id that marks an extended id.
 const EXTENDED: u32 = 1 << 31;
@@ -103,7 +119,7 @@ fn pack_id(id: Id) -> NonZeroU32 {
 }
 
 impl CanFrame {
-    /// A data frame with an 11-bit id; `None` if `data` is longer than 8 bytes.
+    /// A data frame with an 11-bit id; `None` if `data` has no CAN FD length up to 12 bytes.
     pub fn standard(id: StandardId, data: &[u8]) -> Option<Self> {
         Self::new(id, data)
     }
@@ -111,29 +127,33 @@ impl CanFrame {
     /// The empty data frame with standard id 0 (a placeholder for fixed-size storage).
     pub const EMPTY: Self = Self {
         id: pack_raw(0),
-        remote: 0,
-        dlc: 0,
-        data: [0; MAX_DLC],
+        len: 0,
+        data: Payload([0; MAX_DLC]),
     };
 }
 
-/// `data` (at most 8 bytes) left-aligned in a zeroed 8-byte array; `None` if longer. For 4..=8
-/// bytes two overlapping 4-byte copies (no variable-length `memcpy` call).
+/// `data` (a CAN FD length, at most 12 bytes) left-aligned in a zeroed 12-byte array; `None`
+/// otherwise. For 4..=8 bytes two overlapping 4-byte copies, for 12 three (no variable-length
+/// `memcpy` call).
 #[inline]
 fn payload(data: &[u8]) -> Option<[u8; MAX_DLC]> {
     let mut buf = [0u8; MAX_DLC];
     let n = data.len();
-    if (4..=MAX_DLC).contains(&n) {
+    if !is_fd_length(n) {
+        return None;
+    }
+    if n >= 4 {
         let head = data.get(..4)?;
         let tail = data.get(n - 4..)?;
         buf.get_mut(..4)?.copy_from_slice(head);
+        if n > 8 {
+            buf.get_mut(4..8)?.copy_from_slice(data.get(4..8)?);
+        }
         buf.get_mut(n - 4..n)?.copy_from_slice(tail);
-    } else if n < 4 {
+    } else {
         for (b, &d) in buf.iter_mut().zip(data) {
             *b = d;
         }
-    } else {
-        return None;
     }
     Some(buf)
 }
@@ -144,21 +164,21 @@ impl Frame for CanFrame {
         let buf = payload(data)?;
         Some(Self {
             id: pack_id(id.into()),
-            remote: 0,
-            dlc: u8::try_from(data.len()).ok()?,
-            data: buf,
+            // a CAN FD length (`payload` checked it): at most 12
+            len: u32::try_from(data.len()).ok()?,
+            data: Payload(buf),
         })
     }
 
     fn new_remote(id: impl Into<Id>, dlc: usize) -> Option<Self> {
-        if dlc > MAX_DLC {
+        // CAN FD has no remote frames: a classic one, 0..=8.
+        if dlc > 8 {
             return None;
         }
         Some(Self {
             id: pack_id(id.into()),
-            remote: 1,
-            dlc: u8::try_from(dlc).ok()?,
-            data: [0; MAX_DLC],
+            len: u32::try_from(dlc).ok()? | REMOTE,
+            data: Payload([0; MAX_DLC]),
         })
     }
 
@@ -169,7 +189,7 @@ impl Frame for CanFrame {
 
     #[inline]
     fn is_remote_frame(&self) -> bool {
-        self.remote != 0
+        self.len & REMOTE != 0
     }
 
     #[inline]
@@ -188,16 +208,13 @@ impl Frame for CanFrame {
 
     #[inline]
     fn dlc(&self) -> usize {
-        usize::from(self.dlc)
+        (self.len & !REMOTE) as usize
     }
 
     #[inline]
     fn data(&self) -> &[u8] {
-        if self.remote != 0 {
-            &[]
-        } else {
-            self.data.get(..usize::from(self.dlc)).unwrap_or(&[])
-        }
+        // a remote frame's length is at least 0x80, beyond the array: no data
+        self.data.0.get(..self.len as usize).unwrap_or(&[])
     }
 }
 
@@ -205,3 +222,6 @@ impl Frame for CanFrame {
 pub(crate) fn extended_raw(id: ExtendedId) -> u32 {
     id.as_raw()
 }
+
+const _: () = assert!(core::mem::size_of::<CanFrame>() == 20);
+const _: () = assert!(core::mem::size_of::<Option<CanFrame>>() == 20);
