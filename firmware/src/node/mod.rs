@@ -147,7 +147,7 @@ pub struct ControllerNode<B, C, R: Robot, F = NoForceInput> {
     /// A zero-torque frame is owed (after a fault or a stop) and not yet sent.
     zero_pending: bool,
     torque_seq: u8,
-    /// Wire limits of the torque signals and of the telemetry signals.
+    /// Wire limits of the torque signals.
     tau_wire: [f32; MAX_JOINTS],
     /// Per joint, max(min(robot limit, wire limit), 0): the torque clamp, set on entering Run
     /// (the robot's limits change only in Config).
@@ -323,8 +323,9 @@ where
             }
         }
         if self.zero_pending {
-            // a fresh seq for every zero-torque frame (a drive may drop a repeated one)
-            self.torque_seq = self.torque_seq.wrapping_add(1);
+            // a fresh seq for every zero-torque frame (a drive may drop a repeated one); the
+            // wire's seq is the joint samples' 4-bit one
+            self.torque_seq = self.torque_seq.wrapping_add(1) & 0x0F;
             if self.send_torque([0.0; MAX_JOINTS]) {
                 self.zero_pending = false;
             }

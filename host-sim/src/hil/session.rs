@@ -9,7 +9,8 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context, Result};
 use firmware::config::Described;
 use firmware::node::{NodeConfig, NodeStats};
-use firmware::protocol::bus_load::{bus_load, rp_hybrid_schedule, BITRATE};
+use firmware::protocol::bus_load::{bus_load, schedule};
+use firmware::protocol::profile::RP;
 use firmware::protocol::{
     CanFrame, Message, ModeCommand, ModeRequest, Node as BusNode, NodeState, ParamResult, ParamSet,
     Setpoint, Topology,
@@ -254,10 +255,7 @@ fn summarize(
             "frames_per_tick",
             (dev.tx_frames + dev.rx_frames) as f64 / n as f64,
         )
-        .num(
-            "bus_load_1mbit_1khz",
-            bus_load(&rp_hybrid_schedule(), BITRATE).into(),
-        )
+        .num("bus_load_canfd_1khz", bus_load(&schedule(&RP)).into())
         .num("missed_deadlines", dev.missed_deadlines as f64)
         .num("stale_torques", dev.stale_torques as f64);
     if let Some(ns) = node {
