@@ -60,7 +60,8 @@ impl RpRobot {
 fn fault_code(f: Fault) -> FaultCode {
     match f {
         Fault::NonFiniteInput | Fault::NonFiniteOutput => FaultCode::NonFinite,
-        Fault::StaleJoints | Fault::StaleForce => FaultCode::Watchdog,
+        Fault::StaleJoints => FaultCode::Watchdog,
+        Fault::StaleForce => FaultCode::ForceStale,
         Fault::Singular | Fault::AngleOutOfRange => FaultCode::Model,
     }
 }
