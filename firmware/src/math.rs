@@ -96,15 +96,18 @@ fn kernel(r: f32, kf: f32, scale: f32) -> (f32, f32) {
     if quadrant.wrapping_add(K_MAX) > 2 * K_MAX {
         return out_of_range();
     }
-    let swap = quadrant & 1 != 0;
-    let (s, c) = if swap { (cos_r, sin_r) } else { (sin_r, cos_r) };
-    // Sign of sin flips for quadrants 2, 3; sign of cos for quadrants 1, 2.
-    let s_sign = (quadrant & 2) << 30;
-    let c_sign = (quadrant.wrapping_add(1) & 2) << 30;
-    (
-        f32::from_bits(s.to_bits() ^ s_sign),
-        f32::from_bits(c.to_bits() ^ c_sign),
-    )
+    // sin(r + k pi/2), cos(r + k pi/2): both negated for quadrants 2, 3, then (cos, -sin) for
+    // odd quadrants (a negation is exact: the same bits as flipping the sign bit).
+    let (a, b) = if quadrant & 2 != 0 {
+        (-sin_r, -cos_r)
+    } else {
+        (sin_r, cos_r)
+    };
+    if quadrant & 1 != 0 {
+        (b, -a)
+    } else {
+        (a, b)
+    }
 }
 
 /// The result for an angle beyond [`ANGLE_MAX`]: `(NaN, NaN)` (see [`sin_cos`]).
