@@ -72,9 +72,10 @@ pub fn sin_cos(x: f32) -> (f32, f32) {
 pub fn sigma_delta(x: f32) -> (f32, f32) {
     // x + pi/4 = r + k pi/2, k = round(2x/pi + 1/2)
     let kf = ((x * core::f32::consts::FRAC_2_PI + 0.5) + ROUND_MAGIC) - ROUND_MAGIC;
-    let m = kf + kf - 1.0;
-    let r =
-        (((x - m * (0.5 * PIO2_1)) - m * (0.5 * PIO2_2)) - m * (0.5 * PIO2_3)) - m * (0.5 * PIO2_4);
+    // h = k - 1/2 (exact): h PIO2_i = (2k - 1) (PIO2_i / 2), the same exact products as with the
+    // halves of the parts, one subtraction.
+    let h = kf - 0.5;
+    let r = (((x - h * PIO2_1) - h * PIO2_2) - h * PIO2_3) - h * PIO2_4;
     kernel(r, kf, core::f32::consts::SQRT_2)
 }
 
