@@ -72,9 +72,10 @@ pub fn sin_cos(x: f32) -> (f32, f32) {
 pub fn sigma_delta(x: f32) -> (f32, f32) {
     // x + pi/4 = r + k pi/2, k = round(2x/pi + 1/2)
     let kf = ((x * core::f32::consts::FRAC_2_PI + 0.5) + ROUND_MAGIC) - ROUND_MAGIC;
-    let m = kf + kf - 1.0;
-    let r =
-        (((x - m * (0.5 * PIO2_1)) - m * (0.5 * PIO2_2)) - m * (0.5 * PIO2_3)) - m * (0.5 * PIO2_4);
+    // h = k - 1/2 (exact): h PIO2_i = (2k - 1) (PIO2_i / 2), the same exact products as with the
+    // halves of the parts, one subtraction.
+    let h = kf - 0.5;
+    let r = (((x - h * PIO2_1) - h * PIO2_2) - h * PIO2_3) - h * PIO2_4;
     kernel(r, kf, core::f32::consts::SQRT_2)
 }
 
@@ -96,15 +97,18 @@ fn kernel(r: f32, kf: f32, scale: f32) -> (f32, f32) {
     if quadrant.wrapping_add(K_MAX) > 2 * K_MAX {
         return out_of_range();
     }
-    let swap = quadrant & 1 != 0;
-    let (s, c) = if swap { (cos_r, sin_r) } else { (sin_r, cos_r) };
-    // Sign of sin flips for quadrants 2, 3; sign of cos for quadrants 1, 2.
-    let s_sign = (quadrant & 2) << 30;
-    let c_sign = (quadrant.wrapping_add(1) & 2) << 30;
-    (
-        f32::from_bits(s.to_bits() ^ s_sign),
-        f32::from_bits(c.to_bits() ^ c_sign),
-    )
+    // sin(r + k pi/2), cos(r + k pi/2): both negated for quadrants 2, 3, then (cos, -sin) for
+    // odd quadrants (a negation is exact: the same bits as flipping the sign bit).
+    let (a, b) = if quadrant & 2 != 0 {
+        (-sin_r, -cos_r)
+    } else {
+        (sin_r, cos_r)
+    };
+    if quadrant & 1 != 0 {
+        (b, -a)
+    } else {
+        (a, b)
+    }
 }
 
 /// The result for an angle beyond [`ANGLE_MAX`]: `(NaN, NaN)` (see [`sin_cos`]).
