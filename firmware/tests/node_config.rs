@@ -1,7 +1,9 @@
 //! The configuration descriptions as the node and its users see them: wire ids unique per
 //! node + robot (and kept: the HIL and saved scripts use them), every row's default equal to
 //! the struct's `Default`, get/set by id and by name with per-row validation, and one row
-//! added through the same macro showing up in get/set, the docs table and the DBC listing.
+//! added through the same macro showing up in get/set, the docs table and the rows the DBC's
+//! parameter-id value table is written from (the writer is host-side: host-sim's
+//! `gen::dbc::tests::a_row_added_in_one_place_shows_in_the_dbc` checks the DBC text).
 use firmware::config::{self, docs, Described, Error, Field, Kind};
 use firmware::control::hybrid::{HybridConfig, LambdaSource, Law};
 use firmware::model::link::{LinkParams, Payload};
@@ -23,16 +25,12 @@ fn wire_ids_are_unique_per_node_and_robot() {
         for w in ids.windows(2) {
             assert_ne!(w[0].0, w[1].0, "{}: {} and {}", r.name, w[0].1, w[1].1);
         }
-        // names are unique within a robot too (they are the TOML keys of one file)
-        let mut names: Vec<&str> = r
-            .sections
-            .iter()
-            .flat_map(|s| s.fields.iter().map(|f| f.name))
-            .collect();
+        // names are unique within a node + robot too (the TOML keys of one file, the names of
+        // the DBC's parameter-id value table)
+        let mut names: Vec<&str> = ids.iter().map(|&(_, name)| name).collect();
         names.sort();
         names.dedup();
-        let n: usize = r.sections.iter().map(|s| s.fields.len()).sum();
-        assert_eq!(names.len(), n, "{}", r.name);
+        assert_eq!(names.len(), ids.len(), "{}", r.name);
     }
     // the DBC writer's listing holds every row of every section once
     let total: usize = config::all_sections().map(|s| s.fields.len()).sum();
@@ -213,7 +211,7 @@ fn a_row_added_in_one_place_shows_everywhere() {
         text.contains("| `b` | 0x0025 | N m s | [0, 100] | 0.05 | Viscous friction b of joint 1 (the added row). |"),
         "{text}"
     );
-    // what the DBC value table lists: (id, name) of every row of a section
+    // what the DBC's parameter-id value table is written from: (id, name) of every row
     let listed: Vec<(u16, &str)> = section.fields.iter().map(|f| (f.id, f.name)).collect();
     assert!(listed.contains(&(0x0025, "b")));
 }

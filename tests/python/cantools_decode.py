@@ -6,8 +6,10 @@ usage: cantools_decode.py DBC FRAMES
 FRAMES holds JSON lines {"id": <id>, "data": "<hex>", "extended": <bool, default false>}.
 Prints one JSON object:
 {"messages": [<each DBC message's definition as cantools parsed it>],
- "decoded": [{"id", "name", "signals": {name: physical value}} for each frame, in order,
+ "decoded": [{"id", "name", "signals": {name: physical value},
+              "labels": {name: value-table name}} for each frame, in order,
              or {"id", "refused": <why>} for a frame no DBC message describes]}.
+"labels" holds the signals whose raw value has a name in the DBC's value table (VAL_).
 A frame matches a DBC message only if its id *and* its id format (11 or 29 bits) are the
 message's: cantools looks messages up by the id's number alone, so a 29-bit 0x110 would
 otherwise decode as JointState_1, a frame the node refuses.
@@ -75,11 +77,15 @@ def main():
                 decoded.append({"id": frame["id"], "refused": "id format differs from the DBC"})
                 continue
             values = msg.decode(data, decode_choices=False, scaling=True)
+            named = msg.decode(data, decode_choices=True, scaling=True)
             decoded.append(
                 {
                     "id": frame["id"],
                     "name": msg.name,
                     "signals": {k: float(v) for k, v in values.items()},
+                    "labels": {
+                        k: str(v) for k, v in named.items() if not isinstance(v, (int, float))
+                    },
                 }
             )
     json.dump({"messages": messages, "decoded": decoded}, sys.stdout)

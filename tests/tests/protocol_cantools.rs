@@ -1,13 +1,15 @@
 //! Cross-check of the firmware's CAN encoding with an independent decoder: frames encoded by
 //! `firmware::protocol` from random values are decoded by cantools (PyPI) with
 //! `docs/robot.dbc`; every signal must match the value that was sent within the documented
-//! quantum, and cantools' reading of the DBC must match the Rust table. FAILS (never skips)
-//! when python3 or cantools is missing: run `scripts/setup`.
+//! quantum, and cantools' reading of the DBC must match the Rust table; a parameter id decodes
+//! to the name of its row in the configuration description. FAILS (never skips) when python3
+//! or cantools is missing: run `scripts/setup`.
 use std::collections::BTreeMap;
 use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::Command;
 
+use firmware::config::{self, Field};
 use firmware::protocol::embedded_can::{Frame, Id};
 use firmware::protocol::profile::RP;
 use firmware::protocol::spec::Encoding;
@@ -210,6 +212,17 @@ fn random_case(r: &mut Rng) -> Case {
     }
 }
 
+/// The rows a node of the RP arm serves (the node's section, then the robot's): the names the
+/// DBC's parameter-id value tables must give, straight from the description.
+fn rp_rows() -> Vec<&'static Field> {
+    let rp = config::robot("rp").expect("the RP arm's description");
+    config::NODE
+        .fields
+        .iter()
+        .chain(rp.sections.iter().flat_map(|s| s.fields.iter()))
+        .collect()
+}
+
 fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
@@ -393,11 +406,67 @@ fn cantools_reads_the_dbc_as_the_rust_table() {
                 }
             }
             let choices = s["choices"].as_object().unwrap();
-            assert_eq!(choices.len(), want.choices.len(), "{name}.{sn}");
-            for (code, label) in want.choices {
-                assert_eq!(choices[&code.to_string()], *label, "{name}.{sn}");
+            let want_choices: Vec<(u16, &str)> = if sn == "param_id" {
+                rp_rows().iter().map(|f| (f.id, f.name)).collect()
+            } else {
+                want.choices
+                    .iter()
+                    .map(|&(c, l)| (u16::from(c), l))
+                    .collect()
+            };
+            assert_eq!(choices.len(), want_choices.len(), "{name}.{sn}");
+            for (code, label) in want_choices {
+                assert_eq!(choices[&code.to_string()], label, "{name}.{sn}");
             }
         }
+    }
+}
+
+/// A `ParamSet`, `ParamGet` or `ParamAck` frame from the firmware's encoder decodes, through
+/// cantools and the DBC, to the TOML name of the parameter (the description's row); an id no
+/// row has stays a number.
+#[test]
+fn cantools_names_the_parameter_of_a_param_frame() {
+    let t = Topology::DEFAULT;
+    let rows = rp_rows();
+    let unknown = 0x0999;
+    assert!(rows.iter().all(|f| f.id != unknown));
+    let mut frames = String::new();
+    let mut want = Vec::new();
+    for (param_id, name) in rows
+        .iter()
+        .map(|f| (f.id, Some(f.name)))
+        .chain([(unknown, None)])
+    {
+        for msg in [
+            Message::ParamSet(ParamSet {
+                param_id,
+                value: 0.25,
+            }),
+            Message::ParamGet(ParamGet { param_id }),
+            Message::ParamAck(ParamAck {
+                param_id,
+                value: 0.25,
+                result: ParamResult::Ok,
+            }),
+        ] {
+            let f: CanFrame = t.encode(Node::Controller, &msg).unwrap();
+            let hex: String = f.data().iter().map(|b| format!("{b:02x}")).collect();
+            frames.push_str(&format!(
+                "{{\"id\": {}, \"data\": \"{hex}\"}}\n",
+                frame_id(&f)
+            ));
+            want.push((msg.spec().name, param_id, name));
+        }
+    }
+    let out = cantools("params", &frames);
+    let decoded = out["decoded"].as_array().unwrap();
+    assert_eq!(decoded.len(), want.len());
+    for (got, (msg, id, name)) in decoded.iter().zip(want) {
+        assert_eq!(got["name"], msg, "{got}");
+        let label = got["labels"].get("param_id").and_then(Value::as_str);
+        assert_eq!(label, name, "{msg} param_id {id:#06x}: {got}");
+        assert_eq!(got["signals"]["param_id"].as_f64(), Some(f64::from(id)));
     }
 }
 

@@ -4,10 +4,16 @@
 //! are this output (`host-sim gen dbc --robot NAME`; a test fails when a committed file
 //! differs). Every message is a standard-id CAN FD frame with bit-rate switch (`VFrameFormat`
 //! `StandardCAN_FD`, `CANFD_BRS` 1; cantools reads them as FD frames).
+//!
+//! The `param_id` signal of `ParamSet`/`ParamGet`/`ParamAck` gets a value table of the
+//! parameters the robot's node serves (wire id -> TOML name), read from the configuration
+//! description ([`firmware::config`]: the node's section, then the robot's); the enumerated
+//! signals (state, fault, request, ...) get the value tables of their protocol enums.
 use core::fmt::{self, Write};
 
+use firmware::config::{self, Section};
 use firmware::protocol::spec::{Encoding, Endpoint, MessageSpec, SignalSpec};
-use firmware::protocol::table::{FORCE_READING, TELEMETRY};
+use firmware::protocol::table::{FORCE_READING, PARAM_ACK, PARAM_GET, PARAM_SET, TELEMETRY};
 use firmware::protocol::topology::{for_each_instance, Instance};
 use firmware::protocol::{Node, Profile, Topology, PROTOCOL_VERSION};
 
@@ -68,6 +74,36 @@ pub fn unit_of(sig: &SignalSpec, inst: &Instance, robot: &Profile) -> &'static s
         _ => None,
     };
     sig.unit.resolve(robot.joints, sender).unwrap_or("")
+}
+
+/// The described sections a controller node of `robot` serves, by wire id: the node's own
+/// ([`config::NODE`]), then the robot's ([`config::ROBOTS`] under the profile's name).
+pub fn param_sections(robot: &Profile) -> Vec<&'static Section> {
+    let own = config::robot(robot.name).map_or(&[][..], |r| r.sections);
+    core::iter::once(&config::NODE).chain(own).collect()
+}
+
+/// Whether `sig` of `spec` carries a parameter's wire id (named by the value table of the
+/// configuration's rows rather than by `sig.choices`).
+fn is_param_id(spec: &MessageSpec, sig: &SignalSpec) -> bool {
+    sig.name == "param_id"
+        && [&PARAM_SET, &PARAM_GET, &PARAM_ACK]
+            .iter()
+            .any(|m| core::ptr::eq(spec, *m))
+}
+
+/// Writes the value table of a parameter-id signal: every row of `params` as
+/// `id "name"`, highest id first (the order of the other tables).
+fn write_param_table<W: Write>(w: &mut W, params: &[&Section]) -> fmt::Result {
+    let mut rows: Vec<(u16, &str)> = params
+        .iter()
+        .flat_map(|s| s.fields.iter().map(|f| (f.id, f.name)))
+        .collect();
+    rows.sort_unstable_by(|a, b| b.cmp(a));
+    for (id, name) in rows {
+        write!(w, " {id} \"{name}\"")?;
+    }
+    Ok(())
 }
 
 /// Decimal places that represent `scale` exactly (a power-of-ten quantum times an integer),
@@ -181,8 +217,14 @@ const VFRAME_FORMATS: &str = "\"StandardCAN\",\"ExtendedCAN\",\"reserved\",\"J19
 \"reserved\",\"reserved\",\"reserved\",\"reserved\",\"reserved\",\"reserved\",\"reserved\",\
 \"reserved\",\"reserved\",\"reserved\",\"StandardCAN_FD\",\"ExtendedCAN_FD\"";
 
-/// Writes the DBC of the message set on `robot`'s bus under `topology`.
-pub fn write_dbc<W: Write>(w: &mut W, topology: &Topology, robot: &Profile) -> fmt::Result {
+/// Writes the DBC of the message set on `robot`'s bus under `topology`; `params` are the
+/// described sections whose rows name the parameter ids ([`param_sections`] for the robot).
+pub fn write_dbc<W: Write>(
+    w: &mut W,
+    topology: &Topology,
+    robot: &Profile,
+    params: &[&Section],
+) -> fmt::Result {
     writeln!(
         w,
         "VERSION \"robot-can protocol {PROTOCOL_VERSION}, {}\"\n\n",
@@ -283,12 +325,19 @@ pub fn write_dbc<W: Write>(w: &mut W, topology: &Topology, robot: &Profile) -> f
         Ok(())
     })?;
 
-    // Value tables of the enumerated signals.
+    // Value tables of the enumerated signals and of the parameter ids.
     for_each_on_bus(topology, robot, |inst| {
-        for sig in inst.spec.signals.iter().filter(|s| !s.choices.is_empty()) {
-            write!(w, "VAL_ {} {}", inst.frame_id, sig.name)?;
-            for (code, name) in sig.choices.iter().rev() {
-                write!(w, " {code} \"{name}\"")?;
+        for sig in inst.spec.signals {
+            if is_param_id(inst.spec, sig) {
+                write!(w, "VAL_ {} {}", inst.frame_id, sig.name)?;
+                write_param_table(w, params)?;
+            } else if !sig.choices.is_empty() {
+                write!(w, "VAL_ {} {}", inst.frame_id, sig.name)?;
+                for (code, name) in sig.choices.iter().rev() {
+                    write!(w, " {code} \"{name}\"")?;
+                }
+            } else {
+                continue;
             }
             writeln!(w, " ;")?;
         }
@@ -304,4 +353,108 @@ pub fn write_dbc<W: Write>(w: &mut W, topology: &Topology, robot: &Profile) -> f
         }
         Ok(())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use std::collections::BTreeMap;
+
+    use firmware::config::{Field, Kind};
+    use firmware::protocol::profile::RP;
+    use firmware::protocol::PROFILES;
+
+    use super::*;
+
+    /// The `param_id` value tables of a DBC text, read back from its `VAL_` lines: one map
+    /// (id -> name) per message that has one, by frame id.
+    fn param_tables(dbc: &str) -> BTreeMap<u32, BTreeMap<u16, String>> {
+        let mut out = BTreeMap::new();
+        for line in dbc.lines() {
+            let Some(rest) = line.strip_prefix("VAL_ ") else {
+                continue;
+            };
+            let mut words = rest.splitn(3, ' ');
+            let (Some(frame), Some("param_id"), Some(body)) =
+                (words.next(), words.next(), words.next())
+            else {
+                continue;
+            };
+            let mut table = BTreeMap::new();
+            for pair in body
+                .trim_end_matches(" ;")
+                .split('"')
+                .collect::<Vec<_>>()
+                .chunks(2)
+            {
+                if let [id, name] = pair {
+                    table.insert(id.trim().parse().unwrap(), (*name).to_owned());
+                }
+            }
+            out.insert(frame.parse().unwrap(), table);
+        }
+        out
+    }
+
+    #[test]
+    fn every_robot_names_its_node_and_robot_parameter_ids() {
+        for robot in PROFILES {
+            let desc = config::robot(robot.name)
+                .unwrap_or_else(|| panic!("no configuration description for {}", robot.name));
+            let mut dbc = String::new();
+            write_dbc(&mut dbc, &Topology::DEFAULT, robot, &param_sections(robot)).unwrap();
+            let tables = param_tables(&dbc);
+            // ParamSet, ParamGet, ParamAck
+            assert_eq!(tables.len(), 3, "{}: {tables:?}", robot.name);
+            let want: BTreeMap<u16, String> = config::NODE
+                .fields
+                .iter()
+                .chain(desc.sections.iter().flat_map(|s| s.fields.iter()))
+                .map(|f| (f.id, f.name.to_owned()))
+                .collect();
+            for t in tables.values() {
+                assert_eq!(*t, want, "{}", robot.name);
+            }
+        }
+    }
+
+    /// A row added to a described section (here a test-only one) shows up in the DBC's
+    /// parameter-id value tables without touching the writer.
+    #[test]
+    fn a_row_added_in_one_place_shows_in_the_dbc() {
+        static ADDED: [Field; 1] = [Field {
+            name: "b",
+            id: 0x0025,
+            unit: "N m s",
+            min: 0.0,
+            min_open: false,
+            max: 100.0,
+            default: 0.05,
+            kind: Kind::Real,
+            doc: &["Viscous friction b of joint 1 (the added row)."],
+        }];
+        let extended = Section {
+            name: "test.extended",
+            title: "Test",
+            fields: &ADDED,
+        };
+        let mut params = param_sections(&RP);
+        let mut before = String::new();
+        write_dbc(&mut before, &Topology::DEFAULT, &RP, &params).unwrap();
+        params.push(&extended);
+        let mut after = String::new();
+        write_dbc(&mut after, &Topology::DEFAULT, &RP, &params).unwrap();
+        let (before, after) = (param_tables(&before), param_tables(&after));
+        assert_eq!(after.len(), 3);
+        for (frame, t) in &after {
+            assert_eq!(
+                t.get(&0x0025).map(String::as_str),
+                Some("b"),
+                "frame {frame}"
+            );
+            assert!(!before[frame].contains_key(&0x0025));
+            assert_eq!(t.len(), before[frame].len() + 1);
+            // the RP rows are still there, T_c at its v1 id
+            assert_eq!(t.get(&0x0010).map(String::as_str), Some("T_c"));
+        }
+    }
 }

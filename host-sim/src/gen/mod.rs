@@ -8,11 +8,17 @@ pub mod doc_table;
 use firmware::protocol::bus_load::{schedule, DATA_BITRATE, NOMINAL_BITRATE, TICK_HZ};
 use firmware::protocol::{Profile, Topology, PROFILES};
 
-/// The DBC of the message set on `robot`'s bus under [`Topology::DEFAULT`] (the text of
-/// `docs/robot.dbc` for the RP arm, `docs/robot-<name>.dbc` for the others).
+/// The DBC of the message set on `robot`'s bus under [`Topology::DEFAULT`], the parameter ids
+/// named by the robot's configuration description (the text of `docs/robot.dbc` for the RP
+/// arm, `docs/robot-<name>.dbc` for the others).
 pub fn dbc_text(robot: &Profile) -> Result<String, core::fmt::Error> {
     let mut s = String::new();
-    dbc::write_dbc(&mut s, &Topology::DEFAULT, robot)?;
+    dbc::write_dbc(
+        &mut s,
+        &Topology::DEFAULT,
+        robot,
+        &dbc::param_sections(robot),
+    )?;
     Ok(s)
 }
 
