@@ -111,6 +111,29 @@ fn row_defaults_are_the_struct_defaults() {
     assert_eq!(c.get_named("lambda_source"), Some(1.0));
 }
 
+/// The wire's `LambdaSourceCode` (protocol crate, which cannot see the firmware) and the
+/// configuration's `LambdaSource` choice agree code by code, so the node's mapping of a
+/// `LambdaSourceSelect` through the `lambda_source` row picks the source it names.
+#[test]
+fn the_wire_lambda_source_codes_are_the_configuration_choices() {
+    use firmware::config::Choice;
+    use firmware::protocol::LambdaSourceCode;
+    assert_eq!(LambdaSourceCode::ALL.len(), LambdaSource::CHOICES.len());
+    let row = HybridConfig::field_named("lambda_source").unwrap();
+    for &(code, name) in LambdaSourceCode::CHOICES {
+        let choice = LambdaSource::from_code(code).unwrap();
+        assert_eq!(choice.code(), code);
+        assert_eq!(
+            LambdaSource::CHOICES[usize::from(code)],
+            name.to_lowercase(),
+            "{name}"
+        );
+        let mut c = HybridConfig::default();
+        c.set(row.id, f32::from(code)).unwrap();
+        assert_eq!(c.lambda_source, choice);
+    }
+}
+
 #[test]
 fn set_validates_each_row_and_names_field_and_value() {
     let mut c = HybridConfig::default();

@@ -5,8 +5,8 @@ use firmware::control::hybrid::{HybridConfig, HybridController, HybridInput};
 use firmware::model::rp::{RpArm, RpParams};
 use firmware::node::{ManualClock, Robot};
 use firmware::protocol::{
-    FaultCode, Gains, LambdaSource, LambdaSourceSelect, Message, ModeRequest, NodeState, ParamAck,
-    ParamGet, ParamResult, ParamSet, Topology,
+    FaultCode, Gains, LambdaSourceCode, LambdaSourceSelect, Message, ModeRequest, NodeState,
+    ParamAck, ParamGet, ParamResult, ParamSet, Topology,
 };
 use nalgebra::Vector2;
 use node_support::*;
@@ -74,7 +74,7 @@ fn boots_in_init_and_configures_only_in_config() {
                 k_lambda: 30.0,
             })),
             host(Message::LambdaSource(LambdaSourceSelect {
-                source: LambdaSource::Sensor,
+                source: LambdaSourceCode::Sensor,
             })),
             host(Message::ParamGet(ParamGet {
                 param_id: param::LAMBDA_SOURCE,

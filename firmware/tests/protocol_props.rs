@@ -5,7 +5,7 @@ use embedded_can::{ExtendedId, Frame, Id, StandardId};
 use firmware::protocol::spec::{Encoding, Payload, SignalSpec};
 use firmware::protocol::{
     CanFrame, DecodeError, ErrorCounters, ErrorKind, FaultCode, ForceReading, ForceStatus, Gains,
-    Heartbeat, JointState, LambdaSource, LambdaSourceSelect, Message, ModeCommand, ModeRequest,
+    Heartbeat, JointState, LambdaSourceCode, LambdaSourceSelect, Message, ModeCommand, ModeRequest,
     Node, NodeState, ParamAck, ParamGet, ParamResult, ParamSet, Setpoint, Telemetry, Topology,
     TorqueCommand, ValueError, MESSAGES,
 };
@@ -49,7 +49,7 @@ fn message() -> impl Strategy<Value = (Node, Message)> {
             .prop_map(move |(u_d, lambda_d)| (c, Message::Setpoint(Setpoint { u_d, lambda_d }))),
         (value(0.0, 1e4), value(0.0, 1e4))
             .prop_map(move |(k_u, k_lambda)| (c, Message::Gains(Gains { k_u, k_lambda }))),
-        select(LambdaSource::ALL)
+        select(LambdaSourceCode::ALL)
             .prop_map(move |source| (c, Message::LambdaSource(LambdaSourceSelect { source }))),
         (
             [

@@ -15,9 +15,9 @@ use firmware::protocol::profile::RP;
 use firmware::protocol::spec::Encoding;
 use firmware::protocol::{
     CanFrame, ErrorCounters, FaultCode, ForceReading, ForceStatus, Gains, Heartbeat, JointState,
-    LambdaSource, LambdaSourceSelect, Message, ModeCommand, ModeRequest, Node, NodeState, ParamAck,
-    ParamGet, ParamResult, ParamSet, Setpoint, Telemetry, Topology, TorqueCommand, MESSAGES,
-    PROTOCOL_VERSION,
+    LambdaSourceCode, LambdaSourceSelect, Message, ModeCommand, ModeRequest, Node, NodeState,
+    ParamAck, ParamGet, ParamResult, ParamSet, Setpoint, Telemetry, Topology, TorqueCommand,
+    MESSAGES, PROTOCOL_VERSION,
 };
 use serde_json::Value;
 
@@ -107,7 +107,7 @@ fn random_case(r: &mut Rng) -> Case {
             (c, Message::Gains(Gains { k_u, k_lambda }), v)
         }
         4 => {
-            let source = r.pick(LambdaSource::ALL);
+            let source = r.pick(LambdaSourceCode::ALL);
             let v = vec![("source", f(source as u8))];
             (c, Message::LambdaSource(LambdaSourceSelect { source }), v)
         }

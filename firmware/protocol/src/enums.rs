@@ -89,8 +89,11 @@ wire_enum! {
 }
 
 wire_enum! {
-    /// Where the control law (24) takes the constraint force lambda from (seed Ex. 3 c).
-    LambdaSource {
+    /// Where the control law (24) takes the constraint force lambda from (seed Ex. 3 c), as
+    /// `LambdaSourceSelect` carries it: the wire code of the controller's configuration choice
+    /// (`firmware::control::hybrid::LambdaSource`, row `lambda_source`), to which the node
+    /// maps it by code (a firmware test keeps the codes and names in step).
+    LambdaSourceCode {
         /// Model-based, eq. (18) evaluated with the previous tick's torque (one-step delay that
         /// breaks the algebraic loop).
         Model = 0,

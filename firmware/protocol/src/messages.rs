@@ -2,7 +2,7 @@
 //!
 //! Each struct lists its fields in the order of its row's signals; the generic codec in
 //! [`super::spec`] does all bit work, range and version checks.
-use super::enums::{FaultCode, ForceStatus, LambdaSource, ModeRequest, NodeState, ParamResult};
+use super::enums::{FaultCode, ForceStatus, LambdaSourceCode, ModeRequest, NodeState, ParamResult};
 use super::error::{DecodeError, ErrorCounters, ValueError};
 use super::frame::MAX_DLC;
 use super::spec::{decode_payload, encode_payload, MessageSpec, Payload, Values, MAX_SIGNALS};
@@ -161,7 +161,7 @@ impl Payload for Gains {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct LambdaSourceSelect {
     /// The source.
-    pub source: LambdaSource,
+    pub source: LambdaSourceCode,
 }
 
 impl Payload for LambdaSourceSelect {
@@ -171,7 +171,7 @@ impl Payload for LambdaSourceSelect {
     }
     fn from_values(v: &Values) -> Result<Self, ValueError> {
         Ok(Self {
-            source: pick(Self::SPEC, 0, v[0], LambdaSource::from_code)?,
+            source: pick(Self::SPEC, 0, v[0], LambdaSourceCode::from_code)?,
         })
     }
 }

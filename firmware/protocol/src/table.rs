@@ -10,7 +10,7 @@
 //! word, and the sample's 4-bit sequence (12 bytes, so CAN FD); the tick stays under a quarter of the bus (`bus_load`). The
 //! rare configuration frames (set-point, gains, parameters) carry raw `f32`, lossless and with
 //! a wide range.
-use super::enums::{FaultCode, ForceStatus, LambdaSource, ModeRequest, NodeState, ParamResult};
+use super::enums::{FaultCode, ForceStatus, LambdaSourceCode, ModeRequest, NodeState, ParamResult};
 use super::frame::{is_fd_length, MAX_DLC};
 use super::spec::Unit;
 use super::spec::{Encoding, Endpoint, JointQuantity, JointRef, MessageSpec, Role, SignalSpec};
@@ -293,7 +293,7 @@ pub static LAMBDA_SOURCE: MessageSpec = MessageSpec {
         "source",
         0,
         8,
-        LambdaSource::CHOICES,
+        LambdaSourceCode::CHOICES,
         "Lambda source",
     )],
 };
