@@ -207,38 +207,80 @@ pub enum ErrorKind {
     Value,
 }
 
-/// Saturating per-kind counters of refused frames (reported in the heartbeat, 0..=255 each).
+/// Per-kind counts of refused frames, saturating: `u8` in the heartbeat ([`ErrorCounters`]),
+/// exact `u32` totals in a node.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct ErrorCounters {
+pub struct ErrorCounts<T> {
     /// Frames refused for their length.
-    pub length: u8,
+    pub length: T,
     /// Frames refused for their identifier.
-    pub unknown_id: u8,
+    pub unknown_id: T,
     /// Frames refused for their protocol version.
-    pub version: u8,
+    pub version: T,
     /// Frames refused for a value.
-    pub value: u8,
+    pub value: T,
 }
 
-impl ErrorCounters {
-    /// Counts one refused frame of this kind (saturating at 255).
+/// The heartbeat's saturating per-kind counters of refused frames (0..=255 each).
+pub type ErrorCounters = ErrorCounts<u8>;
+
+/// A counter of [`ErrorCounts`]: adds one, saturating at its maximum.
+pub trait Count: Copy + Into<u64> {
+    /// Adds one, saturating.
+    fn bump(&mut self);
+}
+
+impl Count for u8 {
+    #[inline]
+    fn bump(&mut self) {
+        *self = self.saturating_add(1);
+    }
+}
+
+impl Count for u32 {
+    #[inline]
+    fn bump(&mut self) {
+        *self = self.saturating_add(1);
+    }
+}
+
+impl<T: Count> ErrorCounts<T> {
+    /// Counts one refused frame of this kind (saturating).
     pub fn record(&mut self, kind: ErrorKind) {
-        let c = match kind {
+        match kind {
             ErrorKind::Length => &mut self.length,
             ErrorKind::UnknownId => &mut self.unknown_id,
             ErrorKind::Version => &mut self.version,
             ErrorKind::Value => &mut self.value,
-        };
-        *c = c.saturating_add(1);
+        }
+        .bump();
     }
 
     /// The counter of one kind.
-    pub const fn get(&self, kind: ErrorKind) -> u8 {
+    pub const fn get(&self, kind: ErrorKind) -> T {
         match kind {
             ErrorKind::Length => self.length,
             ErrorKind::UnknownId => self.unknown_id,
             ErrorKind::Version => self.version,
             ErrorKind::Value => self.value,
+        }
+    }
+
+    /// Sum over all kinds.
+    pub fn total(&self) -> u64 {
+        self.length.into() + self.unknown_id.into() + self.version.into() + self.value.into()
+    }
+}
+
+impl ErrorCounts<u32> {
+    /// The heartbeat's saturating `u8` view of exact totals.
+    pub fn counters(&self) -> ErrorCounters {
+        let sat = |x: u32| u8::try_from(x).unwrap_or(u8::MAX);
+        ErrorCounters {
+            length: sat(self.length),
+            unknown_id: sat(self.unknown_id),
+            version: sat(self.version),
+            value: sat(self.value),
         }
     }
 }

@@ -53,7 +53,9 @@ pub mod topology;
 /// The frame-type boundary crate, re-exported so users name the same `Frame` trait.
 pub use embedded_can;
 pub use enums::{FaultCode, ForceStatus, LambdaSourceCode, ModeRequest, NodeState, ParamResult};
-pub use error::{DecodeError, EncodeError, ErrorCounters, ErrorKind, ValueError};
+pub use error::{
+    Count, DecodeError, EncodeError, ErrorCounters, ErrorCounts, ErrorKind, ValueError,
+};
 pub use frame::{compose_id, is_fd_length, split_id, CanFrame, NodeId, MAX_DLC};
 pub use messages::{
     ForceReading, Gains, Heartbeat, JointState, LambdaSourceSelect, Message, ModeCommand, ParamAck,

@@ -1,52 +1,11 @@
 //! What the node counts: refused frames by kind (exact `u32` totals; the heartbeat carries the
-//! saturating `u8` [`ErrorCounters`]), frames that were valid but not for it, refused requests,
+//! saturating `u8` [`ErrorCounters`](crate::protocol::ErrorCounters)), frames that were valid but not for it, refused requests,
 //! transmit overflows, control steps and watchdog trips.
-use crate::protocol::{ErrorCounters, ErrorKind};
+use crate::protocol::ErrorCounts;
 
-/// Exact per-kind totals of refused frames.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct ErrorTotals {
-    /// Wrong data length.
-    pub length: u32,
-    /// Unknown or foreign identifier, and valid messages the node does not receive.
-    pub unknown_id: u32,
-    /// Wrong protocol version.
-    pub version: u32,
-    /// Non-finite, out-of-range or unknown enumerated value.
-    pub value: u32,
-}
-
-impl ErrorTotals {
-    /// Counts one refused frame of `kind`.
-    pub fn record(&mut self, kind: ErrorKind) {
-        let c = match kind {
-            ErrorKind::Length => &mut self.length,
-            ErrorKind::UnknownId => &mut self.unknown_id,
-            ErrorKind::Version => &mut self.version,
-            ErrorKind::Value => &mut self.value,
-        };
-        *c = c.saturating_add(1);
-    }
-
-    /// Sum over all kinds.
-    pub fn total(&self) -> u64 {
-        u64::from(self.length)
-            + u64::from(self.unknown_id)
-            + u64::from(self.version)
-            + u64::from(self.value)
-    }
-
-    /// The heartbeat's saturating `u8` view.
-    pub fn counters(&self) -> ErrorCounters {
-        let sat = |x: u32| u8::try_from(x).unwrap_or(u8::MAX);
-        ErrorCounters {
-            length: sat(self.length),
-            unknown_id: sat(self.unknown_id),
-            version: sat(self.version),
-            value: sat(self.value),
-        }
-    }
-}
+/// Exact per-kind totals of refused frames (`unknown_id` also counts valid messages the node
+/// does not receive); [`ErrorCounts::counters`] is the heartbeat's view.
+pub type ErrorTotals = ErrorCounts<u32>;
 
 /// Everything the node counts (all saturating).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
