@@ -167,7 +167,7 @@ fn write_num<W: Write>(w: &mut W, sig: &SignalSpec, what: Num) -> fmt::Result {
 
 /// Which number of a signal to write.
 #[derive(Debug, Clone, Copy)]
-pub enum Num {
+enum Num {
     /// Scale (quantum).
     Scale,
     /// Offset.
@@ -178,9 +178,15 @@ pub enum Num {
     Max,
 }
 
-/// Writes one signal's scale, offset, min or max (exact decimal for scaled integers).
-pub fn write_signal_number<W: Write>(w: &mut W, sig: &SignalSpec, what: Num) -> fmt::Result {
-    write_num(w, sig, what)
+/// Writes a signal's scale, offset, min and max (exact decimals for scaled integers) with
+/// `seps` between them: the DBC's `(scale,offset) [min|max]`, the docs table's cells.
+pub fn write_signal_numbers<W: Write>(w: &mut W, sig: &SignalSpec, seps: [&str; 3]) -> fmt::Result {
+    write_num(w, sig, Num::Scale)?;
+    for (sep, what) in seps.into_iter().zip([Num::Offset, Num::Min, Num::Max]) {
+        w.write_str(sep)?;
+        write_num(w, sig, what)?;
+    }
+    Ok(())
 }
 
 fn write_receivers<W: Write>(w: &mut W, spec: &MessageSpec, robot: &Profile) -> fmt::Result {
@@ -268,13 +274,7 @@ pub fn write_dbc<W: Write>(
                 sig.len,
                 if signed { '-' } else { '+' }
             )?;
-            write_num(w, sig, Num::Scale)?;
-            w.write_char(',')?;
-            write_num(w, sig, Num::Offset)?;
-            w.write_str(") [")?;
-            write_num(w, sig, Num::Min)?;
-            w.write_char('|')?;
-            write_num(w, sig, Num::Max)?;
+            write_signal_numbers(w, sig, [",", ") [", "|"])?;
             write!(w, "] \"{}\" ", unit_of(sig, &inst, robot))?;
             write_receivers(w, inst.spec, robot)?;
             w.write_char('\n')?;

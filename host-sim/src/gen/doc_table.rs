@@ -8,7 +8,7 @@ use firmware::protocol::{Topology, MESSAGES};
 
 use firmware::protocol::topology::for_each_instance;
 
-use super::dbc::{write_signal_number, Num};
+use super::dbc::write_signal_numbers;
 
 fn endpoint(e: Endpoint) -> &'static str {
     match e {
@@ -73,13 +73,7 @@ pub fn write_message_table<W: Write>(w: &mut W, topology: &Topology) -> fmt::Res
                 Encoding::Int { signed: false, .. } => "uint",
             };
             write!(w, " {} | {}+{} | {ty} | ", sig.name, sig.start, sig.len)?;
-            write_signal_number(w, sig, Num::Scale)?;
-            w.write_str(" | ")?;
-            write_signal_number(w, sig, Num::Offset)?;
-            w.write_str(" | ")?;
-            write_signal_number(w, sig, Num::Min)?;
-            w.write_str(" | ")?;
-            write_signal_number(w, sig, Num::Max)?;
+            write_signal_numbers(w, sig, [" | "; 3])?;
             w.write_str(" | ")?;
             match sig.unit {
                 Unit::Si("") => w.write_char('-')?,
