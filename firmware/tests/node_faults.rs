@@ -278,25 +278,31 @@ fn the_watchdog_time_is_bounded_whatever_t_c_and_n() {
 }
 
 #[test]
-fn joint_frames_older_than_two_periods_are_not_used() {
+fn joint_frames_older_than_the_watchdog_time_are_not_used() {
     let clock = ManualClock::new(0);
     let mut n = node(&clock);
     let steps = running(&mut n, &clock, false, 2);
     let (q, qd) = on_guide(0.8, 0.05);
-    // joint 0's frame, then joint 1's with the same seq two periods later: used
+    // joint 0's frame, then joint 1's with the same seq two periods later (within the
+    // watchdog's 3): used
     let [j0, j1, _] = sample(q, qd, steps, 5.0);
     inject(&mut n, &[j0]);
     assert_eq!(n.tick().torque, None);
     clock.advance(2 * T_US);
     inject(&mut n, &[j1]);
     assert!(n.tick().torque.is_some());
-    // 2.2 periods later (within the watchdog's 3): not used
+    // joint 1's frame 3.2 periods after joint 0's (beyond the watchdog time): the set is not
+    // used, the watchdog trips and only the zero torque goes out
     let [j0, j1, _] = sample(q, qd, steps + 1, 5.0);
     inject(&mut n, &[j0]);
     assert_eq!(n.tick().torque, None);
-    clock.advance(2 * T_US + T_US / 5);
+    clock.advance(3 * T_US + T_US / 5);
     inject(&mut n, &[j1]);
     let r = n.tick();
-    assert_eq!(r.torque, None, "a set with a 2.2-period-old frame was used");
-    assert_eq!(r.tripped, None);
+    assert_eq!(r.tripped, Some(FaultCode::Watchdog));
+    assert!(
+        r.torque.is_none_or(|t| t.iter().all(|&x| x == 0.0)),
+        "a set with a frame older than the watchdog time drove a torque: {:?}",
+        r.torque
+    );
 }

@@ -13,8 +13,9 @@
 //!   joint sample set and sends one `TorqueCommand` (seq = the joint samples' sequence number,
 //!   so a drive can match the answer to its sample); telemetry every `telemetry_divider` steps,
 //!   the heartbeat (state, fault, refused-frame counters) every `heartbeat_period_s`. A set
-//!   with a joint frame received more than [`MAX_SAMPLE_AGE_PERIODS`] periods ago is not used;
-//!   the frames received before entering Run are forgotten on entry.
+//!   with a joint frame received longer ago than the watchdog time (`watchdog_periods`
+//!   periods, at most [`MAX_WATCHDOG_MS`]) is not used; the frames received before entering
+//!   Run are forgotten on entry.
 //! - **Watchdog**: in Run, no fresh joint sample set for `watchdog_periods` control periods
 //!   (default 3) latches [`FaultCode::Watchdog`], sends zero torque at once, and drops the
 //!   set-point: set-points that arrive while faulted are ignored (counted), and Run needs a new
@@ -77,11 +78,6 @@ pub const MAX_RX_PER_TICK: usize = 32;
 /// Upper bound of the watchdog time T_c * `watchdog_periods`, ms (1 s: the lock-step HIL run's
 /// 1000 periods of 1 ms; a longer silence in Run is a fault whatever T_c and N).
 pub const MAX_WATCHDOG_MS: u64 = 1000;
-
-/// A joint frame received more than this many control periods before the tick is too old to
-/// be part of a sample set (the frames of one set arrive within a period; one tick of
-/// jitter is allowed).
-pub const MAX_SAMPLE_AGE_PERIODS: u64 = 2;
 
 /// T_c in us, rounded (T_c in [1e-4, 1] s by its description: exact enough).
 fn period_us(t_c: f32) -> u64 {
@@ -512,11 +508,10 @@ where
             // frames received before Run (in Config, Stopped) are not a sample of this run
             self.sampler.clear_joints();
             self.watchdog_us = watchdog;
-            // T_c <= 1 s: 2 T_c fits in u32 us
-            self.sample_age_us = u32::try_from(
-                period_us(self.robot.period_s()).saturating_mul(MAX_SAMPLE_AGE_PERIODS),
-            )
-            .unwrap_or(u32::MAX);
+            // A frame older than the watchdog time (<= MAX_WATCHDOG_MS) is never part of a
+            // set: the same configurable bound as the watchdog, so a lock-step HIL on a slow
+            // (emulated) host configures both at once, and a stale backlog is never used.
+            self.sample_age_us = u32::try_from(watchdog).unwrap_or(u32::MAX);
             self.last_sample_us = now;
             self.telemetry_left = self.cfg.telemetry_divider;
         }
