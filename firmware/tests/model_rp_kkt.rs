@@ -73,7 +73,7 @@ impl Rng {
 /// torques ~ 4e-8 at q2 ~ 38 L) where lambda's relative error reaches 6e-5: the bound holds for
 /// lambda of the size the torques make, not for lambda vanishing against them (open, issue 12).
 /// Replay or explore with `RP_KKT_SEED=<n>`.
-const DEFAULT_SEED: u64 = 2026_12_17;
+const DEFAULT_SEED: u64 = 20_261_217;
 
 fn seed() -> u64 {
     let s = std::env::var("RP_KKT_SEED")
