@@ -15,7 +15,10 @@ m4_target_dir() {
 m4_build() {
   local args=()
   for b in "$@"; do args+=(--bin "$b"); done
-  (cd "$M4_DIR" && cargo build --quiet --release --target "$M4_TARGET" "${args[@]}")
+  # Plain rustc: scripts/test's clippy wrapper (no MIR optimisations) would change what the
+  # benchmarks count.
+  (cd "$M4_DIR" && env -u RUSTC_WORKSPACE_WRAPPER -u CLIPPY_ARGS \
+    cargo build --quiet --release --target "$M4_TARGET" "${args[@]}")
 }
 
 m4_elf() {
