@@ -571,12 +571,118 @@ pub fn tick_label(v: f64, lo: f64, hi: f64) -> String {
     }
 }
 
-/// Tick label of a point `e` of a log10 axis: `1e-14` at a decade, else the value `3.2e-14`.
-fn log_tick_label(e: f64) -> String {
+/// Tick label of a point `e` of a log10 axis spanning `span` decades: `1e-14` at a decade, else
+/// the value (`3.2e-14`) with the digits that tell neighbouring ticks apart.
+fn log_tick_label(e: f64, span: f64) -> String {
     if (e - e.round()).abs() < 1e-9 {
-        format!("1e{}", e.round())
-    } else {
-        format!("{:.1e}", 10f64.powf(e))
+        return format!("1e{}", e.round());
+    }
+    // ticks about span / 10 decades apart differ by a relative 2.3 span / 10
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let digits = ((-(0.23 * span).log10()).ceil() as i32).clamp(1, 8) as usize;
+    format!("{:.digits$e}", 10f64.powf(e))
+}
+
+/// How the vertical axis shows a plot's values. A [`Scale::LogAbs`] plot whose values span less
+/// than [`MIN_LOG_DECADES`] is drawn linear in |value| (a log axis over 1e-6 decades labels
+/// every tick 2.6e-9); a linear axis whose values differ by much less than their size shows
+/// them less an offset named in the axis title (10 +- 2.5e-9 N would read 9.9999999975).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct YAxis {
+    /// Values taken as |value| (a [`Scale::LogAbs`] plot).
+    abs: bool,
+    /// A log10 axis.
+    log: bool,
+    /// Subtracted from every value of a linear axis (0 for none).
+    offset: f64,
+}
+
+/// A log axis over fewer decades than this is drawn linear.
+const MIN_LOG_DECADES: f64 = 0.3;
+/// Values spread over less than this fraction of their size are drawn less an offset.
+const OFFSET_BELOW: f64 = 1e-4;
+
+impl YAxis {
+    /// The axis for these curves and reference lines.
+    fn of(spec: &PlotSpec, series: &[(&str, Vec<f64>)], refs: &[(&str, f64, usize)]) -> Self {
+        let abs = spec.scale == Scale::LogAbs;
+        let values = || {
+            series
+                .iter()
+                .flat_map(|(_, ys)| ys.iter().copied())
+                .chain(refs.iter().map(|r| r.1))
+                .filter(|v| v.is_finite())
+                .map(move |v| if abs { v.abs() } else { v })
+        };
+        let range = |f: fn(f64) -> f64| {
+            values()
+                .map(f)
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                    (lo.min(v), hi.max(v))
+                })
+        };
+        let (dlo, dhi) = range(|v| v.max(LOG_FLOOR).log10());
+        let log = abs && dhi - dlo >= MIN_LOG_DECADES;
+        let (lo, hi) = range(|v| v);
+        let size = lo.abs().max(hi.abs());
+        let offset = if !log && lo.is_finite() && hi - lo < OFFSET_BELOW * size {
+            // a reference line's value if one lies near, else the middle rounded to 10x the
+            // spread's order of magnitude
+            let step = 10f64.powf((hi - lo).max(size * 1e-15).log10().ceil() + 1.0);
+            refs.iter()
+                .map(|r| r.1)
+                .find(|v| (lo - step..=hi + step).contains(v))
+                .unwrap_or_else(|| {
+                    // the middle with the digits down to `step`, so the title shows it exactly
+                    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+                    let digits = (size / step).log10().ceil().clamp(0.0, 15.0) as usize;
+                    let mid = 0.5 * (lo + hi);
+                    format!("{mid:.digits$e}").parse().unwrap_or(mid)
+                })
+        } else {
+            0.0
+        };
+        Self { abs, log, offset }
+    }
+
+    /// A value in axis coordinates.
+    fn map(&self, v: f64) -> f64 {
+        let v = if self.abs { v.abs() } else { v };
+        if self.log {
+            v.max(LOG_FLOOR).log10()
+        } else {
+            v - self.offset
+        }
+    }
+
+    /// The axis title for values labelled `y_label` (`name [unit]`).
+    fn label(&self, y_label: &str) -> String {
+        let (name, unit) = match y_label.split_once(" [") {
+            Some((n, u)) => (n.to_owned(), format!(" [{u}")),
+            None => (y_label.to_owned(), String::new()),
+        };
+        let name = if self.abs && !name.starts_with('|') {
+            format!("|{name}|")
+        } else {
+            name
+        };
+        let number = |o: f64| {
+            if (1e-3..1e5).contains(&o) {
+                format!("{o}")
+            } else {
+                format!("{o:e}")
+            }
+        };
+        let name = match self.offset {
+            o if o > 0.0 => format!("{name} - {}", number(o)),
+            o if o < 0.0 => format!("{name} + {}", number(-o)),
+            _ => name,
+        };
+        if self.log {
+            format!("{name}{unit}, log scale")
+        } else {
+            format!("{name}{unit}")
+        }
     }
 }
 
@@ -585,26 +691,27 @@ fn log_tick_label(e: f64) -> String {
 pub fn plot(table: &Table, spec: &PlotSpec, path: &Path) -> Result<()> {
     register_font()?;
     let x = table.require(&spec.x)?;
-    let map = |v: f64| match spec.scale {
-        Scale::Linear => v,
-        Scale::LogAbs => v.abs().max(LOG_FLOOR).log10(),
-    };
-    let series: Vec<(&str, Vec<f64>)> = spec
+    // the curves' values (column - the series' offset) and the reference lines, before scaling
+    let raw: Vec<(&str, Vec<f64>)> = spec
         .series
         .iter()
         .map(|s| {
             let col = table.require(&s.column)?;
-            Ok((
-                s.label.as_str(),
-                col.iter().map(|v| map(v - s.offset)).collect(),
-            ))
+            Ok((s.label.as_str(), col.iter().map(|v| v - s.offset).collect()))
         })
         .collect::<Result<_>>()?;
-    let refs: Vec<(&str, f64, usize)> = spec
+    let raw_refs: Vec<(&str, f64, usize)> = spec
         .references
         .iter()
-        .map(|r| (r.label.as_str(), map(r.value), r.colour_of))
+        .map(|r| (r.label.as_str(), r.value, r.colour_of))
         .collect();
+    let axis = YAxis::of(spec, &raw, &raw_refs);
+    let map = |v: f64| axis.map(v);
+    let series: Vec<(&str, Vec<f64>)> = raw
+        .iter()
+        .map(|(l, ys)| (*l, ys.iter().map(|&v| map(v)).collect()))
+        .collect();
+    let refs: Vec<(&str, f64, usize)> = raw_refs.iter().map(|&(l, v, c)| (l, map(v), c)).collect();
     let (x0, x1) = padded_range(x.iter().copied());
     let (y0, y1) = padded_range(
         series
@@ -612,18 +719,14 @@ pub fn plot(table: &Table, spec: &PlotSpec, path: &Path) -> Result<()> {
             .flat_map(|(_, ys)| ys.iter().copied())
             .chain(refs.iter().map(|r| r.1)),
     );
-    let y_label = match spec.scale {
-        Scale::Linear => spec.y_label.clone(),
-        Scale::LogAbs if spec.y_label.starts_with('|') => format!("{}, log scale", spec.y_label),
-        Scale::LogAbs => match spec.y_label.split_once(" [") {
-            Some((name, unit)) => format!("|{name}| [{unit}, log scale"),
-            None => format!("|{}|, log scale", spec.y_label),
-        },
-    };
+    let y_label = axis.label(&spec.y_label);
     let colour = |i: usize| PALETTE.get(i % PALETTE.len()).copied().unwrap_or(BLACK);
-    let y_fmt = |v: &f64| match spec.scale {
-        Scale::Linear => tick_label(*v, y0, y1),
-        Scale::LogAbs => log_tick_label(*v),
+    let y_fmt = |v: &f64| {
+        if axis.log {
+            log_tick_label(*v, y1 - y0)
+        } else {
+            tick_label(*v, y0, y1)
+        }
     };
     let x_fmt = |v: &f64| tick_label(*v, x0, x1);
 
@@ -652,12 +755,23 @@ pub fn plot(table: &Table, spec: &PlotSpec, path: &Path) -> Result<()> {
             .axis_desc_style((FONT, 16))
             .draw()?;
         for (i, (_, ys)) in series.iter().enumerate() {
-            let points = x
+            let points: Vec<(f64, f64)> = x
                 .iter()
                 .zip(ys)
                 .filter(|(a, b)| a.is_finite() && b.is_finite())
-                .map(|(&a, &b)| (a, b));
-            chart.draw_series(LineSeries::new(points, colour(i).stroke_width(2)))?;
+                .map(|(&a, &b)| (a, b))
+                .collect();
+            // one path per segment: plotters joins a 2-px polyline with miters, which shoot far
+            // out of the chart where a dense curve turns back (plotters-rs/plotters#549)
+            let style = colour(i).stroke_width(2);
+            chart.draw_series(
+                points
+                    .windows(2)
+                    .map(|w| PathElement::new(w.to_vec(), style)),
+            )?;
+            if let [only] = points.as_slice() {
+                chart.draw_series(std::iter::once(Circle::new(*only, 2, style.filled())))?;
+            }
         }
         for &(_, v, c) in &refs {
             chart.draw_series(DashedLineSeries::new(
@@ -814,7 +928,38 @@ mod tests {
         assert_eq!(tick_label(0.25, 0.0, 1.0), "0.25");
         assert_eq!(tick_label(1e-25, -1e-8, 2e-8), "0");
         assert_eq!(tick_label(3.0, 0.0, 10.0), "3");
-        assert_eq!(log_tick_label(-14.0), "1e-14");
+        assert_eq!(log_tick_label(-14.0, 3.0), "1e-14");
+        assert_eq!(log_tick_label(-8.5, 3.0), "3.2e-9");
+        // ticks 0.01 decades apart are told apart
+        assert_ne!(log_tick_label(-8.5, 0.1), log_tick_label(-8.49, 0.1));
+    }
+
+    #[test]
+    fn narrow_axes_get_an_offset_or_turn_linear() {
+        let spec = PlotSpec::over_time("l.png", "l", &["lambda"], "lambda [N]");
+        let near_10 = vec![("lambda", vec![10.0 - 2.5e-9, 10.0 - 2.6e-9])];
+        let refs = [("lambda_d", 10.0, 0)];
+        let a = YAxis::of(&spec, &near_10, &refs);
+        assert_eq!((a.log, a.offset), (false, 10.0));
+        assert_eq!(a.label(&spec.y_label), "lambda - 10 [N]");
+        assert!((a.map(10.0 - 2.5e-9) + 2.5e-9).abs() < 1e-15);
+        // no reference: the middle rounded to 10x the spread's magnitude
+        let a = YAxis::of(&spec, &near_10, &[]);
+        assert!((a.offset - 10.0).abs() < 1e-7, "{}", a.offset);
+        // a wide linear axis keeps its values
+        let wide = vec![("lambda", vec![0.0, 10.0])];
+        assert_eq!(YAxis::of(&spec, &wide, &refs).offset, 0.0);
+
+        let log = spec.clone().log_abs();
+        let narrow = vec![("e", vec![2.5553e-9, -2.5554e-9])];
+        let a = YAxis::of(&log, &narrow, &[]);
+        assert!(a.abs && !a.log);
+        assert!(a.map(-2.5554e-9).abs() < 1e-12, "|v| less an offset");
+        assert_eq!(a.label("e [N]"), "|e| - 2.555e-9 [N]");
+        let decades = vec![("e", vec![1e-3, -1e-9])];
+        let a = YAxis::of(&log, &decades, &[]);
+        assert!(a.abs && a.log && a.offset == 0.0);
+        assert_eq!(a.label("e_u [m/s]"), "|e_u| [m/s], log scale");
     }
 
     #[test]
