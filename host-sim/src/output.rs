@@ -595,6 +595,9 @@ struct YAxis {
     log: bool,
     /// Subtracted from every value of a linear axis (0 for none).
     offset: f64,
+    /// A linear axis shows (value - offset) / factor: a power of ten that brings values far
+    /// from 1 (|h| ~ 1e-16 m) to plain tick labels, named in the unit (`[x1e-16 m]`); 1 for none.
+    factor: f64,
 }
 
 /// A log axis over fewer decades than this is drawn linear.
@@ -642,7 +645,18 @@ impl YAxis {
         } else {
             0.0
         };
-        Self { abs, log, offset }
+        let m = (lo - offset).abs().max((hi - offset).abs());
+        let factor = if !log && m.is_finite() && m > 0.0 && !(1e-3..1e5).contains(&m) {
+            10f64.powf(m.log10().floor())
+        } else {
+            1.0
+        };
+        Self {
+            abs,
+            log,
+            offset,
+            factor,
+        }
     }
 
     /// A value in axis coordinates.
@@ -651,15 +665,21 @@ impl YAxis {
         if self.log {
             v.max(LOG_FLOOR).log10()
         } else {
-            v - self.offset
+            (v - self.offset) / self.factor
         }
     }
 
     /// The axis title for values labelled `y_label` (`name [unit]`).
     fn label(&self, y_label: &str) -> String {
         let (name, unit) = match y_label.split_once(" [") {
-            Some((n, u)) => (n.to_owned(), format!(" [{u}")),
+            Some((n, u)) => (n.to_owned(), u.trim_end_matches(']').to_owned()),
             None => (y_label.to_owned(), String::new()),
+        };
+        let unit = match (self.factor == 1.0, unit.is_empty()) {
+            (true, true) => String::new(),
+            (true, false) => format!(" [{unit}]"),
+            (false, true) => format!(" [x{:e}]", self.factor),
+            (false, false) => format!(" [x{:e} {unit}]", self.factor),
         };
         let name = if self.abs && !name.starts_with('|') {
             format!("|{name}|")
@@ -941,8 +961,13 @@ mod tests {
         let refs = [("lambda_d", 10.0, 0)];
         let a = YAxis::of(&spec, &near_10, &refs);
         assert_eq!((a.log, a.offset), (false, 10.0));
-        assert_eq!(a.label(&spec.y_label), "lambda - 10 [N]");
-        assert!((a.map(10.0 - 2.5e-9) + 2.5e-9).abs() < 1e-15);
+        assert_eq!(a.label(&spec.y_label), "lambda - 10 [x1e-9 N]");
+        assert!((a.map(10.0 - 2.5e-9) + 2.5).abs() < 1e-6);
+        // tiny values: plain ticks in a scaled unit
+        let h = vec![("h", vec![-9.3e-16, -3.3e-17])];
+        let a = YAxis::of(&spec, &h, &[]);
+        assert_eq!((a.offset, a.factor), (0.0, 1e-16));
+        assert_eq!(a.label("h [m]"), "h [x1e-16 m]");
         // no reference: the middle rounded to 10x the spread's magnitude
         let a = YAxis::of(&spec, &near_10, &[]);
         assert!((a.offset - 10.0).abs() < 1e-7, "{}", a.offset);
@@ -954,8 +979,8 @@ mod tests {
         let narrow = vec![("e", vec![2.5553e-9, -2.5554e-9])];
         let a = YAxis::of(&log, &narrow, &[]);
         assert!(a.abs && !a.log);
-        assert!(a.map(-2.5554e-9).abs() < 1e-12, "|v| less an offset");
-        assert_eq!(a.label("e [N]"), "|e| - 2.555e-9 [N]");
+        assert!(a.map(-2.5554e-9).abs() < 10.0, "|v| less an offset, scaled");
+        assert_eq!(a.label("e [N]"), "|e| - 2.555e-9 [x1e-13 N]");
         let decades = vec![("e", vec![1e-3, -1e-9])];
         let a = YAxis::of(&log, &decades, &[]);
         assert!(a.abs && a.log && a.offset == 0.0);
