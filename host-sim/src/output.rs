@@ -415,6 +415,9 @@ pub struct Reference {
     pub value: f64,
     /// Index of the series whose colour it takes.
     pub colour_of: usize,
+    /// An angle (rad): drawn in the turn (value + 2 pi k) nearest the last value of that series,
+    /// so a joint that ends one turn away from its wrapped target is seen to reach it.
+    pub angle: bool,
 }
 
 /// One PNG plot: some columns of a table against one of them (usually `t`), with reference
@@ -488,7 +491,17 @@ impl PlotSpec {
             label: label.to_owned(),
             value,
             colour_of,
+            angle: false,
         });
+        self
+    }
+
+    /// As [`PlotSpec::reference`] for an angle: drawn in the turn of the series' last value.
+    pub fn angle_reference(mut self, label: &str, value: f64, colour_of: usize) -> Self {
+        self = self.reference(label, value, colour_of);
+        if let Some(r) = self.references.last_mut() {
+            r.angle = true;
+        }
         self
     }
 }
@@ -706,6 +719,30 @@ impl YAxis {
     }
 }
 
+/// The reference lines of `spec` as drawn next to the curves `raw`: (label, value, colour);
+/// an angle reference moved to the turn (value + 2 pi k) nearest its series' last value.
+fn placed_references<'a>(
+    spec: &'a PlotSpec,
+    raw: &[(&str, Vec<f64>)],
+) -> Vec<(&'a str, f64, usize)> {
+    spec.references
+        .iter()
+        .map(|r| {
+            let end = raw
+                .get(r.colour_of)
+                .and_then(|(_, ys)| ys.iter().rev().find(|v| v.is_finite()));
+            let value = match end {
+                Some(end) if r.angle => {
+                    let turn = std::f64::consts::TAU;
+                    end + (r.value - end + 0.5 * turn).rem_euclid(turn) - 0.5 * turn
+                }
+                _ => r.value,
+            };
+            (r.label.as_str(), value, r.colour_of)
+        })
+        .collect()
+}
+
 /// Draws one plot of `table` as a PNG file at `path` (1100 x 500 pixels, the legend in a panel
 /// on the right), written atomically.
 pub fn plot(table: &Table, spec: &PlotSpec, path: &Path) -> Result<()> {
@@ -720,11 +757,7 @@ pub fn plot(table: &Table, spec: &PlotSpec, path: &Path) -> Result<()> {
             Ok((s.label.as_str(), col.iter().map(|v| v - s.offset).collect()))
         })
         .collect::<Result<_>>()?;
-    let raw_refs: Vec<(&str, f64, usize)> = spec
-        .references
-        .iter()
-        .map(|r| (r.label.as_str(), r.value, r.colour_of))
-        .collect();
+    let raw_refs = placed_references(spec, &raw);
     let axis = YAxis::of(spec, &raw, &raw_refs);
     let map = |v: f64| axis.map(v);
     let series: Vec<(&str, Vec<f64>)> = raw
@@ -985,6 +1018,17 @@ mod tests {
         let a = YAxis::of(&log, &decades, &[]);
         assert!(a.abs && a.log && a.offset == 0.0);
         assert_eq!(a.label("e_u [m/s]"), "|e_u| [m/s], log scale");
+    }
+
+    #[test]
+    fn angle_references_follow_the_curve_into_its_turn() {
+        let spec = PlotSpec::over_time("q.png", "q", &["q1", "q2"], "q [rad]")
+            .angle_reference("q_m2", -2.944, 1)
+            .reference("q_m1", -2.944, 0);
+        let raw = vec![("q1", vec![0.0, -1.0]), ("q2", vec![0.9, 3.339])];
+        let placed = placed_references(&spec, &raw);
+        assert!((placed[0].1 - (-2.944 + std::f64::consts::TAU)).abs() < 1e-12);
+        assert_eq!(placed[1].1, -2.944, "a plain reference stays");
     }
 
     #[test]

@@ -386,10 +386,15 @@ pub fn plots(cfg: &RrpConfig, summary: &RrpSummary) -> Vec<PlotSpec> {
                 "q1, q2 [rad], q3 [m]",
             )
             .labels(&["q1 [rad]", "q2 [rad]", "q3 [m]"]);
-            // the angles of q_m drawn in the turn the run ended in (q2 may end near q_m2 + 2 pi)
-            for (i, (v, end)) in f.seed_q_m.iter().zip(&f.final_q).enumerate() {
-                let v = if i < 2 { end + wrap(v - end) } else { *v };
-                q = q.reference(&format!("q_m{} (seed)", i + 1), v, i);
+            // the angles of q_m drawn in the turn the run ended in (q2 may end near q_m2 + 2 pi;
+            // final_q is wrapped, the curve is not)
+            for (i, v) in f.seed_q_m.iter().enumerate() {
+                let label = format!("q_m{} (seed)", i + 1);
+                q = if i < 2 {
+                    q.angle_reference(&label, *v, i)
+                } else {
+                    q.reference(&label, *v, i)
+                };
             }
             let u = PlotSpec::over_time(
                 "U.png",
