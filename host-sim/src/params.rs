@@ -178,9 +178,24 @@ pub struct LinkFile {
 /// The single link and its payload (Ex. 2) of a parameter file over the firmware's defaults,
 /// validated.
 pub fn link(path: Option<&Path>) -> anyhow::Result<(LinkFile, Link, Payload)> {
-    let f = LinkFile {
-        link: described(path, "link")?,
-        payload: described(path, "link")?,
+    link_over(path, &LinkFile::default())
+}
+
+/// As [`link`], over `base` instead of the firmware's defaults (`ident` overlays a file on its
+/// own scenario's link and payload).
+pub fn link_over(
+    path: Option<&Path>,
+    base: &LinkFile,
+) -> anyhow::Result<(LinkFile, Link, Payload)> {
+    let f = match path {
+        Some(p) => {
+            let file = ParamFile::load(p, "link")?;
+            LinkFile {
+                link: file.overlay_described(&base.link)?,
+                payload: file.overlay_described(&base.payload)?,
+            }
+        }
+        None => *base,
     };
     let link = Link::new(f.link).with_context(|| source(path))?;
     let payload = Payload::new(f.payload.m_p, f.payload.i_p).with_context(|| source(path))?;

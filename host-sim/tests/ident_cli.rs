@@ -253,3 +253,83 @@ fn bad_input_files_are_refused_naming_file_line_and_column() {
     assert_eq!(out.status.code(), Some(2));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn params_set_the_known_link_of_a_run_and_of_logged_data() {
+    let dir = std::env::temp_dir().join(format!("ident-params-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // a user's link, unlike the default one (l = 0.5, m_dc = 0.5, I = 1/6), and its payload
+    let file = dir.join("my_link.toml");
+    std::fs::write(
+        &file,
+        "I = 0.4\nm_dc = 1.2\nl = 0.8\nm_p = 2.0\nI_p = 0.03\n",
+    )
+    .unwrap();
+    let sim = json_of(
+        &host_sim()
+            .args(["ident", "--samples", "6000", "--json", "--params"])
+            .arg(&file)
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .unwrap(),
+    );
+    assert_eq!(sim["true"]["m_p"].as_f64(), Some(2.0), "{sim}");
+    assert!((sim["true"]["I_p"].as_f64().unwrap() - 0.03).abs() < 1e-8);
+    let batch = |v: &serde_json::Value, k: &str| v["batch"][k].as_f64().unwrap();
+    assert!((batch(&sim, "m_p") - 2.0).abs() <= 0.01 * 2.0, "{sim}");
+
+    // the recorded data of that link: with the same file the estimates are right, with the
+    // default link they are not (the known part of the torque is the file's)
+    let csv = dir.join("samples.csv");
+    let with = json_of(
+        &host_sim()
+            .args(["ident", "--json", "--params"])
+            .arg(&file)
+            .arg("--input")
+            .arg(&csv)
+            .output()
+            .unwrap(),
+    );
+    let without = json_of(
+        &host_sim()
+            .args(["ident", "--json", "--input"])
+            .arg(&csv)
+            .output()
+            .unwrap(),
+    );
+    assert!((batch(&with, "m_p") - 2.0).abs() <= 0.01 * 2.0, "{with}");
+    assert!((batch(&without, "m_p") - 2.0).abs() > 0.1, "{without}");
+
+    // --m-p overrides the file's payload; a typo in the file is a usage error naming the key
+    let over = json_of(
+        &host_sim()
+            .args([
+                "ident",
+                "--samples",
+                "6000",
+                "--json",
+                "--m-p",
+                "1.5",
+                "--params",
+            ])
+            .arg(&file)
+            .output()
+            .unwrap(),
+    );
+    assert_eq!(over["true"]["m_p"].as_f64(), Some(1.5));
+    let typo = dir.join("typo.toml");
+    std::fs::write(&typo, "mp = 2\n").unwrap();
+    let out = host_sim()
+        .args(["ident", "--params"])
+        .arg(&typo)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("unknown key `mp`") && err.contains("typo.toml"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -23,6 +23,64 @@ fn iface() -> String {
     std::env::var("HIL_IFACE").unwrap_or_else(|_| "vcan0".into())
 }
 
+/// The probe frame that tells a started candump is listening (id 0x7FF: no node's, skipped by
+/// [`candump_to_json`]).
+const PROBE: &str = "7FF#";
+
+/// `candump -L` of the bus into a file, running.
+struct Candump {
+    child: std::process::Child,
+}
+
+impl Candump {
+    /// Starts candump and returns once it records: a fixed wait was too short on a loaded
+    /// machine (candump came up halfway through a run and the log held 3572 of 8000 frames), so
+    /// a probe frame is sent until it shows in the log (line-buffered by stdbuf).
+    fn start(log_path: &Path) -> Self {
+        let log = std::fs::File::create(log_path).unwrap();
+        let child = Command::new("stdbuf")
+            // a 4 MiB receive buffer: CAN FD frames take 72-byte socket buffers, and under the
+            // VM's emulated CPU the default one overflowed (candump missed ~8 % of the frames)
+            .args(["-oL", "candump", "-L", "-r", "4194304", &iface()])
+            .stdout(Stdio::from(log))
+            .spawn()
+            .expect("candump (can-utils) and stdbuf (coreutils) must be installed: scripts/setup");
+        let t0 = std::time::Instant::now();
+        loop {
+            let sent = Command::new("cansend")
+                .args([iface().as_str(), PROBE])
+                .status()
+                .expect("cansend (can-utils) must be installed: scripts/setup");
+            assert!(sent.success(), "cansend {PROBE} failed");
+            std::thread::sleep(Duration::from_millis(100));
+            if std::fs::read_to_string(log_path).is_ok_and(|l| l.contains(" 7FF#")) {
+                return Self { child };
+            }
+            assert!(
+                t0.elapsed() < Duration::from_secs(30),
+                "candump did not record a probe frame within 30 s"
+            );
+        }
+    }
+
+    /// Stops candump with SIGINT (it flushes and exits) after the bus has drained.
+    fn stop(mut self) {
+        std::thread::sleep(Duration::from_millis(300));
+        let _ = Command::new("kill")
+            .args(["-INT", &self.child.id().to_string()])
+            .status();
+        let t0 = std::time::Instant::now();
+        while t0.elapsed() < Duration::from_secs(5) {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        self.child.kill().ok();
+        self.child.wait().ok();
+    }
+}
+
 /// candump lines `(1700000000.123456) vcan0 125#0102...` (classic) or `... 025##1E803...`
 /// (CAN FD: `##`, one hex digit of FD flags, the data) -> JSON lines `{"id", "data"}`.
 fn candump_to_json(log: &str) -> (String, usize) {
@@ -35,6 +93,9 @@ fn candump_to_json(log: &str) -> (String, usize) {
         let Some((id, data)) = frame.split_once('#') else {
             continue;
         };
+        if frame == PROBE {
+            continue;
+        }
         let id = u32::from_str_radix(id, 16).expect("candump id");
         // a CAN FD frame: drop the second '#' and the flags digit (BRS, ESI)
         let data = data
@@ -54,15 +115,7 @@ fn feedback_lockstep_over_vcan_matches_in_process_and_cantools_decodes_the_traff
     let dir = std::env::temp_dir().join(format!("hil-vcan-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let log_path = dir.join("candump.log");
-    let log = std::fs::File::create(&log_path).unwrap();
-    let mut candump = Command::new("candump")
-        // a 4 MiB receive buffer: CAN FD frames take 72-byte socket buffers, and under the VM's
-        // emulated CPU the default one overflowed (candump missed ~8 % of the frames)
-        .args(["-L", "-r", "4194304", &iface()])
-        .stdout(Stdio::from(log))
-        .spawn()
-        .expect("candump (can-utils) must be installed: scripts/setup");
-    std::thread::sleep(Duration::from_millis(300));
+    let candump = Candump::start(&log_path);
 
     let opt = HilOptions {
         iface: iface(),
@@ -73,9 +126,7 @@ fn feedback_lockstep_over_vcan_matches_in_process_and_cantools_decodes_the_traff
         spawn_controller: true,
     };
     let hil = session::run(&cfg, &opt);
-    std::thread::sleep(Duration::from_millis(300));
-    candump.kill().ok();
-    candump.wait().ok();
+    candump.stop();
     let hil = hil.expect("HIL run over vcan");
     let local = local.report();
     println!("in-process: {}", local.to_json());

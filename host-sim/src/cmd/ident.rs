@@ -26,8 +26,11 @@ use crate::ident::logged;
 use crate::ident::regressor::Case;
 use crate::ident::report::{self, key_of, Outcome, Report};
 use crate::output::{self, PlotSpec, Table};
+use crate::params::{self, LinkFile};
+use crate::plant::robots::LinkDescription;
 use crate::scenario::summary::plain;
 use anyhow::{ensure, Result};
+use firmware::model::link::{LinkParams, Payload};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -46,12 +49,20 @@ pub struct Args {
     /// Seed of the torque noise.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Payload mass m_p, kg.
-    #[arg(long, default_value_t = 1.0)]
-    pub m_p: f64,
-    /// Payload barycentric inertia I_p, kg m^2.
-    #[arg(long, default_value_t = 0.05)]
-    pub i_p: f64,
+    /// Payload mass m_p of the simulated run (the truth to identify), kg [default: 1, or the
+    /// parameter file's m_p].
+    #[arg(long)]
+    pub m_p: Option<f64>,
+    /// Payload barycentric inertia I_p of the simulated run, kg m^2 [default: 0.05, or the
+    /// parameter file's I_p].
+    #[arg(long)]
+    pub i_p: Option<f64>,
+    /// The link's parameter file (TOML, the keys of `model link --params`: I, m_dc, l, g0,
+    /// m_p, I_p; see examples/link.toml): the known link the regressor uses, with your data
+    /// (--input) or in the simulated run, whose payload truth m_p, I_p it also sets. A key left
+    /// out keeps this command's default. The horizontal case uses g0 = 0 whatever the file says.
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
     /// Low-pass cut-off for the acceleration estimate, Hz (0: raw double differencing).
     #[arg(long, default_value_t = 5.0)]
     pub fc: f64,
@@ -86,8 +97,15 @@ fn setup_of(args: &Args) -> Result<Setup> {
         fc: (args.fc > 0.0).then_some(args.fc),
         ..Setup::default()
     };
-    s.link.m_p = args.m_p;
-    s.link.i_p = args.i_p;
+    if let Some(path) = &args.params {
+        s.link = link_of_file(path, &s.link)?;
+    }
+    if let Some(m_p) = args.m_p {
+        s.link.m_p = m_p;
+    }
+    if let Some(i_p) = args.i_p {
+        s.link.i_p = i_p;
+    }
     if args.input.is_none() {
         ensure!(
             s.samples >= min_samples(&s),
@@ -97,6 +115,47 @@ fn setup_of(args: &Args) -> Result<Setup> {
         );
     }
     Ok(s)
+}
+
+/// The link of parameter file `path` over `base`. The file holds the firmware's link (I, m_dc,
+/// l, g0) and payload (m_p, I_p); the plant's link has m and d_c apart, which enter the single
+/// link's dynamics (7) only as m d_c: d_c = min(l / 2, I / m_dc) (so that I >= m d_c^2) and
+/// m = m_dc / d_c.
+fn link_of_file(path: &std::path::Path, base: &LinkDescription) -> Result<LinkDescription> {
+    #[allow(clippy::cast_possible_truncation)]
+    let f32_of = |x: f64| x as f32;
+    let file = LinkFile {
+        link: LinkParams {
+            i: f32_of(base.i),
+            m_dc: f32_of(base.m * base.dc),
+            l: f32_of(base.l),
+            g0: f32_of(base.g0),
+        },
+        payload: Payload {
+            m_p: f32_of(base.m_p),
+            i_p: f32_of(base.i_p),
+        },
+    };
+    let (f, _, _) = params::link_over(Some(path), &file)?;
+    let (i, m_dc, l) = (
+        f64::from(f.link.i),
+        f64::from(f.link.m_dc),
+        f64::from(f.link.l),
+    );
+    let dc = if m_dc > 0.0 {
+        (0.5 * l).min(i / m_dc)
+    } else {
+        0.0
+    };
+    Ok(LinkDescription {
+        i,
+        m: if dc > 0.0 { m_dc / dc } else { 0.0 },
+        dc,
+        l,
+        m_p: f64::from(f.payload.m_p),
+        i_p: f64::from(f.payload.i_p),
+        g0: f64::from(f.link.g0),
+    })
 }
 
 /// Fewest samples of a run: both ends are trimmed, and 100 samples remain.
