@@ -25,15 +25,18 @@
 //! over the f32 inputs (state, torque, parameters) of the largest change of the f64 reference
 //! when that input moves by one ulp. The graded bound for lambda and udot serves the states
 //! near the ends of the guide (sin q1 + cos q1 -> 0, q2 up to 320 L): there one ulp of the inputs
-//! moves the exact lambda by up to 1e-2 relative, so no f32 evaluation from these inputs can
+//! moves the exact lambda by up to 2e-3 relative, so no f32 evaluation from these inputs can
 //! promise 2e-5. Measured 2026-12-17 (2-core x86_64 dev VM) over seeds 1..=300 (1.2 million
-//! states): worst error / bound 0.24, widest bound 2.2e-2; the formula before issue 12 had
-//! lambda errors of 36 %.
+//! states): worst error / bound 0.27 (lambda), 0.22 (udot), 0.78 (tau_d), 0.25 (tau_0), 0.53
+//! (G^T M G); widest lambda/udot bound 4.0e-3; the formula before issue 12 had lambda errors of
+//! 36 %.
 //!
 //! Runs >= 2000 states per test from a fixed seed (printed; set `RP_KKT_SEED` to run another:
 //! see `DEFAULT_SEED` for what other seeds found).
 use firmware::model::rp::{RpArm, RpParams};
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
+use rand::rngs::StdRng;
+use rand::{Rng as _, RngCore, SeedableRng};
 
 type V2 = Vector2<f64>;
 
@@ -44,30 +47,26 @@ const N: usize = 4000;
 
 // ------------------------------------------------------------------ random numbers
 
-/// SplitMix64.
-struct Rng(u64);
+/// The draws the cases need, over rand's seeded `StdRng`.
+struct Rng(StdRng);
 
 impl Rng {
+    fn seeded(seed: u64) -> Self {
+        Self(StdRng::seed_from_u64(seed))
+    }
     fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
+    /// Uniform in [a, b).
     fn uniform(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.unit()
+        a + (b - a) * self.0.random::<f64>()
     }
     /// 10^U(a, b).
     fn log(&mut self, a: f64, b: f64) -> f64 {
         10f64.powf(self.uniform(a, b))
     }
     fn sign(&mut self) -> f64 {
-        if self.next() & 1 == 0 {
+        if self.0.random::<bool>() {
             1.0
         } else {
             -1.0
@@ -76,8 +75,8 @@ impl Rng {
 }
 
 /// The seed CI runs (deterministic). Seeds 1..=300 all pass (see the module's doc); the largest
-/// relative errors (to 1.1e-3, seed 41) sit at q2 > 70 L where the bound is graded by the input
-/// sensitivity. Replay or explore with `RP_KKT_SEED=<n>`.
+/// relative errors of lambda (to 2.3e-4, seed 124) sit near the ends of the guide where the
+/// bound is graded by the input sensitivity. Replay or explore with `RP_KKT_SEED=<n>`.
 const DEFAULT_SEED: u64 = 20_261_217;
 
 fn seed() -> u64 {
@@ -432,7 +431,7 @@ fn describe(c: &Case) -> String {
 }
 
 fn cases() -> Vec<Case> {
-    let mut rng = Rng(seed());
+    let mut rng = Rng::seeded(seed());
     (0..N).map(|_| case(&mut rng)).collect()
 }
 
