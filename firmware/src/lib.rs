@@ -25,6 +25,7 @@ pub mod io;
 pub mod math;
 pub mod model;
 pub mod node;
+pub mod persist;
 
 /// The CAN message set (the `robot-protocol` crate), under its old path `firmware::protocol`.
 pub use robot_protocol as protocol;

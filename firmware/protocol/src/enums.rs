@@ -71,6 +71,11 @@ wire_enum! {
         ForceRange = 7,
         /// The force sensor's samples stopped advancing (older than the law's bound).
         ForceStale = 8,
+        /// The configuration stored in flash was refused at boot (corrupt, another format
+        /// version or robot, or a value its row refuses); the defaults are in force.
+        StoredConfig = 32,
+        /// The configuration store could not be read at boot (flash error); defaults in force.
+        Storage = 33,
     }
 }
 
@@ -127,5 +132,10 @@ wire_enum! {
         ReadOnly = 3,
         /// Not writable in the current state (e.g. in Run).
         WrongState = 4,
+        /// `ConfigSave`/`ConfigErase`: this node has no configuration store.
+        NoStore = 13,
+        /// `ConfigSave`/`ConfigErase`: the flash refused the write (the store keeps its
+        /// previous record).
+        StoreFailed = 14,
     }
 }

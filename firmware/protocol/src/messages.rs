@@ -387,6 +387,34 @@ impl Payload for ForceReading {
     }
 }
 
+/// Store the configuration in force in flash (carries the sender's protocol version).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ConfigSave;
+
+impl Payload for ConfigSave {
+    const SPEC: &'static MessageSpec = &table::CONFIG_SAVE;
+    fn to_values(&self) -> Values {
+        values([f32::from(PROTOCOL_VERSION)])
+    }
+    fn from_values(_: &Values) -> Result<Self, ValueError> {
+        Ok(Self)
+    }
+}
+
+/// Erase the stored configuration (carries the sender's protocol version).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ConfigErase;
+
+impl Payload for ConfigErase {
+    const SPEC: &'static MessageSpec = &table::CONFIG_ERASE;
+    fn to_values(&self) -> Values {
+        values([f32::from(PROTOCOL_VERSION)])
+    }
+    fn from_values(_: &Values) -> Result<Self, ValueError> {
+        Ok(Self)
+    }
+}
+
 /// Declares [`Message`] over the payload types, with table lookup and dispatch.
 macro_rules! message_set {
     ($($(#[$m:meta])* $var:ident($ty:ty)),+ $(,)?) => {
@@ -452,4 +480,8 @@ message_set! {
     JointState(JointState),
     /// Force-sensor reading.
     Force(ForceReading),
+    /// Store the configuration in flash.
+    ConfigSave(ConfigSave),
+    /// Erase the stored configuration.
+    ConfigErase(ConfigErase),
 }

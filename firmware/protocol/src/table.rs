@@ -44,6 +44,19 @@ pub mod cmd {
     pub const JOINT_STATE: u8 = 0x10;
     /// Force-sensor reading.
     pub const FORCE: u8 = 0x11;
+    /// Store the configuration in force in the node's flash (answered by `ParamAck`).
+    pub const CONFIG_SAVE: u8 = 0x17;
+    /// Erase the stored configuration: the defaults at the next boot (answered by `ParamAck`).
+    pub const CONFIG_ERASE: u8 = 0x18;
+}
+
+/// `ParamAck.param_id` of the answers to commands that are no parameter: `0xFF00 | cmd`
+/// (the range 0xFF00..=0xFFFF holds no parameter of any description).
+pub mod ack_id {
+    /// The answer to `ConfigSave` (value: the number of stored values).
+    pub const CONFIG_SAVE: u16 = 0xFF00 | super::cmd::CONFIG_SAVE as u16;
+    /// The answer to `ConfigErase` (value 0).
+    pub const CONFIG_ERASE: u16 = 0xFF00 | super::cmd::CONFIG_ERASE as u16;
 }
 
 /// Unsigned integer, scale 1, raw `0..=raw_max`.
@@ -478,8 +491,36 @@ pub static FORCE_READING: MessageSpec = MessageSpec {
     ],
 };
 
-/// Every message of the protocol, in command order.
-pub static MESSAGES: [&MessageSpec; 12] = [
+/// Store the configuration in flash, on event (Config only; answered by `ParamAck` with
+/// `param_id` [`ack_id::CONFIG_SAVE`]).
+pub static CONFIG_SAVE: MessageSpec = MessageSpec {
+    name: "ConfigSave",
+    cmd: cmd::CONFIG_SAVE,
+    dlc: 1,
+    role: Role::Controller,
+    sender: Endpoint::Host,
+    receivers: TO_CONTROLLER,
+    period_s: 0.0,
+    comment: "Store the configuration in force in flash (Config only; loaded at boot); answered by ParamAck 0xFF17",
+    signals: &[version(0)],
+};
+
+/// Erase the stored configuration, on event (Config only; answered by `ParamAck` with
+/// `param_id` [`ack_id::CONFIG_ERASE`]).
+pub static CONFIG_ERASE: MessageSpec = MessageSpec {
+    name: "ConfigErase",
+    cmd: cmd::CONFIG_ERASE,
+    dlc: 1,
+    role: Role::Controller,
+    sender: Endpoint::Host,
+    receivers: TO_CONTROLLER,
+    period_s: 0.0,
+    comment: "Forget the stored configuration: defaults at the next boot (Config only); answered by ParamAck 0xFF18",
+    signals: &[version(0)],
+};
+
+/// Every message of the protocol, in command order (new messages at the end).
+pub static MESSAGES: [&MessageSpec; 14] = [
     &HEARTBEAT,
     &MODE_COMMAND,
     &SETPOINT,
@@ -492,6 +533,8 @@ pub static MESSAGES: [&MessageSpec; 12] = [
     &PARAM_ACK,
     &JOINT_STATE,
     &FORCE_READING,
+    &CONFIG_SAVE,
+    &CONFIG_ERASE,
 ];
 
 /// The largest payload of the table: the frame type's capacity ([`MAX_DLC`]).

@@ -50,6 +50,7 @@ pub mod rp;
 pub mod sample;
 pub mod state;
 pub mod stats;
+pub mod store;
 
 pub use clock::{Clock, ManualClock};
 pub use force::{ForceInput, NoForceInput};
@@ -58,6 +59,7 @@ pub use params::NodeConfig;
 pub use robot::{ParamWrites, Robot, RobotInput, RobotOutput, TelemetryFrame};
 pub use rp::RpRobot;
 pub use stats::{ErrorTotals, NodeStats};
+pub use store::StoreRequest;
 
 use embedded_can::nb::Can;
 
@@ -149,6 +151,8 @@ pub struct ControllerNode<B, C, R: Robot, F = NoForceInput> {
     /// (the robot's limits change only in Config).
     tau_limit: [f32; MAX_JOINTS],
     report: TickReport,
+    /// The configuration store's pending request (`store.rs`, `crate::persist`).
+    store: store::StoreLink,
 }
 
 impl<B, C, R> ControllerNode<B, C, R>
@@ -212,6 +216,7 @@ where
             tau_wire: [0, 1, 2].map(|i| wire_max(&TORQUE_COMMAND, i)),
             tau_limit: [0.0; MAX_JOINTS],
             report: TickReport::default(),
+            store: store::StoreLink::default(),
         }
     }
 
@@ -394,7 +399,9 @@ where
                 | Message::Gains(_)
                 | Message::LambdaSource(_)
                 | Message::ParamSet(_)
-                | Message::ParamGet(_),
+                | Message::ParamGet(_)
+                | Message::ConfigSave(_)
+                | Message::ConfigErase(_),
             ) => true,
             _ => false,
         };
@@ -428,6 +435,9 @@ where
                 Some(v) => self.ack(p.param_id, v, ParamResult::Ok),
                 None => self.ack(p.param_id, 0.0, ParamResult::UnknownParam),
             },
+            (BusNode::Controller, Message::ConfigSave(_) | Message::ConfigErase(_)) => {
+                self.on_store_message(&msg);
+            }
             _ => {}
         }
         true
