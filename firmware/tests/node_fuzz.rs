@@ -47,7 +47,7 @@ impl Rng {
 
 /// Command -> (DLC, addressed to which node id), from the message table in docs/protocol.md.
 /// The node ids are those of the default topology (controller 1, joints 8, 9, 10, force 16).
-const LAYOUT: [(u8, u8, u8); 12] = [
+const LAYOUT: [(u8, u8, u8); 14] = [
     (0x00, 8, 1),
     (0x01, 2, 1),
     (0x02, 8, 1),
@@ -60,6 +60,8 @@ const LAYOUT: [(u8, u8, u8); 12] = [
     (0x09, 7, 1),
     (0x10, 7, 8),
     (0x11, 4, 16),
+    (0x17, 1, 1),
+    (0x18, 1, 1),
 ];
 
 fn std_id(node: u8, cmd: u8) -> StandardId {
@@ -96,7 +98,7 @@ fn bad_frame(rng: &mut Rng, exp: &mut Expected) -> CanFrame {
         1 => {
             // remote frame under a valid id
             exp.unknown_id += 1;
-            let (cmd, _, node) = LAYOUT[rng.below(12) as usize];
+            let (cmd, _, node) = LAYOUT[rng.below(LAYOUT.len() as u64) as usize];
             CanFrame::new_remote(std_id(node, cmd), rng.below(9) as usize).unwrap()
         }
         2 => {
@@ -117,7 +119,7 @@ fn bad_frame(rng: &mut Rng, exp: &mut Expected) -> CanFrame {
         3 => {
             // right id, wrong length
             exp.length += 1;
-            let (cmd, dlc, node) = LAYOUT[rng.below(12) as usize];
+            let (cmd, dlc, node) = LAYOUT[rng.below(LAYOUT.len() as u64) as usize];
             let len = loop {
                 let l = rng.below(9) as u8;
                 if l != dlc {
@@ -186,7 +188,7 @@ fn bad_frame(rng: &mut Rng, exp: &mut Expected) -> CanFrame {
 
 /// A frame with a valid id and length and a random payload (may or may not decode).
 fn random_frame(rng: &mut Rng) -> CanFrame {
-    let (cmd, dlc, node) = LAYOUT[rng.below(12) as usize];
+    let (cmd, dlc, node) = LAYOUT[rng.below(LAYOUT.len() as u64) as usize];
     let node = if cmd == 0x10 {
         8 + rng.below(3) as u8
     } else {
@@ -266,7 +268,9 @@ fn classify(f: &CanFrame) -> Result<(BusNode, Message), ErrorKind> {
             | Message::Gains(_)
             | Message::LambdaSource(_)
             | Message::ParamSet(_)
-            | Message::ParamGet(_),
+            | Message::ParamGet(_)
+            | Message::ConfigSave(_)
+            | Message::ConfigErase(_),
         ) => true,
         _ => false,
     };

@@ -91,17 +91,27 @@ fn cut_everywhere(
         let mut f = flash.clone();
         f.cut_power_at(k);
         let mut s = store(f);
-        assert!(op(&mut s).is_err(), "saves {saves}, cut at {k}: the op did not see the cut");
+        assert!(
+            op(&mut s).is_err(),
+            "saves {saves}, cut at {k}: the op did not see the cut"
+        );
         let mut s = reboot(s);
-        let got = s.load().unwrap_or_else(|e| panic!("saves {saves}, cut at {k}: {e}"));
+        let got = s
+            .load()
+            .unwrap_or_else(|e| panic!("saves {saves}, cut at {k}: {e}"));
         assert!(
             got == old || got == new,
             "saves {saves}, cut at {k} of {ops}: a mix: {got:?}"
         );
         // the store works on: a save after the reboot is what the next boot finds
         let next = record(9999, 16);
-        s.save(&next).unwrap_or_else(|e| panic!("saves {saves}, cut at {k}: {e}"));
-        assert_eq!(reboot(s).load(), Ok(Some(next)), "saves {saves}, cut at {k}");
+        s.save(&next)
+            .unwrap_or_else(|e| panic!("saves {saves}, cut at {k}: {e}"));
+        assert_eq!(
+            reboot(s).load(),
+            Ok(Some(next)),
+            "saves {saves}, cut at {k}"
+        );
     }
     (ops, erases)
 }
@@ -227,8 +237,14 @@ fn a_record_whose_crc_fails_does_not_count() {
 
 #[test]
 fn a_range_of_fewer_than_two_whole_pages_is_refused() {
-    assert!(matches!(ConfigStore::new(Flash::new(), 0..2048), Err(Error::Range)));
-    assert!(matches!(ConfigStore::new(Flash::new(), 100..4196), Err(Error::Range)));
+    assert!(matches!(
+        ConfigStore::new(Flash::new(), 0..2048),
+        Err(Error::Range)
+    ));
+    assert!(matches!(
+        ConfigStore::new(Flash::new(), 100..4196),
+        Err(Error::Range)
+    ));
     // a flash error is reported as such: the range beyond the flash
     let mut s = ConfigStore::new(Small::new(), 0..8192).unwrap();
     assert!(matches!(s.load(), Err(Error::Flash(_))));

@@ -4,10 +4,10 @@
 use embedded_can::{ExtendedId, Frame, Id, StandardId};
 use firmware::protocol::spec::{Encoding, Payload, SignalSpec};
 use firmware::protocol::{
-    CanFrame, DecodeError, ErrorCounters, ErrorKind, FaultCode, ForceReading, ForceStatus, Gains,
-    Heartbeat, JointState, LambdaSourceCode, LambdaSourceSelect, Message, ModeCommand, ModeRequest,
-    Node, NodeState, ParamAck, ParamGet, ParamResult, ParamSet, Setpoint, Telemetry, Topology,
-    TorqueCommand, ValueError, MESSAGES,
+    CanFrame, ConfigErase, ConfigSave, DecodeError, ErrorCounters, ErrorKind, FaultCode,
+    ForceReading, ForceStatus, Gains, Heartbeat, JointState, LambdaSourceCode, LambdaSourceSelect,
+    Message, ModeCommand, ModeRequest, Node, NodeState, ParamAck, ParamGet, ParamResult, ParamSet,
+    Setpoint, Telemetry, Topology, TorqueCommand, ValueError, MESSAGES,
 };
 use proptest::prelude::*;
 use proptest::sample::select;
@@ -45,6 +45,8 @@ fn message() -> impl Strategy<Value = (Node, Message)> {
             )),
         select(ModeRequest::ALL)
             .prop_map(move |request| (c, Message::Mode(ModeCommand { request }))),
+        Just((c, Message::ConfigSave(ConfigSave))),
+        Just((c, Message::ConfigErase(ConfigErase))),
         (value(-10.0, 10.0), value(-1000.0, 1000.0))
             .prop_map(move |(u_d, lambda_d)| (c, Message::Setpoint(Setpoint { u_d, lambda_d }))),
         (value(0.0, 1e4), value(0.0, 1e4))
@@ -133,6 +135,8 @@ fn values_of(m: &Message) -> [f32; 8] {
         Message::ParamAck(p) => p.to_values(),
         Message::JointState(p) => p.to_values(),
         Message::Force(p) => p.to_values(),
+        Message::ConfigSave(p) => p.to_values(),
+        Message::ConfigErase(p) => p.to_values(),
     }
 }
 

@@ -58,8 +58,9 @@ pub use error::{
 };
 pub use frame::{compose_id, is_fd_length, split_id, CanFrame, NodeId, MAX_DLC};
 pub use messages::{
-    ConfigErase, ConfigSave, ForceReading, Gains, Heartbeat, JointState, LambdaSourceSelect, Message, ModeCommand, ParamAck,
-    ParamGet, ParamSet, Setpoint, Telemetry, TorqueCommand, MAX_JOINTS,
+    ConfigErase, ConfigSave, ForceReading, Gains, Heartbeat, JointState, LambdaSourceSelect,
+    Message, ModeCommand, ParamAck, ParamGet, ParamSet, Setpoint, Telemetry, TorqueCommand,
+    MAX_JOINTS,
 };
 pub use profile::{Profile, PROFILES};
 pub use spec::{

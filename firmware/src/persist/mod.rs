@@ -71,7 +71,10 @@ pub enum Error {
 impl core::fmt::Display for Error {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
-            Self::Range => write!(f, "configuration store: the flash range is not >= 2 whole pages"),
+            Self::Range => write!(
+                f,
+                "configuration store: the flash range is not >= 2 whole pages"
+            ),
             Self::Flash(k) => write!(f, "configuration store: flash error {k:?}"),
             Self::Full => write!(f, "configuration store: the record does not fit a page"),
             Self::Corrupt => write!(f, "configuration store: corrupt map in flash"),
@@ -227,9 +230,7 @@ where
 {
     let request = node.take_store_request()?;
     let result = match request {
-        StoreRequest::Save => {
-            record_of(node).and_then(|r| store.save(&r).map(|()| r.values.len()))
-        }
+        StoreRequest::Save => record_of(node).and_then(|r| store.save(&r).map(|()| r.values.len())),
         StoreRequest::Erase => store.erase().map(|()| 0),
     };
     node.store_done(request, result.map_err(|_| ParamResult::StoreFailed));

@@ -132,7 +132,11 @@ impl<const SIZE: usize, const PAGE: usize, const WORD: usize> RamFlash<SIZE, PAG
     }
 
     /// The byte range `offset..offset + len` after the checks, or why not.
-    fn span(offset: u32, len: usize, align: usize) -> Result<core::ops::Range<usize>, RamFlashError> {
+    fn span(
+        offset: u32,
+        len: usize,
+        align: usize,
+    ) -> Result<core::ops::Range<usize>, RamFlashError> {
         let start = usize::try_from(offset).map_err(|_| RamFlashError::OutOfBounds)?;
         let end = start.checked_add(len).ok_or(RamFlashError::OutOfBounds)?;
         if end > SIZE {
@@ -223,10 +227,7 @@ impl<const SIZE: usize, const PAGE: usize, const WORD: usize> NorFlash
         } else {
             bytes.len()
         };
-        let dst = self
-            .bytes
-            .get_mut(span)
-            .ok_or(RamFlashError::OutOfBounds)?;
+        let dst = self.bytes.get_mut(span).ok_or(RamFlashError::OutOfBounds)?;
         for (d, s) in dst.iter_mut().zip(bytes).take(n) {
             // NOR programming only clears bits
             *d &= *s;

@@ -52,7 +52,10 @@ impl core::fmt::Display for RecordError {
                 "configuration record of format version {v}, this firmware reads {FORMAT_VERSION}"
             ),
             Self::Malformed => write!(f, "malformed configuration record"),
-            Self::TooMany(n) => write!(f, "configuration record of {n} values (at most {MAX_VALUES})"),
+            Self::TooMany(n) => write!(
+                f,
+                "configuration record of {n} values (at most {MAX_VALUES})"
+            ),
         }
     }
 }
