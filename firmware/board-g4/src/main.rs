@@ -15,11 +15,16 @@
 //! - The power-stage enable pin (`firmware::io::PowerStage`) is armed and enabled on entry into
 //!   Run (an explicit ModeCommand), disabled on leaving Run, tripped on any node fault.
 //! - defmt logs over RTT (`probe-rs run`), the green LED LD2 (PC6) shows the state.
+//! - The configuration store (`firmware::persist`) in the last flash pages ([`store`]): the
+//!   saved configuration is loaded at boot through the node's set path (a refused record keeps
+//!   the defaults and latches `StoredConfig`); `ConfigSave` / `ConfigErase` are carried out
+//!   after the tick that received them.
 #![no_std]
 #![no_main]
 
 mod can;
 mod status;
+mod store;
 
 use embassy_executor::Spawner;
 use embassy_stm32::can::{
@@ -39,19 +44,22 @@ use firmware::io::ads1220::{self, Ads1220, Ads1220Config, Calibration};
 use firmware::io::{LocalForce, PowerStage};
 use firmware::model::rp::RpParams;
 use firmware::node::{Clock, ControllerNode, NodeConfig, RpRobot};
+use firmware::persist::{self, ConfigStore, Loaded};
 use firmware::protocol::{NodeState, Topology};
 use static_cell::StaticCell;
 use {defmt_rtt as _, panic_probe as _};
 
 use crate::can::FdCanBus;
 use crate::status::{fault_name, state_name, Led};
+use crate::store::{Watchdog, WatchedFlash, CONFIG_STORE};
 
 /// Tick period, us: twice per 1 ms control period, so a joint sample set waits at most half a
 /// period for its control step.
 pub const TICK_US: u64 = 500;
 
-/// IWDG timeout, us (40 ticks).
-pub const IWDG_TIMEOUT_US: u32 = 20_000;
+/// IWDG timeout, us (100 ticks): above one flash page erase (about 22 ms, during which the
+/// CPU stalls; the store pets the IWDG before each flash operation, [`store`]).
+pub const IWDG_TIMEOUT_US: u32 = 50_000;
 
 /// CAN FD arbitration (nominal) bit rate: the protocol's bus-load figures assume 1 Mbit/s
 /// (`firmware::protocol::bus_load::NOMINAL_BITRATE`).
@@ -183,8 +191,9 @@ async fn main(_spawner: Spawner) {
     // Power stage off before anything else.
     let mut power = PowerStage::new(Output::new(p.PA15, Level::Low, Speed::Low));
     let mut led = Led::new(Output::new(p.PC6, Level::Low, Speed::Low));
-    let mut iwdg = IndependentWatchdog::new(p.IWDG, IWDG_TIMEOUT_US);
-    iwdg.unleash();
+    let iwdg: Watchdog =
+        core::cell::RefCell::new(IndependentWatchdog::new(p.IWDG, IWDG_TIMEOUT_US));
+    iwdg.borrow_mut().unleash();
     defmt::info!(
         "board-g4: protocol v{=u8}, tick {=u64} us, IWDG {=u32} us",
         firmware::protocol::PROTOCOL_VERSION,
@@ -218,7 +227,7 @@ async fn main(_spawner: Spawner) {
             defmt::error!("default RP parameters refused; power stage stays off");
             let _ = power.disable();
             loop {
-                iwdg.pet();
+                iwdg.borrow_mut().pet();
                 led.fault_blink(Instant::now().as_millis());
                 embassy_time::Timer::after_millis(10).await;
             }
@@ -232,6 +241,27 @@ async fn main(_spawner: Spawner) {
         topology,
         NodeConfig::default(),
     );
+    // the stored configuration, through the node's set path
+    let flash = WatchedFlash::new(embassy_stm32::flash::Flash::new_blocking(p.FLASH), &iwdg);
+    let mut store = match ConfigStore::new(flash, CONFIG_STORE) {
+        Ok(s) => Some(s),
+        Err(_) => {
+            defmt::error!("configuration store: invalid flash range; running without one");
+            None
+        }
+    };
+    if let Some(s) = store.as_mut() {
+        match persist::boot(&mut node, s) {
+            Ok(Loaded::Defaults) => defmt::info!("configuration: defaults (nothing stored)"),
+            Ok(Loaded::Stored(n)) => {
+                defmt::info!("configuration: {=usize} stored values loaded", n)
+            }
+            Err(e) => defmt::warn!(
+                "configuration: stored record refused ({=str}), defaults in force",
+                fault_name(e.fault())
+            ),
+        }
+    }
 
     let mut ticker = Ticker::every(Duration::from_micros(TICK_US));
     let mut last_state = node.state();
@@ -259,6 +289,13 @@ async fn main(_spawner: Spawner) {
         }
 
         let report = node.tick();
+        if let Some((request, result)) = store.as_mut().and_then(|s| persist::service(&mut node, s))
+        {
+            match result {
+                Ok(n) => defmt::info!("configuration {}: done ({=usize} values)", request, n),
+                Err(_) => defmt::error!("configuration {}: the flash refused it", request),
+            }
+        }
         let state = node.state();
         if let Some(f) = report.tripped {
             defmt::warn!("node fault: {=str}", fault_name(f));
@@ -304,6 +341,6 @@ async fn main(_spawner: Spawner) {
                 s.rx_bus_errors
             );
         }
-        iwdg.pet();
+        iwdg.borrow_mut().pet();
     }
 }

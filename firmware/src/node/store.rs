@@ -12,6 +12,7 @@ use crate::protocol::{FaultCode, Message, NodeState, ParamResult};
 
 /// A store operation the node was asked for over CAN.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum StoreRequest {
     /// `ConfigSave`: store the configuration in force.
     Save,
