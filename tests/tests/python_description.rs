@@ -59,7 +59,8 @@ fn description() -> String {
 
 #[test]
 fn committed_python_description_is_the_generated_one() {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../python/robotnode/description.json");
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../python/robotnode/description.json");
     let gen = description();
     if std::env::var("UPDATE_PY").is_ok_and(|v| v == "1") {
         std::fs::write(&path, &gen).unwrap();
