@@ -20,21 +20,12 @@ use firmware::protocol::{
     ConfigErase, ConfigSave, FaultCode, Message, ModeRequest, NodeState, ParamAck, ParamGet,
     ParamResult, ParamSet,
 };
-use node_support::{host, inject, mode, node, sent, TestNode};
+use node_support::{acks, host, inject, mode, node, sent, TestNode};
 
 type Flash = RamFlash<8192, 2048, 8>;
 
 fn store(flash: Flash) -> ConfigStore<Flash> {
     ConfigStore::new(flash, 0..8192).unwrap()
-}
-
-fn acks(msgs: &[Message]) -> Vec<ParamAck> {
-    msgs.iter()
-        .filter_map(|m| match m {
-            Message::ParamAck(a) => Some(*a),
-            _ => None,
-        })
-        .collect()
 }
 
 /// One tick with `frames` in, then the store serviced; the acks the node sent.
