@@ -213,6 +213,30 @@ fn save_and_erase_are_refused_outside_config_with_a_reason() {
 }
 
 #[test]
+fn a_second_request_before_the_store_served_the_first_is_refused_as_busy() {
+    let clock = ManualClock::default();
+    let (mut n, mut s, _) = boot(&clock, Flash::new());
+    step(&mut n, &mut s, &[mode(ModeRequest::Config)]);
+    inject(&mut n, &[save(), erase()]);
+    n.tick();
+    let busy = ParamAck {
+        param_id: ack_id::CONFIG_ERASE,
+        value: 0.0,
+        result: ParamResult::StoreBusy,
+    };
+    assert_eq!(acks(&sent(&mut n)), vec![busy]);
+    // the first is served and answered; the store holds the save, not the erase
+    persist::service(&mut n, &mut s);
+    let a = acks(&sent(&mut n));
+    assert_eq!(a.len(), 1);
+    assert_eq!(
+        (a[0].param_id, a[0].result),
+        (ack_id::CONFIG_SAVE, ParamResult::Ok)
+    );
+    assert!(s.load().unwrap().is_some());
+}
+
+#[test]
 fn a_node_without_a_store_answers_no_store() {
     let clock = ManualClock::default();
     let mut n = node(&clock);

@@ -137,5 +137,7 @@ wire_enum! {
         /// `ConfigSave`/`ConfigErase`: the flash refused the write (the store keeps its
         /// previous record).
         StoreFailed = 14,
+        /// `ConfigSave`/`ConfigErase`: another one is still waiting for the store.
+        StoreBusy = 15,
     }
 }

@@ -45,8 +45,8 @@ where
     F: ForceInput,
 {
     /// A `ConfigSave` or `ConfigErase` (any other message: ignored) from the host: pending for
-    /// the store in Config, refused at once otherwise (`WrongState`, or `NoStore` on a node
-    /// without one).
+    /// the store in Config, refused at once otherwise (`WrongState`, `NoStore` on a node
+    /// without one, `StoreBusy` while another request waits).
     pub(super) fn on_store_message(&mut self, msg: &Message) {
         let request = match msg {
             Message::ConfigSave(_) => StoreRequest::Save,
@@ -57,6 +57,8 @@ where
             Some(ParamResult::NoStore)
         } else if self.state != NodeState::Config {
             Some(ParamResult::WrongState)
+        } else if self.store.pending.is_some() {
+            Some(ParamResult::StoreBusy)
         } else {
             None
         };
