@@ -393,6 +393,23 @@ fn a_stored_value_the_set_path_refuses_leaves_the_defaults() {
 }
 
 #[test]
+fn an_unreadable_flash_at_boot_latches_storage_and_keeps_the_defaults() {
+    use embedded_storage::nor_flash::NorFlash;
+    let mut f = Flash::new();
+    f.cut_power_at(0);
+    // the power goes during this erase: every later read fails
+    assert!(f.erase(0, 2048).is_err());
+    let clock = ManualClock::default();
+    let (mut n, mut s, loaded) = boot(&clock, f);
+    assert!(matches!(loaded, Err(Error::Flash(_))), "{loaded:?}");
+    assert_eq!(
+        (n.state(), n.fault()),
+        (NodeState::Fault, FaultCode::Storage)
+    );
+    assert_eq!(read_all(&mut n, &mut s), defaults());
+}
+
+#[test]
 fn another_robots_record_is_refused() {
     // the RRP arm's model rows on the RP node
     let rrp = RrpParams::default();
