@@ -45,9 +45,26 @@ def _name(v) -> str:
     return str(getattr(v, "name", v))
 
 
+def _num(v) -> float:
+    """A decoded signal as its number (a NamedSignalValue's code: a parameter id the DBC names)."""
+    return getattr(v, "value", v)
+
+
 def open_bus(channel: str = "vcan0", interface: str = "socketcan") -> can.BusABC:
     """A CAN FD bus (the protocol's frames are CAN FD with bit-rate switch)."""
     return can.Bus(channel=channel, interface=interface, fd=True)
+
+
+def _status(node_id: int, d: dict) -> Status:
+    """A decoded heartbeat as a Status."""
+    return Status(
+        node_id=node_id,
+        state=_name(d["state"]),
+        fault=_name(d["fault"]),
+        version=int(_num(d["version"])),
+        errors={k[4:]: int(_num(d[k])) for k in d if k.startswith("err_")},
+        seq=int(_num(d["seq"])),
+    )
 
 
 def _heartbeat(contract: Contract, msg: can.Message) -> Status | None:
@@ -58,15 +75,7 @@ def _heartbeat(contract: Contract, msg: can.Message) -> Status | None:
         return None
     if len(msg.data) != hb.length:
         return None
-    d = hb.decode(bytes(msg.data), decode_choices=True)
-    return Status(
-        node_id=msg.arbitration_id >> CMD_BITS,
-        state=_name(d["state"]),
-        fault=_name(d["fault"]),
-        version=int(d["version"]),
-        errors={k[4:]: int(d[k]) for k in d if k.startswith("err_")},
-        seq=int(d["seq"]),
-    )
+    return _status(msg.arbitration_id >> CMD_BITS, hb.decode(bytes(msg.data), decode_choices=True))
 
 
 def scan(bus: can.BusABC, contract: Contract, duration: float = 0.5) -> list[Status]:
@@ -161,13 +170,13 @@ class Node:
         return None
 
     def _ack(self, param_id: int, what: str) -> float:
-        got = self._wait(lambda m, d: m.name == "ParamAck" and int(d["param_id"]) == param_id)
+        got = self._wait(lambda m, d: m.name == "ParamAck" and int(_num(d["param_id"])) == param_id)
         if got is None:
             raise NodeError(f"{what}: no ParamAck from node {self.node_id} within {self.timeout} s")
         result = _name(got[1]["result"])
         if result != "Ok":
             raise NodeError(f"{what}: refused: {result}")
-        return float(got[1]["value"])
+        return float(_num(got[1]["value"]))
 
     # --- verbs --------------------------------------------------------------------------
 
@@ -176,15 +185,7 @@ class Node:
         got = self._wait(lambda m, d: m.name == "Heartbeat", timeout, after)
         if got is None:
             raise NodeError(f"no heartbeat from node {self.node_id}")
-        m, d = got
-        return Status(
-            node_id=self.node_id,
-            state=_name(d["state"]),
-            fault=_name(d["fault"]),
-            version=int(d["version"]),
-            errors={k[4:]: int(d[k]) for k in d if k.startswith("err_")},
-            seq=int(d["seq"]),
-        )
+        return _status(self.node_id, got[1])
 
     def param(self, name: str) -> protocol.Param:
         try:

@@ -47,8 +47,7 @@ class FirmwareNodeOverVcan(unittest.TestCase):
         cls.bus = robotnode.open_bus(IFACE)
         cls.proc = subprocess.Popen(
             [HOST_SIM, "controller", "--can", IFACE, "--duration", "300"],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
+            stdout=subprocess.DEVNULL,
         )
         cls.node = robotnode.Node(cls.bus, timeout=3.0)
         cls.node.status(timeout=10.0)
@@ -134,7 +133,8 @@ class FirmwareNodeOverVcan(unittest.TestCase):
             with tempfile.TemporaryDirectory() as d:
                 out = Path(d) / "bus.csv"
                 frames = self.node.log(out, duration=1.0)
-                rows = list(csv.DictReader(out.open()))
+                with out.open() as f:
+                    rows = list(csv.DictReader(f))
         finally:
             t.join()
             other.shutdown()
