@@ -158,14 +158,14 @@ class Node:
             return None
         return m, m.decode(bytes(msg.data), decode_choices=True)
 
-    def _wait(self, accept, timeout: float | None = None, after: float = 0.0):
+    def _wait(self, accept, timeout: float | None = None, since: float | None = None):
         """The first decoded frame of this node that `accept(message, signals)` takes, received
-        at least `after` s from now."""
-        start = time.monotonic()
-        end = start + (self.timeout if timeout is None else timeout)
+        (kernel time stamp, `time.time()` scale) at or after `since` if given."""
+        end = time.monotonic() + (self.timeout if timeout is None else timeout)
         while (left := end - time.monotonic()) > 0:
-            got = self._from_node(self.bus.recv(timeout=left))
-            if got is not None and time.monotonic() - start >= after and accept(*got):
+            msg = self.bus.recv(timeout=left)
+            got = self._from_node(msg)
+            if got is not None and (since is None or msg.timestamp >= since) and accept(*got):
                 return got
         return None
 
@@ -180,9 +180,9 @@ class Node:
 
     # --- verbs --------------------------------------------------------------------------
 
-    def status(self, timeout: float | None = None, after: float = 0.0) -> Status:
-        """The node's next heartbeat (received at least `after` s from now)."""
-        got = self._wait(lambda m, d: m.name == "Heartbeat", timeout, after)
+    def status(self, timeout: float | None = None, since: float | None = None) -> Status:
+        """The node's next heartbeat (received at or after `since`, `time.time()` scale)."""
+        got = self._wait(lambda m, d: m.name == "Heartbeat", timeout, since)
         if got is None:
             raise NodeError(f"no heartbeat from node {self.node_id}")
         return _status(self.node_id, got[1])
@@ -225,14 +225,20 @@ class Node:
         return {k: self.param_get(k) for k in keys}
 
     def mode(self, request: str, check: bool = True) -> Status:
-        """Requests a state change (config, run, stop, clear-fault) and returns the heartbeat
-        after it; with `check`, a state other than the one requested raises NodeError."""
+        """Requests a state change (config, run, stop, clear-fault) and returns the second
+        heartbeat after it; with `check`, a state other than the one requested raises NodeError."""
         try:
             choice, state = MODES[request]
         except KeyError:
             raise NodeError(f"mode {request!r}: one of {', '.join(MODES)}") from None
+        sent = time.time()
         self.send("ModeCommand", request=choice)
-        s = self.status(timeout=self.timeout + 0.5, after=0.01)
+        # the first heartbeat after the send may have left the node before it took the
+        # command; the second one (a heartbeat period later) reflects it
+        first = self._wait(lambda m, d: m.name == "Heartbeat", self.timeout + 0.5, sent)
+        if first is None:
+            raise NodeError(f"mode {request}: no heartbeat from node {self.node_id}")
+        s = self.status(timeout=self.timeout + 0.5)
         if check and s.state != state:
             raise NodeError(f"mode {request}: the node is in {s.state} (fault {s.fault})")
         return s
