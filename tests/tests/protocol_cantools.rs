@@ -55,7 +55,18 @@ fn f<T: Into<f64>>(x: T) -> f64 {
 
 fn random_case(r: &mut Rng) -> Case {
     let c = Node::Controller;
-    match r.below(12) {
+    match r.below(14) {
+        // the store commands (persist): the version byte only
+        12 => (
+            c,
+            Message::ConfigSave(firmware::protocol::ConfigSave),
+            vec![("version", f(PROTOCOL_VERSION))],
+        ),
+        13 => (
+            c,
+            Message::ConfigErase(firmware::protocol::ConfigErase),
+            vec![("version", f(PROTOCOL_VERSION))],
+        ),
         0 => {
             let (state, fault) = (r.pick(NodeState::ALL), r.pick(FaultCode::ALL));
             let e = [
@@ -327,8 +338,9 @@ fn cantools_decodes_what_the_firmware_encodes() {
 fn cantools_reads_the_dbc_as_the_rust_table() {
     let out = cantools("defs", "");
     let messages = out["messages"].as_array().unwrap();
-    // the RP arm's bus: 10 controller messages, 2 joint states, the force reading
-    assert_eq!(messages.len(), 13);
+    // the RP arm's bus: 12 controller messages (ConfigSave, ConfigErase included), 2 joint
+    // states, the force reading
+    assert_eq!(messages.len(), 15);
     for m in messages {
         let name = m["name"].as_str().unwrap();
         let id = m["id"].as_u64().unwrap();
