@@ -6,6 +6,8 @@ a vcan0 it fails (ImportError, or the bus cannot open), it never skips.
 ROBOTNODE_HOST_SIM: the host-sim binary (release build); ROBOTNODE_CAN: the interface."""
 import csv
 import os
+import contextlib
+import io
 import subprocess
 import sys
 import tempfile
@@ -35,6 +37,16 @@ def cli(*args):
         timeout=60,
     )
     return p.returncode, p.stdout, p.stderr
+
+
+def cli_here(*args):
+    """robotnode's CLI main() in this process: (exit status, stdout, stderr)."""
+    from robotnode import cli as robotnode_cli
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = robotnode_cli.main(["--channel", IFACE, "--timeout", "3", *args])
+    return rc, out.getvalue(), err.getvalue()
 
 
 class FirmwareNodeOverVcan(unittest.TestCase):
@@ -146,19 +158,21 @@ class FirmwareNodeOverVcan(unittest.TestCase):
         self.assertEqual((float(sp["lambda_d"]["value"]), sp["lambda_d"]["unit"]), (-3.0, "N"))
 
     def test_7_the_cli(self):
+        # the entry point as a user runs it, once (a Python start costs ~30 s under the VM's
+        # emulated CPU); the other verbs through the same main() in this process
         rc, out, err = cli("scan")
         self.assertEqual(rc, 0, err)
         self.assertIn("node 1: state Config, fault None, protocol 2", out)
-        rc, out, err = cli("param", "set", "k_lambda", "12.5")
+        rc, out, err = cli_here("param", "set", "k_lambda", "12.5")
         self.assertEqual((rc, out.strip()), (0, "k_lambda = 12.5"), err)
         self.assertEqual(self.node.param_get("k_lambda"), 12.5)
-        rc, out, err = cli("config", "dump")
+        rc, out, err = cli_here("config", "dump")
         self.assertEqual(rc, 0, err)
         self.assertEqual(set(tomlio.load_text(out)), {"I1", "I2", "m2", "d", "L"})
-        rc, out, err = cli("config", "save")
+        rc, out, err = cli_here("config", "save")
         self.assertEqual(rc, 1)
         self.assertIn("NoStore", err)
-        rc, out, err = cli("mode", "stop")
+        rc, out, err = cli_here("mode", "stop")
         self.assertEqual(rc, 0, err)
         self.assertIn("state Stopped", out)
 
