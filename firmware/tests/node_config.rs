@@ -9,7 +9,7 @@ use firmware::control::hybrid::{HybridConfig, LambdaSource, Law};
 use firmware::model::link::{LinkParams, Payload};
 use firmware::model::rp::RpParams;
 use firmware::model::rrp::RrpParams;
-use firmware::node::{NodeConfig, Robot, RpRobot};
+use firmware::node::{NodeConfig, Robot, RpRobot, RrpRobot};
 use firmware::protocol::ParamResult;
 
 #[test]
@@ -35,11 +35,16 @@ fn wire_ids_are_unique_per_node_and_robot() {
     // the DBC writer's listing holds every row of every section once
     let total: usize = config::all_sections().map(|s| s.fields.len()).sum();
     assert_eq!(config::all_fields().count(), total);
-    // the node's robot serves exactly the RP robot's sections
-    let rp = config::robot("rp").unwrap();
-    assert_eq!(RpRobot::FIELDS.len(), rp.sections.len());
-    for (a, b) in RpRobot::FIELDS.iter().zip(rp.sections) {
-        assert_eq!(*a, b.fields);
+    // each node robot serves exactly its robot's sections after the robot choice
+    // (firmware/tests/node_select.rs checks the run-time choice's)
+    for (name, fields) in [("rp", RpRobot::FIELDS), ("rrp", RrpRobot::FIELDS)] {
+        let r = config::robot(name).unwrap();
+        let (choice, own) = r.sections.split_first().unwrap();
+        assert_eq!(choice.name, config::SELECT.name);
+        assert_eq!(fields.len(), own.len(), "{name}");
+        for (a, b) in fields.iter().zip(own) {
+            assert_eq!(*a, b.fields, "{name}");
+        }
     }
 }
 

@@ -45,6 +45,10 @@ impl Rng {
     }
 }
 
+/// The robots' messages (RrpMotion, RrpProgress; issue 15): known ids, not drawn as valid
+/// frames here (firmware/tests/node_select.rs drives them).
+const ROBOT_MESSAGES: [(u8, u8, u8); 2] = [(0x0A, 1, 1), (0x0B, 12, 1)];
+
 /// Command -> (DLC, addressed to which node id), from the message table in docs/protocol.md.
 /// The node ids are those of the default topology (controller 1, joints 8, 9, 10, force 16).
 const LAYOUT: [(u8, u8, u8); 12] = [
@@ -106,7 +110,10 @@ fn bad_frame(rng: &mut Rng, exp: &mut Expected) -> CanFrame {
                 let node = rng.below(64) as u8;
                 let cmd = rng.below(32) as u8;
                 let known = LAYOUT.iter().any(|&(c, _, n)| c == cmd && n == node)
-                    || (cmd == 0x10 && (node == 9 || node == 10));
+                    || (cmd == 0x10 && (node == 9 || node == 10))
+                    || ROBOT_MESSAGES
+                        .iter()
+                        .any(|&(c, _, n)| c == cmd && n == node);
                 if !known {
                     break (node, cmd);
                 }

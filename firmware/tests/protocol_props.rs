@@ -6,8 +6,8 @@ use firmware::protocol::spec::{Encoding, Payload, SignalSpec};
 use firmware::protocol::{
     CanFrame, DecodeError, ErrorCounters, ErrorKind, FaultCode, ForceReading, ForceStatus, Gains,
     Heartbeat, JointState, LambdaSourceCode, LambdaSourceSelect, Message, ModeCommand, ModeRequest,
-    Node, NodeState, ParamAck, ParamGet, ParamResult, ParamSet, Setpoint, Telemetry, Topology,
-    TorqueCommand, ValueError, MESSAGES,
+    Node, NodeState, ParamAck, ParamGet, ParamResult, ParamSet, RrpMotion, RrpMotionCode,
+    RrpProgress, Setpoint, Telemetry, Topology, TorqueCommand, ValueError, MESSAGES,
 };
 use proptest::prelude::*;
 use proptest::sample::select;
@@ -115,6 +115,23 @@ fn message() -> impl Strategy<Value = (Node, Message)> {
                     seq
                 })
             )),
+        select(RrpMotionCode::ALL)
+            .prop_map(move |motion| (c, Message::RrpMotion(RrpMotion { motion }))),
+        (
+            value(-1.0e6, 1.0e6),
+            value(0.0, 1.0e6),
+            value(-83.88607, 83.88607),
+            select(RrpMotionCode::ALL)
+        )
+            .prop_map(move |(u, p_err, dist_q_m, motion)| (
+                c,
+                Message::RrpProgress(RrpProgress {
+                    u,
+                    p_err,
+                    dist_q_m,
+                    motion
+                })
+            )),
     ]
 }
 
@@ -133,6 +150,8 @@ fn values_of(m: &Message) -> [f32; 8] {
         Message::ParamAck(p) => p.to_values(),
         Message::JointState(p) => p.to_values(),
         Message::Force(p) => p.to_values(),
+        Message::RrpMotion(p) => p.to_values(),
+        Message::RrpProgress(p) => p.to_values(),
     }
 }
 

@@ -16,8 +16,8 @@ use firmware::protocol::spec::Encoding;
 use firmware::protocol::{
     CanFrame, ErrorCounters, FaultCode, ForceReading, ForceStatus, Gains, Heartbeat, JointState,
     LambdaSourceCode, LambdaSourceSelect, Message, ModeCommand, ModeRequest, Node, NodeState,
-    ParamAck, ParamGet, ParamResult, ParamSet, Setpoint, Telemetry, Topology, TorqueCommand,
-    MESSAGES, PROTOCOL_VERSION,
+    ParamAck, ParamGet, ParamResult, ParamSet, RrpMotion, RrpMotionCode, RrpProgress, Setpoint,
+    Telemetry, Topology, TorqueCommand, MESSAGES, PROTOCOL_VERSION,
 };
 use serde_json::Value;
 
@@ -55,7 +55,30 @@ fn f<T: Into<f64>>(x: T) -> f64 {
 
 fn random_case(r: &mut Rng) -> Case {
     let c = Node::Controller;
-    match r.below(12) {
+    match r.below(14) {
+        12 => {
+            let motion = r.pick(RrpMotionCode::ALL);
+            let v = vec![("motion", f(motion as u8))];
+            (c, Message::RrpMotion(RrpMotion { motion }), v)
+        }
+        13 => {
+            let (u, p_err) = (r.uniform(-1e6, 1e6), r.uniform(0.0, 1e6));
+            let dist_q_m = r.uniform(-83.886_07, 83.886_07);
+            let motion = r.pick(RrpMotionCode::ALL);
+            let v = vec![
+                ("U", f(u)),
+                ("p_err", f(p_err)),
+                ("dist_q_m", f(dist_q_m)),
+                ("motion", f(motion as u8)),
+            ];
+            let p = RrpProgress {
+                u,
+                p_err,
+                dist_q_m,
+                motion,
+            };
+            (c, Message::RrpProgress(p), v)
+        }
         0 => {
             let (state, fault) = (r.pick(NodeState::ALL), r.pick(FaultCode::ALL));
             let e = [
@@ -327,8 +350,9 @@ fn cantools_decodes_what_the_firmware_encodes() {
 fn cantools_reads_the_dbc_as_the_rust_table() {
     let out = cantools("defs", "");
     let messages = out["messages"].as_array().unwrap();
-    // the RP arm's bus: 10 controller messages, 2 joint states, the force reading
-    assert_eq!(messages.len(), 13);
+    // the RP arm's bus: 12 controller messages (with the RRP arm's two), 2 joint states, the
+    // force reading
+    assert_eq!(messages.len(), 15);
     for m in messages {
         let name = m["name"].as_str().unwrap();
         let id = m["id"].as_u64().unwrap();

@@ -94,8 +94,9 @@ fn protocol_doc_tables_are_the_generated_ones() {
 
 #[test]
 fn generated_dbc_has_every_frame_once() {
-    // 9 controller messages + telemetry (if sent) + one joint state per joint + force reading
-    for (robot, expected) in PROFILES.iter().zip([13, 12, 10]) {
+    // 11 controller messages (with the RRP arm's RrpMotion, RrpProgress) + telemetry (if
+    // sent) + one joint state per joint + force reading
+    for (robot, expected) in PROFILES.iter().zip([15, 14, 12]) {
         let dbc = generated_dbc(robot);
         let ids: Vec<&str> = dbc
             .lines()

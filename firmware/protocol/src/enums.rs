@@ -129,3 +129,17 @@ wire_enum! {
         WrongState = 4,
     }
 }
+
+wire_enum! {
+    /// What the RRP arm does (seed Ex. 1), as `RrpMotion` carries it: the RRP robot's
+    /// set-point on the node.
+    RrpMotionCode {
+        /// Gravity hold (Y_g rho_g of seed (4) plus PD) at the configured pose q_hold.
+        Hold = 0,
+        /// Self-motion (5) towards the constrained minimum of U, p held where it is when the
+        /// motion starts.
+        SelfMotion = 1,
+        /// Stop the self-motion: gravity hold where the arm's reference is now.
+        Stop = 2,
+    }
+}

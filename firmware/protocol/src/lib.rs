@@ -52,14 +52,16 @@ pub mod topology;
 
 /// The frame-type boundary crate, re-exported so users name the same `Frame` trait.
 pub use embedded_can;
-pub use enums::{FaultCode, ForceStatus, LambdaSourceCode, ModeRequest, NodeState, ParamResult};
+pub use enums::{
+    FaultCode, ForceStatus, LambdaSourceCode, ModeRequest, NodeState, ParamResult, RrpMotionCode,
+};
 pub use error::{
     Count, DecodeError, EncodeError, ErrorCounters, ErrorCounts, ErrorKind, ValueError,
 };
 pub use frame::{compose_id, is_fd_length, split_id, CanFrame, NodeId, MAX_DLC};
 pub use messages::{
     ForceReading, Gains, Heartbeat, JointState, LambdaSourceSelect, Message, ModeCommand, ParamAck,
-    ParamGet, ParamSet, Setpoint, Telemetry, TorqueCommand, MAX_JOINTS,
+    ParamGet, ParamSet, RrpMotion, RrpProgress, Setpoint, Telemetry, TorqueCommand, MAX_JOINTS,
 };
 pub use profile::{Profile, PROFILES};
 pub use spec::{

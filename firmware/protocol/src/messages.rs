@@ -2,7 +2,9 @@
 //!
 //! Each struct lists its fields in the order of its row's signals; the generic codec in
 //! [`super::spec`] does all bit work, range and version checks.
-use super::enums::{FaultCode, ForceStatus, LambdaSourceCode, ModeRequest, NodeState, ParamResult};
+use super::enums::{
+    FaultCode, ForceStatus, LambdaSourceCode, ModeRequest, NodeState, ParamResult, RrpMotionCode,
+};
 use super::error::{DecodeError, ErrorCounters, ValueError};
 use super::frame::MAX_DLC;
 use super::spec::{decode_payload, encode_payload, MessageSpec, Payload, Values, MAX_SIGNALS};
@@ -387,6 +389,58 @@ impl Payload for ForceReading {
     }
 }
 
+/// The RRP arm's set-point (seed Ex. 1): hold, self-motion (5) or stop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RrpMotion {
+    /// What the arm does.
+    pub motion: RrpMotionCode,
+}
+
+impl Payload for RrpMotion {
+    const SPEC: &'static MessageSpec = &table::RRP_MOTION;
+    fn to_values(&self) -> Values {
+        values([f32::from(self.motion.code())])
+    }
+    fn from_values(v: &Values) -> Result<Self, ValueError> {
+        Ok(Self {
+            motion: pick(Self::SPEC, 0, v[0], RrpMotionCode::from_code)?,
+        })
+    }
+}
+
+/// Progress of the RRP arm (seed Ex. 1 d): U(q), |p - p0|, distance to the seed's q_m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RrpProgress {
+    /// Potential energy U(q), J.
+    pub u: f32,
+    /// |p - p0|, m.
+    pub p_err: f32,
+    /// Distance to the seed's q_m (max over the joints; rad or m), quantum 1e-5.
+    pub dist_q_m: f32,
+    /// What the arm does.
+    pub motion: RrpMotionCode,
+}
+
+impl Payload for RrpProgress {
+    const SPEC: &'static MessageSpec = &table::RRP_PROGRESS;
+    fn to_values(&self) -> Values {
+        values([
+            self.u,
+            self.p_err,
+            self.dist_q_m,
+            f32::from(self.motion.code()),
+        ])
+    }
+    fn from_values(v: &Values) -> Result<Self, ValueError> {
+        Ok(Self {
+            u: v[0],
+            p_err: v[1],
+            dist_q_m: v[2],
+            motion: pick(Self::SPEC, 3, v[3], RrpMotionCode::from_code)?,
+        })
+    }
+}
+
 /// Declares [`Message`] over the payload types, with table lookup and dispatch.
 macro_rules! message_set {
     ($($(#[$m:meta])* $var:ident($ty:ty)),+ $(,)?) => {
@@ -452,4 +506,8 @@ message_set! {
     JointState(JointState),
     /// Force-sensor reading.
     Force(ForceReading),
+    /// RRP arm: hold / self-motion / stop.
+    RrpMotion(RrpMotion),
+    /// RRP arm: progress.
+    RrpProgress(RrpProgress),
 }

@@ -10,7 +10,9 @@
 //! word, and the sample's 4-bit sequence (12 bytes, so CAN FD); the tick stays under a quarter of the bus (`bus_load`). The
 //! rare configuration frames (set-point, gains, parameters) carry raw `f32`, lossless and with
 //! a wide range.
-use super::enums::{FaultCode, ForceStatus, LambdaSourceCode, ModeRequest, NodeState, ParamResult};
+use super::enums::{
+    FaultCode, ForceStatus, LambdaSourceCode, ModeRequest, NodeState, ParamResult, RrpMotionCode,
+};
 use super::frame::{is_fd_length, MAX_DLC};
 use super::spec::Unit;
 use super::spec::{Encoding, Endpoint, JointQuantity, JointRef, MessageSpec, Role, SignalSpec};
@@ -44,6 +46,10 @@ pub mod cmd {
     pub const JOINT_STATE: u8 = 0x10;
     /// Force-sensor reading.
     pub const FORCE: u8 = 0x11;
+    /// RRP arm: hold / self-motion / stop (the RRP set-point).
+    pub const RRP_MOTION: u8 = 0x0A;
+    /// RRP arm: self-motion progress (U, |p - p0|, distance to q_m).
+    pub const RRP_PROGRESS: u8 = 0x0B;
 }
 
 /// Unsigned integer, scale 1, raw `0..=raw_max`.
@@ -478,8 +484,67 @@ pub static FORCE_READING: MessageSpec = MessageSpec {
     ],
 };
 
+/// The RRP arm's set-point (seed Ex. 1), on event: gravity hold at q_hold, self-motion (5)
+/// with p held, or stop (hold where the reference is).
+pub static RRP_MOTION: MessageSpec = MessageSpec {
+    name: "RrpMotion",
+    cmd: cmd::RRP_MOTION,
+    dlc: 1,
+    role: Role::Controller,
+    sender: Endpoint::Host,
+    receivers: TO_CONTROLLER,
+    period_s: 0.0,
+    comment: "RRP arm: gravity hold (4) at q_hold, self-motion (5) with p held, or stop",
+    signals: &[choice(
+        "motion",
+        0,
+        8,
+        RrpMotionCode::CHOICES,
+        "What the RRP arm does",
+    )],
+};
+
+/// Progress of the RRP arm (seed Ex. 1 d), at the telemetry rate (100 Hz).
+pub static RRP_PROGRESS: MessageSpec = MessageSpec {
+    name: "RrpProgress",
+    cmd: cmd::RRP_PROGRESS,
+    dlc: 12,
+    role: Role::Controller,
+    sender: Endpoint::Controller,
+    receivers: TO_HOST,
+    period_s: 0.01,
+    comment: "RRP arm: potential energy U, |p - p0|, distance to the seed's q_m, motion",
+    signals: &[
+        float(
+            "U",
+            0,
+            -1.0e6,
+            1.0e6,
+            Unit::Si("J"),
+            "Potential energy U(q) of the model",
+        ),
+        float(
+            "p_err",
+            32,
+            0.0,
+            1.0e6,
+            Unit::Si("m"),
+            "|p - p0|, p0 held since the self-motion started (the hold pose's point in a hold)",
+        ),
+        sint(
+            "dist_q_m",
+            64,
+            24,
+            1e-5,
+            NO_UNIT,
+            "max(|q1 - q_m1|, |q2 - q_m2| (wrapped, rad), |q3 - q_m3| (m)) to the seed's q_m",
+        ),
+        choice("motion", 88, 4, RrpMotionCode::CHOICES, "What the arm does"),
+    ],
+};
+
 /// Every message of the protocol, in command order.
-pub static MESSAGES: [&MessageSpec; 12] = [
+pub static MESSAGES: [&MessageSpec; 14] = [
     &HEARTBEAT,
     &MODE_COMMAND,
     &SETPOINT,
@@ -492,6 +557,8 @@ pub static MESSAGES: [&MessageSpec; 12] = [
     &PARAM_ACK,
     &JOINT_STATE,
     &FORCE_READING,
+    &RRP_MOTION,
+    &RRP_PROGRESS,
 ];
 
 /// The largest payload of the table: the frame type's capacity ([`MAX_DLC`]).

@@ -19,6 +19,8 @@ use crate::control::hybrid::HybridConfig;
 use crate::model::link::{LinkParams, Payload};
 use crate::model::rp::RpParams;
 use crate::model::rrp::RrpParams;
+use crate::node::rrp::RrpControl;
+use crate::node::select::Selection;
 use crate::node::NodeConfig;
 use crate::protocol::ParamResult;
 
@@ -333,6 +335,20 @@ pub const RP_MODEL: Section = Section::new(
     RpParams::FIELDS,
 );
 
+/// The run-time robot choice (every robot's node carries it; first section of each robot).
+pub const SELECT: Section = Section::new(
+    "select",
+    "Robot choice (one board image runs every robot)",
+    Selection::FIELDS,
+);
+
+/// The RRP arm's controllers on the node (seed Ex. 1, (4), (5)).
+pub const RRP_CONTROL: Section = Section::new(
+    "rrp.control",
+    "RRP arm: gravity hold (4) and self-motion (5) on the node (seed Ex. 1)",
+    RrpControl::FIELDS,
+);
+
 /// The RRP arm's model parameters (seed Ex. 1).
 pub const RRP_MODEL: Section = Section::new(
     "rrp.model",
@@ -369,8 +385,8 @@ const fn robot_of(
 
 /// Every robot's description (the node's section, [`NODE`], applies to each on a node).
 pub const ROBOTS: &[RobotDescription] = &[
-    robot_of("rp", &[RP_CONTROL, RP_MODEL], &["rp.model"]),
-    robot_of("rrp", &[RRP_MODEL], &["rrp.model"]),
+    robot_of("rp", &[SELECT, RP_CONTROL, RP_MODEL], &["rp.model"]),
+    robot_of("rrp", &[SELECT, RRP_CONTROL, RRP_MODEL], &["rrp.model"]),
     robot_of(
         "link",
         &[LINK_MODEL, LINK_PAYLOAD],
@@ -383,10 +399,14 @@ pub fn robot(name: &str) -> Option<&'static RobotDescription> {
     ROBOTS.iter().find(|r| r.name == name)
 }
 
-/// Every section: the node's, then each robot's (what the docs table and the DBC value table
-/// of parameter ids list).
+/// Every section once: the node's, the robot choice, then each robot's own (what the docs
+/// table and the DBC value table of parameter ids list).
 pub fn all_sections() -> impl Iterator<Item = &'static Section> {
-    core::iter::once(&NODE).chain(ROBOTS.iter().flat_map(|r| r.sections.iter()))
+    let own = ROBOTS
+        .iter()
+        .flat_map(|r| r.sections.iter())
+        .filter(|s| s.name != SELECT.name);
+    [&NODE, &SELECT].into_iter().chain(own)
 }
 
 /// Every row with its section (see [`all_sections`]).

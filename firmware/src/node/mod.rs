@@ -47,7 +47,9 @@ pub mod membus;
 pub mod params;
 pub mod robot;
 pub mod rp;
+pub mod rrp;
 pub mod sample;
+pub mod select;
 pub mod state;
 pub mod stats;
 
@@ -57,6 +59,8 @@ pub use membus::MemBus;
 pub use params::NodeConfig;
 pub use robot::{ParamWrites, Robot, RobotInput, RobotOutput, TelemetryFrame};
 pub use rp::RpRobot;
+pub use rrp::{RrpControl, RrpRobot};
+pub use select::{AnyRobot, RobotKind};
 pub use stats::{ErrorTotals, NodeStats};
 
 use embedded_can::nb::Can;
@@ -303,7 +307,7 @@ where
         self.stats.accepted = self.stats.accepted.saturating_add(accepted);
         if self.state == NodeState::Run {
             match self.sampler.take(
-                R::JOINTS,
+                self.robot.joints(),
                 &mut self.input.q,
                 &mut self.input.qd,
                 now,
@@ -365,7 +369,10 @@ where
         // (`Topology::decode_joint_state`, same result as `decode`), everything else takes the
         // generic table-driven decode.
         if let Some((i, js)) = self.topology.decode_joint_state(frame) {
-            if self.sampler.joint(usize::from(i), &js, R::JOINTS, now) {
+            if self
+                .sampler
+                .joint(usize::from(i), &js, self.robot.joints(), now)
+            {
                 return true;
             }
             self.stats.errors.record(ErrorKind::UnknownId);
@@ -385,12 +392,13 @@ where
             }
         };
         let ours = match (node, msg) {
-            (BusNode::Joint(i), Message::JointState(_)) => usize::from(i) < R::JOINTS,
+            (BusNode::Joint(i), Message::JointState(_)) => usize::from(i) < self.robot.joints(),
             (BusNode::ForceSensor, Message::Force(_)) => true,
             (
                 BusNode::Controller,
                 Message::Mode(_)
                 | Message::Setpoint(_)
+                | Message::RrpMotion(_)
                 | Message::Gains(_)
                 | Message::LambdaSource(_)
                 | Message::ParamSet(_)
@@ -406,15 +414,20 @@ where
         }
         match (node, msg) {
             (BusNode::Joint(i), Message::JointState(js)) => {
-                self.sampler.joint(usize::from(i), &js, R::JOINTS, now);
+                self.sampler
+                    .joint(usize::from(i), &js, self.robot.joints(), now);
             }
             (BusNode::ForceSensor, Message::Force(f)) => self.on_force(&f),
             (BusNode::Controller, Message::Mode(m)) => self.on_mode(m.request, now),
-            (BusNode::Controller, Message::Setpoint(_)) => match R::setpoint_of(&msg) {
-                Some(sp) if self.state != NodeState::Fault => self.setpoint = Some(sp),
-                // faulted (or not this robot's set-point): ignored, counted
-                _ => bump(&mut self.stats.ignored),
-            },
+            (BusNode::Controller, Message::Setpoint(_) | Message::RrpMotion(_)) => {
+                match R::setpoint_of(&msg) {
+                    Some(sp) if self.state != NodeState::Fault && self.robot.takes(&sp) => {
+                        self.setpoint = Some(sp)
+                    }
+                    // faulted (or not this robot's set-point): ignored, counted
+                    _ => bump(&mut self.stats.ignored),
+                }
+            }
             (BusNode::Controller, Message::Gains(_) | Message::LambdaSource(_)) => {
                 match R::param_writes(&msg) {
                     Some(items) => self.set_params(&items),

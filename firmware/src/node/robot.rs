@@ -86,6 +86,20 @@ pub trait Robot {
     /// The set-point `msg` carries, if it is this robot's set-point message.
     fn setpoint_of(msg: &Message) -> Option<Self::Setpoint>;
 
+    /// Number of joints of the robot in force ([`Robot::JOINTS`]; a robot chosen at run time,
+    /// [`super::select::AnyRobot`], has the chosen one's).
+    #[inline(always)]
+    fn joints(&self) -> usize {
+        Self::JOINTS
+    }
+
+    /// Whether the robot in force follows set-point `sp` (a run-time choice keeps another
+    /// robot's out; counted as ignored by the node).
+    #[inline(always)]
+    fn takes(&self, _sp: &Self::Setpoint) -> bool {
+        true
+    }
+
     /// The parameter writes `msg` stands for, if it is one of this robot's configuration
     /// messages (the RP arm: `Gains` -> k_u, k_lambda; `LambdaSourceSelect` -> its row).
     /// `None` answers it with `UnknownParam`.

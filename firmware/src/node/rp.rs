@@ -133,6 +133,24 @@ impl Robot for RpRobot {
     /// Inlined into the node tick (with the law, [`HybridController::step_inlined`]).
     #[inline(always)]
     fn step(&mut self, input: &RobotInput<Setpoint>) -> RobotOutput {
+        self.step_on(input, &input.setpoint)
+    }
+
+    #[inline(always)]
+    fn telemetry(&self) -> Option<TaskTelemetry> {
+        Some(TaskTelemetry(self.telemetry))
+    }
+
+    fn tau_max(&self) -> [f32; MAX_JOINTS] {
+        [self.cfg.tau_max_1, self.cfg.tau_max_2, 0.0]
+    }
+}
+
+impl RpRobot {
+    /// One step on set-point `sp`, for any input type (the run-time robot choice,
+    /// [`super::select`], passes its own); inlined into the node tick.
+    #[inline(always)]
+    pub(crate) fn step_on<S>(&mut self, input: &RobotInput<S>, sp: &Setpoint) -> RobotOutput {
         let [q1, q2, _] = input.q;
         let [qd1, qd2, _] = input.qd;
         let (q, qd) = (Vector2::new(q1, q2), Vector2::new(qd1, qd2));
@@ -148,28 +166,14 @@ impl Robot for RpRobot {
             q,
             qd,
             joint_seq: input.sample,
-            u_d: input.setpoint.u_d,
-            lambda_d: input.setpoint.lambda_d,
+            u_d: sp.u_d,
+            lambda_d: sp.lambda_d,
             force: input.force.map(|(lambda, seq)| ForceSample { lambda, seq }),
         });
-        self.telemetry = [
-            input.setpoint.u_d - out.e_u,
-            out.e_u,
-            out.lambda_fb,
-            out.e_lambda,
-        ];
+        self.telemetry = [sp.u_d - out.e_u, out.e_u, out.lambda_fb, out.e_lambda];
         RobotOutput {
             tau: [out.tau.x, out.tau.y, 0.0],
             fault: out.fault.map(fault_code),
         }
-    }
-
-    #[inline(always)]
-    fn telemetry(&self) -> Option<TaskTelemetry> {
-        Some(TaskTelemetry(self.telemetry))
-    }
-
-    fn tau_max(&self) -> [f32; MAX_JOINTS] {
-        [self.cfg.tau_max_1, self.cfg.tau_max_2, 0.0]
     }
 }

@@ -1,0 +1,225 @@
+//! The robot chosen at run time: one node type ([`AnyRobot`], an enum of the robots, no heap)
+//! that holds any robot of the seed, the choice being the configuration row `robot`
+//! ([`Selection`], writable in Config only like every row). Writing `robot` replaces the robot
+//! by the chosen one with its documented defaults (then its rows are written); writing the
+//! robot in force keeps its settings.
+//!
+//! Each call is one `match` on the variant, which hands the node's input to the robot's own
+//! step without copying it.
+use super::robot::{ParamWrites, Robot, RobotInput, RobotOutput, TaskTelemetry, TelemetryFrame};
+use super::rp::RpRobot;
+use super::rrp::{RrpControl, RrpRobot, RrpTelemetry};
+use crate::config::{Choice, Described, Field};
+use crate::control::hybrid::HybridConfig;
+use crate::error::ModelError;
+use crate::model::rp::RpParams;
+use crate::model::rrp::RrpParams;
+use crate::protocol::{
+    EncodeError, FaultCode, Message, ParamResult, RrpMotionCode, Setpoint, Topology, MAX_JOINTS,
+};
+
+crate::described_enum! {
+    /// The robot a node runs (seed Ex. 3, Ex. 1).
+    pub enum RobotKind (default Rp) {
+        /// RP arm on the guide x + y = L, hybrid force/velocity control (seed Ex. 3).
+        Rp = 0 => "rp",
+        /// RRP arm in the vertical plane: gravity hold (4), self-motion (5) (seed Ex. 1).
+        Rrp = 1 => "rrp",
+    }
+}
+
+crate::described! {
+    /// Which robot the node runs (one board image holds them all).
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct Selection {
+        /// The robot: writing it (in Config) replaces the robot by the chosen one with its
+        /// defaults; its own rows follow.
+        robot: RobotKind = RobotKind::Rp, choice("robot", 0x0060),
+    }
+}
+
+/// Wire id of the `robot` row.
+pub const ROBOT: u16 = crate::config::id_of(Selection::FIELDS, "robot");
+
+/// Any robot's set-point: the node keeps the one of the robot in force ([`AnyRobot::takes`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AnySetpoint {
+    /// The RP arm's (u_d, lambda_d).
+    Rp(Setpoint),
+    /// The RRP arm's motion.
+    Rrp(RrpMotionCode),
+}
+
+/// Any robot's telemetry frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AnyTelemetry {
+    /// The RP arm's task telemetry.
+    Rp(TaskTelemetry),
+    /// The RRP arm's progress.
+    Rrp(RrpTelemetry),
+}
+
+impl TelemetryFrame for AnyTelemetry {
+    #[inline(always)]
+    fn frame<F: embedded_can::Frame>(&self, topology: &Topology) -> Result<F, EncodeError> {
+        match self {
+            Self::Rp(t) => t.frame(topology),
+            Self::Rrp(t) => t.frame(topology),
+        }
+    }
+}
+
+/// One of the robots, chosen by the `robot` row (module doc).
+#[derive(Debug, Clone)]
+pub enum AnyRobot {
+    /// The RP arm (seed Ex. 3).
+    Rp(RpRobot),
+    /// The RRP arm (seed Ex. 1).
+    Rrp(RrpRobot),
+}
+
+impl AnyRobot {
+    /// `kind` with its documented defaults.
+    pub fn with_defaults(kind: RobotKind) -> Result<Self, ModelError> {
+        Ok(match kind {
+            RobotKind::Rp => Self::Rp(RpRobot::new(RpParams::default(), HybridConfig::default())?),
+            RobotKind::Rrp => {
+                Self::Rrp(RrpRobot::new(RrpParams::default(), RrpControl::default())?)
+            }
+        })
+    }
+
+    /// The robot in force.
+    pub fn kind(&self) -> RobotKind {
+        match self {
+            Self::Rp(_) => RobotKind::Rp,
+            Self::Rrp(_) => RobotKind::Rrp,
+        }
+    }
+}
+
+impl From<RpRobot> for AnyRobot {
+    fn from(r: RpRobot) -> Self {
+        Self::Rp(r)
+    }
+}
+
+impl From<RrpRobot> for AnyRobot {
+    fn from(r: RrpRobot) -> Self {
+        Self::Rrp(r)
+    }
+}
+
+impl Robot for AnyRobot {
+    /// The most joints of any robot; [`Robot::joints`] gives the chosen robot's.
+    const JOINTS: usize = MAX_JOINTS;
+    const FIELDS: &'static [&'static [Field]] = &[
+        Selection::FIELDS,
+        HybridConfig::FIELDS,
+        RpParams::FIELDS,
+        RrpControl::FIELDS,
+        RrpParams::FIELDS,
+    ];
+    type Setpoint = AnySetpoint;
+    const NO_SETPOINT: AnySetpoint = AnySetpoint::Rp(RpRobot::NO_SETPOINT);
+    type Telemetry = AnyTelemetry;
+
+    #[inline(always)]
+    fn joints(&self) -> usize {
+        match self {
+            Self::Rp(_) => RpRobot::JOINTS,
+            Self::Rrp(_) => RrpRobot::JOINTS,
+        }
+    }
+
+    #[inline(always)]
+    fn setpoint_of(msg: &Message) -> Option<AnySetpoint> {
+        RpRobot::setpoint_of(msg)
+            .map(AnySetpoint::Rp)
+            .or_else(|| RrpRobot::setpoint_of(msg).map(AnySetpoint::Rrp))
+    }
+
+    fn takes(&self, sp: &AnySetpoint) -> bool {
+        matches!(
+            (self, sp),
+            (Self::Rp(_), AnySetpoint::Rp(_)) | (Self::Rrp(_), AnySetpoint::Rrp(_))
+        )
+    }
+
+    fn param_writes(msg: &Message) -> Option<ParamWrites> {
+        RpRobot::param_writes(msg).or_else(|| RrpRobot::param_writes(msg))
+    }
+
+    fn period_s(&self) -> f32 {
+        match self {
+            Self::Rp(r) => r.period_s(),
+            Self::Rrp(r) => r.period_s(),
+        }
+    }
+
+    fn param(&self, id: u16) -> Option<f32> {
+        if id == ROBOT {
+            return Some(f32::from(self.kind().code()));
+        }
+        match self {
+            Self::Rp(r) => r.param(id),
+            Self::Rrp(r) => r.param(id),
+        }
+    }
+
+    fn set_params(&mut self, items: &[(u16, f32)]) -> Result<(), (u16, ParamResult)> {
+        if let [(ROBOT, v)] = items {
+            let mut s = Selection { robot: self.kind() };
+            s.set(ROBOT, *v).map_err(|e| (ROBOT, e.into()))?;
+            if s.robot != self.kind() {
+                *self =
+                    Self::with_defaults(s.robot).map_err(|_| (ROBOT, ParamResult::OutOfRange))?;
+            }
+            return Ok(());
+        }
+        if let Some(&(id, _)) = items.iter().find(|i| i.0 == ROBOT) {
+            // the choice goes alone (it replaces every other row)
+            return Err((id, ParamResult::OutOfRange));
+        }
+        match self {
+            Self::Rp(r) => r.set_params(items),
+            Self::Rrp(r) => r.set_params(items),
+        }
+    }
+
+    fn start(&mut self) {
+        match self {
+            Self::Rp(r) => r.start(),
+            Self::Rrp(r) => r.start(),
+        }
+    }
+
+    /// One match: the chosen robot's step on the node's input (a set-point of another robot,
+    /// which [`AnyRobot::takes`] keeps out, is a configuration fault).
+    #[inline(always)]
+    fn step(&mut self, input: &RobotInput<AnySetpoint>) -> RobotOutput {
+        match (self, input.setpoint) {
+            (Self::Rp(r), AnySetpoint::Rp(sp)) => r.step_on(input, &sp),
+            (Self::Rrp(r), AnySetpoint::Rrp(m)) => r.step_on(input, m),
+            _ => RobotOutput {
+                tau: [0.0; MAX_JOINTS],
+                fault: Some(FaultCode::Config),
+            },
+        }
+    }
+
+    #[inline(always)]
+    fn telemetry(&self) -> Option<AnyTelemetry> {
+        match self {
+            Self::Rp(r) => r.telemetry().map(AnyTelemetry::Rp),
+            Self::Rrp(r) => r.telemetry().map(AnyTelemetry::Rrp),
+        }
+    }
+
+    fn tau_max(&self) -> [f32; MAX_JOINTS] {
+        match self {
+            Self::Rp(r) => r.tau_max(),
+            Self::Rrp(r) => r.tau_max(),
+        }
+    }
+}

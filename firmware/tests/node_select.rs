@@ -1,0 +1,265 @@
+//! The run-time robot choice on the node ([`AnyRobot`], row `robot`) and the RRP arm on it
+//! (seed Ex. 1): the choice is refused outside Config and for unknown codes, swaps the rows
+//! the node serves, keeps another robot's set-point out; the RRP gravity hold at rest gives
+//! the gravity torque of an independently written potential energy (central differences of
+//! U from the DH geometry, f64), and `RrpMotion` starts and stops the self-motion (5) with
+//! its progress in `RrpProgress`.
+use firmware::config::{id_of, Described};
+use firmware::control::hybrid::HybridConfig;
+use firmware::model::rrp::RrpParams;
+use firmware::node::rrp::RrpControl;
+use firmware::node::select::{AnyRobot, RobotKind, ROBOT};
+use firmware::node::{ControllerNode, ManualClock, MemBus, NodeConfig, Robot};
+use firmware::protocol::{
+    CanFrame, JointState, Message, ModeCommand, ModeRequest, Node as BusNode, NodeState,
+    ParamResult, ParamSet, RrpMotion, RrpMotionCode, Setpoint, Topology,
+};
+
+type Node<'c> = ControllerNode<MemBus<256>, &'c ManualClock, AnyRobot>;
+
+fn node(clock: &ManualClock) -> Node<'_> {
+    ControllerNode::new(
+        MemBus::new(),
+        clock,
+        AnyRobot::with_defaults(RobotKind::Rp).unwrap(),
+        Topology::DEFAULT,
+        NodeConfig::default(),
+    )
+}
+
+fn host(msg: Message) -> CanFrame {
+    Topology::DEFAULT.encode(BusNode::Controller, &msg).unwrap()
+}
+
+fn mode(request: ModeRequest) -> CanFrame {
+    host(Message::Mode(ModeCommand { request }))
+}
+
+fn set(id: u16, value: f32) -> CanFrame {
+    host(Message::ParamSet(ParamSet {
+        param_id: id,
+        value,
+    }))
+}
+
+fn motion(m: RrpMotionCode) -> CanFrame {
+    host(Message::RrpMotion(RrpMotion { motion: m }))
+}
+
+/// Injects `frames`, ticks once (after 1 ms), returns what the node sent.
+fn exchange(n: &mut Node<'_>, clock: &ManualClock, frames: &[CanFrame]) -> Vec<Message> {
+    for f in frames {
+        assert!(n.bus_mut().inject(*f));
+    }
+    clock.advance(1000);
+    n.tick();
+    let mut out = Vec::new();
+    while let Some(f) = n.bus_mut().pop_sent() {
+        out.push(Topology::DEFAULT.decode(&f).unwrap().1);
+    }
+    out
+}
+
+fn acks(msgs: &[Message]) -> Vec<(u16, f32, ParamResult)> {
+    msgs.iter()
+        .filter_map(|m| match m {
+            Message::ParamAck(a) => Some((a.param_id, a.value, a.result)),
+            _ => None,
+        })
+        .collect()
+}
+
+fn joints(q: [f32; 3], seq: u8) -> Vec<CanFrame> {
+    (0..3u8)
+        .map(|i| {
+            Topology::DEFAULT
+                .encode(
+                    BusNode::Joint(i),
+                    &Message::JointState(JointState {
+                        q: q[usize::from(i)],
+                        qdot: 0.0,
+                        seq,
+                    }),
+                )
+                .unwrap()
+        })
+        .collect()
+}
+
+fn select_rrp(n: &mut Node<'_>, clock: &ManualClock) {
+    exchange(n, clock, &[mode(ModeRequest::Config)]);
+    let a = acks(&exchange(n, clock, &[set(ROBOT, 1.0)]));
+    assert_eq!(a, vec![(ROBOT, 1.0, ParamResult::Ok)]);
+    assert_eq!(n.robot().kind(), RobotKind::Rrp);
+}
+
+#[test]
+fn the_robot_is_chosen_in_config_only_and_swaps_the_rows_served() {
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    // Init: refused, the RP arm stays
+    let a = acks(&exchange(&mut n, &clock, &[set(ROBOT, 1.0)]));
+    assert_eq!(a, vec![(ROBOT, 0.0, ParamResult::WrongState)]);
+    assert_eq!(n.robot().kind(), RobotKind::Rp);
+    exchange(&mut n, &clock, &[mode(ModeRequest::Config)]);
+    // an unknown code and a fractional one are refused
+    for bad in [2.0, 0.5, -1.0] {
+        let a = acks(&exchange(&mut n, &clock, &[set(ROBOT, bad)]));
+        assert_eq!(a, vec![(ROBOT, 0.0, ParamResult::OutOfRange)], "{bad}");
+    }
+    let k_u = id_of(HybridConfig::FIELDS, "k_u");
+    let kp_hold = id_of(RrpControl::FIELDS, "kp_hold");
+    let m3 = id_of(RrpParams::FIELDS, "m3");
+    assert_eq!(
+        acks(&exchange(&mut n, &clock, &[set(kp_hold, 10.0)])),
+        vec![(kp_hold, 0.0, ParamResult::UnknownParam)]
+    );
+    let a = acks(&exchange(&mut n, &clock, &[set(ROBOT, 1.0)]));
+    assert_eq!(a, vec![(ROBOT, 1.0, ParamResult::Ok)]);
+    // the RRP rows now, not the RP ones
+    assert_eq!(
+        acks(&exchange(&mut n, &clock, &[set(kp_hold, 10.0)])),
+        vec![(kp_hold, 10.0, ParamResult::Ok)]
+    );
+    assert_eq!(
+        acks(&exchange(&mut n, &clock, &[set(k_u, 1.0)])),
+        vec![(k_u, 0.0, ParamResult::UnknownParam)]
+    );
+    assert_eq!(n.robot().joints(), 3);
+    // choosing the robot in force keeps its settings; another one brings its defaults
+    exchange(&mut n, &clock, &[set(ROBOT, 1.0)]);
+    assert_eq!(n.robot().param(kp_hold), Some(10.0));
+    exchange(&mut n, &clock, &[set(ROBOT, 0.0)]);
+    assert_eq!(n.robot().joints(), 2);
+    exchange(&mut n, &clock, &[set(ROBOT, 1.0)]);
+    assert_eq!(
+        n.robot().param(kp_hold),
+        Some(RrpControl::default().kp_hold)
+    );
+    assert_eq!(n.robot().param(m3), Some(RrpParams::default().m3));
+    // in Run: refused
+    exchange(&mut n, &clock, &[motion(RrpMotionCode::Hold)]);
+    exchange(&mut n, &clock, &[mode(ModeRequest::Run)]);
+    assert_eq!(n.state(), NodeState::Run);
+    let a = acks(&exchange(&mut n, &clock, &[set(ROBOT, 0.0)]));
+    assert_eq!(a, vec![(ROBOT, 0.0, ParamResult::WrongState)]);
+    assert_eq!(n.robot().kind(), RobotKind::Rrp);
+}
+
+#[test]
+fn another_robots_setpoint_is_ignored_and_run_needs_the_own_one() {
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    select_rrp(&mut n, &clock);
+    let ignored = n.stats().ignored;
+    exchange(
+        &mut n,
+        &clock,
+        &[host(Message::Setpoint(Setpoint {
+            u_d: 0.1,
+            lambda_d: 0.0,
+        }))],
+    );
+    assert_eq!(n.stats().ignored, ignored + 1);
+    exchange(&mut n, &clock, &[mode(ModeRequest::Run)]);
+    assert_eq!(n.state(), NodeState::Config, "Run without an RRP set-point");
+    exchange(&mut n, &clock, &[motion(RrpMotionCode::Hold)]);
+    exchange(&mut n, &clock, &[mode(ModeRequest::Run)]);
+    assert_eq!(n.state(), NodeState::Run);
+}
+
+/// U(q) of the RRP arm written from the DH geometry (f64): the COMs at heights dc1 s1,
+/// L s1 + dc2 c12 and L s1 - (q3 - dc3) c12 (z2 = (s12, -c12) in the plane).
+fn potential(p: &RrpParams, q: [f64; 3]) -> f64 {
+    let f = |x: f32| f64::from(x);
+    let (s1, c12) = (q[0].sin(), (q[0] + q[1]).cos());
+    f(p.g0)
+        * (f(p.m1) * f(p.dc1) * s1
+            + f(p.m2) * (f(p.l) * s1 + f(p.dc2) * c12)
+            + f(p.m3) * (f(p.l) * s1 - (q[2] - f(p.dc3)) * c12))
+}
+
+fn gravity(p: &RrpParams, q: [f64; 3]) -> [f64; 3] {
+    let h = 1e-6;
+    let mut g = [0.0; 3];
+    for (i, gi) in g.iter_mut().enumerate() {
+        let (mut a, mut b) = (q, q);
+        a[i] += h;
+        b[i] -= h;
+        *gi = (potential(p, a) - potential(p, b)) / (2.0 * h);
+    }
+    g
+}
+
+#[test]
+fn the_rrp_hold_at_rest_balances_gravity_and_the_self_motion_starts_and_stops_over_can() {
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    select_rrp(&mut n, &clock);
+    let cfg = RrpControl::default();
+    let p = RrpParams::default();
+    let q = [cfg.q_hold_1, cfg.q_hold_2, cfg.q_hold_3];
+    exchange(&mut n, &clock, &[motion(RrpMotionCode::Hold)]);
+    exchange(&mut n, &clock, &[mode(ModeRequest::Run)]);
+    let mut seq = 0u8;
+    let mut step = |n: &mut Node<'_>, extra: &[CanFrame]| {
+        let mut frames = extra.to_vec();
+        frames.extend(joints(q, seq));
+        seq = (seq + 1) & 15;
+        exchange(n, &clock, &frames)
+    };
+    let out = step(&mut n, &[]);
+    let tau = out
+        .iter()
+        .find_map(|m| match m {
+            Message::Torque(t) => Some(t.tau),
+            _ => None,
+        })
+        .expect("a torque");
+    let g = gravity(&p, q.map(f64::from));
+    for (t, g) in tau.iter().zip(g) {
+        // the wire's quantum (1 mN m) and f32
+        assert!((f64::from(*t) - g).abs() <= 2e-3, "tau {tau:?} vs g {g}");
+    }
+    // self-motion started over CAN: telemetry says so, p held where it started
+    let mut progress = Vec::new();
+    for k in 0..30 {
+        let extra = if k == 0 {
+            vec![motion(RrpMotionCode::SelfMotion)]
+        } else {
+            vec![]
+        };
+        for m in step(&mut n, &extra) {
+            if let Message::RrpProgress(pr) = m {
+                progress.push(pr);
+            }
+        }
+    }
+    assert_eq!(n.state(), NodeState::Run);
+    let last = progress.last().expect("RrpProgress at the telemetry rate");
+    assert_eq!(last.motion, RrpMotionCode::SelfMotion);
+    assert!(last.p_err < 1e-5, "p_err {}", last.p_err);
+    let u = potential(&p, q.map(f64::from));
+    assert!(
+        (f64::from(last.u) - u).abs() <= 1e-4 * u.abs(),
+        "U {} vs {u}",
+        last.u
+    );
+    assert!(last.dist_q_m > 0.1, "the hold pose is far from q_m");
+    // stopped over CAN: a hold again
+    let mut stopped = None;
+    for k in 0..20 {
+        let extra = if k == 0 {
+            vec![motion(RrpMotionCode::Stop)]
+        } else {
+            vec![]
+        };
+        for m in step(&mut n, &extra) {
+            if let Message::RrpProgress(pr) = m {
+                stopped = Some(pr.motion);
+            }
+        }
+    }
+    assert_eq!(stopped, Some(RrpMotionCode::Stop));
+    assert_eq!(n.state(), NodeState::Run);
+}
