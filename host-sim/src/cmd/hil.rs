@@ -1,20 +1,36 @@
-//! `host-sim hil --can IFACE [--mode lockstep|realtime] [--scenario ... and every option of
-//! run rp-guide] [--json] [--out DIR] [--bench]`: the one-command hardware-in-the-loop run.
-//! The controller node runs in a thread on its own socket, the plant device on another, both
-//! on IFACE; the summary is the in-process run's plus the bus figures.
+//! `host-sim hil [--robot rp|rrp] --can IFACE [--mode lockstep|realtime] [the options of
+//! run rp-guide | run rrp] [--json] [--out DIR] [--bench]`: the one-command
+//! hardware-in-the-loop run. The controller node runs in a thread on its own socket, the plant
+//! device on another, both on IFACE; the host sets the node's `robot` row, the robot's rows
+//! and the set-point over the bus; the summary is the in-process run's plus the bus figures.
+//! `host-sim hil --robot rrp --help` lists the flags of that robot's session.
+use std::ffi::OsString;
 use std::time::Duration;
 
 use anyhow::{bail, Result};
+use clap::Parser;
 
-use super::run::RpGuideArgs;
-use crate::hil::session::{self, HilOptions};
+use super::run::{RpGuideArgs, RrpArgs};
+use super::usage;
+use crate::hil::session::{self, HilOptions, HilRun, HilScenario};
 use crate::hil::Mode;
 use crate::output;
-use crate::scenario::rp_guide;
 
-/// Bus, pacing and scenario options shared by `hil` and `plant`.
+/// The robots a HIL session can run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RobotArg {
+    /// RP arm on the guide x + y = L, hybrid control (seed Ex. 3; scenarios of `run rp-guide`).
+    Rp,
+    /// RRP arm: gravity hold, self-motion (5) (seed Ex. 1; scenarios of `run rrp`).
+    Rrp,
+}
+
+/// Bus and pacing options shared by `hil` and `plant`.
 #[derive(Debug, clap::Args)]
-pub struct SessionArgs {
+pub struct BusArgs {
+    /// Which robot the node runs (the `robot` row, set over the bus).
+    #[arg(long, value_enum, default_value = "rp")]
+    pub robot: RobotArg,
     /// CAN interface.
     #[arg(long = "can", default_value = "vcan0")]
     pub iface: String,
@@ -30,56 +46,130 @@ pub struct SessionArgs {
     /// Lockstep: longest wait for one torque answer (s).
     #[arg(long, default_value_t = 5.0)]
     pub timeout: f64,
-    /// The scenario (as `run rp-guide`).
-    #[command(flatten)]
-    pub scenario: RpGuideArgs,
-}
-
-/// Arguments of `host-sim hil`.
-#[derive(Debug, clap::Args)]
-pub struct Args {
-    /// Bus, pacing and scenario options.
-    #[command(flatten)]
-    pub session: SessionArgs,
     /// Print the bus figures only (latency p50/p99/max, frames per tick, bus load).
     #[arg(long)]
     pub bench: bool,
 }
 
-/// Runs `host-sim hil`.
-pub fn run(a: &Args) -> Result<()> {
-    if a.session.scenario.sweep {
-        bail!("--sweep runs in-process only (host-sim run rp-guide --sweep)");
-    }
-    if a.bench {
-        return bench(&a.session);
-    }
-    run_session(&a.session, true)
+/// The RP arm's session: bus options and the scenario (as `run rp-guide`).
+#[derive(Debug, clap::Parser)]
+pub struct RpSession {
+    /// Bus and pacing.
+    #[command(flatten)]
+    pub bus: BusArgs,
+    /// The scenario (as `run rp-guide`).
+    #[command(flatten)]
+    pub scenario: RpGuideArgs,
 }
 
-fn options(s: &SessionArgs, spawn_controller: bool) -> Result<HilOptions> {
+/// The RRP arm's session: bus options and the scenario (as `run rrp`).
+#[derive(Debug, clap::Parser)]
+pub struct RrpSession {
+    /// Bus and pacing.
+    #[command(flatten)]
+    pub bus: BusArgs,
+    /// The scenario (as `run rrp`: gravity-hold or self-motion).
+    #[command(flatten)]
+    pub scenario: RrpArgs,
+}
+
+/// Arguments of `host-sim hil` and `host-sim plant`: every flag goes to the chosen robot's
+/// session ([`RpSession`], [`RrpSession`]), so each robot keeps the flags of its `run`
+/// subcommand.
+#[derive(Debug, clap::Args)]
+#[command(disable_help_flag = true)]
+pub struct Args {
+    /// [--robot rp|rrp] then the session's flags (bus, pacing, scenario); `--robot rrp --help`
+    /// lists them.
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+    pub flags: Vec<String>,
+}
+
+/// A parsed session.
+#[derive(Debug)]
+pub enum Session {
+    /// The RP arm.
+    Rp(RpSession),
+    /// The RRP arm.
+    Rrp(RrpSession),
+}
+
+impl Args {
+    /// The robot named by `--robot` (default rp), then its session parsed from every flag.
+    pub fn session(&self, command: &str) -> Result<Session> {
+        let mut robot = "rp";
+        let mut it = self.flags.iter();
+        while let Some(f) = it.next() {
+            if f == "--robot" {
+                robot = it.next().map_or("", String::as_str);
+            } else if let Some(v) = f.strip_prefix("--robot=") {
+                robot = v;
+            }
+        }
+        let argv = std::iter::once(OsString::from(format!("host-sim {command}")))
+            .chain(self.flags.iter().map(OsString::from));
+        Ok(match robot {
+            "rrp" => Session::Rrp(RrpSession::try_parse_from(argv).unwrap_or_else(|e| e.exit())),
+            _ => Session::Rp(RpSession::try_parse_from(argv).unwrap_or_else(|e| e.exit())),
+        })
+    }
+}
+
+/// Runs `host-sim hil`.
+pub fn run(a: &Args) -> Result<()> {
+    run_session(&a.session("hil")?, true)
+}
+
+fn options(s: &BusArgs, spawn_controller: bool) -> Result<HilOptions> {
     Ok(HilOptions {
         iface: s.iface.clone(),
         mode: s.mode,
         node_id: s.node_id,
         watchdog_periods: s.watchdog_periods,
-        timeout: Duration::try_from_secs_f64(s.timeout)?,
+        timeout: Duration::try_from_secs_f64(s.timeout).map_err(|e| usage(e.into()))?,
         spawn_controller,
     })
 }
 
-/// One run, printed like `run rp-guide` (table or `--json`, `--out DIR` for CSV and plots).
-pub fn run_session(s: &SessionArgs, spawn_controller: bool) -> Result<()> {
-    let cfg = s.scenario.config()?;
-    let r = session::run(&cfg, &options(s, spawn_controller)?)?;
-    if s.scenario.json {
+/// One run of `session` (the node in this process when `spawn_controller`), printed like the
+/// robot's `run` subcommand (table or `--json`, `--out DIR` for CSV and plots), or the bus
+/// figures with `--bench`.
+pub fn run_session(session: &Session, spawn_controller: bool) -> Result<()> {
+    match session {
+        Session::Rp(s) => {
+            if s.scenario.sweep {
+                bail!("--sweep runs in-process only (host-sim run rp-guide --sweep)");
+            }
+            let cfg = s.scenario.config()?;
+            let r = session::run(&cfg, &options(&s.bus, spawn_controller)?)?;
+            report(&s.bus, &cfg, &r, s.scenario.json, s.scenario.out.as_deref())
+        }
+        Session::Rrp(s) => {
+            let cfg = s.scenario.config()?;
+            let r = session::run(&cfg, &options(&s.bus, spawn_controller)?)?;
+            report(&s.bus, &cfg, &r, s.scenario.json, s.scenario.out.as_deref())
+        }
+    }
+}
+
+fn report<S: HilScenario>(
+    bus: &BusArgs,
+    cfg: &S,
+    r: &HilRun,
+    json: bool,
+    out: Option<&std::path::Path>,
+) -> Result<()> {
+    if bus.bench {
+        return bench(bus, cfg, r);
+    }
+    if json {
         println!("{}", r.summary.to_json());
     } else {
         print!("{}", r.summary.to_table());
     }
-    if let Some(dir) = &s.scenario.out {
-        let files = output::write_run(&r.table, &rp_guide::plots(&cfg), dir)?;
-        if !s.scenario.json {
+    if let Some(dir) = out {
+        let files = output::write_run(&r.table, &r.plots, dir)?;
+        if !json {
             for f in files {
                 println!("wrote {}", f.display());
             }
@@ -88,17 +178,14 @@ pub fn run_session(s: &SessionArgs, spawn_controller: bool) -> Result<()> {
     Ok(())
 }
 
-fn bench(s: &SessionArgs) -> Result<()> {
-    let cfg = s.scenario.config()?;
-    let r = session::run(&cfg, &options(s, true)?)?;
+fn bench<S: HilScenario>(s: &BusArgs, cfg: &S, r: &HilRun) -> Result<()> {
     let g = |k: &str| r.summary.get(k).unwrap_or(f64::NAN);
     let place = r.summary.get_text("where").unwrap_or("native");
     println!(
-        "HIL bench over {} ({place}, {} mode, {} ticks at {} Hz, {:.2} s wall)",
+        "HIL bench over {} ({place}, {} mode, {} ticks, {:.2} s wall)",
         s.iface,
         s.mode.name(),
         g("ticks"),
-        cfg.rate,
         g("wall_s")
     );
     println!(
@@ -109,7 +196,8 @@ fn bench(s: &SessionArgs) -> Result<()> {
     );
     println!("frames per control tick: {:.3}", g("frames_per_tick"));
     println!(
-        "worst-case bus load of the RP schedule on CAN FD 1/5 Mbit/s at 1 kHz: {:.2} %",
+        "worst-case bus load of the {} schedule on CAN FD 1/5 Mbit/s at 1 kHz: {:.2} %",
+        cfg.profile().name.to_uppercase(),
         100.0 * g("bus_load_canfd_1khz")
     );
     println!("missed deadlines: {}", g("missed_deadlines"));

@@ -1,35 +1,16 @@
-//! `host-sim plant --can IFACE [--robot rp] [--mode lockstep|realtime] [scenario options]`:
-//! the RP plant as a CAN device against a controller node already on the bus
-//! (`host-sim controller --can IFACE`). It also plays the host: configures the node for the
-//! scenario over the bus, starts it, runs, stops it, and prints the scenario's summary.
-use anyhow::{bail, Result};
+//! `host-sim plant [--robot rp|rrp] --can IFACE [--mode lockstep|realtime] [scenario options]`:
+//! the robot's independent `f64` plant as a CAN device against a controller node already on
+//! the bus (`host-sim controller --can IFACE`). It also plays the host: sets the node's robot
+//! and configures it for the scenario over the bus, starts it, runs, stops it, and prints the
+//! scenario's summary. The flags are those of `host-sim hil` (`--robot rrp --help`).
+use anyhow::Result;
 
-use super::hil::{run_session, SessionArgs};
+use super::hil::{run_session, Args as HilArgs};
 
-/// The robots the plant device can play.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum RobotKind {
-    /// RP arm on the guide x + y = L (seed Ex. 3).
-    Rp,
-}
-
-/// Arguments of `host-sim plant`.
-#[derive(Debug, clap::Args)]
-pub struct Args {
-    /// Which robot.
-    #[arg(long, value_enum, default_value = "rp")]
-    pub robot: RobotKind,
-    /// Bus, pacing and scenario options.
-    #[command(flatten)]
-    pub session: SessionArgs,
-}
+/// Arguments of `host-sim plant` (those of `host-sim hil`).
+pub type Args = HilArgs;
 
 /// Runs `host-sim plant`.
 pub fn run(a: &Args) -> Result<()> {
-    if a.session.scenario.sweep {
-        bail!("--sweep runs in-process only (host-sim run rp-guide --sweep)");
-    }
-    match a.robot {
-        RobotKind::Rp => run_session(&a.session, false),
-    }
+    run_session(&a.session("plant")?, false)
 }

@@ -1,14 +1,13 @@
 //! The firmware node on a SocketCAN interface: `hal_socketcan::CanBus` as its bus, the wall
-//! clock, the RP hybrid controller ([`RpRobot`]) with the firmware's defaults. It waits for
+//! clock, the run-time robot choice ([`AnyRobot`], the board's) starting as the RP hybrid
+//! controller with the firmware's defaults (the host picks the robot with the `robot` row). It waits for
 //! frames with poll(2) and ticks at least every quarter period, so control steps follow the
 //! joint samples within microseconds and the watchdog runs on time.
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use anyhow::{Context, Result};
-use firmware::control::hybrid::HybridConfig;
-use firmware::model::rp::RpParams;
-use firmware::node::{ControllerNode, NodeConfig, NodeStats, RpRobot};
+use firmware::node::{AnyRobot, ControllerNode, NodeConfig, NodeStats, RobotKind};
 use firmware::protocol::{NodeId, Topology};
 
 use super::{open, wait_readable, WallClock};
@@ -31,7 +30,7 @@ pub fn topology(node_id: u8) -> Result<Topology> {
 /// Runs the node on `iface` until `stop` is set; returns its counters.
 pub fn run(iface: &str, node_id: u8, stop: &AtomicBool) -> Result<NodeStats> {
     let bus = open(iface)?;
-    let robot = RpRobot::new(RpParams::default(), HybridConfig::default())
+    let robot = AnyRobot::with_defaults(RobotKind::Rp)
         .map_err(|e| anyhow::anyhow!("default RP robot: {e}"))?;
     let mut node = ControllerNode::new(
         bus,

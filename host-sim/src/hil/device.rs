@@ -1,30 +1,33 @@
-//! The RP arm on its guide as a CAN device: the independent `f64` plant ([`crate::plant`]),
-//! joint-state and force-sensor frames out, torque commands in.
+//! A robot's plant as a CAN device: the independent `f64` plant ([`crate::plant`]),
+//! joint-state (and force-sensor) frames out, torque commands in.
 //!
-//! Every sample k carries the 4-bit sequence number k mod 16 on the two `JointState` frames
-//! and the `ForceReading`; the node answers with one `TorqueCommand` whose seq is that number.
+//! Every sample k carries the 4-bit sequence number k mod 16 on its `JointState` frames (and
+//! the `ForceReading`); the node answers with one `TorqueCommand` whose seq is that number.
 //! The device records one row per control period with the columns of the in-process scenario
-//! ([`rp_guide::COLUMNS`]; the controller-internal `lambda_fb`, `z`, `windup_hold` are NaN
-//! here), so the same summary applies.
+//! (the same plant step, [`WirePlant::advance`]), so the same summary applies:
+//! - [`RpPlant`]: the RP arm on its guide ([`rp_guide::COLUMNS`]; the controller-internal
+//!   `lambda_fb`, `z`, `windup_hold` are NaN here), two joints and the force sensor;
+//! - [`RrpPlant`]: the RRP arm ([`rrp::COLUMNS`]), three joints.
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use firmware::protocol::{
-    CanFrame, ForceReading, ForceStatus, JointState, Message, Node as BusNode, Topology,
+    CanFrame, ForceReading, ForceStatus, JointState, Message, Node as BusNode, Topology, MAX_JOINTS,
 };
 use hal_socketcan::CanBus;
-use nalgebra::Vector2;
+use nalgebra::{Vector2, Vector3};
 
 use super::Mode;
 use crate::output::Table;
 use crate::plant::Plant;
-use crate::scenario::rp_guide::{self, RpGuideConfig, COLUMNS};
+use crate::scenario::rp_guide::{self, RpGuideConfig};
+use crate::scenario::rrp::{self, RrpConfig};
 use crate::sensors::{Noise, Stage};
 
 /// Counters of the plant device.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct DeviceStats {
-    /// Samples published (each: two joint states and a force reading).
+    /// Samples published (each: the joint states and, with a sensor, a force reading).
     pub samples: u64,
     /// Frames sent.
     pub tx_frames: u64,
@@ -40,23 +43,42 @@ pub struct DeviceStats {
     pub latency_us: Vec<f64>,
 }
 
-/// The plant as a CAN device.
-pub struct PlantDevice {
-    bus: CanBus<CanFrame>,
-    topology: Topology,
+/// One sample as the bus carries it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WireSample {
+    /// (q, qdot) of each joint (the first [`WirePlant::joints`] entries are sent).
+    pub joints: [(f32, f32); MAX_JOINTS],
+    /// The force reading lambda_meas (N), for a robot with a sensor.
+    pub force: Option<f32>,
+}
+
+/// A plant the device can play: what it publishes each period and how it advances.
+pub trait WirePlant {
+    /// Joints published (one `JointState` each).
+    fn joints(&self) -> usize;
+    /// Control period T_c (s).
+    fn t_c(&self) -> f64;
+    /// The sample of the current state (sensor models applied).
+    fn sample(&mut self) -> Result<WireSample>;
+    /// Records this period's row (the in-process scenario's) into `table` and advances the
+    /// plant by one period under `tau` (zero-order hold).
+    fn advance(&mut self, tau: &[f64; MAX_JOINTS], table: &mut Table) -> Result<()>;
+    /// The plant's joint positions now.
+    fn q(&self) -> Vec<f64>;
+}
+
+/// The RP arm on its guide (seed Ex. 3): two joints and the force sensor.
+pub struct RpPlant {
     cfg: RpGuideConfig,
     plant: Plant<2>,
     force: Option<Noise>,
-    seq: u8,
-    table: Table,
-    stats: DeviceStats,
     last_meas: f64,
 }
 
-impl PlantDevice {
+impl RpPlant {
     /// The plant of `cfg` (its parameters with the mismatch) at q1(0) on the guide, with the
-    /// scenario's initial tangent velocity, on `bus`.
-    pub fn new(bus: CanBus<CanFrame>, topology: Topology, cfg: &RpGuideConfig) -> Result<Self> {
+    /// scenario's initial tangent velocity.
+    pub fn new(cfg: &RpGuideConfig) -> Result<Self> {
         let plant = rp_guide::initial_plant(cfg)?;
         let force = if cfg.force_noise > 0.0 || cfg.force_bias != 0.0 {
             Some(Noise::new(cfg.force_noise, cfg.force_bias, cfg.seed)?)
@@ -64,16 +86,136 @@ impl PlantDevice {
             None
         };
         Ok(Self {
-            bus,
-            topology,
             cfg: *cfg,
             plant,
             force,
-            seq: 0,
-            table: Table::new(&COLUMNS),
-            stats: DeviceStats::default(),
             last_meas: 0.0,
         })
+    }
+
+    /// |h(q)| now (the guide constraint).
+    pub fn h(&self) -> f64 {
+        self.plant.h().unwrap_or(f64::NAN).abs()
+    }
+}
+
+impl WirePlant for RpPlant {
+    fn joints(&self) -> usize {
+        2
+    }
+
+    fn t_c(&self) -> f64 {
+        self.cfg.t_c()
+    }
+
+    #[allow(clippy::cast_possible_truncation)] // the wire is f32
+    fn sample(&mut self) -> Result<WireSample> {
+        let (q, qd) = self.plant.state();
+        let lambda = self.plant.lambda().context("the plant has no constraint")?;
+        let meas = match &mut self.force {
+            Some(n) => n.apply(lambda),
+            None => lambda,
+        };
+        self.last_meas = meas;
+        Ok(WireSample {
+            joints: [
+                (q.x as f32, qd.x as f32),
+                (q.y as f32, qd.y as f32),
+                (0.0, 0.0),
+            ],
+            force: Some(meas as f32),
+        })
+    }
+
+    fn advance(&mut self, tau: &[f64; MAX_JOINTS], table: &mut Table) -> Result<()> {
+        let mut row = [f64::NAN; rp_guide::COLUMNS.len()];
+        let (plant_part, controller_part) = row.split_at_mut(13);
+        let tau = Vector2::new(tau[0], tau[1]);
+        plant_part.copy_from_slice(&rp_guide::step_plant(&mut self.plant, &self.cfg, &tau)?);
+        // the controller's internals are not on the bus: lambda_meas only
+        if let Some(m) = controller_part.first_mut() {
+            *m = self.last_meas;
+        }
+        table.push(&row)
+    }
+
+    fn q(&self) -> Vec<f64> {
+        self.plant.state().0.iter().copied().collect()
+    }
+}
+
+/// The RRP arm in the vertical plane (seed Ex. 1): three joints, no sensor.
+pub struct RrpPlant {
+    t_c: f64,
+    plant: Plant<3>,
+    p0: Vector2<f64>,
+}
+
+impl RrpPlant {
+    /// The plant of `cfg` at the scenario's initial state ([`rrp::initial_plant`]).
+    pub fn new(cfg: &RrpConfig) -> Result<Self> {
+        let (plant, p0) = rrp::initial_plant(cfg)?;
+        Ok(Self {
+            t_c: 1.0 / cfg.rate,
+            plant,
+            p0,
+        })
+    }
+}
+
+impl WirePlant for RrpPlant {
+    fn joints(&self) -> usize {
+        3
+    }
+
+    fn t_c(&self) -> f64 {
+        self.t_c
+    }
+
+    #[allow(clippy::cast_possible_truncation)] // the wire is f32
+    fn sample(&mut self) -> Result<WireSample> {
+        let (q, qd) = self.plant.state();
+        let mut joints = [(0.0, 0.0); MAX_JOINTS];
+        for ((j, q), qd) in joints.iter_mut().zip(q.iter()).zip(qd.iter()) {
+            *j = (*q as f32, *qd as f32);
+        }
+        Ok(WireSample {
+            joints,
+            force: None,
+        })
+    }
+
+    fn advance(&mut self, tau: &[f64; MAX_JOINTS], table: &mut Table) -> Result<()> {
+        let row = rrp::step_plant(&mut self.plant, &self.p0, self.t_c, &Vector3::from(*tau))?;
+        table.push(&row)
+    }
+
+    fn q(&self) -> Vec<f64> {
+        self.plant.state().0.iter().copied().collect()
+    }
+}
+
+/// The plant as a CAN device.
+pub struct PlantDevice<P> {
+    bus: CanBus<CanFrame>,
+    topology: Topology,
+    plant: P,
+    seq: u8,
+    table: Table,
+    stats: DeviceStats,
+}
+
+impl<P: WirePlant> PlantDevice<P> {
+    /// `plant` on `bus`, recording rows with `columns`.
+    pub fn new(bus: CanBus<CanFrame>, topology: Topology, plant: P, columns: &[&str]) -> Self {
+        Self {
+            bus,
+            topology,
+            plant,
+            seq: 0,
+            table: Table::new(columns),
+            stats: DeviceStats::default(),
+        }
     }
 
     /// The counters.
@@ -81,10 +223,9 @@ impl PlantDevice {
         &self.stats
     }
 
-    /// The rows recorded so far and |h(q)| now.
-    pub fn finish(self) -> (Table, f64, DeviceStats) {
-        let h = self.plant.h().unwrap_or(f64::NAN).abs();
-        (self.table, h, self.stats)
+    /// The rows recorded so far, the plant and the counters.
+    pub fn finish(self) -> (Table, P, DeviceStats) {
+        (self.table, self.plant, self.stats)
     }
 
     fn send(&mut self, node: BusNode, msg: Message) -> Result<()> {
@@ -97,36 +238,31 @@ impl PlantDevice {
         Ok(())
     }
 
-    /// Publishes the current state as sample `seq`: two joint states, one force reading.
-    #[allow(clippy::cast_possible_truncation)] // the wire is f32
+    /// Publishes the current state as sample `seq`: the joint states, the force reading.
     pub fn publish(&mut self) -> Result<()> {
-        let (q, qd) = self.plant.state();
-        let lambda = self.plant.lambda().context("the plant has no constraint")?;
-        let meas = match &mut self.force {
-            Some(n) => n.apply(lambda),
-            None => lambda,
-        };
-        self.last_meas = meas;
-        for i in 0..2u8 {
+        let s = self.plant.sample()?;
+        for (i, &(q, qdot)) in (0u8..).zip(s.joints.iter().take(self.plant.joints())) {
             let js = JointState {
-                q: q[usize::from(i)] as f32,
-                qdot: qd[usize::from(i)] as f32,
+                q,
+                qdot,
                 seq: self.seq,
             };
             self.send(BusNode::Joint(i), Message::JointState(js))?;
         }
-        let f = ForceReading {
-            lambda_meas: meas as f32,
-            status: ForceStatus::Ok,
-            seq: self.seq,
-        };
-        self.send(BusNode::ForceSensor, Message::Force(f))?;
+        if let Some(lambda_meas) = s.force {
+            let f = ForceReading {
+                lambda_meas,
+                status: ForceStatus::Ok,
+                seq: self.seq,
+            };
+            self.send(BusNode::ForceSensor, Message::Force(f))?;
+        }
         self.stats.samples += 1;
         Ok(())
     }
 
     /// Waits until `deadline` for the torque answering the current sample.
-    pub fn wait_torque(&mut self, deadline: Instant) -> Result<Option<Vector2<f64>>> {
+    pub fn wait_torque(&mut self, deadline: Instant) -> Result<Option<[f64; MAX_JOINTS]>> {
         loop {
             let left = deadline.saturating_duration_since(Instant::now());
             let Some(r) = self.bus.receive_timeout(left)? else {
@@ -135,8 +271,7 @@ impl PlantDevice {
             self.stats.rx_frames += 1;
             if let Ok((BusNode::Controller, Message::Torque(t))) = self.topology.decode(&r.frame) {
                 if t.seq == self.seq {
-                    let [t1, t2, _] = t.tau;
-                    return Ok(Some(Vector2::new(f64::from(t1), f64::from(t2))));
+                    return Ok(Some(t.tau.map(f64::from)));
                 }
                 self.stats.stale_torques += 1;
             }
@@ -146,17 +281,10 @@ impl PlantDevice {
         }
     }
 
-    /// Records the row of this period (as the in-process scenario does) and advances the
-    /// plant by one control period under `tau` (zero-order hold); the next sample's seq.
-    pub fn advance(&mut self, tau: &Vector2<f64>) -> Result<()> {
-        let mut row = [f64::NAN; COLUMNS.len()];
-        let (plant_part, controller_part) = row.split_at_mut(13);
-        plant_part.copy_from_slice(&rp_guide::step_plant(&mut self.plant, &self.cfg, tau)?);
-        // the controller's internals are not on the bus: lambda_meas only
-        if let Some(m) = controller_part.first_mut() {
-            *m = self.last_meas;
-        }
-        self.table.push(&row)?;
+    /// Records the row of this period and advances the plant under `tau`; the next sample's
+    /// seq.
+    pub fn advance(&mut self, tau: &[f64; MAX_JOINTS]) -> Result<()> {
+        self.plant.advance(tau, &mut self.table)?;
         self.seq = firmware::protocol::next_seq(self.seq, 4);
         Ok(())
     }
@@ -166,8 +294,8 @@ impl PlantDevice {
     /// the answer if it came before the period's end, else hold the last torque (a missed
     /// deadline).
     pub fn run(&mut self, mode: Mode, ticks: usize, timeout: Duration) -> Result<()> {
-        let period = Duration::from_secs_f64(self.cfg.t_c());
-        let mut tau = Vector2::zeros();
+        let period = Duration::from_secs_f64(self.plant.t_c());
+        let mut tau = [0.0; MAX_JOINTS];
         let mut next = Instant::now();
         for k in 0..ticks {
             if mode == Mode::Realtime {

@@ -7,21 +7,137 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use firmware::config::Described;
-use firmware::node::{NodeConfig, NodeStats};
+use firmware::config::{Choice, Described};
+use firmware::node::select::ROBOT;
+use firmware::node::{NodeConfig, NodeStats, RobotKind};
 use firmware::protocol::bus_load::{bus_load, schedule};
-use firmware::protocol::profile::RP;
+use firmware::protocol::profile::{Profile, RP, RRP};
 use firmware::protocol::{
     CanFrame, Message, ModeCommand, ModeRequest, Node as BusNode, NodeState, ParamResult, ParamSet,
-    Setpoint, Topology,
+    RrpMotion, RrpMotionCode, Setpoint, Topology,
 };
 use hal_socketcan::CanBus;
 
-use super::device::{DeviceStats, PlantDevice};
+use super::device::{DeviceStats, PlantDevice, RpPlant, RrpPlant, WirePlant};
 use super::{controller, open, percentile, Mode};
-use crate::output::Table;
+use crate::output::{PlotSpec, Table};
 use crate::scenario::rp_guide::{self, RpGuideConfig};
+use crate::scenario::rrp::{self, RrpConfig, Scenario as RrpScenario};
 use crate::scenario::Summary;
+
+/// A scenario that runs over the bus: the robot the node is set to, the rows that make the
+/// node the in-process run's controller, the set-point that starts it, the plant device and
+/// the in-process summary of the plant's rows.
+pub trait HilScenario {
+    /// The plant the device plays.
+    type Plant: WirePlant;
+    /// The robot the node runs (its `robot` row).
+    fn robot(&self) -> RobotKind;
+    /// The robot's wire profile (bus-load figure).
+    fn profile(&self) -> &'static Profile;
+    /// Control periods of the run.
+    fn ticks(&self) -> Result<usize>;
+    /// The robot's parameter writes: every row of its description, as the in-process run
+    /// builds its controller.
+    fn robot_params(&self) -> Result<Vec<(u16, f32)>>;
+    /// The set-point sent before Run.
+    fn setpoint(&self) -> Message;
+    /// The plant at the scenario's initial state, and the columns of its rows.
+    fn plant(&self) -> Result<(Self::Plant, &'static [&'static str])>;
+    /// The in-process run's summary of the plant's rows, and the plots its `--out` writes.
+    fn summarize(&self, table: &Table, plant: &Self::Plant) -> Result<(Summary, Vec<PlotSpec>)>;
+}
+
+impl HilScenario for RpGuideConfig {
+    type Plant = RpPlant;
+
+    fn robot(&self) -> RobotKind {
+        RobotKind::Rp
+    }
+
+    fn profile(&self) -> &'static Profile {
+        &RP
+    }
+
+    fn ticks(&self) -> Result<usize> {
+        RpGuideConfig::ticks(self)
+    }
+
+    /// The controller's settings and model exactly as the in-process run builds them.
+    fn robot_params(&self) -> Result<Vec<(u16, f32)>> {
+        let ctl = self.controller()?;
+        Ok(rows(ctl.config()).chain(rows(ctl.arm().params())).collect())
+    }
+
+    #[allow(clippy::cast_possible_truncation)]
+    fn setpoint(&self) -> Message {
+        Message::Setpoint(Setpoint {
+            u_d: self.u_d as f32,
+            lambda_d: self.lambda_d as f32,
+        })
+    }
+
+    fn plant(&self) -> Result<(RpPlant, &'static [&'static str])> {
+        Ok((RpPlant::new(self)?, &rp_guide::COLUMNS))
+    }
+
+    fn summarize(&self, table: &Table, plant: &RpPlant) -> Result<(Summary, Vec<PlotSpec>)> {
+        Ok((
+            rp_guide::summarize(self, table, plant.h())?,
+            rp_guide::plots(self),
+        ))
+    }
+}
+
+impl HilScenario for RrpConfig {
+    type Plant = RrpPlant;
+
+    fn robot(&self) -> RobotKind {
+        RobotKind::Rrp
+    }
+
+    fn profile(&self) -> &'static Profile {
+        &RRP
+    }
+
+    fn ticks(&self) -> Result<usize> {
+        RrpConfig::ticks(self)
+    }
+
+    /// The node's controller settings of this run ([`rrp::node_control`]) and the model.
+    fn robot_params(&self) -> Result<Vec<(u16, f32)>> {
+        if self.rho_source != rrp::RhoSource::Params {
+            bail!("over the bus the RRP node uses the exact rho_g of its configuration (--rho params)");
+        }
+        let arm = rrp::firmware_arm(&self.params)?;
+        Ok(rows(&rrp::node_control(self))
+            .chain(rows(arm.params()))
+            .collect())
+    }
+
+    fn setpoint(&self) -> Message {
+        let motion = match self.scenario {
+            RrpScenario::SelfMotion => RrpMotionCode::SelfMotion,
+            _ => RrpMotionCode::Hold,
+        };
+        Message::RrpMotion(RrpMotion { motion })
+    }
+
+    fn plant(&self) -> Result<(RrpPlant, &'static [&'static str])> {
+        if self.scenario == RrpScenario::Analysis {
+            bail!("the analysis scenario runs no simulation");
+        }
+        Ok((RrpPlant::new(self)?, &rrp::COLUMNS))
+    }
+
+    fn summarize(&self, table: &Table, plant: &RrpPlant) -> Result<(Summary, Vec<PlotSpec>)> {
+        let q = plant.q();
+        let q_end = nalgebra::Vector3::from_iterator(q.iter().copied());
+        let rho = rrp::firmware_arm(&self.params)?.rho_g().map(f64::from);
+        let s = rrp::summarize(self, table, &q_end, rho)?;
+        Ok((s.to_summary(), rrp::plots(self, &s)))
+    }
+}
 
 /// Settings of a HIL run besides the scenario's.
 #[derive(Debug, Clone)]
@@ -49,6 +165,8 @@ pub struct HilRun {
     pub table: Table,
     /// The summary (the in-process keys plus the HIL figures).
     pub summary: Summary,
+    /// The plots of the in-process run (`--out`).
+    pub plots: Vec<PlotSpec>,
     /// The plant device's counters.
     pub device: DeviceStats,
     /// The node's counters (when it ran in this process).
@@ -129,23 +247,23 @@ fn rows<T: Described>(t: &T) -> impl Iterator<Item = (u16, f32)> + '_ {
         .filter_map(move |f| t.get(f.id).map(|v| (f.id, v)))
 }
 
-/// The parameter writes that make the node the scenario's: every row of the RP robot's
-/// description (the controller's settings and model exactly as the in-process run builds
-/// them), then the node's own rows with the watchdog of this run.
-fn node_params(cfg: &RpGuideConfig, watchdog: u32) -> Result<Vec<(u16, f32)>> {
-    let ctl = cfg.controller()?;
+/// The parameter writes that make the node the scenario's: the robot choice (first: it
+/// replaces the robot by the chosen one's defaults), every row of the robot's description,
+/// then the node's own rows with the watchdog of this run.
+fn node_params<S: HilScenario>(cfg: &S, watchdog: u32) -> Result<Vec<(u16, f32)>> {
     let node = NodeConfig {
         watchdog_periods: watchdog,
         ..NodeConfig::default()
     };
-    Ok(rows(ctl.config())
-        .chain(rows(ctl.arm().params()))
+    let choice = (ROBOT, f32::from(cfg.robot().code()));
+    Ok(core::iter::once(choice)
+        .chain(cfg.robot_params()?)
         .chain(rows(&node))
         .collect())
 }
 
 /// Runs the scenario `cfg` over the bus.
-pub fn run(cfg: &RpGuideConfig, opt: &HilOptions) -> Result<HilRun> {
+pub fn run<S: HilScenario>(cfg: &S, opt: &HilOptions) -> Result<HilRun> {
     let n = cfg.ticks()?;
     let topology = controller::topology(opt.node_id)?;
     let stop = Arc::new(AtomicBool::new(false));
@@ -172,25 +290,26 @@ pub fn run(cfg: &RpGuideConfig, opt: &HilOptions) -> Result<HilRun> {
         ),
         None => None,
     };
-    let (table, h_final, device, wall) = result?;
-    let summary = summarize(cfg, opt, &table, h_final, &device, node.as_ref(), wall, n)?;
+    let (table, plant, device, wall) = result?;
+    let (summary, plots) = summarize(cfg, opt, &table, &plant, &device, node.as_ref(), wall, n)?;
     Ok(HilRun {
         table,
         summary,
+        plots,
         device,
         node,
     })
 }
 
-type Driven = (Table, f64, DeviceStats, f64);
+type Driven<P> = (Table, P, DeviceStats, f64);
 
-fn drive(
-    cfg: &RpGuideConfig,
+fn drive<S: HilScenario>(
+    cfg: &S,
     opt: &HilOptions,
     host: &mut Host,
     topology: Topology,
     n: usize,
-) -> Result<Driven> {
+) -> Result<Driven<S::Plant>> {
     // the node is up once it sends its heartbeat
     let state = host
         .heartbeat(Duration::from_secs(10))?
@@ -209,34 +328,30 @@ fn drive(
     for (id, v) in node_params(cfg, watchdog)? {
         host.set(id, v)?;
     }
-    let mut device = PlantDevice::new(open(&opt.iface)?, topology, cfg)?;
-    #[allow(clippy::cast_possible_truncation)]
-    host.send(Message::Setpoint(Setpoint {
-        u_d: cfg.u_d as f32,
-        lambda_d: cfg.lambda_d as f32,
-    }))?;
+    let (plant, columns) = cfg.plant()?;
+    let mut device = PlantDevice::new(open(&opt.iface)?, topology, plant, columns);
+    host.send(cfg.setpoint())?;
     host.mode(ModeRequest::Run)?;
     let t0 = Instant::now();
     device.run(opt.mode, n, opt.timeout)?;
     let wall = t0.elapsed().as_secs_f64();
-    let (table, h, stats) = device.finish();
-    Ok((table, h, stats, wall))
+    Ok(device.finish()).map(|(table, plant, stats)| (table, plant, stats, wall))
 }
 
 /// The in-process run's summary ([`rp_guide::summarize`], same keys and fit floors) of the
 /// plant's rows, then the HIL figures.
 #[allow(clippy::too_many_arguments, clippy::cast_precision_loss)]
-fn summarize(
-    cfg: &RpGuideConfig,
+fn summarize<S: HilScenario>(
+    cfg: &S,
     opt: &HilOptions,
     table: &Table,
-    h_final: f64,
+    plant: &S::Plant,
     dev: &DeviceStats,
     node: Option<&NodeStats>,
     wall: f64,
     n: usize,
-) -> Result<Summary> {
-    let mut s = rp_guide::summarize(cfg, table, h_final)?;
+) -> Result<(Summary, Vec<PlotSpec>)> {
+    let (mut s, plots) = cfg.summarize(table, plant)?;
     s.text("transport", "socketcan")
         .text("iface", &opt.iface)
         .text("mode", opt.mode.name())
@@ -255,7 +370,10 @@ fn summarize(
             "frames_per_tick",
             (dev.tx_frames + dev.rx_frames) as f64 / n as f64,
         )
-        .num("bus_load_canfd_1khz", bus_load(&schedule(&RP)).into())
+        .num(
+            "bus_load_canfd_1khz",
+            bus_load(&schedule(cfg.profile())).into(),
+        )
         .num("missed_deadlines", dev.missed_deadlines as f64)
         .num("stale_torques", dev.stale_torques as f64);
     if let Some(ns) = node {
@@ -265,5 +383,5 @@ fn summarize(
             .num("node_tx_dropped", f64::from(ns.tx_dropped))
             .num("node_watchdog_trips", f64::from(ns.watchdog_trips));
     }
-    Ok(s)
+    Ok((s, plots))
 }

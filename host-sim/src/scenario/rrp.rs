@@ -17,10 +17,10 @@
 //! firmware's closed forms.
 use anyhow::{bail, Context, Result};
 use core::f64::consts::PI;
-use firmware::control::gravity::{GravityHold, PdGains, RhoGEstimate, RhoGIdentifier};
-use firmware::control::limits::TorqueLimit;
-use firmware::control::self_motion::{JointTracker, SelfMotion, SelfMotionConfig};
+use firmware::control::gravity::{GravityHold, RhoGEstimate, RhoGIdentifier};
+use firmware::control::self_motion::{SelfMotion, TrackerConfig, TrackerState};
 use firmware::model::rrp::{EquilibriumKind, RrpArm, RrpParams};
+use firmware::node::RrpControl;
 use nalgebra::{Vector2, Vector3};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -455,7 +455,8 @@ enum Controller {
     },
     SelfMotion {
         cmd: SelfMotion,
-        tracker: JointTracker,
+        tracker: TrackerConfig,
+        state: TrackerState,
     },
 }
 
@@ -467,13 +468,21 @@ struct RrpLoop {
     p0: Vector2<f64>,
 }
 
-/// Default PD gains of the hold (N m/rad; N/m for q3) and of the tracker (1/s^2, 1/s).
-const HOLD_KP: f32 = 200.0;
-const HOLD_KD: f32 = 20.0;
-const TRACK_KP: f32 = 400.0;
-const TRACK_KD: f32 = 40.0;
-/// Torque limits of the drives (N m, N m, N).
-const TAU_MAX: [f32; 3] = [2000.0, 1000.0, 500.0];
+/// The controller settings of a run, as the node's rows ([`RrpControl`]: the PD gains of the
+/// hold and of the joint loop, the torque limits at their defaults) with this run's T_c,
+/// alpha, k_p and hold pose: the one source of the in-process controllers and of the
+/// parameters the HIL session writes to the node.
+pub fn node_control(cfg: &RrpConfig) -> RrpControl {
+    RrpControl {
+        t_c: narrow(cfg.t_c()),
+        alpha: narrow(cfg.alpha),
+        k_p: narrow(cfg.k_p),
+        q_hold_1: narrow(cfg.q_hold[0]),
+        q_hold_2: narrow(cfg.q_hold[1]),
+        q_hold_3: narrow(cfg.q_hold[2]),
+        ..RrpControl::default()
+    }
+}
 
 /// Result of [`identify_rho_g`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -538,12 +547,12 @@ pub fn random_poses(d: &RrpDescription, n: usize, seed: u64) -> Vec<Vector3<f64>
 
 impl RrpLoop {
     fn new(cfg: &RrpConfig) -> Result<Self> {
-        let chain = robots::rrp(&cfg.params)?;
         let arm = firmware_arm(&cfg.params)?;
-        let limit = TorqueLimit::new("tau_max", Vector3::from(TAU_MAX))?;
-        let (q0, p0, controller) = match cfg.scenario {
+        let node = node_control(cfg);
+        let (plant, p0) = initial_plant(cfg)?;
+        let q0 = f32v(&plant.state().0);
+        let controller = match cfg.scenario {
             Scenario::GravityHold => {
-                let q0 = Vector3::from(cfg.q_hold);
                 let rho = match cfg.rho_source {
                     RhoSource::Params => arm.rho_g(),
                     RhoSource::Identified => {
@@ -559,43 +568,18 @@ impl RrpLoop {
                         }
                     }
                 };
-                let gains = PdGains {
-                    kp: Vector3::repeat(HOLD_KP),
-                    kd: Vector3::repeat(HOLD_KD),
-                };
-                let ctl = GravityHold::new(rho, gains, limit)?;
-                let p = chain.at(&q0)?.tool_position();
-                (
-                    q0,
-                    Vector2::new(p.x, p.y),
-                    Controller::Hold {
-                        ctl,
-                        q_d: f32v(&q0),
-                    },
-                )
+                Controller::Hold {
+                    ctl: node.hold(rho)?,
+                    q_d: node.q_hold(),
+                }
             }
-            Scenario::SelfMotion => {
-                let p0 = Vector2::new(cfg.px, 0.0);
-                let q0 = on_manifold(&chain, &p0, cfg.q1_0)?;
-                let sm = SelfMotion::new(
-                    SelfMotionConfig {
-                        alpha: narrow(cfg.alpha),
-                        k_p: narrow(cfg.k_p),
-                        ..SelfMotionConfig::default()
-                    },
-                    Vector2::new(narrow(p0.x), narrow(p0.y)),
-                )?;
-                let gains = PdGains {
-                    kp: Vector3::repeat(TRACK_KP),
-                    kd: Vector3::repeat(TRACK_KD),
-                };
-                let tracker =
-                    JointTracker::new(narrow(cfg.t_c()), gains, limit, arm.rho_g(), &f32v(&q0))?;
-                (q0, p0, Controller::SelfMotion { cmd: sm, tracker })
-            }
+            Scenario::SelfMotion => Controller::SelfMotion {
+                cmd: node.self_motion(Vector2::new(narrow(p0.x), narrow(p0.y)))?,
+                tracker: node.tracker(arm.rho_g())?,
+                state: TrackerState::at(&q0)?,
+            },
             Scenario::Analysis => bail!("the analysis scenario runs no simulation"),
         };
-        let plant = Plant::new(chain, None, (q0, Vector3::zeros()))?.with_substeps(cfg.substeps)?;
         Ok(Self {
             cfg: cfg.clone(),
             plant,
@@ -622,28 +606,70 @@ impl ClosedLoop for RrpLoop {
     fn control(&mut self, (q, qd): &Self::Sample) -> Result<Vector3<f32>> {
         let tau = match &mut self.controller {
             Controller::Hold { ctl, q_d } => ctl.step(&self.arm, q, qd, q_d, &Vector3::zeros())?.0,
-            Controller::SelfMotion { cmd, tracker } => {
+            Controller::SelfMotion {
+                cmd,
+                tracker,
+                state,
+            } => {
                 let qdot = cmd.command(&self.arm, q)?.qdot;
-                tracker.step(&self.arm, q, qd, &qdot)?.0
+                tracker.track(state, &self.arm, q, qd, &qdot)?.0
             }
         };
         Ok(tau)
     }
 
     fn actuate(&mut self, tau: &Vector3<f32>, row: &mut Vec<f64>) -> Result<()> {
-        let tau = tau.map(f64::from);
-        let (q, qd) = self.plant.state();
-        let pose = self.plant.chain().at(&q)?;
-        let p = pose.tool_position();
-        let u = pose.potential_energy();
-        let t = self.plant.time();
-        let p_err = (Vector2::new(p.x, p.y) - self.p0).norm();
-        self.plant.step(&tau, self.cfg.t_c())?;
-        row.extend_from_slice(&[
-            t, q.x, q.y, q.z, qd.x, qd.y, qd.z, u, p.x, p.y, p_err, tau.x, tau.y, tau.z,
-        ]);
+        let r = step_plant(
+            &mut self.plant,
+            &self.p0,
+            self.cfg.t_c(),
+            &tau.map(f64::from),
+        )?;
+        row.extend_from_slice(&r);
         Ok(())
     }
+}
+
+/// The row of this period (columns [`COLUMNS`]: the plant's state, U, p, |p - p0| and the
+/// torque applied) and one control period `t_c` of the plant under `tau` (zero-order hold);
+/// the in-process loop's and the HIL plant device's step.
+pub fn step_plant(
+    plant: &mut Plant<3>,
+    p0: &Vector2<f64>,
+    t_c: f64,
+    tau: &Vector3<f64>,
+) -> Result<[f64; COLUMNS.len()]> {
+    let (q, qd) = plant.state();
+    let pose = plant.chain().at(&q)?;
+    let p = pose.tool_position();
+    let u = pose.potential_energy();
+    let t = plant.time();
+    let p_err = (Vector2::new(p.x, p.y) - p0).norm();
+    plant.step(tau, t_c)?;
+    Ok([
+        t, q.x, q.y, q.z, qd.x, qd.y, qd.z, u, p.x, p.y, p_err, tau.x, tau.y, tau.z,
+    ])
+}
+
+/// The run's plant at its initial state (at rest: q_hold for gravity-hold, on the self-motion
+/// manifold at q1(0) for self-motion) and the held point p0 (the hold pose's point, or
+/// (px, 0)); shared by the in-process loop and the HIL plant device.
+pub fn initial_plant(cfg: &RrpConfig) -> Result<(Plant<3>, Vector2<f64>)> {
+    let chain = robots::rrp(&cfg.params)?;
+    let (q0, p0) = match cfg.scenario {
+        Scenario::GravityHold => {
+            let q0 = Vector3::from(cfg.q_hold);
+            let p = chain.at(&q0)?.tool_position();
+            (q0, Vector2::new(p.x, p.y))
+        }
+        Scenario::SelfMotion => {
+            let p0 = Vector2::new(cfg.px, 0.0);
+            (on_manifold(&chain, &p0, cfg.q1_0)?, p0)
+        }
+        Scenario::Analysis => bail!("the analysis scenario runs no simulation"),
+    };
+    let plant = Plant::new(chain, None, (q0, Vector3::zeros()))?.with_substeps(cfg.substeps)?;
+    Ok((plant, p0))
 }
 
 /// Figures of a gravity-hold run.
@@ -1014,22 +1040,81 @@ pub fn simulate_to(
     let mut an = RrpAnalyzer::new(cfg);
     // The self-motion is judged against the exact constrained minimum of U with p fixed, found
     // on the plant with an unbounded stroke (so a minimum beyond q3_max is reported, not hidden).
-    let minimum = if cfg.scenario == Scenario::SelfMotion {
-        let free = robots::rrp(&RrpDescription {
-            q3_max: UNBOUNDED_STROKE,
-            ..cfg.params
-        })?;
-        let m = constrained_minimum(&free, &lp.p0)?;
+    let minimum = self_motion_minimum(cfg, &lp.p0)?;
+    if let Some((_, m)) = &minimum {
         an.target = Some(m.q);
-        Some((free, m))
-    } else {
-        None
-    };
+    }
     run(&mut lp, n, &mut an, sinks)?;
     let timing = Timing::new(cfg.duration, start.elapsed().as_secs_f64());
-    let figures = match &lp.controller {
-        Controller::Hold { ctl, .. } => {
-            let rho = ctl.rho_g_hat().map(f64::from);
+    let rho = match &lp.controller {
+        Controller::Hold { ctl, .. } => Some(ctl.rho_g_hat().map(f64::from)),
+        Controller::SelfMotion { .. } => None,
+    };
+    let (q_end, _) = lp.plant.state();
+    let summary = figures(cfg, &an, rho, &lp.p0, &q_end, minimum)?;
+    Ok((summary, Some(timing)))
+}
+
+/// The summary of the rows of a run of `cfg` (columns [`COLUMNS`]) that ended at `q_end`, as
+/// the in-process run computes it; rho_g_hat for gravity-hold is `rho_g_hat` (the HIL node's:
+/// the exact rho_g of the configuration). For runs outside this process (the HIL plant).
+pub fn summarize(
+    cfg: &RrpConfig,
+    table: &Table,
+    q_end: &Vector3<f64>,
+    rho_g_hat: Vector3<f64>,
+) -> Result<RrpSummary> {
+    let (_, p0) = initial_plant(cfg)?;
+    let mut an = RrpAnalyzer::new(cfg);
+    let minimum = self_motion_minimum(cfg, &p0)?;
+    if let Some((_, m)) = &minimum {
+        an.target = Some(m.q);
+    }
+    let names: Vec<&str> = COLUMNS.to_vec();
+    let cols: Vec<&[f64]> = names
+        .iter()
+        .map(|c| table.require(c))
+        .collect::<Result<_>>()?;
+    let mut row = [0.0; COLUMNS.len()];
+    for k in 0..table.len() {
+        for (x, c) in row.iter_mut().zip(&cols) {
+            *x = c.get(k).copied().unwrap_or(f64::NAN);
+        }
+        an.push(&row)?;
+    }
+    let rho = (cfg.scenario == Scenario::GravityHold).then_some(rho_g_hat);
+    figures(cfg, &an, rho, &p0, q_end, minimum)
+}
+
+/// The exact constrained minimum of U with p fixed at `p0` for a self-motion run, on the plant
+/// with an unbounded stroke (so a minimum beyond q3_max is reported, not hidden).
+fn self_motion_minimum(
+    cfg: &RrpConfig,
+    p0: &Vector2<f64>,
+) -> Result<Option<(Chain<3>, ConstrainedMin)>> {
+    if cfg.scenario != Scenario::SelfMotion {
+        return Ok(None);
+    }
+    let free = robots::rrp(&RrpDescription {
+        q3_max: UNBOUNDED_STROKE,
+        ..cfg.params
+    })?;
+    let m = constrained_minimum(&free, p0)?;
+    Ok(Some((free, m)))
+}
+
+/// The figures of a run from its analyzer, rho_g_hat (gravity-hold), p0, the final q and the
+/// minimum (self-motion).
+fn figures(
+    cfg: &RrpConfig,
+    an: &RrpAnalyzer,
+    rho: Option<Vector3<f64>>,
+    p0: &Vector2<f64>,
+    q_end: &Vector3<f64>,
+    minimum: Option<(Chain<3>, ConstrainedMin)>,
+) -> Result<RrpSummary> {
+    let figures = match rho {
+        Some(rho) => {
             let truth = rho_g_of(&cfg.params);
             let rel = (rho - truth)
                 .component_div(&truth)
@@ -1044,16 +1129,18 @@ pub fn simulate_to(
                 max_abs_tau: an.max_abs_tau(),
             })
         }
-        Controller::SelfMotion { .. } => {
-            let p0 = lp.p0;
+        None => {
             let (free, numeric) = minimum.context("self-motion without its minimum")?;
-            let seed_qm = wrap_angles(&lp.arm.q_m(narrow(cfg.px))?.map(f64::from));
+            let seed_qm = wrap_angles(
+                &firmware_arm(&cfg.params)?
+                    .q_m(narrow(cfg.px))?
+                    .map(f64::from),
+            );
             // on the fiber: the f32 seed q_m lies off it by its rounding
             let u_seed_q_m = free
-                .at(&on_manifold(&free, &p0, seed_qm.x)?)?
+                .at(&on_manifold(&free, p0, seed_qm.x)?)?
                 .potential_energy();
-            let (q_end, _) = lp.plant.state();
-            let q_end = wrap_angles(&q_end);
+            let q_end = wrap_angles(q_end);
             let (stopped_by, beyond_limit) = if numeric.q.z > cfg.params.q3_max {
                 (StopReason::Q3Max, numeric.q.z - cfg.params.q3_max)
             } else if numeric.q.z < cfg.params.q3_min {
@@ -1084,14 +1171,13 @@ pub fn simulate_to(
             })
         }
     };
-    let summary = RrpSummary {
+    Ok(RrpSummary {
         scenario: cfg.scenario,
         rate: cfg.rate,
         duration: cfg.duration,
         ticks: an.ticks,
         figures,
-    };
-    Ok((summary, Some(timing)))
+    })
 }
 
 fn analysis_figures(cfg: &RrpConfig) -> Result<AnalysisFigures> {
