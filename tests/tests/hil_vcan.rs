@@ -4,7 +4,9 @@
 //!   rates within 1 %, final errors within the hybrid-controller bounds;
 //! - `candump vcan0` records the traffic of the run and cantools (an independent decoder) decodes
 //!   it with docs/robot.dbc: every message kind of the run is there, and the torques it decodes
-//!   are the ones the plant applied.
+//!   are the ones the plant applied;
+//! - the RRP arm's gravity hold and self-motion (5) over the bus reproduce the in-process runs
+//!   within 0.1 % and cantools decodes their traffic with docs/robot-rrp.dbc.
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -13,6 +15,7 @@ use std::time::Duration;
 use host_sim::hil::session::{self, HilOptions};
 use host_sim::hil::Mode;
 use host_sim::scenario::rp_guide::{self, RpGuideConfig, Scenario};
+use host_sim::scenario::rrp::{self, RrpConfig, Scenario as RrpScenario};
 use serde_json::Value;
 
 fn repo() -> PathBuf {
@@ -46,15 +49,9 @@ fn candump_to_json(log: &str) -> (String, usize) {
     (out, n)
 }
 
-#[test]
-fn feedback_lockstep_over_vcan_matches_in_process_and_cantools_decodes_the_traffic() {
-    let cfg = RpGuideConfig::new(Scenario::Feedback);
-    let local = rp_guide::simulate(&cfg).expect("in-process run");
-
-    let dir = std::env::temp_dir().join(format!("hil-vcan-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let log_path = dir.join("candump.log");
-    let log = std::fs::File::create(&log_path).unwrap();
+/// `candump` of the interface into `dir/candump.log` while `f` runs.
+fn with_candump<T>(dir: &Path, f: impl FnOnce() -> T) -> T {
+    let log = std::fs::File::create(dir.join("candump.log")).unwrap();
     let mut candump = Command::new("candump")
         // a 4 MiB receive buffer: CAN FD frames take 72-byte socket buffers, and under the VM's
         // emulated CPU the default one overflowed (candump missed ~8 % of the frames)
@@ -63,26 +60,115 @@ fn feedback_lockstep_over_vcan_matches_in_process_and_cantools_decodes_the_traff
         .spawn()
         .expect("candump (can-utils) must be installed: scripts/setup");
     std::thread::sleep(Duration::from_millis(300));
+    let out = f();
+    std::thread::sleep(Duration::from_millis(300));
+    candump.kill().ok();
+    candump.wait().ok();
+    out
+}
 
-    let opt = HilOptions {
+/// The frames of `dir/candump.log` decoded by cantools with `dbc` (every one decoded), and the
+/// set of message names seen.
+fn cantools_decode(dir: &Path, dbc: &str) -> (Vec<Value>, std::collections::BTreeSet<String>) {
+    let (jsonl, frames) =
+        candump_to_json(&std::fs::read_to_string(dir.join("candump.log")).unwrap());
+    let frames_path = dir.join("frames.jsonl");
+    std::fs::File::create(&frames_path)
+        .unwrap()
+        .write_all(jsonl.as_bytes())
+        .unwrap();
+    let py = std::env::var("HIL_PYTHON").unwrap_or_else(|_| "python3".into());
+    let out = Command::new(&py)
+        .arg(repo().join("tests/python/cantools_decode.py"))
+        .arg(repo().join(dbc))
+        .arg(&frames_path)
+        .output()
+        .expect("python3");
+    assert!(
+        out.status.success(),
+        "cantools: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let decoded = v["decoded"].as_array().unwrap().clone();
+    assert_eq!(decoded.len(), frames);
+    let names = decoded
+        .iter()
+        .map(|d| {
+            d["name"]
+                .as_str()
+                .unwrap_or_else(|| panic!("a frame {dbc} does not describe: {d}"))
+                .to_string()
+        })
+        .collect();
+    (decoded, names)
+}
+
+fn lockstep() -> HilOptions {
+    HilOptions {
         iface: iface(),
         mode: Mode::Lockstep,
         node_id: 1,
         watchdog_periods: None,
         timeout: Duration::from_secs(20),
         spawn_controller: true,
-    };
-    let hil = session::run(&cfg, &opt);
-    std::thread::sleep(Duration::from_millis(300));
-    candump.kill().ok();
-    candump.wait().ok();
+    }
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hil-vcan-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn get(s: &host_sim::scenario::Summary, k: &str) -> f64 {
+    s.get(k).unwrap_or_else(|| panic!("no {k}"))
+}
+
+/// The torques of `names` in the decoded `TorqueCommand`s are the plant's columns `cols`,
+/// tick by tick.
+fn torques_match(decoded: &[Value], table: &host_sim::output::Table, cols: &[(&str, &str)]) {
+    let plant: Vec<&[f64]> = cols
+        .iter()
+        .map(|(c, _)| table.require(c).unwrap())
+        .collect();
+    let sent: Vec<Vec<f64>> = decoded
+        .iter()
+        .filter(|d| d["name"] == "TorqueCommand")
+        .map(|d| {
+            cols.iter()
+                .map(|(_, s)| d["signals"][s].as_f64().unwrap())
+                .collect()
+        })
+        .collect();
+    let n = plant[0].len();
+    assert!(
+        sent.len() >= n,
+        "{} torque frames for {n} ticks",
+        sent.len()
+    );
+    for (k, wire) in sent.iter().take(n).enumerate() {
+        for (col, w) in plant.iter().zip(wire) {
+            assert!(
+                (col[k] - w).abs() <= 1e-5,
+                "tick {k}: plant {} vs cantools {w}",
+                col[k]
+            );
+        }
+    }
+}
+
+#[test]
+fn feedback_lockstep_over_vcan_matches_in_process_and_cantools_decodes_the_traffic() {
+    let cfg = RpGuideConfig::new(Scenario::Feedback);
+    let local = rp_guide::simulate(&cfg).expect("in-process run");
+    let dir = scratch("rp");
+    let hil = with_candump(&dir, || session::run(&cfg, &lockstep()));
     let hil = hil.expect("HIL run over vcan");
     let local = local.report();
     println!("in-process: {}", local.to_json());
     println!("HIL:        {}", hil.summary.to_json());
 
-    let get =
-        |s: &host_sim::scenario::Summary, k: &str| s.get(k).unwrap_or_else(|| panic!("no {k}"));
     for k in ["rate_u", "rate_lambda"] {
         let (a, b) = (get(&local, k), get(&hil.summary, k));
         assert!(
@@ -98,32 +184,12 @@ fn feedback_lockstep_over_vcan_matches_in_process_and_cantools_decodes_the_traff
     assert_eq!(get(&hil.summary, "node_refused_frames"), 0.0);
 
     // the recorded traffic, decoded by cantools with the DBC
-    let (jsonl, frames) = candump_to_json(&std::fs::read_to_string(&log_path).unwrap());
-    assert!(frames >= 4 * 2000, "candump recorded only {frames} frames");
-    let frames_path = dir.join("frames.jsonl");
-    std::fs::File::create(&frames_path)
-        .unwrap()
-        .write_all(jsonl.as_bytes())
-        .unwrap();
-    let py = std::env::var("HIL_PYTHON").unwrap_or_else(|_| "python3".into());
-    let out = Command::new(&py)
-        .arg(repo().join("tests/python/cantools_decode.py"))
-        .arg(repo().join("docs/robot.dbc"))
-        .arg(&frames_path)
-        .output()
-        .expect("python3");
+    let (decoded, names) = cantools_decode(&dir, "docs/robot.dbc");
     assert!(
-        out.status.success(),
-        "cantools: {}",
-        String::from_utf8_lossy(&out.stderr)
+        decoded.len() >= 4 * 2000,
+        "candump recorded only {} frames",
+        decoded.len()
     );
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
-    let decoded = v["decoded"].as_array().unwrap();
-    assert_eq!(decoded.len(), frames);
-    let names: std::collections::BTreeSet<&str> = decoded
-        .iter()
-        .map(|d| d["name"].as_str().unwrap())
-        .collect();
     for want in [
         "Heartbeat",
         "ModeCommand",
@@ -142,29 +208,126 @@ fn feedback_lockstep_over_vcan_matches_in_process_and_cantools_decodes_the_traff
         );
     }
     // the torques cantools decodes are those the plant applied, in order
-    let torques: Vec<(f64, f64)> = decoded
-        .iter()
-        .filter(|d| d["name"] == "TorqueCommand")
-        .map(|d| {
-            (
-                d["signals"]["tau_1"].as_f64().unwrap(),
-                d["signals"]["tau_2"].as_f64().unwrap(),
-            )
-        })
-        .collect();
-    let tau1 = hil.table.require("tau1").unwrap();
-    let tau2 = hil.table.require("tau2").unwrap();
-    assert!(
-        torques.len() >= tau1.len(),
-        "{} torque frames for {} ticks",
-        torques.len(),
-        tau1.len()
+    torques_match(
+        &decoded,
+        &hil.table,
+        &[("tau1", "tau_1"), ("tau2", "tau_2")],
     );
-    for (k, ((a1, a2), (b1, b2))) in tau1.iter().zip(tau2).zip(&torques).enumerate() {
-        assert!(
-            (a1 - b1).abs() <= 1e-5 && (a2 - b2).abs() <= 1e-5,
-            "tick {k}: plant ({a1}, {a2}) vs cantools ({b1}, {b2})"
-        );
-    }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// |b - a| within 0.1 % of |a|, or within `floor` (a figure whose in-process value is at the
+/// level of the wire's quantisation: 1 urad, 0.1 mrad/s).
+fn within_0_1_percent(what: &str, a: f64, b: f64, floor: f64) {
+    assert!(
+        (b - a).abs() <= (1e-3 * a.abs()).max(floor),
+        "{what}: HIL {b} vs in-process {a}"
+    );
+}
+
+/// The RRP arm (seed Ex. 1) on the node over vcan: the node is switched to it with its `robot`
+/// row, configured with the scenario's rows, held (gravity hold, exact rho_g) or sent into the
+/// self-motion (5) by `RrpMotion`; the run matches the in-process one (drift, self-motion
+/// endpoint, U, |p - p0|) and cantools decodes the traffic with docs/robot-rrp.dbc, including
+/// the node's `RrpProgress`.
+#[test]
+fn rrp_hold_and_self_motion_over_vcan_match_in_process_and_cantools_decodes_them() {
+    for (scenario, duration) in [
+        (RrpScenario::GravityHold, 1.0),
+        (RrpScenario::SelfMotion, 3.0),
+    ] {
+        let cfg = RrpConfig {
+            duration,
+            ..RrpConfig::new(scenario)
+        };
+        let local = rrp::simulate(&cfg).expect("in-process run").report();
+        let dir = scratch(scenario.name());
+        let hil = with_candump(&dir, || session::run(&cfg, &lockstep()));
+        let hil = hil.expect("RRP HIL run over vcan");
+        println!("{} in-process: {}", scenario.name(), local.to_json());
+        println!("{} HIL:        {}", scenario.name(), hil.summary.to_json());
+        assert_eq!(get(&hil.summary, "node_steps"), get(&hil.summary, "ticks"));
+        assert_eq!(get(&hil.summary, "node_refused_frames"), 0.0);
+        let vec = |s: &host_sim::scenario::Summary, k: &str| {
+            s.get_vector(k).unwrap_or_else(|| panic!("no {k}")).to_vec()
+        };
+        match scenario {
+            RrpScenario::GravityHold => {
+                for (i, (a, b)) in vec(&local, "max_drift_q")
+                    .iter()
+                    .zip(vec(&hil.summary, "max_drift_q"))
+                    .enumerate()
+                {
+                    within_0_1_percent(&format!("max_drift_q{}", i + 1), *a, b, 1e-5);
+                }
+                for (a, b) in vec(&local, "max_abs_tau")
+                    .iter()
+                    .zip(vec(&hil.summary, "max_abs_tau"))
+                {
+                    within_0_1_percent("max_abs_tau", *a, b, 1e-3);
+                }
+            }
+            _ => {
+                for (i, (a, b)) in vec(&local, "final_q")
+                    .iter()
+                    .zip(vec(&hil.summary, "final_q"))
+                    .enumerate()
+                {
+                    within_0_1_percent(&format!("final_q{}", i + 1), *a, b, 1e-5);
+                }
+                for k in ["U_final", "dist_to_numeric_q_m"] {
+                    within_0_1_percent(k, get(&local, k), get(&hil.summary, k), 1e-5);
+                }
+                within_0_1_percent(
+                    "max_p_err",
+                    get(&local, "max_p_err"),
+                    get(&hil.summary, "max_p_err"),
+                    1e-5,
+                );
+                // U fell on the way to the minimum, p held
+                assert!(get(&hil.summary, "U_final") < get(&hil.summary, "U_start"));
+            }
+        }
+        let (decoded, names) = cantools_decode(&dir, "docs/robot-rrp.dbc");
+        for want in [
+            "Heartbeat",
+            "ModeCommand",
+            "RrpMotion",
+            "ParamSet",
+            "ParamAck",
+            "TorqueCommand",
+            "RrpProgress",
+            "JointState_1",
+            "JointState_2",
+            "JointState_3",
+        ] {
+            assert!(names.contains(want), "{want} missing: {names:?}");
+        }
+        torques_match(
+            &decoded,
+            &hil.table,
+            &[("tau1", "tau_1"), ("tau2", "tau_2"), ("tau3", "tau_3")],
+        );
+        // the progress the node reports: U of its model at the plant's state (100 Hz)
+        let u_plant = hil.table.require("U").unwrap();
+        let u_node: Vec<f64> = decoded
+            .iter()
+            .filter(|d| d["name"] == "RrpProgress")
+            .map(|d| d["signals"]["U"].as_f64().unwrap())
+            .collect();
+        assert!(
+            u_node.len() >= u_plant.len() / 10 - 1,
+            "{} RrpProgress frames",
+            u_node.len()
+        );
+        for (k, u) in u_node.iter().enumerate() {
+            // the node's k-th report follows step 10 (k + 1): the plant's row 10 k + 9
+            let p = u_plant[10 * k + 9];
+            assert!(
+                (u - p).abs() <= 1e-4 * p.abs().max(1.0),
+                "report {k}: node U {u} vs plant {p}"
+            );
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -34,11 +34,9 @@ use embassy_stm32::wdg::IndependentWatchdog;
 use embassy_stm32::{bind_interrupts, rcc, Config};
 use embassy_time::{Delay, Duration, Instant, Ticker};
 use embedded_hal_bus::spi::ExclusiveDevice;
-use firmware::control::hybrid::HybridConfig;
 use firmware::io::ads1220::{self, Ads1220, Ads1220Config, Calibration};
 use firmware::io::{LocalForce, PowerStage};
-use firmware::model::rp::RpParams;
-use firmware::node::{Clock, ControllerNode, NodeConfig, RpRobot};
+use firmware::node::{AnyRobot, Clock, ControllerNode, NodeConfig, RobotKind};
 use firmware::protocol::{NodeState, Topology};
 use static_cell::StaticCell;
 use {defmt_rtt as _, panic_probe as _};
@@ -212,7 +210,9 @@ async fn main(_spawner: Spawner) {
     let mut adc = force_sensor(p.SPI3, p.PB3, p.PB4, p.PB5, p.PB6, p.PB7);
 
     let topology = Topology::DEFAULT;
-    let robot = match RpRobot::new(RpParams::default(), HybridConfig::default()) {
+    // Every robot is in the image: the RP arm at boot, the host picks another with the `robot`
+    // row in Config (firmware::node::select).
+    let robot = match AnyRobot::with_defaults(RobotKind::Rp) {
         Ok(r) => r,
         Err(_) => {
             defmt::error!("default RP parameters refused; power stage stays off");

@@ -154,6 +154,7 @@ pub fn run_all(b: &mut Bench<'_>) {
     );
 
     node_tick(b);
+    robot_node_ticks(b);
     // The same with the rig's own work around it: queue the two joint frames, advance the
     // clock, drop the sent frames, check the state (board::Rig::tick).
     b.run(
@@ -163,6 +164,50 @@ pub fn run_all(b: &mut Bench<'_>) {
     );
     let steps_ok = rig.node().stats().steps > b.reps() && rig.node().stats().errors.total() == 0;
     b.expect_ok("rig tick", steps_ok);
+}
+
+/// Frames of a three-joint preloaded schedule (the RRP arm): start frames and 1100 periods.
+const PRELOAD_FRAMES_3: usize = 3 + 3 * 1100;
+
+/// The node tick of each robot behind the run-time choice (`AnyRobot`, the board image's): the
+/// RP arm (against the row above: the cost of the choice), the RRP arm holding (gravity hold
+/// (4)) and in the self-motion (5).
+fn robot_node_ticks(b: &mut Bench<'_>) {
+    use firmware::protocol::RrpMotionCode;
+    node_tick_of::<PRELOAD_FRAMES>(b, "node tick, robot choice: RP", crate::robots::any_rp());
+    node_tick_of::<PRELOAD_FRAMES_3>(
+        b,
+        "node tick, robot choice: RRP gravity hold (4)",
+        crate::robots::rrp(RrpMotionCode::Hold),
+    );
+    node_tick_of::<PRELOAD_FRAMES_3>(
+        b,
+        "node tick, robot choice: RRP self-motion (5)",
+        crate::robots::rrp(RrpMotionCode::SelfMotion),
+    );
+}
+
+/// One `node tick` row of `preset` on its own schedule (out of line: the schedule lives on this
+/// function's stack only).
+#[inline(never)]
+fn node_tick_of<const N: usize>(
+    b: &mut Bench<'_>,
+    name: &str,
+    preset: Result<crate::board::Preset<firmware::node::AnyRobot>, crate::board::RigError>,
+) {
+    let Ok(preset) = preset else {
+        return b.missing(name);
+    };
+    let mut schedule = Schedule::<N>::of(&preset);
+    match Preloaded::with(&mut schedule, preset) {
+        Ok(mut node) => {
+            b.run(name, (), |()| node.tick());
+            let s = node.node().stats();
+            let ok = s.steps > b.reps() && s.errors.total() == 0 && s.tx_dropped == 0;
+            b.expect_ok(name, ok);
+        }
+        Err(_) => b.missing(name),
+    }
 }
 
 /// The `node tick (ControllerNode::tick)` row, out of line: its schedule (~70 KiB) lives on this

@@ -15,10 +15,12 @@ use embedded_can::nb::Can;
 
 use firmware::control::hybrid::HybridConfig;
 use firmware::model::rp::{RpArm, RpParams};
-use firmware::node::{Clock, ControllerNode, ManualClock, MemBus, NodeConfig, RpRobot, TickReport};
+use firmware::node::{
+    Clock, ControllerNode, ManualClock, MemBus, NodeConfig, Robot, RpRobot, TickReport,
+};
 use firmware::protocol::{
     CanFrame, EncodeError, FaultCode, JointState, Message, ModeCommand, ModeRequest,
-    Node as BusNode, NodeState, Setpoint, Topology,
+    Node as BusNode, NodeState, Setpoint, Topology, MAX_JOINTS,
 };
 use firmware::ModelError;
 
@@ -220,12 +222,13 @@ impl<'c> Rig<'c> {
 pub struct Released(core::cell::Cell<usize>);
 
 /// A clock that starts the next control period ([`T_US`] later) at every reading and releases
-/// that period's two joint-state frames: the node reads the clock once per [`ControllerNode::tick`],
-/// before it reads the bus.
+/// that period's joint-state frames (one per joint): the node reads the clock once per
+/// [`ControllerNode::tick`], before it reads the bus.
 #[derive(Debug)]
 pub struct ScheduleClock<'a> {
     t_us: core::cell::Cell<u64>,
     released: &'a Released,
+    per_tick: usize,
 }
 
 impl Clock for ScheduleClock<'_> {
@@ -233,7 +236,9 @@ impl Clock for ScheduleClock<'_> {
     fn now_us(&self) -> u64 {
         let t = self.t_us.get().wrapping_add(T_US);
         self.t_us.set(t);
-        self.released.0.set(self.released.0.get().wrapping_add(2));
+        self.released
+            .0
+            .set(self.released.0.get().wrapping_add(self.per_tick));
         t
     }
 }
@@ -275,60 +280,126 @@ impl Can for ScheduledBus<'_> {
     }
 }
 
+/// Most start frames of a [`Preset`].
+pub const MAX_START: usize = 4;
+
+/// What a [`Preloaded`] node runs: its robot, the start frames (Config, robot choice and
+/// set-point, Run) and its sample state's joint-state frames for each 4-bit sequence number.
+pub struct Preset<R> {
+    /// The robot.
+    pub robot: R,
+    /// The bus topology.
+    pub topo: Topology,
+    /// The start frames (the first `start_len`).
+    pub start: [CanFrame; MAX_START],
+    /// How many start frames.
+    pub start_len: usize,
+    /// The joint-state frames of each sequence number (the first `joints`).
+    pub frames: [[CanFrame; MAX_JOINTS]; 16],
+    /// Joints of the robot.
+    pub joints: usize,
+}
+
+impl Preset<RpRobot> {
+    /// The RP rig's ([`Rig`]): every documented default, the arm on the guide at q1 = 0.4 rad
+    /// moving with u_d.
+    pub fn rp() -> Result<Self, RigError> {
+        let setup = Setup::new()?;
+        let mut start = [CanFrame::EMPTY; MAX_START];
+        for (slot, f) in start.iter_mut().zip(setup.start) {
+            *slot = f;
+        }
+        let mut frames = [[CanFrame::EMPTY; MAX_JOINTS]; 16];
+        for (slot, pair) in frames.iter_mut().zip(setup.frames) {
+            for (s, f) in slot.iter_mut().zip(pair) {
+                *s = f;
+            }
+        }
+        Ok(Self {
+            robot: setup.robot,
+            topo: setup.topo,
+            start,
+            start_len: setup.start.len(),
+            frames,
+            joints: 2,
+        })
+    }
+}
+
 /// The schedule of a [`Preloaded`] run: the frames the node receives and room for what it sends.
 pub struct Schedule<const N: usize> {
     rx: [CanFrame; N],
     tx: [CanFrame; N],
     released: Released,
+    start_len: usize,
+    joints: usize,
 }
 
 impl<const N: usize> Schedule<N> {
-    /// The start frames (Config, set-point, Run), then the joint frames of the sample sets
-    /// with sequence numbers 1, 2, ... (two per period) until `N` frames; `N` frames of room to send.
+    /// The RP preset's schedule ([`Schedule::of`], [`Preset::rp`]).
     pub fn new() -> Result<Self, RigError> {
-        let setup = Setup::new()?;
+        Ok(Self::of(&Preset::rp()?))
+    }
+
+    /// The start frames, then the joint frames of the sample sets with sequence numbers
+    /// 1, 2, ... (one per joint per period) until `N` frames; `N` frames of room to send.
+    pub fn of<R>(preset: &Preset<R>) -> Self {
         let mut rx = [CanFrame::EMPTY; N];
-        let (start, joints) = rx.split_at_mut(setup.start.len().min(N));
-        start.copy_from_slice(setup.start.get(..start.len()).unwrap_or(&[]));
-        let [first, ..] = setup.frames;
-        for (k, pair) in (1..).zip(joints.chunks_mut(2)) {
-            let frames = setup.frames.get(k % 16).copied().unwrap_or(first);
-            for (slot, f) in pair.iter_mut().zip(frames) {
+        let start_len = preset.start_len.min(N).min(MAX_START);
+        let joints = preset.joints.clamp(1, MAX_JOINTS);
+        let (start, rest) = rx.split_at_mut(start_len);
+        start.copy_from_slice(preset.start.get(..start_len).unwrap_or(&[]));
+        let [first, ..] = preset.frames;
+        for (k, set) in (1..).zip(rest.chunks_mut(joints)) {
+            let frames = preset.frames.get(k % 16).copied().unwrap_or(first);
+            for (slot, f) in set.iter_mut().zip(frames) {
                 *slot = f;
             }
         }
-        Ok(Self {
+        Self {
             rx,
             tx: [CanFrame::EMPTY; N],
             released: Released::default(),
-        })
+            start_len,
+            joints,
+        }
     }
 
     /// Control periods the schedule holds after the start frames.
     pub const fn ticks(&self) -> usize {
-        (N - 3) / 2
+        (N - self.start_len) / self.joints
     }
 }
 
 /// The preloaded node: [`ControllerNode`] on a [`ScheduledBus`] and a [`ScheduleClock`].
-pub type PreloadedNode<'a> = ControllerNode<ScheduledBus<'a>, ScheduleClock<'a>, RpRobot>;
+pub type PreloadedNode<'a, R = RpRobot> = ControllerNode<ScheduledBus<'a>, ScheduleClock<'a>, R>;
 
-/// The rig's node on a [`Schedule`]: [`Preloaded::tick`] is exactly [`ControllerNode::tick`] (two joint
-/// states from the bus, one control step, the torque command and, at their rates, telemetry
-/// and heartbeat into the bus) with no test-bench work around it; what the
-/// `node tick (ControllerNode::tick)` benchmark times.
-pub struct Preloaded<'a> {
-    node: PreloadedNode<'a>,
+/// The rig's node on a [`Schedule`]: [`Preloaded::tick`] is exactly [`ControllerNode::tick`] (the
+/// joint states from the bus, one control step, the torque command and, at their rates,
+/// telemetry and heartbeat into the bus) with no test-bench work around it; what the
+/// `node tick (ControllerNode::tick)` benchmarks time.
+pub struct Preloaded<'a, R: Robot = RpRobot> {
+    node: PreloadedNode<'a, R>,
 }
 
 impl<'a> Preloaded<'a> {
-    /// The node configured and running on `schedule` (its start frames received).
+    /// The RP node configured and running on `schedule` (its start frames received).
     pub fn new<const N: usize>(schedule: &'a mut Schedule<N>) -> Result<Self, RigError> {
-        let setup = Setup::new()?;
+        Self::with(schedule, Preset::rp()?)
+    }
+}
+
+impl<'a, R: Robot> Preloaded<'a, R> {
+    /// `preset`'s node configured and running on `schedule` (made from the same preset).
+    pub fn with<const N: usize>(
+        schedule: &'a mut Schedule<N>,
+        preset: Preset<R>,
+    ) -> Result<Self, RigError> {
         let released = &schedule.released;
-        // the first reading of the clock (the start tick) releases 2 frames more: exactly the
+        let per_tick = schedule.joints;
+        // the first reading of the clock (the start tick) releases one set more: exactly the
         // start frames then
-        released.0.set(setup.start.len().saturating_sub(2));
+        released.0.set(schedule.start_len.saturating_sub(per_tick));
         let bus = ScheduledBus {
             rx: &schedule.rx,
             read: 0,
@@ -339,9 +410,10 @@ impl<'a> Preloaded<'a> {
         let clock = ScheduleClock {
             t_us: core::cell::Cell::new(0),
             released,
+            per_tick,
         };
         let mut node =
-            ControllerNode::new(bus, clock, setup.robot, setup.topo, NodeConfig::default());
+            ControllerNode::new(bus, clock, preset.robot, preset.topo, NodeConfig::default());
         node.tick();
         match node.state() {
             NodeState::Run => Ok(Self { node }),
@@ -356,7 +428,7 @@ impl<'a> Preloaded<'a> {
     }
 
     /// The node.
-    pub fn node(&self) -> &PreloadedNode<'a> {
+    pub fn node(&self) -> &PreloadedNode<'a, R> {
         &self.node
     }
 }
@@ -377,6 +449,30 @@ mod tests {
         }
         let s = rig.node().stats();
         assert_eq!((s.steps, s.errors.total(), s.tx_dropped), (250, 0, 0));
+    }
+
+    #[test]
+    fn every_robot_preset_runs_every_queued_tick_on_its_nominal_path() {
+        use firmware::protocol::RrpMotionCode;
+        let presets = [
+            crate::robots::any_rp().unwrap(),
+            crate::robots::rrp(RrpMotionCode::Hold).unwrap(),
+            crate::robots::rrp(RrpMotionCode::SelfMotion).unwrap(),
+        ];
+        for preset in presets {
+            let joints = preset.joints;
+            let mut schedule = Schedule::<{ 3 + 3 * 300 }>::of(&preset);
+            let ticks = schedule.ticks();
+            let mut p = Preloaded::with(&mut schedule, preset).unwrap();
+            for k in 0..ticks {
+                let r = p.tick();
+                assert_eq!(r.received as usize, joints, "tick {k}");
+                assert!(r.torque.is_some() && r.tripped.is_none(), "tick {k}: {r:?}");
+            }
+            let s = p.node().stats();
+            assert_eq!((s.errors.total(), s.tx_dropped), (0, 0));
+            assert_eq!(s.steps as usize, ticks);
+        }
     }
 
     #[test]

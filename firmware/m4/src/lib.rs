@@ -21,6 +21,7 @@ pub mod check;
 pub mod checks;
 pub mod parity;
 pub mod reference;
+pub mod robots;
 
 #[cfg(target_os = "none")]
 pub mod bench;

@@ -143,6 +143,17 @@ impl Summary {
             })
     }
 
+    /// The vector stored under `key`, if any.
+    pub fn get_vector(&self, key: &str) -> Option<&[f64]> {
+        self.entries
+            .iter()
+            .find(|e| e.key == key)
+            .and_then(|e| match &e.value {
+                Val::Vec(v) => Some(v.as_slice()),
+                _ => None,
+            })
+    }
+
     /// The text stored under `key`, if any.
     pub fn get_text(&self, key: &str) -> Option<&str> {
         self.entries
