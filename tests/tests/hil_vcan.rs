@@ -59,7 +59,27 @@ fn with_candump<T>(dir: &Path, f: impl FnOnce() -> T) -> T {
         .stdout(Stdio::from(log))
         .spawn()
         .expect("candump (can-utils) must be installed: scripts/setup");
-    std::thread::sleep(Duration::from_millis(300));
+    // candump is listening once it logs a frame: a ParamGet (the node is not up yet; cantools
+    // decodes it with every DBC) every 100 ms until one is in the log (a fixed wait missed the
+    // configuration frames on a loaded machine)
+    let mut probe = host_sim::hil::open(&iface()).expect("open the interface");
+    let get: firmware::protocol::CanFrame = firmware::protocol::Topology::DEFAULT
+        .encode(
+            firmware::protocol::Node::Controller,
+            &firmware::protocol::Message::ParamGet(firmware::protocol::ParamGet { param_id: 0 }),
+        )
+        .unwrap();
+    let log_path = dir.join("candump.log");
+    let started = std::time::Instant::now();
+    while std::fs::metadata(&log_path).map_or(0, |m| m.len()) == 0 {
+        assert!(
+            started.elapsed() < Duration::from_secs(30),
+            "candump logs nothing"
+        );
+        probe.transmit(&get).expect("probe frame");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    drop(probe);
     let out = f();
     std::thread::sleep(Duration::from_millis(300));
     candump.kill().ok();

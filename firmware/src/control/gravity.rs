@@ -11,7 +11,7 @@ use nalgebra::{SymmetricEigen, Vector3};
 use super::limits::TorqueLimit;
 use crate::error::ModelError;
 use crate::ident::{IdentError, Rls, RlsConfig};
-use crate::model::rrp::RrpArm;
+use crate::model::rrp::{RrpArm, RrpTerms};
 
 /// Proportional and derivative joint gains (N m/rad, N m s/rad; N/m, N s/m for the prismatic joint).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -78,12 +78,37 @@ impl GravityHold {
         q_d: &Vector3<f32>,
         qd_d: &Vector3<f32>,
     ) -> Result<(Vector3<f32>, [bool; 3]), ModelError> {
-        crate::model::check("qd", qd)?;
         crate::model::check("q_d", q_d)?;
         crate::model::check("qd_d", qd_d)?;
-        let g_hat = arm.y_g(q)? * self.rho_g_hat;
+        self.law(&arm.terms(q)?, qd, q_d, qd_d)
+    }
+
+    /// [`GravityHold::step`] towards a target at rest (qdot_d = 0) at the terms of the measured
+    /// q (one evaluation of the sines and cosines, shared with the caller's other terms);
+    /// `q_d` must be finite (a validated configuration row).
+    #[inline]
+    pub fn step_at(
+        &self,
+        t: &RrpTerms<'_>,
+        qd: &Vector3<f32>,
+        q_d: &Vector3<f32>,
+    ) -> Result<(Vector3<f32>, [bool; 3]), ModelError> {
+        self.law(t, qd, q_d, &Vector3::zeros())
+    }
+
+    /// Y_g(q) rho_g_hat + K_p (q_d - q) + K_d (qdot_d - qdot), limited.
+    #[inline(always)]
+    fn law(
+        &self,
+        t: &RrpTerms<'_>,
+        qd: &Vector3<f32>,
+        q_d: &Vector3<f32>,
+        qd_d: &Vector3<f32>,
+    ) -> Result<(Vector3<f32>, [bool; 3]), ModelError> {
+        crate::model::check("qd", qd)?;
+        let g_hat = t.y_g()? * self.rho_g_hat;
         let pd =
-            self.gains.kp.component_mul(&(q_d - q)) + self.gains.kd.component_mul(&(qd_d - qd));
+            self.gains.kp.component_mul(&(q_d - t.q())) + self.gains.kd.component_mul(&(qd_d - qd));
         Ok(self.limit.clamp(&(g_hat + pd)))
     }
 }

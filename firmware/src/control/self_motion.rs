@@ -14,7 +14,7 @@ use nalgebra::{Matrix2, Vector2, Vector3};
 use super::gravity::PdGains;
 use super::limits::TorqueLimit;
 use crate::error::{self, ModelError};
-use crate::model::rrp::RrpArm;
+use crate::model::rrp::{RrpArm, RrpTerms};
 
 /// Settings of [`SelfMotion`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -85,8 +85,13 @@ impl SelfMotion {
 
     /// The velocity command at q (seed eq. (5) plus the correction, module doc).
     pub fn command(&self, arm: &RrpArm, q: &Vector3<f32>) -> Result<SelfMotionOutput, ModelError> {
-        // One evaluation of the sines and cosines for J, g and k.
-        let terms = arm.terms(q)?;
+        self.command_at(&arm.terms(q)?)
+    }
+
+    /// [`SelfMotion::command`] at the terms of q (one evaluation of the sines and cosines for
+    /// J, g and k, shared with the caller's other terms).
+    #[inline]
+    pub fn command_at(&self, terms: &RrpTerms<'_>) -> Result<SelfMotionOutput, ModelError> {
         let j = terms.j()?;
         let g = terms.g()?;
         let p = terms.k()?;
@@ -204,10 +209,24 @@ impl TrackerConfig {
         qd: &Vector3<f32>,
         qd_ref: &Vector3<f32>,
     ) -> Result<(Vector3<f32>, [bool; 3]), ModelError> {
+        self.track_at(state, &arm.terms(q)?, qd, qd_ref)
+    }
+
+    /// [`TrackerConfig::track`] at the terms of the measured q (M, c and Y_g from one
+    /// evaluation of the sines and cosines, shared with the caller's other terms).
+    #[inline]
+    pub fn track_at(
+        &self,
+        state: &mut TrackerState,
+        t: &RrpTerms<'_>,
+        qd: &Vector3<f32>,
+        qd_ref: &Vector3<f32>,
+    ) -> Result<(Vector3<f32>, [bool; 3]), ModelError> {
         crate::model::check("qd_ref", qd_ref)?;
-        let m = arm.m(q)?;
-        let c = arm.c(q, qd)?;
-        let g = arm.y_g(q)? * self.rho_g_hat;
+        let q = t.q();
+        let d = t.dynamics(qd)?;
+        let (m, c) = (d.m, d.c);
+        let g = t.y_g()? * self.rho_g_hat;
         // Fast2Sum per joint (|q_ref| >= |y| for every joint that moves): t + lo' = q_ref + y
         // exactly.
         let y = qd_ref * self.t_c + state.lo;

@@ -217,11 +217,13 @@ impl RrpRobot {
 
     fn law(&mut self, q: &Vector3<f32>, qd: &Vector3<f32>) -> Result<Vector3<f32>, ModelError> {
         let Laws { arm, hold, tracker } = &self.laws;
+        // one evaluation of the sines and cosines for the whole step
+        let t = arm.terms(q)?;
         match &mut self.phase {
-            Phase::Hold { q_d } => Ok(hold.step(arm, q, qd, q_d, &Vector3::zeros())?.0),
+            Phase::Hold { q_d } => Ok(hold.step_at(&t, qd, q_d)?.0),
             Phase::Moving { command, state } => {
-                let qd_ref = command.command(arm, q)?.qdot;
-                Ok(tracker.track(state, arm, q, qd, &qd_ref)?.0)
+                let qd_ref = command.command_at(&t)?.qdot;
+                Ok(tracker.track_at(state, &t, qd, &qd_ref)?.0)
             }
         }
     }
