@@ -251,6 +251,12 @@ impl RrpTerms<'_> {
         self.out("Y_g(q)", self.arm.y_g_at(&self.t, self.q.z))
     }
 
+    /// Potential energy U(q), part b) (see [`RrpArm::u`]).
+    #[inline]
+    pub fn u(&self) -> Result<f32, ModelError> {
+        output_scalar("U(q)", self.arm.u_at(&self.t, self.q.z))
+    }
+
     /// Direct kinematics p = k(q), part d) (see [`RrpArm::k`]).
     #[inline]
     pub fn k(&self) -> Result<Vector2<f32>, ModelError> {
@@ -449,9 +455,12 @@ impl RrpArm {
     /// (zero level: y0 = 0).
     #[inline]
     pub fn u(&self, q: &Vector3<f32>) -> Result<f32, ModelError> {
-        check("q", q)?;
-        let t = Trig::of(q);
-        output_scalar("U(q)", self.p.g0 * (self.rho3 * t.s1 - self.b(q.z) * t.c12))
+        self.terms(q)?.u()
+    }
+
+    #[inline]
+    fn u_at(&self, t: &Trig, q3: f32) -> f32 {
+        self.p.g0 * (self.rho3 * t.s1 - self.b(q3) * t.c12)
     }
 
     /// Gravity regressor Y_g(q) of g(q) = Y_g(q) rho_g, seed eq. (4) (labelled (1) in the question):

@@ -5,7 +5,7 @@
 //! robot plugs in without the node knowing its fields.
 use embedded_can::Frame;
 
-use crate::config::Field;
+use crate::config::{self, Described, Field};
 use crate::protocol::{EncodeError, FaultCode, Message, ParamResult, Topology, MAX_JOINTS};
 
 /// One joint sample set, as the node assembled it from the joint-state frames of one tick,
@@ -132,4 +132,23 @@ pub trait Robot {
 
     /// Per-joint torque limits (N m, N) in force; entries past `JOINTS` are 0.
     fn tau_max(&self) -> [f32; MAX_JOINTS];
+}
+
+/// Writes `items` into the rows of `a` or, for an id `a` does not have, of `b` (a robot's two
+/// described configurations, e.g. controller settings and model), checking each value against
+/// its row; on the first refusal returns its id and why. Callers pass copies and keep them
+/// only if the whole set (and the checks that combine fields) passes: all or none.
+pub fn write_rows<A: Described, B: Described>(
+    a: &mut A,
+    b: &mut B,
+    items: &[(u16, f32)],
+) -> Result<(), (u16, ParamResult)> {
+    for &(id, v) in items {
+        match a.set(id, v) {
+            Err(config::Error::UnknownId(_)) => b.set(id, v),
+            other => other,
+        }
+        .map_err(|e| (id, e.into()))?;
+    }
+    Ok(())
 }

@@ -8,7 +8,7 @@
 //! scenario sets too).
 use nalgebra::Vector2;
 
-use super::robot::{ParamWrites, Robot, RobotInput, RobotOutput, TaskTelemetry};
+use super::robot::{write_rows, ParamWrites, Robot, RobotInput, RobotOutput, TaskTelemetry};
 use crate::config::{self, Described, Field};
 use crate::control::hybrid::{Fault, ForceSample, HybridConfig, HybridController, HybridInput};
 use crate::error::ModelError;
@@ -103,13 +103,7 @@ impl Robot for RpRobot {
 
     fn set_params(&mut self, items: &[(u16, f32)]) -> Result<(), (u16, ParamResult)> {
         let (mut p, mut c) = (self.params, self.cfg);
-        for &(id, v) in items {
-            match c.set(id, v) {
-                Err(config::Error::UnknownId(_)) => p.set(id, v),
-                other => other,
-            }
-            .map_err(|e| (id, e.into()))?;
-        }
+        write_rows(&mut c, &mut p, items)?;
         // the checks that combine fields: k T_c < 2 and the model's constructor
         let first = items.first().map_or(0, |i| i.0);
         let ctl = RpArm::new(p)

@@ -14,8 +14,8 @@
 //! reference reached (a `Stop` while holding keeps the pose held).
 use nalgebra::{Vector2, Vector3};
 
-use super::robot::{Robot, RobotInput, RobotOutput, TelemetryFrame};
-use crate::config::{self, Described, Field};
+use super::robot::{write_rows, Robot, RobotInput, RobotOutput, TelemetryFrame};
+use crate::config::{Described, Field};
 use crate::control::gravity::{GravityHold, PdGains};
 use crate::control::limits::TorqueLimit;
 use crate::control::self_motion::{SelfMotion, SelfMotionConfig, TrackerConfig, TrackerState};
@@ -239,8 +239,9 @@ fn fault_code(e: ModelError) -> FaultCode {
 /// Largest of |wrapped angle difference| (q1, q2) and |q3 difference|, as the host's
 /// `config_distance` (rad or m).
 fn distance(a: &Vector3<f32>, b: &Vector3<f32>) -> f32 {
+    // |x| wrapped into [0, pi] (x within a few turns: the model's angles are bounded)
     let wrap = |x: f32| {
-        let r = libm::remainderf(x, core::f32::consts::TAU);
+        let r = x - core::f32::consts::TAU * libm::roundf(x / core::f32::consts::TAU);
         r.abs()
     };
     let (d1, d2, d3) = (wrap(a.x - b.x), wrap(a.y - b.y), (a.z - b.z).abs());
@@ -276,13 +277,7 @@ impl Robot for RrpRobot {
 
     fn set_params(&mut self, items: &[(u16, f32)]) -> Result<(), (u16, ParamResult)> {
         let (mut p, mut c) = (self.params, self.cfg);
-        for &(id, v) in items {
-            match c.set(id, v) {
-                Err(config::Error::UnknownId(_)) => p.set(id, v),
-                other => other,
-            }
-            .map_err(|e| (id, e.into()))?;
-        }
+        write_rows(&mut c, &mut p, items)?;
         let first = items.first().map_or(0, |i| i.0);
         *self = Self::new(p, c).map_err(|_| (first, ParamResult::OutOfRange))?;
         Ok(())
@@ -297,9 +292,8 @@ impl Robot for RrpRobot {
     }
 
     fn telemetry(&self) -> Option<RrpTelemetry> {
-        let arm = &self.laws.arm;
-        let u = arm.u(&self.q).ok()?;
-        let p = arm.k(&self.q).ok()?;
+        let t = self.laws.arm.terms(&self.q).ok()?;
+        let (u, p) = (t.u().ok()?, t.k().ok()?);
         Some(RrpTelemetry(RrpProgress {
             u,
             p_err: (p - self.p0).norm(),
