@@ -169,8 +169,10 @@ fn torques_match(decoded: &[Value], table: &host_sim::output::Table, cols: &[(&s
     );
     for (k, wire) in sent.iter().take(n).enumerate() {
         for (col, w) in plant.iter().zip(wire) {
+            // the plant holds the f32 the node sent, cantools the decimal of the 1 mN m quantum
+            let tol = 1e-5_f64.max(2.0 * f64::from(f32::EPSILON) * w.abs());
             assert!(
-                (col[k] - w).abs() <= 1e-5,
+                (col[k] - w).abs() <= tol,
                 "tick {k}: plant {} vs cantools {w}",
                 col[k]
             );
