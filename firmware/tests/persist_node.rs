@@ -434,3 +434,78 @@ fn every_robots_configuration_fits_a_record() {
         assert!(n <= persist::MAX_VALUES, "{}: {n} values", r.name);
     }
 }
+
+/// The node with the run-time robot choice (`AnyRobot`, as on the board).
+type AnyNode<'c> = firmware::node::ControllerNode<
+    firmware::node::MemBus<{ node_support::DEPTH }>,
+    &'c ManualClock,
+    firmware::node::AnyRobot,
+>;
+
+fn any_node(clock: &ManualClock) -> AnyNode<'_> {
+    let robot = firmware::node::AnyRobot::with_defaults(firmware::node::RobotKind::Rp).unwrap();
+    firmware::node::ControllerNode::new(
+        firmware::node::MemBus::new(),
+        clock,
+        robot,
+        firmware::protocol::Topology::DEFAULT,
+        NodeConfig::default(),
+    )
+}
+
+/// One tick of an `AnyNode` with `frames` in, the store serviced; the acks it sent.
+fn any_step(
+    n: &mut AnyNode<'_>,
+    s: &mut ConfigStore<Flash>,
+    frames: &[firmware::protocol::CanFrame],
+) -> Vec<ParamAck> {
+    for f in frames {
+        assert!(n.bus_mut().inject(*f), "rig queue full");
+    }
+    n.tick();
+    persist::service(n, s);
+    let mut out = Vec::new();
+    while let Some(f) = n.bus_mut().pop_sent() {
+        if let Ok((_, Message::ParamAck(a))) = firmware::protocol::Topology::DEFAULT.decode(&f) {
+            out.push(a);
+        }
+    }
+    out
+}
+
+#[test]
+fn the_robot_choice_and_its_rows_survive_a_reset() {
+    let clock = ManualClock::default();
+    let robot_row = firmware::node::select::ROBOT;
+    let m1 = id_of(RrpParams::FIELDS, "m1");
+    let mut n = any_node(&clock);
+    let mut s = store(Flash::new());
+    assert_eq!(persist::boot(&mut n, &mut s), Ok(Loaded::Defaults));
+    any_step(&mut n, &mut s, &[mode(ModeRequest::Config)]);
+    for (id, v) in [(robot_row, 1.0), (m1, 12.5)] {
+        let a = any_step(&mut n, &mut s, &[set(id, v)]);
+        assert_eq!(a[0].result, ParamResult::Ok, "{id:#x} = {v}");
+    }
+    let a = any_step(&mut n, &mut s, &[save()]);
+    assert_eq!(a[0].result, ParamResult::Ok);
+
+    // reset: the board boots on the RP arm, the store brings back the RRP arm and its m1
+    let mut flash = s.release();
+    flash.power_on();
+    let mut n = any_node(&clock);
+    let mut s = store(flash);
+    assert!(matches!(
+        persist::boot(&mut n, &mut s),
+        Ok(Loaded::Stored(_))
+    ));
+    assert_eq!(n.fault(), FaultCode::None);
+    assert_eq!(n.robot().kind(), firmware::node::RobotKind::Rrp);
+    for (id, v) in [(robot_row, 1.0), (m1, 12.5)] {
+        let a = any_step(
+            &mut n,
+            &mut s,
+            &[host(Message::ParamGet(ParamGet { param_id: id }))],
+        );
+        assert_eq!((a[0].result, a[0].value), (ParamResult::Ok, v), "{id:#x}");
+    }
+}

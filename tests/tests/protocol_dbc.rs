@@ -94,9 +94,9 @@ fn protocol_doc_tables_are_the_generated_ones() {
 
 #[test]
 fn generated_dbc_has_every_frame_once() {
-    // 11 controller messages (ConfigSave, ConfigErase included) + telemetry (if sent) + one
-    // joint state per joint + force reading
-    for (robot, expected) in PROFILES.iter().zip([15, 14, 12]) {
+    // 13 controller messages (ConfigSave, ConfigErase, the RRP arm's RrpMotion, RrpProgress
+    // included) + telemetry (if sent) + one joint state per joint + force reading
+    for (robot, expected) in PROFILES.iter().zip([17, 16, 14]) {
         let dbc = generated_dbc(robot);
         let ids: Vec<&str> = dbc
             .lines()

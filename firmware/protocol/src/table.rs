@@ -10,7 +10,9 @@
 //! word, and the sample's 4-bit sequence (12 bytes, so CAN FD); the tick stays under a quarter of the bus (`bus_load`). The
 //! rare configuration frames (set-point, gains, parameters) carry raw `f32`, lossless and with
 //! a wide range.
-use super::enums::{FaultCode, ForceStatus, LambdaSourceCode, ModeRequest, NodeState, ParamResult};
+use super::enums::{
+    FaultCode, ForceStatus, LambdaSourceCode, ModeRequest, NodeState, ParamResult, RrpMotionCode,
+};
 use super::frame::{is_fd_length, MAX_DLC};
 use super::spec::Unit;
 use super::spec::{Encoding, Endpoint, JointQuantity, JointRef, MessageSpec, Role, SignalSpec};
@@ -48,6 +50,10 @@ pub mod cmd {
     pub const CONFIG_SAVE: u8 = 0x17;
     /// Erase the stored configuration: the defaults at the next boot (answered by `ParamAck`).
     pub const CONFIG_ERASE: u8 = 0x18;
+    /// RRP arm: hold / self-motion / stop (the RRP set-point).
+    pub const RRP_MOTION: u8 = 0x0A;
+    /// RRP arm: self-motion progress (U, |p - p0|, distance to q_m).
+    pub const RRP_PROGRESS: u8 = 0x0B;
 }
 
 /// `ParamAck.param_id` of the answers to commands that are no parameter: `0xFF00 | cmd`
@@ -491,6 +497,65 @@ pub static FORCE_READING: MessageSpec = MessageSpec {
     ],
 };
 
+/// The RRP arm's set-point (seed Ex. 1), on event: gravity hold at q_hold, self-motion (5)
+/// with p held, or stop (hold where the reference is).
+pub static RRP_MOTION: MessageSpec = MessageSpec {
+    name: "RrpMotion",
+    cmd: cmd::RRP_MOTION,
+    dlc: 1,
+    role: Role::Controller,
+    sender: Endpoint::Host,
+    receivers: TO_CONTROLLER,
+    period_s: 0.0,
+    comment: "RRP arm: gravity hold (4) at q_hold, self-motion (5) with p held, or stop",
+    signals: &[choice(
+        "motion",
+        0,
+        8,
+        RrpMotionCode::CHOICES,
+        "What the RRP arm does",
+    )],
+};
+
+/// Progress of the RRP arm (seed Ex. 1 d), at the telemetry rate (100 Hz).
+pub static RRP_PROGRESS: MessageSpec = MessageSpec {
+    name: "RrpProgress",
+    cmd: cmd::RRP_PROGRESS,
+    dlc: 12,
+    role: Role::Controller,
+    sender: Endpoint::Controller,
+    receivers: TO_HOST,
+    period_s: 0.01,
+    comment: "RRP arm: potential energy U, |p - p0|, distance to the seed's q_m, motion",
+    signals: &[
+        float(
+            "U",
+            0,
+            -1.0e6,
+            1.0e6,
+            Unit::Si("J"),
+            "Potential energy U(q) of the model",
+        ),
+        float(
+            "p_err",
+            32,
+            0.0,
+            1.0e6,
+            Unit::Si("m"),
+            "|p - p0|, p0 held since the self-motion started (the hold pose's point in a hold)",
+        ),
+        sint(
+            "dist_q_m",
+            64,
+            24,
+            1e-5,
+            NO_UNIT,
+            "max(|q1 - q_m1|, |q2 - q_m2| (wrapped, rad), |q3 - q_m3| (m)) to the seed's q_m",
+        ),
+        choice("motion", 88, 4, RrpMotionCode::CHOICES, "What the arm does"),
+    ],
+};
+
 /// Store the configuration in flash, on event (Config only; answered by `ParamAck` with
 /// `param_id` [`ack_id::CONFIG_SAVE`]).
 pub static CONFIG_SAVE: MessageSpec = MessageSpec {
@@ -519,8 +584,9 @@ pub static CONFIG_ERASE: MessageSpec = MessageSpec {
     signals: &[version(0)],
 };
 
-/// Every message of the protocol, in command order (new messages at the end).
-pub static MESSAGES: [&MessageSpec; 14] = [
+/// Every message of the protocol: the first twelve in command order, later ones in the order
+/// they were added (new messages at the end).
+pub static MESSAGES: [&MessageSpec; 16] = [
     &HEARTBEAT,
     &MODE_COMMAND,
     &SETPOINT,
@@ -533,6 +599,8 @@ pub static MESSAGES: [&MessageSpec; 14] = [
     &PARAM_ACK,
     &JOINT_STATE,
     &FORCE_READING,
+    &RRP_MOTION,
+    &RRP_PROGRESS,
     &CONFIG_SAVE,
     &CONFIG_ERASE,
 ];

@@ -5,7 +5,7 @@
 //! robot plugs in without the node knowing its fields.
 use embedded_can::Frame;
 
-use crate::config::Field;
+use crate::config::{self, Described, Field};
 use crate::protocol::{EncodeError, FaultCode, Message, ParamResult, Topology, MAX_JOINTS};
 
 /// One joint sample set, as the node assembled it from the joint-state frames of one tick,
@@ -86,6 +86,20 @@ pub trait Robot {
     /// The set-point `msg` carries, if it is this robot's set-point message.
     fn setpoint_of(msg: &Message) -> Option<Self::Setpoint>;
 
+    /// Number of joints of the robot in force ([`Robot::JOINTS`]; a robot chosen at run time,
+    /// [`super::select::AnyRobot`], has the chosen one's).
+    #[inline(always)]
+    fn joints(&self) -> usize {
+        Self::JOINTS
+    }
+
+    /// Whether the robot in force follows set-point `sp` (a run-time choice keeps another
+    /// robot's out; counted as ignored by the node).
+    #[inline(always)]
+    fn takes(&self, _sp: &Self::Setpoint) -> bool {
+        true
+    }
+
     /// The parameter writes `msg` stands for, if it is one of this robot's configuration
     /// messages (the RP arm: `Gains` -> k_u, k_lambda; `LambdaSourceSelect` -> its row).
     /// `None` answers it with `UnknownParam`.
@@ -118,4 +132,23 @@ pub trait Robot {
 
     /// Per-joint torque limits (N m, N) in force; entries past `JOINTS` are 0.
     fn tau_max(&self) -> [f32; MAX_JOINTS];
+}
+
+/// Writes `items` into the rows of `a` or, for an id `a` does not have, of `b` (a robot's two
+/// described configurations, e.g. controller settings and model), checking each value against
+/// its row; on the first refusal returns its id and why. Callers pass copies and keep them
+/// only if the whole set (and the checks that combine fields) passes: all or none.
+pub fn write_rows<A: Described, B: Described>(
+    a: &mut A,
+    b: &mut B,
+    items: &[(u16, f32)],
+) -> Result<(), (u16, ParamResult)> {
+    for &(id, v) in items {
+        match a.set(id, v) {
+            Err(config::Error::UnknownId(_)) => b.set(id, v),
+            other => other,
+        }
+        .map_err(|e| (id, e.into()))?;
+    }
+    Ok(())
 }

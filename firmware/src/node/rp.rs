@@ -8,7 +8,7 @@
 //! scenario sets too).
 use nalgebra::Vector2;
 
-use super::robot::{ParamWrites, Robot, RobotInput, RobotOutput, TaskTelemetry};
+use super::robot::{write_rows, ParamWrites, Robot, RobotInput, RobotOutput, TaskTelemetry};
 use crate::config::{self, Described, Field};
 use crate::control::hybrid::{Fault, ForceSample, HybridConfig, HybridController, HybridInput};
 use crate::error::ModelError;
@@ -103,13 +103,7 @@ impl Robot for RpRobot {
 
     fn set_params(&mut self, items: &[(u16, f32)]) -> Result<(), (u16, ParamResult)> {
         let (mut p, mut c) = (self.params, self.cfg);
-        for &(id, v) in items {
-            match c.set(id, v) {
-                Err(config::Error::UnknownId(_)) => p.set(id, v),
-                other => other,
-            }
-            .map_err(|e| (id, e.into()))?;
-        }
+        write_rows(&mut c, &mut p, items)?;
         // the checks that combine fields: k T_c < 2 and the model's constructor
         let first = items.first().map_or(0, |i| i.0);
         let ctl = RpArm::new(p)
@@ -133,6 +127,24 @@ impl Robot for RpRobot {
     /// Inlined into the node tick (with the law, [`HybridController::step_inlined`]).
     #[inline(always)]
     fn step(&mut self, input: &RobotInput<Setpoint>) -> RobotOutput {
+        self.step_on(input, &input.setpoint)
+    }
+
+    #[inline(always)]
+    fn telemetry(&self) -> Option<TaskTelemetry> {
+        Some(TaskTelemetry(self.telemetry))
+    }
+
+    fn tau_max(&self) -> [f32; MAX_JOINTS] {
+        [self.cfg.tau_max_1, self.cfg.tau_max_2, 0.0]
+    }
+}
+
+impl RpRobot {
+    /// One step on set-point `sp`, for any input type (the run-time robot choice,
+    /// [`super::select`], passes its own); inlined into the node tick.
+    #[inline(always)]
+    pub(crate) fn step_on<S>(&mut self, input: &RobotInput<S>, sp: &Setpoint) -> RobotOutput {
         let [q1, q2, _] = input.q;
         let [qd1, qd2, _] = input.qd;
         let (q, qd) = (Vector2::new(q1, q2), Vector2::new(qd1, qd2));
@@ -148,28 +160,14 @@ impl Robot for RpRobot {
             q,
             qd,
             joint_seq: input.sample,
-            u_d: input.setpoint.u_d,
-            lambda_d: input.setpoint.lambda_d,
+            u_d: sp.u_d,
+            lambda_d: sp.lambda_d,
             force: input.force.map(|(lambda, seq)| ForceSample { lambda, seq }),
         });
-        self.telemetry = [
-            input.setpoint.u_d - out.e_u,
-            out.e_u,
-            out.lambda_fb,
-            out.e_lambda,
-        ];
+        self.telemetry = [sp.u_d - out.e_u, out.e_u, out.lambda_fb, out.e_lambda];
         RobotOutput {
             tau: [out.tau.x, out.tau.y, 0.0],
             fault: out.fault.map(fault_code),
         }
-    }
-
-    #[inline(always)]
-    fn telemetry(&self) -> Option<TaskTelemetry> {
-        Some(TaskTelemetry(self.telemetry))
-    }
-
-    fn tau_max(&self) -> [f32; MAX_JOINTS] {
-        [self.cfg.tau_max_1, self.cfg.tau_max_2, 0.0]
     }
 }
