@@ -108,18 +108,27 @@ fn frames_and_node(c: &mut Criterion) {
         &clock,
         robot,
         topo,
-        NodeConfig::default(),
+        // no host timeout: the bench sends no host heartbeat while it runs
+        NodeConfig {
+            host_timeout_s: 0.0,
+            ..NodeConfig::default()
+        },
     );
     let host = |m: Message| topo.encode::<CanFrame>(BusNode::Controller, &m).unwrap();
     let sp = Setpoint {
         u_d: U_D,
         lambda_d: 0.0,
     };
+    assert!(node.bus_mut().inject(host(Message::Mode(ModeCommand {
+        request: ModeRequest::Config,
+    }))));
+    node.tick();
+    let arm = Message::HostHeartbeat(firmware::protocol::HostHeartbeat {
+        arm_token: node.arm_token(),
+    });
     for m in [
-        Message::Mode(ModeCommand {
-            request: ModeRequest::Config,
-        }),
         Message::Setpoint(sp),
+        arm,
         Message::Mode(ModeCommand {
             request: ModeRequest::Run,
         }),
@@ -127,6 +136,7 @@ fn frames_and_node(c: &mut Criterion) {
         assert!(node.bus_mut().inject(host(m)));
     }
     node.tick();
+    assert_eq!(node.state(), firmware::protocol::NodeState::Run);
     while node.bus_mut().pop_sent().is_some() {}
     let mut k = 0_usize;
     c.bench_function(

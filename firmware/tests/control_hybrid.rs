@@ -169,10 +169,19 @@ fn nan_input_gives_zero_torque_and_a_latched_fault() {
 
 #[test]
 fn overflowing_state_never_gives_nan() {
+    // on the guide (q2 = L / (sin q1 + cos q1)), velocities that overflow the torque
+    let q2 = 1.0 / (0.3f32.sin() + 0.3f32.cos());
     let mut c = HybridController::new(arm(), HybridConfig::default()).unwrap();
-    let out = c.step(&input(Vector2::new(0.3, 1e30), Vector2::new(1e30, 1e30), 0));
+    let out = c.step(&input(Vector2::new(0.3, q2), Vector2::new(1e30, 1e30), 0));
     assert!(out.tau.iter().all(|x| x.is_finite()));
     assert_eq!(out.fault, Some(Fault::NonFiniteOutput));
+    // 1e30 m off the guide: the residual bound
+    let mut c = HybridController::new(arm(), HybridConfig::default()).unwrap();
+    let out = c.step(&input(Vector2::new(0.3, 1e30), Vector2::new(1e30, 1e30), 0));
+    assert_eq!(
+        (out.fault, out.tau),
+        (Some(Fault::OffGuide), Vector2::zeros())
+    );
     let mut c = HybridController::new(arm(), HybridConfig::default()).unwrap();
     let out = c.step(&input(Vector2::new(0.3, 0.0), Vector2::zeros(), 0));
     assert_eq!(
@@ -348,7 +357,7 @@ proptest! {
         let a = arm();
         let (q, qd) = on_guide(q1, u_d);
         let cfg = HybridConfig {
-            law: Law::Feedforward, tau_max_1: 1e4, tau_max_2: 1e4, ..HybridConfig::default()
+            law: Law::Feedforward, tau_max_1: 8000.0, tau_max_2: 8000.0, ..HybridConfig::default()
         };
         let mut c = HybridController::new(a, cfg).unwrap();
         let out = c.step(&HybridInput { u_d, lambda_d, ..input(q, qd, 0) });
@@ -368,7 +377,7 @@ proptest! {
     ) {
         let a = arm();
         let (q, qd) = on_guide(q1, u);
-        let cfg = HybridConfig { tau_max_1: 1e4, tau_max_2: 1e4, ..HybridConfig::default() };
+        let cfg = HybridConfig { tau_max_1: 8000.0, tau_max_2: 8000.0, ..HybridConfig::default() };
         let mut c = HybridController::new(a, cfg).unwrap();
         c.set_initial_lambda(l0).unwrap();
         let out = c.step(&HybridInput { u_d, ..input(q, qd, 0) });

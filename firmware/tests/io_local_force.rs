@@ -77,16 +77,20 @@ fn the_local_port_drives_the_sensor_law_like_a_force_sensor_on_the_bus() {
         param_id: param::LAMBDA_SOURCE,
         value: 1.0,
     }));
-    let start = [
-        mode(ModeRequest::Config),
-        sensor,
-        setpoint(0.1, 5.0),
-        mode(ModeRequest::Run),
-    ];
-    for f in start {
+    assert!(local.bus_mut().inject(mode(ModeRequest::Config)));
+    inject(&mut remote, &[mode(ModeRequest::Config)]);
+    local.tick();
+    remote.tick();
+    let start = [sensor, setpoint(0.1, 5.0)];
+    for f in start
+        .into_iter()
+        .chain([arm(&local), mode(ModeRequest::Run)])
+    {
         assert!(local.bus_mut().inject(f));
     }
     inject(&mut remote, &start);
+    let armed = arm(&remote);
+    inject(&mut remote, &[armed, mode(ModeRequest::Run)]);
     local.tick();
     remote.tick();
     assert_eq!(
@@ -117,5 +121,6 @@ fn the_local_port_drives_the_sensor_law_like_a_force_sensor_on_the_bus() {
         n_torques += 1;
     }
     assert_eq!(n_torques, 50);
-    assert_eq!(local.stats().rx_frames, 4 + 100);
+    // the start (mode, parameter, set-point, host heartbeat, Run), then two frames a sample
+    assert_eq!(local.stats().rx_frames, 5 + 100);
 }

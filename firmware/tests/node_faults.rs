@@ -46,11 +46,13 @@ fn acks(msgs: &[Message]) -> Vec<ParamAck> {
 
 /// A node in Run with the sensor lambda source (or the model's), `steps` samples stepped on.
 fn running(n: &mut TestNode<'_>, clock: &ManualClock, sensor: bool, steps: u8) -> u8 {
-    let mut start = vec![mode(ModeRequest::Config)];
+    inject(n, &[mode(ModeRequest::Config)]);
+    n.tick();
+    let mut start = vec![];
     if sensor {
         start.push(set(param::LAMBDA_SOURCE, 1.0));
     }
-    start.extend([setpoint(0.05, 5.0), mode(ModeRequest::Run)]);
+    start.extend([setpoint(0.05, 5.0), arm(n), mode(ModeRequest::Run)]);
     inject(n, &start);
     n.tick();
     assert_eq!(n.state(), NodeState::Run);
@@ -139,11 +141,9 @@ fn an_out_of_range_or_nan_local_force_sample_is_a_fault() {
             Topology::DEFAULT,
             NodeConfig::default(),
         );
-        for f in [
-            mode(ModeRequest::Config),
-            setpoint(0.0, 5.0),
-            mode(ModeRequest::Run),
-        ] {
+        assert!(n.bus_mut().inject(mode(ModeRequest::Config)));
+        n.tick();
+        for f in [setpoint(0.0, 5.0), arm(&n), mode(ModeRequest::Run)] {
             assert!(n.bus_mut().inject(f));
         }
         n.tick();
@@ -216,7 +216,8 @@ fn stop_and_config_drop_the_setpoint_so_a_bare_run_cannot_rearm() {
     n.tick();
     assert_eq!(n.setpoint(), None);
     let refused = n.stats().refused_requests;
-    inject(&mut n, &[mode(ModeRequest::Run)]);
+    let armed = arm(&n);
+    inject(&mut n, &[armed, mode(ModeRequest::Run)]);
     n.tick();
     assert_eq!(
         n.state(),
@@ -225,11 +226,13 @@ fn stop_and_config_drop_the_setpoint_so_a_bare_run_cannot_rearm() {
     );
     assert_eq!(n.stats().refused_requests, refused + 1);
     // Config drops one given in Stopped as well
+    let armed = arm(&n);
     inject(
         &mut n,
         &[
             setpoint(0.0, 1.0),
             mode(ModeRequest::Config),
+            armed,
             mode(ModeRequest::Run),
         ],
     );
@@ -237,7 +240,8 @@ fn stop_and_config_drop_the_setpoint_so_a_bare_run_cannot_rearm() {
     assert_eq!(n.state(), NodeState::Config);
     assert_eq!(n.stats().refused_requests, refused + 2);
     // a fresh one arms
-    inject(&mut n, &[setpoint(0.0, 1.0), mode(ModeRequest::Run)]);
+    let armed = arm(&n);
+    inject(&mut n, &[setpoint(0.0, 1.0), armed, mode(ModeRequest::Run)]);
     n.tick();
     assert_eq!(n.state(), NodeState::Run);
 }
@@ -264,9 +268,15 @@ fn the_watchdog_time_is_bounded_whatever_t_c_and_n() {
     );
     assert_eq!(n.config().watchdog_periods, n_max);
     // T_c raised to 2 ms afterwards (N = 1000: 2 s): Run is refused
+    let armed = arm(&n);
     inject(
         &mut n,
-        &[set(T_C, 2.0e-3), setpoint(0.0, 1.0), mode(ModeRequest::Run)],
+        &[
+            set(T_C, 2.0e-3),
+            setpoint(0.0, 1.0),
+            armed,
+            mode(ModeRequest::Run),
+        ],
     );
     n.tick();
     assert_eq!(acks(&sent(&mut n))[0].result, ParamResult::Ok);

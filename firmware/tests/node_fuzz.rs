@@ -9,8 +9,14 @@
 //! - in Run, no control step for the watchdog time trips it, never earlier;
 //! - a set-point only if one was received since the last entry into Config, Stopped or Fault
 //!   (none in Fault: Run cannot re-arm on an old one); a NaN torque is a NonFinite fault;
+//! - Run needs a HostHeartbeat echoing the session's arm token (received since the last entry
+//!   into Config, Stopped or Fault, within the host timeout); in Run the host timeout trips
+//!   exactly when no valid HostHeartbeat came for its time (some runs keep the host silent);
+//! - a frame only a controller sends (heartbeat, torque, telemetry, parameter answer) under the
+//!   controller's id is a SecondController fault (outside Fault);
 //! - at the end the counters equal the test's own counts exactly (frames by kind from the
-//!   protocol's decode and the node's receive rules, steps, trips, refused requests).
+//!   protocol's decode and the node's receive rules, steps, trips by kind, refused requests,
+//!   stale tokens, foreign frames).
 mod node_support;
 
 use firmware::config::{id_of, Described, Field};
@@ -47,8 +53,8 @@ impl Rng {
 
 /// Command -> (DLC, addressed to which node id), from the message table in docs/protocol.md.
 /// The node ids are those of the default topology (controller 1, joints 8, 9, 10, force 16).
-const LAYOUT: [(u8, u8, u8); 12] = [
-    (0x00, 8, 1),
+const LAYOUT: [(u8, u8, u8); 13] = [
+    (0x00, 12, 1),
     (0x01, 2, 1),
     (0x02, 8, 1),
     (0x03, 8, 1),
@@ -60,6 +66,7 @@ const LAYOUT: [(u8, u8, u8); 12] = [
     (0x09, 7, 1),
     (0x10, 7, 8),
     (0x11, 4, 16),
+    (0x0E, 3, 1),
 ];
 
 fn std_id(node: u8, cmd: u8) -> StandardId {
@@ -96,7 +103,7 @@ fn bad_frame(rng: &mut Rng, exp: &mut Expected) -> CanFrame {
         1 => {
             // remote frame under a valid id
             exp.unknown_id += 1;
-            let (cmd, _, node) = LAYOUT[rng.below(12) as usize];
+            let (cmd, _, node) = LAYOUT[rng.below(LAYOUT.len() as u64) as usize];
             CanFrame::new_remote(std_id(node, cmd), rng.below(9) as usize).unwrap()
         }
         2 => {
@@ -117,7 +124,7 @@ fn bad_frame(rng: &mut Rng, exp: &mut Expected) -> CanFrame {
         3 => {
             // right id, wrong length
             exp.length += 1;
-            let (cmd, dlc, node) = LAYOUT[rng.below(12) as usize];
+            let (cmd, dlc, node) = LAYOUT[rng.below(LAYOUT.len() as u64) as usize];
             let len = loop {
                 let l = rng.below(9) as u8;
                 if l != dlc {
@@ -185,8 +192,15 @@ fn bad_frame(rng: &mut Rng, exp: &mut Expected) -> CanFrame {
 }
 
 /// A frame with a valid id and length and a random payload (may or may not decode).
+/// The controller's own outputs (heartbeat, torque, telemetry, parameter answer) are left out:
+/// under its id they are a second controller, thrown in rarely on purpose ([`foreign`]).
 fn random_frame(rng: &mut Rng) -> CanFrame {
-    let (cmd, dlc, node) = LAYOUT[rng.below(12) as usize];
+    let (cmd, dlc, node) = loop {
+        let row = LAYOUT[rng.below(LAYOUT.len() as u64) as usize];
+        if ![0x00, 0x05, 0x06, 0x09].contains(&row.0) {
+            break row;
+        }
+    };
     let node = if cmd == 0x10 {
         8 + rng.below(3) as u8
     } else {
@@ -266,7 +280,8 @@ fn classify(f: &CanFrame) -> Result<(BusNode, Message), ErrorKind> {
             | Message::Gains(_)
             | Message::LambdaSource(_)
             | Message::ParamSet(_)
-            | Message::ParamGet(_),
+            | Message::ParamGet(_)
+            | Message::HostHeartbeat(_),
         ) => true,
         _ => false,
     };
@@ -277,12 +292,27 @@ fn classify(f: &CanFrame) -> Result<(BusNode, Message), ErrorKind> {
     }
 }
 
+/// Whether `f` is a valid message only a controller sends, under the controller's id.
+fn foreign(f: &CanFrame) -> bool {
+    matches!(
+        Topology::DEFAULT.decode(f),
+        Ok((
+            BusNode::Controller,
+            Message::Heartbeat(_)
+                | Message::Torque(_)
+                | Message::Telemetry(_)
+                | Message::ParamAck(_)
+        ))
+    )
+}
+
 /// The state diagram of docs/hil.md / node::state: the state after `req`, or `None` (refused).
-fn model(state: NodeState, req: ModeRequest, has_setpoint: bool) -> Option<NodeState> {
+/// `may_run`: a fresh set-point and a valid, recent arm token.
+fn model(state: NodeState, req: ModeRequest, may_run: bool) -> Option<NodeState> {
     use NodeState::*;
     match (req, state) {
         (ModeRequest::Config, Init | Config | Stopped) => Some(Config),
-        (ModeRequest::Run, Config | Stopped) if has_setpoint => Some(Run),
+        (ModeRequest::Run, Config | Stopped) if may_run => Some(Run),
         (ModeRequest::Stop, Init | Config | Run | Stopped) => Some(Stopped),
         (ModeRequest::ClearFault, Fault) => Some(Stopped),
         _ => None,
@@ -359,6 +389,16 @@ fn hundred_thousand_random_frames_against_the_state_machine() {
     // a set-point received since the last entry into Config, Stopped or Fault (the test's own
     // account: Run needs one)
     let mut fresh_setpoint = false;
+    // armed: a HostHeartbeat with the session's token since the last Config, Stopped or Fault
+    // entry; the last valid one's time; the host timeout in force (us; set in Config, every
+    // 4th run short and the host silent in Run)
+    let (mut armed, mut host_seen, mut host_timeout_us) = (false, 0u64, 500_000u64);
+    let (mut host_timeouts, mut bad_tokens, mut foreign_frames) = (0u32, 0u32, 0u32);
+    let host_timeout_id = id_of(NodeConfig::FIELDS, "host_timeout_s");
+    let mut q1 = 0.75f32;
+    // the latest valid joint frame of each joint (q, qdot) since the last entry into Run: Run
+    // needs them inside the limits by the hysteresis (random joint frames reach +-134)
+    let mut latest: [Option<(f32, f32)>; 2] = [None, None];
     let mut k = 0u8;
     let mut burst = 0u32;
     let mut thrown = 0u32;
@@ -386,13 +426,27 @@ fn hundred_thousand_random_frames_against_the_state_machine() {
             NodeState::Config => {
                 let l = if runs % 2 == 0 { low } else { high };
                 frames.extend(l.iter().map(|f| (*f, false)));
+                let timeout = if runs % 4 == 3 { 0.005 } else { 0.5 };
+                frames.push((
+                    host(Message::ParamSet(ParamSet {
+                        param_id: host_timeout_id,
+                        value: timeout,
+                    })),
+                    false,
+                ));
                 frames.push((setpoint_frame(0.1, 5.0), false));
+                frames.push((node_support::arm(&n), false));
                 frames.push((mode(ModeRequest::Run), false));
             }
         }
+        // the host's heartbeat in Run, but not in the runs with the short timeout
+        if n.state() == NodeState::Run && n.config().host_timeout_s > 0.1 {
+            frames.push((node_support::arm(&n), false));
+        }
         // a silent gap of 4 periods now and then: the watchdog must trip
         if burst % 200 >= 4 {
-            let q1 = 0.5 + 0.5 * (rng.below(1000) as f32 / 1000.0);
+            // a smooth walk along the guide (no joint jumps)
+            q1 = (q1 + (rng.below(21) as f32 - 10.0) * 1e-4).clamp(0.5, 1.0);
             let (q, qd) = on_guide(q1, 0.1);
             frames.extend(sample(q, qd, k, 5.0).map(|f| (f, false)));
             k = k.wrapping_add(1);
@@ -406,6 +460,20 @@ fn hundred_thousand_random_frames_against_the_state_machine() {
                 ModeRequest::ClearFault,
             ][rng.below(4) as usize];
             frames.push((mode(req), false));
+        }
+        // now and then a frame of a second controller (a heartbeat under the controller's id)
+        if rng.below(400) == 0 {
+            frames.push((
+                host(Message::Heartbeat(firmware::protocol::Heartbeat {
+                    state: NodeState::Run,
+                    fault: FaultCode::None,
+                    errors: Default::default(),
+                    seq: 0,
+                    arm_token: rng.next() as u16,
+                    warnings: 0,
+                })),
+                false,
+            ));
         }
         // then a burst of random frames
         for _ in 0..20 {
@@ -434,6 +502,7 @@ fn hundred_thousand_random_frames_against_the_state_machine() {
                 }
             }
             let before = n.state();
+            let token_before = n.arm_token();
             let params_before = params(&n);
             let steps_before = n.stats().steps;
             let nans_before = n.robot().nans;
@@ -443,15 +512,52 @@ fn hundred_thousand_random_frames_against_the_state_machine() {
             let stepped = n.stats().steps - steps_before;
             // the mode request moves the state as the diagram says
             let mut expected = before;
+            if let Ok((_, Message::HostHeartbeat(h))) = &class {
+                if h.arm_token == token_before && before != NodeState::Fault {
+                    armed = true;
+                    host_seen = now;
+                } else {
+                    bad_tokens += 1;
+                }
+            }
             if let Ok((_, Message::Mode(m))) = &class {
-                match model(before, m.request, fresh_setpoint) {
+                // the timeout in force now (written in Config)
+                let timeout = (f64::from(n.config().host_timeout_s) * 1e6).round() as u64;
+                let c = n.config();
+                let (lo, hi, vmax) = c.joint_limits();
+                let h = c.limit_hysteresis;
+                let in_band = match latest {
+                    [Some(a), Some(b)] => [a, b].iter().enumerate().all(|(i, &(q, qd))| {
+                        q >= lo[i] + h && q <= hi[i] - h && qd.abs() <= vmax[i] - h
+                    }),
+                    _ => true,
+                };
+                let may_run = fresh_setpoint
+                    && armed
+                    && in_band
+                    && (timeout == 0 || now - host_seen < timeout);
+                match model(before, m.request, may_run) {
                     Some(s) => {
                         expected = s;
                         if matches!(s, NodeState::Config | NodeState::Stopped) {
                             fresh_setpoint = false;
+                            armed = false;
+                        }
+                        if s == NodeState::Run && before != NodeState::Run {
+                            host_timeout_us =
+                                (f64::from(n.config().host_timeout_s) * 1e6).round() as u64;
                         }
                     }
                     None => refused_requests += 1,
+                }
+            }
+            if let Ok((BusNode::Joint(i), Message::JointState(js))) = &class {
+                latest[usize::from(*i)] = Some((js.q, js.qdot));
+            }
+            if foreign(&f) {
+                foreign_frames += 1;
+                if before != NodeState::Fault {
+                    expected = NodeState::Fault;
                 }
             }
             if let Ok((_, Message::Setpoint(_))) = &class {
@@ -460,6 +566,10 @@ fn hundred_thousand_random_frames_against_the_state_machine() {
             }
             if after == NodeState::Fault {
                 fresh_setpoint = false;
+                armed = false;
+            }
+            if expected == NodeState::Fault && before != NodeState::Fault {
+                assert_eq!(n.fault(), FaultCode::SecondController);
             }
             assert_eq!(
                 n.setpoint().is_some(),
@@ -484,6 +594,7 @@ fn hundred_thousand_random_frames_against_the_state_machine() {
             }
             if before != NodeState::Run && after == NodeState::Run {
                 runs += 1;
+                latest = [None, None];
                 last_ref = now;
                 let t_c = n.robot().period_s();
                 watchdog_us =
@@ -532,7 +643,18 @@ fn hundred_thousand_random_frames_against_the_state_machine() {
                         watchdog_trips += 1;
                         assert!(now - last_ref >= watchdog_us, "watchdog early");
                     }
-                    FaultCode::NonFinite => nonfinite_trips += 1,
+                    FaultCode::NonFinite => {
+                        assert!(
+                            nan_now > 0,
+                            "NonFinite without a NaN: {class:?} q {:?}",
+                            latest
+                        );
+                        nonfinite_trips += 1
+                    }
+                    FaultCode::HostTimeout => {
+                        host_timeouts += 1;
+                        assert!(now - host_seen >= host_timeout_us, "host timeout early");
+                    }
                     _ => {}
                 }
             } else if before == NodeState::Run && after == NodeState::Run {
@@ -559,6 +681,12 @@ fn hundred_thousand_random_frames_against_the_state_machine() {
                     now - last_ref < watchdog_us,
                     "still in Run {} us after the last step",
                     now - last_ref
+                );
+                // the host timeout likewise
+                assert!(
+                    now - host_seen < host_timeout_us,
+                    "still in Run {} us after the last host heartbeat",
+                    now - host_seen
                 );
             } else {
                 assert!(
@@ -603,11 +731,15 @@ fn hundred_thousand_random_frames_against_the_state_machine() {
     assert_eq!(s.refused_requests, refused_requests);
     assert_eq!(s.tx_dropped, 0);
     assert_eq!(nonfinite_trips, n.robot().nans);
+    assert_eq!(s.host_timeouts, host_timeouts);
+    assert_eq!(s.bad_tokens, bad_tokens);
+    assert_eq!(s.foreign_frames, foreign_frames);
     // and the run exercised what it checks
     eprintln!(
-        "{run_steps} steps, {runs} runs, {leaves} leaves, {watchdog_trips} watchdog and \
-         {nonfinite_trips} NaN trips, {clamped} clamped torques, {refused_requests} refused \
-         requests, {exp:?}"
+        "{run_steps} steps, {runs} runs, {leaves} leaves, {watchdog_trips} watchdog, \
+         {nonfinite_trips} NaN and {host_timeouts} host-timeout trips, {clamped} clamped \
+         torques, {refused_requests} refused requests, {bad_tokens} stale tokens, \
+         {foreign_frames} foreign frames, {exp:?}"
     );
     assert!(
         exp.length > 1000 && exp.value > 1000 && exp.version > 1000,
@@ -621,6 +753,8 @@ fn hundred_thousand_random_frames_against_the_state_machine() {
         watchdog_trips >= 10 && nonfinite_trips >= 1 && refused_requests > 100,
         "{watchdog_trips} {nonfinite_trips}"
     );
+    assert!(host_timeouts >= 10, "{host_timeouts} host timeouts");
+    assert!(foreign_frames >= 10, "{foreign_frames} foreign frames");
     assert!(clamped > 1000, "the clamp acted {clamped} times");
     assert_eq!(
         s.errors.counters().length,

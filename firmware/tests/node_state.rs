@@ -46,7 +46,11 @@ fn boots_in_init_and_configures_only_in_config() {
     );
 
     // Init: parameters refused with WrongState, Run refused
-    inject(&mut n, &[set(param::K_U, 15.0), mode(ModeRequest::Run)]);
+    let armed = arm(&n);
+    inject(
+        &mut n,
+        &[set(param::K_U, 15.0), armed, mode(ModeRequest::Run)],
+    );
     n.tick();
     let a = acks(&sent(&mut n));
     assert_eq!(a.len(), 1);
@@ -123,13 +127,16 @@ fn boots_in_init_and_configures_only_in_config() {
     assert_eq!(n.robot().param(param::K_U), Some(12.0));
 
     // Run needs a set-point; in Run parameters are refused
-    inject(&mut n, &[mode(ModeRequest::Run)]);
+    let armed = arm(&n);
+    inject(&mut n, &[armed, mode(ModeRequest::Run)]);
     n.tick();
     assert_eq!(n.state(), NodeState::Config);
+    let armed = arm(&n);
     inject(
         &mut n,
         &[
             setpoint(0.2, 10.0),
+            armed,
             mode(ModeRequest::Run),
             set(param::K_U, 20.0),
         ],
@@ -180,7 +187,8 @@ fn torque_only_in_run_and_equal_to_the_controller_fed_directly() {
         n.tick();
     }
     assert!(torques(&sent(&mut n)).is_empty(), "torque outside Run");
-    inject(&mut n, &[mode(ModeRequest::Run)]);
+    let armed = arm(&n);
+    inject(&mut n, &[armed, mode(ModeRequest::Run)]);
     n.tick();
     // the sample received in Config (k = 4) is not used: the first one is received in Run
     assert!(
@@ -245,14 +253,10 @@ fn torque_only_in_run_and_equal_to_the_controller_fed_directly() {
 fn clear_fault_only_from_fault_and_stop_keeps_the_fault() {
     let clock = ManualClock::new(0);
     let mut n = node(&clock);
-    inject(
-        &mut n,
-        &[
-            mode(ModeRequest::Config),
-            setpoint(0.0, 0.0),
-            mode(ModeRequest::Run),
-        ],
-    );
+    inject(&mut n, &[mode(ModeRequest::Config)]);
+    n.tick();
+    let armed = arm(&n);
+    inject(&mut n, &[setpoint(0.0, 0.0), armed, mode(ModeRequest::Run)]);
     n.tick();
     assert_eq!(n.state(), NodeState::Run);
     // a sample off the model's domain (q2 ~ 0: (A; D) singular) faults the law
@@ -261,10 +265,12 @@ fn clear_fault_only_from_fault_and_stop_keeps_the_fault() {
     assert_eq!(r.tripped, Some(FaultCode::Model));
     assert_eq!(n.state(), NodeState::Fault);
     assert_eq!(torques(&sent(&mut n)), vec![[0.0; 3]]);
+    let armed = arm(&n);
     inject(
         &mut n,
         &[
             mode(ModeRequest::Stop),
+            armed,
             mode(ModeRequest::Run),
             mode(ModeRequest::Config),
         ],

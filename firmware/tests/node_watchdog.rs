@@ -18,14 +18,10 @@ fn states_stop_mid_run_then_zero_torque_fault_and_setpoints_ignored() {
     let clock = ManualClock::new(0);
     let mut n = node(&clock);
     let (q, qd) = on_guide(0.8, 0.0);
-    inject(
-        &mut n,
-        &[
-            mode(ModeRequest::Config),
-            setpoint(0.0, 5.0),
-            mode(ModeRequest::Run),
-        ],
-    );
+    inject(&mut n, &[mode(ModeRequest::Config)]);
+    n.tick();
+    let armed = arm(&n);
+    inject(&mut n, &[setpoint(0.0, 5.0), armed, mode(ModeRequest::Run)]);
     n.tick();
     let mut k = 0u8;
     let mut last = [0.0; 3];
@@ -73,7 +69,11 @@ fn states_stop_mid_run_then_zero_torque_fault_and_setpoints_ignored() {
     );
 
     // the states come back and a torque-producing set-point arrives: ignored while faulted
-    inject(&mut n, &[setpoint(0.1, 20.0), mode(ModeRequest::Run)]);
+    let armed = arm(&n);
+    inject(
+        &mut n,
+        &[setpoint(0.1, 20.0), armed, mode(ModeRequest::Run)],
+    );
     for _ in 0..5 {
         inject(&mut n, &sample(q, qd, k, 5.0));
         k = k.wrapping_add(1);
@@ -86,13 +86,15 @@ fn states_stop_mid_run_then_zero_torque_fault_and_setpoints_ignored() {
     assert_eq!(n.setpoint(), None);
 
     // cleared: Stopped; Run still needs a fresh set-point (the old one was dropped)
+    let armed = arm(&n);
     inject(
         &mut n,
-        &[mode(ModeRequest::ClearFault), mode(ModeRequest::Run)],
+        &[mode(ModeRequest::ClearFault), armed, mode(ModeRequest::Run)],
     );
     n.tick();
     assert_eq!(n.state(), NodeState::Stopped);
-    inject(&mut n, &[setpoint(0.0, 5.0), mode(ModeRequest::Run)]);
+    let armed = arm(&n);
+    inject(&mut n, &[setpoint(0.0, 5.0), armed, mode(ModeRequest::Run)]);
     inject(&mut n, &sample(q, qd, k, 5.0));
     clock.advance(T_US);
     let r = n.tick();
@@ -114,6 +116,7 @@ fn watchdog_counts_configured_periods_and_only_in_run() {
         n.tick();
     }
     assert_eq!(n.state(), NodeState::Config);
+    let armed = arm(&n);
     inject(
         &mut n,
         &[
@@ -122,6 +125,7 @@ fn watchdog_counts_configured_periods_and_only_in_run() {
                 value: 10.0,
             })),
             setpoint(0.0, 0.0),
+            armed,
             mode(ModeRequest::Run),
         ],
     );

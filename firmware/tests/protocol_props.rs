@@ -5,9 +5,9 @@ use embedded_can::{ExtendedId, Frame, Id, StandardId};
 use firmware::protocol::spec::{Encoding, Payload, SignalSpec};
 use firmware::protocol::{
     CanFrame, DecodeError, ErrorCounters, ErrorKind, FaultCode, ForceReading, ForceStatus, Gains,
-    Heartbeat, JointState, LambdaSourceCode, LambdaSourceSelect, Message, ModeCommand, ModeRequest,
-    Node, NodeState, ParamAck, ParamGet, ParamResult, ParamSet, Setpoint, Telemetry, Topology,
-    TorqueCommand, ValueError, MESSAGES,
+    Heartbeat, HostHeartbeat, JointState, LambdaSourceCode, LambdaSourceSelect, Message,
+    ModeCommand, ModeRequest, Node, NodeState, ParamAck, ParamGet, ParamResult, ParamSet, Setpoint,
+    Telemetry, Topology, TorqueCommand, ValueError, MESSAGES,
 };
 use proptest::prelude::*;
 use proptest::sample::select;
@@ -27,22 +27,27 @@ fn message() -> impl Strategy<Value = (Node, Message)> {
         (
             select(NodeState::ALL),
             select(FaultCode::ALL),
-            any::<[u8; 5]>()
+            any::<[u8; 6]>(),
+            any::<u16>()
         )
-            .prop_map(move |(state, fault, [a, b, d, e, seq])| (
-                c,
-                Message::Heartbeat(Heartbeat {
-                    state,
-                    fault,
-                    errors: ErrorCounters {
-                        length: a,
-                        unknown_id: b,
-                        version: d,
-                        value: e
-                    },
-                    seq
-                })
-            )),
+            .prop_map(
+                move |(state, fault, [a, b, d, e, seq, warnings], arm_token)| (
+                    c,
+                    Message::Heartbeat(Heartbeat {
+                        state,
+                        fault,
+                        errors: ErrorCounters {
+                            length: a,
+                            unknown_id: b,
+                            version: d,
+                            value: e
+                        },
+                        seq,
+                        arm_token,
+                        warnings
+                    })
+                )
+            ),
         select(ModeRequest::ALL)
             .prop_map(move |request| (c, Message::Mode(ModeCommand { request }))),
         (value(-10.0, 10.0), value(-1000.0, 1000.0))
@@ -115,11 +120,13 @@ fn message() -> impl Strategy<Value = (Node, Message)> {
                     seq
                 })
             )),
+        any::<u16>()
+            .prop_map(move |arm_token| (c, Message::HostHeartbeat(HostHeartbeat { arm_token }))),
     ]
 }
 
 /// Per-signal physical values of a message, via its payload type.
-fn values_of(m: &Message) -> [f32; 8] {
+fn values_of(m: &Message) -> [f32; firmware::protocol::spec::MAX_SIGNALS] {
     match m {
         Message::Heartbeat(p) => p.to_values(),
         Message::Mode(p) => p.to_values(),
@@ -133,6 +140,7 @@ fn values_of(m: &Message) -> [f32; 8] {
         Message::ParamAck(p) => p.to_values(),
         Message::JointState(p) => p.to_values(),
         Message::Force(p) => p.to_values(),
+        Message::HostHeartbeat(p) => p.to_values(),
     }
 }
 
@@ -292,7 +300,7 @@ proptest! {
         prop_assume!(version != firmware::protocol::PROTOCOL_VERSION);
         let node = Node::Controller;
         let msg = if hb {
-            Message::Heartbeat(Heartbeat { state, fault: FaultCode::None, errors: ErrorCounters::default(), seq: 0 })
+            Message::Heartbeat(Heartbeat { state, fault: FaultCode::None, errors: ErrorCounters::default(), seq: 0, arm_token: 0, warnings: 0 })
         } else {
             Message::Mode(ModeCommand { request })
         };

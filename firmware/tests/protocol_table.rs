@@ -254,10 +254,15 @@ fn heartbeat_and_mode_known_answer() {
                 value: 4,
             },
             seq: 200,
+            arm_token: 0xBEEF,
+            warnings: 5,
         }),
     );
     assert_eq!(raw_id(&f), 0x20);
-    assert_eq!(f.data(), &[PROTOCOL_VERSION, 2, 1, 1, 2, 3, 4, 200]);
+    assert_eq!(
+        f.data(),
+        &[PROTOCOL_VERSION, 2, 1, 1, 2, 3, 4, 200, 0xEF, 0xBE, 5, 0]
+    );
     let m = encode(
         Node::Controller,
         Message::Mode(ModeCommand {

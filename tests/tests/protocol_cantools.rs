@@ -55,7 +55,7 @@ fn f<T: Into<f64>>(x: T) -> f64 {
 
 fn random_case(r: &mut Rng) -> Case {
     let c = Node::Controller;
-    match r.below(12) {
+    match r.below(13) {
         0 => {
             let (state, fault) = (r.pick(NodeState::ALL), r.pick(FaultCode::ALL));
             let e = [
@@ -75,6 +75,8 @@ fn random_case(r: &mut Rng) -> Case {
                     value: e[3],
                 },
                 seq,
+                arm_token: r.next() as u16,
+                warnings: r.next() as u8 & 0x0F,
             };
             let v = vec![
                 ("version", f(PROTOCOL_VERSION)),
@@ -85,6 +87,8 @@ fn random_case(r: &mut Rng) -> Case {
                 ("err_version", f(e[2])),
                 ("err_value", f(e[3])),
                 ("seq", f(seq)),
+                ("arm_token", f(hb.arm_token)),
+                ("warnings", f(hb.warnings)),
             ];
             (c, Message::Heartbeat(hb), v)
         }
@@ -191,6 +195,18 @@ fn random_case(r: &mut Rng) -> Case {
             (
                 Node::Joint(joint),
                 Message::JointState(JointState { q, qdot, seq }),
+                v,
+            )
+        }
+        12 => {
+            let arm_token = r.next() as u16;
+            let v = vec![
+                ("version", f(PROTOCOL_VERSION)),
+                ("arm_token", f(arm_token)),
+            ];
+            (
+                c,
+                Message::HostHeartbeat(firmware::protocol::HostHeartbeat { arm_token }),
                 v,
             )
         }
@@ -327,8 +343,9 @@ fn cantools_decodes_what_the_firmware_encodes() {
 fn cantools_reads_the_dbc_as_the_rust_table() {
     let out = cantools("defs", "");
     let messages = out["messages"].as_array().unwrap();
-    // the RP arm's bus: 10 controller messages, 2 joint states, the force reading
-    assert_eq!(messages.len(), 13);
+    // the RP arm's bus: 11 controller messages (the host heartbeat too), 2 joint states, the
+    // force reading
+    assert_eq!(messages.len(), 14);
     for m in messages {
         let name = m["name"].as_str().unwrap();
         let id = m["id"].as_u64().unwrap();

@@ -94,8 +94,9 @@ fn protocol_doc_tables_are_the_generated_ones() {
 
 #[test]
 fn generated_dbc_has_every_frame_once() {
-    // 9 controller messages + telemetry (if sent) + one joint state per joint + force reading
-    for (robot, expected) in PROFILES.iter().zip([13, 12, 10]) {
+    // 10 controller messages (the host heartbeat too) + telemetry (if sent) + one joint state
+    // per joint + force reading
+    for (robot, expected) in PROFILES.iter().zip([14, 13, 11]) {
         let dbc = generated_dbc(robot);
         let ids: Vec<&str> = dbc
             .lines()

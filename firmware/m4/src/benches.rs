@@ -23,7 +23,7 @@ use crate::board::{Preloaded, Rig, Schedule, SETPOINT};
 
 /// Frames of the preloaded node's schedule: the start frames and the joint frames of 1100
 /// periods (the timed calls and the stack measurement), and as many to send.
-const PRELOAD_FRAMES: usize = 3 + 2 * 1100;
+const PRELOAD_FRAMES: usize = crate::board::START_FRAMES + 2 * 1100;
 
 /// Runs every benchmark once, in table order. Parameters and settings are the documented defaults.
 pub fn run_all(b: &mut Bench<'_>) {

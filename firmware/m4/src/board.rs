@@ -15,9 +15,12 @@ use embedded_can::nb::Can;
 
 use firmware::control::hybrid::HybridConfig;
 use firmware::model::rp::{RpArm, RpParams};
-use firmware::node::{Clock, ControllerNode, ManualClock, MemBus, NodeConfig, RpRobot, TickReport};
+use firmware::node::{
+    first_session_token, Clock, ControllerNode, ManualClock, MemBus, NodeConfig, RpRobot,
+    TickReport,
+};
 use firmware::protocol::{
-    CanFrame, EncodeError, FaultCode, JointState, Message, ModeCommand, ModeRequest,
+    CanFrame, EncodeError, FaultCode, HostHeartbeat, JointState, Message, ModeCommand, ModeRequest,
     Node as BusNode, NodeState, Setpoint, Topology,
 };
 use firmware::ModelError;
@@ -33,6 +36,19 @@ pub const SETPOINT: Setpoint = Setpoint {
     u_d: 0.2,
     lambda_d: 0.0,
 };
+
+/// Number of start frames: Config, the set-point, the host heartbeat echoing the arm token, Run.
+pub const START_FRAMES: usize = 4;
+
+/// The node's settings of the rig: the defaults, with a host (command) timeout of 10 s, longer
+/// than any run of the rig (which sends no host heartbeat after the start): the check runs on
+/// every tick, and never trips.
+pub fn rig_config() -> NodeConfig {
+    NodeConfig {
+        host_timeout_s: 10.0,
+        ..NodeConfig::default()
+    }
+}
 
 /// The node the board runs: RP hybrid controller on the in-memory bus.
 pub type BoardNode<'c> = ControllerNode<MemBus<BUS_DEPTH>, &'c ManualClock, RpRobot>;
@@ -93,7 +109,8 @@ struct Setup {
     robot: RpRobot,
     topo: Topology,
     frames: [[CanFrame; 2]; 16],
-    /// Config, the set-point [`SETPOINT`], Run.
+    /// Config, the set-point [`SETPOINT`], Run (the host heartbeat goes before Run, see
+    /// [`Setup::start`]).
     start: [CanFrame; 3],
 }
 
@@ -136,19 +153,35 @@ impl Setup {
         })
     }
 
+    /// The start frames for a node that reads its clock at `now_us` on the start tick: Config,
+    /// the set-point, the host heartbeat with the token the node picks then
+    /// ([`first_session_token`]), Run.
+    fn start(&self, now_us: u64) -> Result<[CanFrame; START_FRAMES], RigError> {
+        let [config, setpoint, run] = self.start;
+        let hb = Message::HostHeartbeat(HostHeartbeat {
+            arm_token: first_session_token(now_us),
+        });
+        let hb = self
+            .topo
+            .encode::<CanFrame>(BusNode::Controller, &hb)
+            .map_err(RigError::Encode)?;
+        Ok([config, setpoint, hb, run])
+    }
+
     /// A node on an empty in-memory bus, configured and running (its sent frames dropped).
     fn node<const D: usize, C: Clock>(
         &self,
         clock: C,
     ) -> Result<ControllerNode<MemBus<D>, C, RpRobot>, RigError> {
+        let start = self.start(clock.now_us())?;
         let mut node = ControllerNode::new(
             MemBus::new(),
             clock,
             self.robot.clone(),
             self.topo,
-            NodeConfig::default(),
+            rig_config(),
         );
-        for f in self.start {
+        for f in start {
             if !node.bus_mut().inject(f) {
                 return Err(RigError::BusFull);
             }
@@ -287,9 +320,11 @@ impl<const N: usize> Schedule<N> {
     /// with sequence numbers 1, 2, ... (two per period) until `N` frames; `N` frames of room to send.
     pub fn new() -> Result<Self, RigError> {
         let setup = Setup::new()?;
+        // the node's first clock reading (the start tick) is one period
+        let first = setup.start(T_US)?;
         let mut rx = [CanFrame::EMPTY; N];
-        let (start, joints) = rx.split_at_mut(setup.start.len().min(N));
-        start.copy_from_slice(setup.start.get(..start.len()).unwrap_or(&[]));
+        let (start, joints) = rx.split_at_mut(first.len().min(N));
+        start.copy_from_slice(first.get(..start.len()).unwrap_or(&[]));
         let [first, ..] = setup.frames;
         for (k, pair) in (1..).zip(joints.chunks_mut(2)) {
             let frames = setup.frames.get(k % 16).copied().unwrap_or(first);
@@ -306,7 +341,7 @@ impl<const N: usize> Schedule<N> {
 
     /// Control periods the schedule holds after the start frames.
     pub const fn ticks(&self) -> usize {
-        (N - 3) / 2
+        (N - START_FRAMES) / 2
     }
 }
 
@@ -328,7 +363,7 @@ impl<'a> Preloaded<'a> {
         let released = &schedule.released;
         // the first reading of the clock (the start tick) releases 2 frames more: exactly the
         // start frames then
-        released.0.set(setup.start.len().saturating_sub(2));
+        released.0.set(START_FRAMES.saturating_sub(2));
         let bus = ScheduledBus {
             rx: &schedule.rx,
             read: 0,
@@ -340,8 +375,7 @@ impl<'a> Preloaded<'a> {
             t_us: core::cell::Cell::new(0),
             released,
         };
-        let mut node =
-            ControllerNode::new(bus, clock, setup.robot, setup.topo, NodeConfig::default());
+        let mut node = ControllerNode::new(bus, clock, setup.robot, setup.topo, rig_config());
         node.tick();
         match node.state() {
             NodeState::Run => Ok(Self { node }),
@@ -381,7 +415,7 @@ mod tests {
 
     #[test]
     fn the_preloaded_node_runs_every_queued_tick_on_its_nominal_path() {
-        let mut schedule = Schedule::<2051>::new().unwrap();
+        let mut schedule = Schedule::<2052>::new().unwrap();
         assert_eq!(schedule.ticks(), 1024);
         let mut p = Preloaded::new(&mut schedule).unwrap();
         for k in 0..1024 {

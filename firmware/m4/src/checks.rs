@@ -118,8 +118,8 @@ fn rp_tau_d(ctx: &mut Ctx<'_>) -> Outcome {
 fn hybrid_feedforward(ctx: &mut Ctx<'_>) -> Outcome {
     let cfg = HybridConfig {
         law: Law::Feedforward,
-        tau_max_1: 1.0e6,
-        tau_max_2: 1.0e6,
+        tau_max_1: 8000.0,
+        tau_max_2: 8000.0,
         ..HybridConfig::default()
     };
     for (case, r) in reference::RP.iter().enumerate() {

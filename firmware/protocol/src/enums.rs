@@ -71,6 +71,24 @@ wire_enum! {
         ForceRange = 7,
         /// The force sensor's samples stopped advancing (older than the law's bound).
         ForceStale = 8,
+        /// The force sensor's value stayed the same while its seq advanced (frozen).
+        ForceFrozen = 9,
+        /// A joint moved more between two samples than the configured bound.
+        JointJump = 10,
+        /// The constraint residual |h(q)| exceeded its bound (the arm is off the guide).
+        ConstraintResidual = 11,
+        /// The torque stayed at its limit longer than the configured time.
+        Saturation = 12,
+        /// No valid host heartbeat within the host timeout (the command timeout).
+        HostTimeout = 13,
+        /// Frames under the controller's id that it did not send (a second controller).
+        SecondController = 14,
+        /// The CAN controller went bus-off, or transmits kept failing.
+        BusOff = 15,
+        /// A joint position beyond its limit.
+        PositionLimit = 16,
+        /// A joint velocity beyond its limit.
+        VelocityLimit = 17,
     }
 }
 

@@ -58,8 +58,8 @@ pub use error::{
 };
 pub use frame::{compose_id, is_fd_length, split_id, CanFrame, NodeId, MAX_DLC};
 pub use messages::{
-    ForceReading, Gains, Heartbeat, JointState, LambdaSourceSelect, Message, ModeCommand, ParamAck,
-    ParamGet, ParamSet, Setpoint, Telemetry, TorqueCommand, MAX_JOINTS,
+    ForceReading, Gains, Heartbeat, HostHeartbeat, JointState, LambdaSourceSelect, Message,
+    ModeCommand, ParamAck, ParamGet, ParamSet, Setpoint, Telemetry, TorqueCommand, MAX_JOINTS,
 };
 pub use profile::{Profile, PROFILES};
 pub use spec::{

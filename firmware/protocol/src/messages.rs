@@ -60,6 +60,22 @@ pub struct Heartbeat {
     pub errors: ErrorCounters,
     /// Heartbeat counter (wraps at 255).
     pub seq: u8,
+    /// Arm token of the node's current session: a [`HostHeartbeat`] echoing it arms Run.
+    pub arm_token: u16,
+    /// Warning bits (`HEARTBEAT` row `warnings`: torque saturated, receive errors, transmit
+    /// failures, a joint in its limit's hysteresis band).
+    pub warnings: u8,
+}
+
+impl Heartbeat {
+    /// `warnings` bit: the torque was at its limit at the last step.
+    pub const WARN_SATURATED: u8 = 1;
+    /// `warnings` bit: CAN receive errors (error frames, error-passive) since the last heartbeat.
+    pub const WARN_RX_ERRORS: u8 = 2;
+    /// `warnings` bit: transmit failures since the last heartbeat.
+    pub const WARN_TX_FAILED: u8 = 4;
+    /// `warnings` bit: a joint position or velocity inside its limit's hysteresis band.
+    pub const WARN_NEAR_LIMIT: u8 = 8;
 }
 
 impl Payload for Heartbeat {
@@ -75,10 +91,12 @@ impl Payload for Heartbeat {
             f32::from(e.version),
             f32::from(e.value),
             f32::from(self.seq),
+            f32::from(self.arm_token),
+            f32::from(self.warnings),
         ])
     }
     fn from_values(v: &Values) -> Result<Self, ValueError> {
-        let [_, state, fault, length, unknown_id, version, value, seq] = *v;
+        let [_, state, fault, length, unknown_id, version, value, seq, token, warnings] = *v;
         Ok(Self {
             state: pick(Self::SPEC, 1, state, NodeState::from_code)?,
             fault: pick(Self::SPEC, 2, fault, FaultCode::from_code)?,
@@ -89,6 +107,28 @@ impl Payload for Heartbeat {
                 value: small(value),
             },
             seq: small(seq),
+            arm_token: word(token),
+            warnings: small(warnings),
+        })
+    }
+}
+
+/// Host heartbeat: the host is alive and echoes the node's arm token (from its latest
+/// [`Heartbeat`]); the node's command timeout and arming (docs/safety.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HostHeartbeat {
+    /// The echoed arm token.
+    pub arm_token: u16,
+}
+
+impl Payload for HostHeartbeat {
+    const SPEC: &'static MessageSpec = &table::HOST_HEARTBEAT;
+    fn to_values(&self) -> Values {
+        values([f32::from(PROTOCOL_VERSION), f32::from(self.arm_token)])
+    }
+    fn from_values(v: &Values) -> Result<Self, ValueError> {
+        Ok(Self {
+            arm_token: word(v[1]),
         })
     }
 }
@@ -452,4 +492,6 @@ message_set! {
     JointState(JointState),
     /// Force-sensor reading.
     Force(ForceReading),
+    /// Host heartbeat (arm token echo).
+    HostHeartbeat(HostHeartbeat),
 }

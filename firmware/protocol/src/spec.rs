@@ -5,7 +5,7 @@ use super::frame::MAX_DLC;
 use super::PROTOCOL_VERSION;
 
 /// Most signals in one message (one per byte at most in this set).
-pub const MAX_SIGNALS: usize = 8;
+pub const MAX_SIGNALS: usize = 10;
 
 /// Physical values of one message's signals, in table order (unused slots 0).
 pub type Values = [f32; MAX_SIGNALS];

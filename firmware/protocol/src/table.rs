@@ -44,6 +44,8 @@ pub mod cmd {
     pub const JOINT_STATE: u8 = 0x10;
     /// Force-sensor reading.
     pub const FORCE: u8 = 0x11;
+    /// Host heartbeat: the host is alive and echoes the node's arm token.
+    pub const HOST_HEARTBEAT: u8 = 0x0E;
 }
 
 /// Unsigned integer, scale 1, raw `0..=raw_max`.
@@ -159,12 +161,12 @@ const TO_HOST: &[Endpoint] = &[Endpoint::Host];
 pub static HEARTBEAT: MessageSpec = MessageSpec {
     name: "Heartbeat",
     cmd: cmd::HEARTBEAT,
-    dlc: 8,
+    dlc: 12,
     role: Role::Controller,
     sender: Endpoint::Controller,
     receivers: &[Endpoint::Host, Endpoint::Joints],
     period_s: 0.1,
-    comment: "Controller state, latched fault, refused-frame counters by kind, protocol version",
+    comment: "Controller state, latched fault, refused-frame counters by kind, protocol version, arm token, warnings",
     signals: &[
         version(0),
         choice("state", 8, 8, NodeState::CHOICES, "Node state"),
@@ -194,6 +196,18 @@ pub static HEARTBEAT: MessageSpec = MessageSpec {
             "Frames refused for a value (saturating)",
         ),
         count("seq", 56, 8, "Heartbeat counter (wraps)"),
+        count(
+            "arm_token",
+            64,
+            16,
+            "Arm token of this session (new at boot and on every entry into Stopped or Fault): Run needs a HostHeartbeat echoing it, received after the last Config or Stop",
+        ),
+        count(
+            "warnings",
+            80,
+            8,
+            "Bit 0: torque saturated at the last step; bit 1: CAN receive errors (error frames, error-passive) since the last heartbeat; bit 2: transmit failures since the last heartbeat; bit 3: a joint position or velocity inside its hysteresis band",
+        ),
     ],
 };
 
@@ -478,8 +492,30 @@ pub static FORCE_READING: MessageSpec = MessageSpec {
     ],
 };
 
-/// Every message of the protocol, in command order.
-pub static MESSAGES: [&MessageSpec; 12] = [
+/// Host heartbeat, 10 Hz: the host is alive (the node's command timeout) and echoes the
+/// node's arm token (Run needs one with the token of the current session).
+pub static HOST_HEARTBEAT: MessageSpec = MessageSpec {
+    name: "HostHeartbeat",
+    cmd: cmd::HOST_HEARTBEAT,
+    dlc: 3,
+    role: Role::Controller,
+    sender: Endpoint::Host,
+    receivers: TO_CONTROLLER,
+    period_s: 0.1,
+    comment: "The host is alive; echoes the arm token of the node's latest Heartbeat",
+    signals: &[
+        version(0),
+        count(
+            "arm_token",
+            8,
+            16,
+            "The arm_token of the node's latest Heartbeat",
+        ),
+    ],
+};
+
+/// Every message of the protocol, in command order (new ones at the end).
+pub static MESSAGES: [&MessageSpec; 13] = [
     &HEARTBEAT,
     &MODE_COMMAND,
     &SETPOINT,
@@ -492,6 +528,7 @@ pub static MESSAGES: [&MessageSpec; 12] = [
     &PARAM_ACK,
     &JOINT_STATE,
     &FORCE_READING,
+    &HOST_HEARTBEAT,
 ];
 
 /// The largest payload of the table: the frame type's capacity ([`MAX_DLC`]).

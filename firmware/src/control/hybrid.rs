@@ -89,13 +89,47 @@ crate::described! {
         lambda_source: LambdaSource = LambdaSource::Model, choice("lambda_source", 0x0013),
         /// Largest age of the force sample before the StaleForce fault (sensor source only).
         max_force_age: u32 = 3, integer("max_force_age", 0x0017, "periods", 1 <= x <= 10000),
+        /// Largest constraint residual |h(q)| = |q2 (sin q1 + cos q1) - L| (seed (20)) before
+        /// the OffGuide fault; at most L / 2 (so it also keeps |q2| away from 0).
+        h_max: f32 = 0.05, real("h_max", 0x0018, "m", 0.0 < x <= 1.0e6),
+        /// Slew limit of the set-point u_d: its change per step is at most this times T_c (the
+        /// first step after Run takes the set-point as it is).
+        u_d_rate_max: f32 = 10.0, real("u_d_rate_max", 0x0019, "m/s^2", 0.0 < x <= 1.0e9),
+        /// Slew limit of the set-point lambda_d.
+        lambda_d_rate_max: f32 = 1.0e4,
+            real("lambda_d_rate_max", 0x001A, "N/s", 0.0 < x <= 1.0e9),
     }
 }
 
-/// Accepts a gain k > 0 with k T_c < 2 (the discrete-time stability bound of the one-step-delay
+/// The largest |torque| the wire's `TorqueCommand` carries for joint `i` (N m or N): the
+/// actuator limit a configuration may not exceed (one torque limit: what the controller
+/// saturates to is what the node sends).
+pub fn wire_tau_max(i: usize) -> f32 {
+    crate::protocol::table::TORQUE_COMMAND
+        .signals
+        .get(i)
+        .map_or(0.0, |s| {
+            let (lo, hi) = s.encoding.range();
+            hi.min(-lo)
+        })
+}
+
+/// The smallest gain accepted (1/s): a time constant of 11.6 days; smaller ones only
+/// overflow z(0) = -e_lambda(0) / k_lambda.
+const GAIN_MIN: f32 = 1.0e-6;
+
+/// Accepts a gain k >= [`GAIN_MIN`] with k T_c < 2 (the discrete-time stability bound of the one-step-delay
 /// loop, e_{k+1} = (1 - k T_c) e_k).
 fn stable_gain(name: &'static str, k: f32, t_c: f32) -> Result<f32, ModelError> {
     positive(name, k)?;
+    if k < GAIN_MIN {
+        // z(0) = -e_lambda(0) / k_lambda overflows for a denormal gain (found by node_fuzz)
+        return Err(ModelError::InvalidParameter {
+            name,
+            value: k,
+            expected: "a gain of at least 1e-6 1/s",
+        });
+    }
     if k * t_c < 2.0 {
         Ok(k)
     } else {
@@ -121,8 +155,22 @@ impl HybridConfig {
         }
         stable_gain("k_u", self.k_u, self.t_c)?;
         stable_gain("k_lambda", self.k_lambda, self.t_c)?;
-        positive("tau_max_1", self.tau_max_1)?;
-        positive("tau_max_2", self.tau_max_2)?;
+        for (name, t, i) in [
+            ("tau_max_1", self.tau_max_1, 0),
+            ("tau_max_2", self.tau_max_2, 1),
+        ] {
+            positive(name, t)?;
+            if t > wire_tau_max(i) {
+                return Err(ModelError::InvalidParameter {
+                    name,
+                    value: t,
+                    expected: "at most the wire's TorqueCommand range (the actuator limit)",
+                });
+            }
+        }
+        positive("h_max", self.h_max)?;
+        positive("u_d_rate_max", self.u_d_rate_max)?;
+        positive("lambda_d_rate_max", self.lambda_d_rate_max)?;
         if self.max_force_age == 0 {
             return Err(ModelError::InvalidParameter {
                 name: "max_force_age",
@@ -179,6 +227,8 @@ pub enum Fault {
     /// |q1| > [`crate::math::ANGLE_MAX`]: its sine and cosine are not exact in f32 (the model's
     /// `AngleOutOfRange`).
     AngleOutOfRange = 6,
+    /// |h(q)| > `h_max`: the arm is off the guide (seed (20)), a sensor or the state is wrong.
+    OffGuide = 7,
 }
 
 impl Fault {
@@ -197,6 +247,7 @@ impl core::fmt::Display for Fault {
             Self::Singular => "(A; D) singular (|q2| too small)",
             Self::NonFiniteOutput => "non-finite torque",
             Self::AngleOutOfRange => "|q1| beyond the exact range of sin/cos",
+            Self::OffGuide => "constraint residual |h(q)| beyond h_max (off the guide)",
         };
         write!(f, "hybrid controller fault {}: {s}", self.code())
     }
@@ -211,6 +262,8 @@ impl core::fmt::Display for Fault {
 pub struct HybridOutput {
     /// Joint torque/force to apply (N m, N): saturated, finite; zero under a fault.
     pub tau: Vector2<f32>,
+    /// Reduced velocity u = D qdot (m/s) at t_k, (14).
+    pub u: f32,
     /// Tangent velocity error e_u = u_d - u (m/s) at t_k.
     pub e_u: f32,
     /// Force error e_lambda = lambda_d - lambda_{k-1} (N) used this step.
@@ -231,6 +284,7 @@ impl HybridOutput {
     fn zero(fault: Fault) -> Self {
         Self {
             tau: Vector2::zeros(),
+            u: 0.0,
             e_u: 0.0,
             e_lambda: 0.0,
             lambda_fb: 0.0,
@@ -257,16 +311,26 @@ struct Consts {
     quarter_inv_t_c: f32,
     /// Per-joint limits (N m, N).
     tau_max: Vector2<f32>,
+    /// L (m) and the residual bound h_max (m).
+    l: f32,
+    h_max: f32,
+    /// Largest set-point change per step: u_d (m/s), lambda_d (N).
+    du_d: f32,
+    dlambda_d: f32,
 }
 
 impl Consts {
-    fn new(cfg: &HybridConfig) -> Self {
+    fn new(cfg: &HybridConfig, l: f32) -> Self {
         Self {
             k_u: cfg.k_u,
             k_lambda: cfg.k_lambda,
             t_c: cfg.t_c,
             quarter_inv_t_c: 0.25 / cfg.t_c,
             tau_max: Vector2::new(cfg.tau_max_1, cfg.tau_max_2),
+            l,
+            h_max: cfg.h_max,
+            du_d: cfg.u_d_rate_max * cfg.t_c,
+            dlambda_d: cfg.lambda_d_rate_max * cfg.t_c,
         }
     }
 }
@@ -328,11 +392,20 @@ pub struct Hybrid {
 }
 
 impl Hybrid {
-    /// Validates `cfg` (see [`HybridConfig::validate`]) for the model `arm`.
+    /// Validates `cfg` (see [`HybridConfig::validate`]) for the model `arm`; `h_max` must be
+    /// at most L / 2 (then |h| <= h_max keeps |q2| >= L / (2 sqrt 2), far from [`Q2_MIN`]).
     pub fn new(arm: RpArm, cfg: HybridConfig) -> Result<Self, ModelError> {
         cfg.validate()?;
+        let l = arm.params().l;
+        if cfg.h_max > 0.5 * l {
+            return Err(ModelError::InvalidParameter {
+                name: "h_max",
+                value: cfg.h_max,
+                expected: "at most L / 2",
+            });
+        }
         Ok(Self {
-            k: Consts::new(&cfg),
+            k: Consts::new(&cfg, l),
             arm,
             cfg,
         })
@@ -404,6 +477,8 @@ pub struct HybridState {
     force_lambda: f32,
     force_age: u32,
     fault: Option<Fault>,
+    /// The set-point in force after the slew limit (u_d, lambda_d).
+    sp: (f32, f32),
 }
 
 impl Default for HybridState {
@@ -417,6 +492,7 @@ impl Default for HybridState {
             force_lambda: 0.0,
             force_age: 0,
             fault: None,
+            sp: (0.0, 0.0),
         }
     }
 }
@@ -527,6 +603,39 @@ impl HybridState {
         }
     }
 
+    /// The set-point moved towards the commanded one by at most the slew limit per sample
+    /// period (`gap` periods since the last step); a non-finite command is passed through (the
+    /// law then refuses it).
+    #[cold]
+    #[inline(never)]
+    fn slew(&mut self, c: &Hybrid, input: &HybridInput, gap: u32) -> (f32, f32) {
+        if !(input.u_d.is_finite() && input.lambda_d.is_finite()) {
+            return (input.u_d, input.lambda_d);
+        }
+        #[allow(clippy::cast_precision_loss)] // sample gaps are small integers
+        let n = gap.max(1) as f32;
+        let (u, l) = self.sp;
+        self.sp = (
+            u + clamp_abs(input.u_d - u, c.k.du_d * n),
+            l + clamp_abs(input.lambda_d - l, c.k.dlambda_d * n),
+        );
+        self.sp
+    }
+
+    /// The state broke the residual bound: a non-finite input (an infinite q2), singular
+    /// (|q2| < [`Q2_MIN`]) or off the guide.
+    #[cold]
+    #[inline(never)]
+    fn off_guide(&mut self, input: &HybridInput) -> HybridOutput {
+        if !Self::finite_input(input) {
+            self.trip(Fault::NonFiniteInput)
+        } else if input.q.y.abs() < Q2_MIN {
+            self.trip(Fault::Singular)
+        } else {
+            self.trip(Fault::OffGuide)
+        }
+    }
+
     /// Whether q, qdot, u_d and lambda_d are all finite.
     #[cold]
     #[inline(never)]
@@ -557,12 +666,23 @@ impl HybridState {
         if !first && gap == 0 {
             return self.trip(Fault::StaleJoints);
         }
-        if q.y.abs() < Q2_MIN {
-            return self.trip(Fault::Singular);
-        }
 
         let k = c.k;
         let t = RpTerms::new_unchecked(&c.arm, &q, &qd);
+        // |h(q)| <= h_max <= L / 2 also keeps q2 away from the singularity (a NaN passes here
+        // and is refused off the nominal path)
+        if t.h(k.l).abs() > k.h_max {
+            return self.off_guide(input);
+        }
+        // the set-point in force: the commanded one, within the slew limit
+        let (u_d, lambda_d) = if first {
+            self.sp = (input.u_d, input.lambda_d);
+            self.sp
+        } else if (input.u_d, input.lambda_d) == self.sp {
+            self.sp
+        } else {
+            self.slew(c, input, gap)
+        };
         let e = t.e2();
         let kk = kk(&t, &e);
         let ec = t.e2_t_c();
@@ -572,7 +692,7 @@ impl HybridState {
                 Ok(l) => l,
                 Err(f) => return self.trip(f),
             },
-            LambdaSource::Model if first => self.lambda_init.unwrap_or(input.lambda_d),
+            LambdaSource::Model if first => self.lambda_init.unwrap_or(lambda_d),
             LambdaSource::Model => {
                 // mean of lambda at both ends of the interval under the same torque p.tau, with
                 // qdd = (qdot_k - qdot_{k-1}) / T_c: (kk_p + kk) . qdd / 4 + (kk0_p + kk0) / 4
@@ -587,14 +707,14 @@ impl HybridState {
             }
         };
         let u = t.u();
-        let e_u = input.u_d - u;
-        let e_lambda = input.lambda_d - lambda_fb;
+        let e_u = u_d - u;
+        let e_lambda = lambda_d - lambda_fb;
 
         // tau = M G w + M Gdot v + c - A^T (lambda_d + k_lambda z): (24) with w = k_u e_u and
         // v = u; (19) - A^T lambda_d with w = 0, v = u_d and z = 0.
         // The torques come from the model's cancellation-free forms (RpTerms::tau_19, tau_24).
         let (tau_new, z_old, z_new) = match c.cfg.law {
-            Law::Feedforward => (t.tau_19(input.u_d, input.lambda_d), 0.0, 0.0),
+            Law::Feedforward => (t.tau_19(u_d, lambda_d), 0.0, 0.0),
             Law::Feedback => {
                 let (z_old, z_new) = if first {
                     // z(0) = -e_lambda(0) / k_lambda: the first torque applies lambda_fb.
@@ -603,13 +723,14 @@ impl HybridState {
                 } else {
                     (self.z, self.z + k.t_c * e_lambda)
                 };
-                let big_lambda = input.lambda_d + k.k_lambda * z_new;
+                let big_lambda = lambda_d + k.k_lambda * z_new;
                 (t.tau_24(k.k_u * e_u, big_lambda), z_old, z_new)
             }
         };
         let a = t.a_t();
         let out = HybridOutput {
             tau: tau_new,
+            u,
             e_u,
             e_lambda,
             lambda_fb,

@@ -54,7 +54,7 @@ pub mod stats;
 pub use clock::{Clock, ManualClock};
 pub use force::{ForceInput, NoForceInput};
 pub use membus::MemBus;
-pub use params::NodeConfig;
+pub use params::{NodeConfig, TimeoutAction};
 pub use robot::{ParamWrites, Robot, RobotInput, RobotOutput, TelemetryFrame};
 pub use rp::RpRobot;
 pub use stats::{ErrorTotals, NodeStats};
@@ -66,10 +66,11 @@ use crate::math::clamp_abs;
 
 use crate::protocol::table::{FORCE_READING, TORQUE_COMMAND};
 use crate::protocol::{
-    EncodeError, ErrorKind, FaultCode, ForceReading, Heartbeat, Message, MessageSpec, ModeRequest,
-    Node as BusNode, NodeState, ParamAck, ParamResult, Topology, TorqueCommand, MAX_JOINTS,
+    EncodeError, ErrorKind, FaultCode, ForceReading, Heartbeat, HostHeartbeat, Message,
+    MessageSpec, ModeRequest, Node as BusNode, NodeState, ParamAck, ParamResult, Topology,
+    TorqueCommand, MAX_JOINTS,
 };
-use sample::{ForceVerdict, Sample, Sampler};
+use sample::{ForceVerdict, JointBounds, Sample, Sampler};
 use stats::bump;
 
 /// Most frames [`ControllerNode::tick`] reads from the bus in one call (bounds the tick's time).
@@ -90,6 +91,41 @@ fn period_us(t_c: f32) -> u64 {
 /// The watchdog time T_c * `periods`, us.
 fn watchdog_us(t_c: f32, periods: u32) -> u64 {
     period_us(t_c).saturating_mul(u64::from(periods))
+}
+
+/// A time in s (a described row in [0, 100] s) in us, rounded.
+fn seconds_us(t: f32) -> u64 {
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let us = libm::roundf(t * 1.0e6) as u64;
+    us
+}
+
+/// Seed of the arm-token generator at boot.
+const TOKEN_SEED: u32 = 0x2545_F491;
+
+/// The arm token a node picks on its first entry into Config at time `now_us` of its clock
+/// (for rigs that must write a host's echo before the node runs; a host reads it from the
+/// heartbeat).
+pub fn first_session_token(now_us: u64) -> u16 {
+    next_token(TOKEN_SEED, now_us, 0).1
+}
+
+/// The next arm token after `state` (xorshift32 of the state mixed with the clock): a new
+/// value per session (different sessions get different tokens; this is freshness, not
+/// secrecy), never 0 and never the previous token.
+fn next_token(state: u32, now_us: u64, previous: u16) -> (u32, u16) {
+    #[allow(clippy::cast_possible_truncation)] // the low bits of the clock
+    let mut x = state ^ (now_us as u32) ^ 0x9E37_79B9;
+    loop {
+        x ^= x << 13;
+        x ^= x >> 17;
+        x ^= x << 5;
+        #[allow(clippy::cast_possible_truncation)] // the high half
+        let t = (x >> 16) as u16;
+        if t != 0 && t != previous {
+            return (x, t);
+        }
+    }
 }
 
 /// The largest |value| the wire carries for signal `i` of `spec` (0 if there is none).
@@ -148,6 +184,28 @@ pub struct ControllerNode<B, C, R: Robot, F = NoForceInput> {
     /// Per joint, max(min(robot limit, wire limit), 0): the torque clamp, set on entering Run
     /// (the robot's limits change only in Config).
     tau_limit: [f32; MAX_JOINTS],
+    /// Jump and position/velocity bounds of a sample set, set on entering Run.
+    bounds: JointBounds,
+    /// Consecutive steps with a torque at its limit, and the bound (steps; 0: none), set on
+    /// entering Run from `saturation_max_s`.
+    sat_steps: u32,
+    sat_max_steps: u32,
+    /// The arm token of this session (in the heartbeat) and the generator's state.
+    arm_token: u16,
+    token_state: u32,
+    /// A HostHeartbeat with this session's token arrived (Run needs it).
+    armed: bool,
+    /// When the last valid HostHeartbeat arrived (us), and the command timeout (us; 0: none),
+    /// set on entering Run from `host_timeout_s`.
+    host_seen_us: u64,
+    host_timeout_us: u64,
+    /// In Fault after a host timeout with the damped fallback: damping torques go out.
+    damping_hold: bool,
+    /// Transmissions refused in a row (the bus-off detector).
+    tx_fail_run: u32,
+    /// `stats.rx_bus_errors` and `stats.tx_dropped` at the last heartbeat (its warnings).
+    warn_rx: u32,
+    warn_tx: u32,
     report: TickReport,
 }
 
@@ -211,8 +269,42 @@ where
             torque_seq: 0,
             tau_wire: [0, 1, 2].map(|i| wire_max(&TORQUE_COMMAND, i)),
             tau_limit: [0.0; MAX_JOINTS],
+            bounds: JointBounds {
+                jump: 0.0,
+                q_min: [0.0; MAX_JOINTS],
+                q_max: [0.0; MAX_JOINTS],
+                qd_max: [0.0; MAX_JOINTS],
+            },
+            sat_steps: 0,
+            sat_max_steps: 0,
+            arm_token: 0,
+            token_state: TOKEN_SEED,
+            armed: false,
+            host_seen_us: 0,
+            host_timeout_us: 0,
+            damping_hold: false,
+            tx_fail_run: 0,
+            warn_rx: 0,
+            warn_tx: 0,
             report: TickReport::default(),
         }
+    }
+
+    /// A fresh arm token at `now` (a new session: Config entered from Init, Stopped or Fault
+    /// entered): the previous one no longer arms, and the heartbeat at the end of this tick
+    /// tells the new one.
+    fn new_token(&mut self, now: u64) {
+        let (st, t) = next_token(self.token_state, now, self.arm_token);
+        self.token_state = st;
+        self.arm_token = t;
+        self.armed = false;
+        self.next_heartbeat_us = 0;
+    }
+
+    /// The arm token of the current session (as the heartbeat carries it; 0 before the first
+    /// Config).
+    pub fn arm_token(&self) -> u16 {
+        self.arm_token
     }
 
     /// The state.
@@ -292,8 +384,8 @@ where
                     accepted += u32::from(self.on_frame(&frame, now));
                 }
                 Err(nb::Error::WouldBlock) => break,
-                Err(nb::Error::Other(_)) => {
-                    bump(&mut self.stats.rx_bus_errors);
+                Err(nb::Error::Other(e)) => {
+                    self.on_rx_error(&e);
                     break;
                 }
             }
@@ -302,21 +394,30 @@ where
         self.stats.rx_frames = self.stats.rx_frames.saturating_add(received);
         self.stats.accepted = self.stats.accepted.saturating_add(accepted);
         if self.state == NodeState::Run {
-            match self.sampler.take(
-                R::JOINTS,
-                &mut self.input.q,
-                &mut self.input.qd,
-                now,
-                self.sample_age_us,
-            ) {
-                Some(s) => self.control(&s, now),
-                None => {
-                    if now.saturating_sub(self.last_sample_us) >= self.watchdog_us {
-                        bump(&mut self.stats.watchdog_trips);
-                        self.trip(FaultCode::Watchdog);
+            if self.host_timeout_us > 0
+                && now.saturating_sub(self.host_seen_us) >= self.host_timeout_us
+            {
+                self.host_timeout();
+            } else {
+                match self.sampler.take(
+                    R::JOINTS,
+                    &mut self.input.q,
+                    &mut self.input.qd,
+                    now,
+                    self.sample_age_us,
+                    &self.bounds,
+                ) {
+                    Some(s) => self.control(&s, now),
+                    None => {
+                        if now.saturating_sub(self.last_sample_us) >= self.watchdog_us {
+                            bump(&mut self.stats.watchdog_trips);
+                            self.trip(FaultCode::Watchdog);
+                        }
                     }
                 }
             }
+        } else if self.damping_hold {
+            self.damp(now);
         }
         if self.zero_pending {
             // a fresh seq for every zero-torque frame (a drive may drop a repeated one); the
@@ -331,12 +432,101 @@ where
     }
 
     /// A force sample from the bus or the local port: kept if plausible; an implausible one
-    /// latches [`FaultCode::ForceRange`] in Run.
+    /// latches [`FaultCode::ForceRange`] in Run, a frozen one [`FaultCode::ForceFrozen`].
     fn on_force(&mut self, f: &ForceReading) {
-        let verdict = self.sampler.force(f, self.force_wire);
-        if verdict == ForceVerdict::Implausible && self.state == NodeState::Run {
-            self.trip(FaultCode::ForceRange);
+        let verdict = self
+            .sampler
+            .force(f, self.force_wire, self.cfg.force_frozen_samples);
+        if self.state == NodeState::Run {
+            match verdict {
+                ForceVerdict::Implausible => self.trip(FaultCode::ForceRange),
+                ForceVerdict::Frozen => self.trip(FaultCode::ForceFrozen),
+                ForceVerdict::Kept | ForceVerdict::Dropped => {}
+            }
         }
+    }
+
+    /// A receive error from the driver: an overrun (frames lost in the driver) or a bus error
+    /// (error frames, error-passive; the heartbeat's warning); counted by kind.
+    #[cold]
+    #[inline(never)]
+    fn on_rx_error<E: embedded_can::Error>(&mut self, e: &E) {
+        match e.kind() {
+            embedded_can::ErrorKind::Overrun => bump(&mut self.stats.rx_overruns),
+            _ => bump(&mut self.stats.rx_bus_errors),
+        }
+    }
+
+    /// No valid HostHeartbeat within the command timeout: latch `HostTimeout`; with the damped
+    /// fallback, damping torques follow (see [`ControllerNode::damp`]).
+    #[cold]
+    #[inline(never)]
+    fn host_timeout(&mut self) {
+        bump(&mut self.stats.host_timeouts);
+        self.trip(FaultCode::HostTimeout);
+        self.damping_hold = self.cfg.host_timeout_action == TimeoutAction::Damp;
+    }
+
+    /// The damped hold after a host timeout: on each fresh sample set, tau_i = -damping qdot_i
+    /// within the torque limit (its seq the sample's), until ClearFault.
+    #[cold]
+    #[inline(never)]
+    fn damp(&mut self, now: u64) {
+        let Some(s) = self.sampler.take(
+            R::JOINTS,
+            &mut self.input.q,
+            &mut self.input.qd,
+            now,
+            self.sample_age_us,
+            &self.bounds,
+        ) else {
+            return;
+        };
+        let mut tau = [0.0; MAX_JOINTS];
+        for ((t, &qd), &m) in tau.iter_mut().zip(&self.input.qd).zip(&self.tau_limit) {
+            let x = -self.cfg.damping * qd;
+            // a NaN velocity gives no torque
+            *t = if x.is_finite() { clamp_abs(x, m) } else { 0.0 };
+        }
+        self.torque_seq = s.seq;
+        self.send_torque(tau);
+    }
+
+    /// The heartbeat's warning bits (see [`Heartbeat::WARN_SATURATED`] and the others); the
+    /// receive and transmit bits cover the time since the last heartbeat.
+    fn warnings(&mut self) -> u8 {
+        let mut w = 0;
+        if self.sat_steps > 0 {
+            w |= Heartbeat::WARN_SATURATED;
+        }
+        if self.stats.rx_bus_errors != self.warn_rx {
+            w |= Heartbeat::WARN_RX_ERRORS;
+        }
+        if self.stats.tx_dropped != self.warn_tx {
+            w |= Heartbeat::WARN_TX_FAILED;
+        }
+        if !self.inside_band() {
+            w |= Heartbeat::WARN_NEAR_LIMIT;
+        }
+        self.warn_rx = self.stats.rx_bus_errors;
+        self.warn_tx = self.stats.tx_dropped;
+        w
+    }
+
+    /// Whether the latest joint frames (if any) lie inside every position and speed limit by
+    /// `limit_hysteresis` (Run's condition after a limit fault, and the near-limit warning).
+    fn inside_band(&self) -> bool {
+        let Some((q, qd)) = self.sampler.latest(R::JOINTS) else {
+            return true;
+        };
+        let h = self.cfg.limit_hysteresis;
+        let (lo, hi, vmax) = self.cfg.joint_limits();
+        let joints = q.iter().zip(&qd).zip(lo.iter().zip(&hi)).zip(&vmax);
+        joints
+            .take(R::JOINTS)
+            .all(|(((&q, &qd), (&lo, &hi)), &vmax)| {
+                q >= lo + h && q <= hi - h && qd.abs() <= vmax - h
+            })
     }
 
     fn heartbeat(&mut self, now: u64) {
@@ -352,6 +542,8 @@ where
             fault: self.fault,
             errors: self.stats.errors.counters(),
             seq: self.heartbeat_seq,
+            arm_token: self.arm_token,
+            warnings: self.warnings(),
         };
         self.heartbeat_seq = self.heartbeat_seq.wrapping_add(1);
         self.send(&Message::Heartbeat(hb));
@@ -394,7 +586,8 @@ where
                 | Message::Gains(_)
                 | Message::LambdaSource(_)
                 | Message::ParamSet(_)
-                | Message::ParamGet(_),
+                | Message::ParamGet(_)
+                | Message::HostHeartbeat(_),
             ) => true,
             _ => false,
         };
@@ -402,6 +595,17 @@ where
             // Valid, but not a message this node receives (its own outputs under its id from
             // someone else, a joint the robot lacks): never acted on.
             self.stats.errors.record(ErrorKind::UnknownId);
+            if node == BusNode::Controller
+                && matches!(
+                    msg,
+                    Message::Heartbeat(_)
+                        | Message::Torque(_)
+                        | Message::Telemetry(_)
+                        | Message::ParamAck(_)
+                )
+            {
+                self.second_controller();
+            }
             return false;
         }
         match (node, msg) {
@@ -428,9 +632,32 @@ where
                 Some(v) => self.ack(p.param_id, v, ParamResult::Ok),
                 None => self.ack(p.param_id, 0.0, ParamResult::UnknownParam),
             },
+            (BusNode::Controller, Message::HostHeartbeat(h)) => self.on_host_heartbeat(h, now),
             _ => {}
         }
         true
+    }
+
+    /// A host heartbeat: with this session's token it arms Run and feeds the command timeout;
+    /// with another (stale, replayed, from another session) it is ignored (counted).
+    fn on_host_heartbeat(&mut self, h: HostHeartbeat, now: u64) {
+        if h.arm_token == self.arm_token && self.state != NodeState::Fault {
+            self.armed = true;
+            self.host_seen_us = now;
+        } else {
+            bump(&mut self.stats.bad_tokens);
+        }
+    }
+
+    /// Frames only this node sends (heartbeat, torque, telemetry, parameter answers) arrived
+    /// under its id: another controller is on the bus. Latched (the first fault is kept).
+    #[cold]
+    #[inline(never)]
+    fn second_controller(&mut self) {
+        bump(&mut self.stats.foreign_frames);
+        if self.state != NodeState::Fault {
+            self.trip(FaultCode::SecondController);
+        }
     }
 
     fn param(&self, id: u16) -> Option<f32> {
@@ -488,11 +715,18 @@ where
 
     fn on_mode(&mut self, request: ModeRequest, now: u64) {
         let watchdog = watchdog_us(self.robot.period_s(), self.cfg.watchdog_periods);
+        let host_timeout = seconds_us(self.cfg.host_timeout_s);
         let next = match state::transition(self.state, request) {
-            // Run needs a set-point and a watchdog time within its bound (T_c may have been
-            // raised after `watchdog_periods` was set)
+            // Run needs a set-point, the arm token echoed (a HostHeartbeat of this session,
+            // recent enough), the joints inside their limits by the hysteresis, and a watchdog
+            // time within its bound (T_c may have been raised after `watchdog_periods` was set)
             Some(NodeState::Run)
-                if self.setpoint.is_none() || watchdog > MAX_WATCHDOG_MS * 1000 =>
+                if self.setpoint.is_none()
+                    || !self.armed
+                    || (host_timeout > 0
+                        && now.saturating_sub(self.host_seen_us) >= host_timeout)
+                    || !self.inside_band()
+                    || watchdog > MAX_WATCHDOG_MS * 1000 =>
             {
                 None
             }
@@ -504,6 +738,18 @@ where
         };
         if next == NodeState::Run && self.state != NodeState::Run {
             self.tau_limit = self.torque_limits();
+            let (q_min, q_max, qd_max) = self.cfg.joint_limits();
+            self.bounds = JointBounds {
+                jump: self.cfg.joint_jump_max,
+                q_min,
+                q_max,
+                qd_max,
+            };
+            let period = period_us(self.robot.period_s()).max(1);
+            self.sat_max_steps =
+                u32::try_from(seconds_us(self.cfg.saturation_max_s) / period).unwrap_or(u32::MAX);
+            self.sat_steps = 0;
+            self.host_timeout_us = host_timeout;
             self.robot.start();
             // frames received before Run (in Config, Stopped) are not a sample of this run
             self.sampler.clear_joints();
@@ -522,8 +768,17 @@ where
             self.fault = FaultCode::None;
         }
         if matches!(next, NodeState::Config | NodeState::Stopped) {
-            // Run needs a set-point received after this
+            // Run needs a set-point and a HostHeartbeat with the token received after this;
+            // a session starts on leaving Init and ends on entering Stopped (or Fault): a new
+            // token
             self.setpoint = None;
+            self.damping_hold = false;
+            self.armed = false;
+            if (next == NodeState::Stopped && self.state != NodeState::Stopped)
+                || self.state == NodeState::Init
+            {
+                self.new_token(now);
+            }
         }
         self.state = next;
     }
@@ -539,13 +794,60 @@ where
         lim
     }
 
-    /// Latches `fault`: zero torque now, the set-point dropped.
+    /// Latches `fault`: zero torque now (from Run), the set-point and the arm token dropped.
+    #[cold]
+    #[inline(never)]
     fn trip(&mut self, fault: FaultCode) {
+        // out of Run the torque is zero already: no frame owed
+        self.zero_pending |= self.state == NodeState::Run;
         self.state = NodeState::Fault;
         self.fault = fault;
         self.setpoint = None;
-        self.zero_pending = true;
         self.report.tripped = Some(fault);
+        let now = self.clock.now_us();
+        self.new_token(now);
+    }
+
+    /// A sample set that broke a bound of [`JointBounds`] (`flags` of [`Sample`]): the fault
+    /// of the first broken one (jump, position, velocity).
+    #[cold]
+    #[inline(never)]
+    fn sample_fault(&mut self, flags: u8) {
+        let fault = if flags & sample::JUMP != 0 {
+            FaultCode::JointJump
+        } else if flags & sample::POSITION != 0 {
+            FaultCode::PositionLimit
+        } else {
+            FaultCode::VelocityLimit
+        };
+        self.trip(fault);
+    }
+
+    /// The torque of a step outside (or at) a limit: a NaN trips `NonFinite`; otherwise each
+    /// joint is clamped, and a torque at its limit for longer than `saturation_max_s` trips
+    /// `Saturation`. `true` if it tripped.
+    #[cold]
+    #[inline(never)]
+    fn limit_torque(&mut self, tau: &mut [f32; MAX_JOINTS]) -> bool {
+        let mut at_limit = false;
+        for (j, (t, &m)) in tau.iter_mut().zip(&self.tau_limit).enumerate() {
+            if !t.is_finite() {
+                self.trip(FaultCode::NonFinite);
+                return true;
+            }
+            *t = clamp_abs(*t, m);
+            at_limit |= j < R::JOINTS && t.abs() >= m;
+        }
+        if !at_limit {
+            self.sat_steps = 0;
+            return false;
+        }
+        self.sat_steps = self.sat_steps.saturating_add(1);
+        if self.sat_max_steps > 0 && self.sat_steps > self.sat_max_steps {
+            self.trip(FaultCode::Saturation);
+            return true;
+        }
+        false
     }
 
     fn control(&mut self, s: &Sample, now: u64) {
@@ -553,6 +855,10 @@ where
             self.trip(FaultCode::Config);
             return;
         };
+        if s.flags != 0 {
+            self.sample_fault(s.flags);
+            return;
+        }
         self.last_sample_us = now;
         self.stats.samples_missed = self.stats.samples_missed.saturating_add(s.missed);
         self.torque_seq = s.seq;
@@ -568,15 +874,19 @@ where
         let mut tau = out.tau;
         let [l1, l2, l3] = self.tau_limit;
         let [t1, t2, t3] = tau;
-        // Nominally every torque is inside its limit; otherwise clamp it, or trip on a NaN.
-        if !(t1.abs() <= l1 && t2.abs() <= l2 && t3.abs() <= l3) {
-            for (t, &m) in tau.iter_mut().zip(&self.tau_limit) {
-                if !t.is_finite() {
-                    self.trip(FaultCode::NonFinite);
-                    return;
-                }
-                *t = clamp_abs(*t, m);
+        // Nominally every torque is strictly inside its limit (a joint the robot lacks has
+        // limit 0 and torque 0); otherwise clamp it, count the saturation, or trip.
+        let inside = |t: f32, l: f32, j: usize| {
+            if j < R::JOINTS {
+                t.abs() < l
+            } else {
+                t.abs() <= l
             }
+        };
+        if inside(t1, l1, 0) && inside(t2, l2, 1) && inside(t3, l3, 2) {
+            self.sat_steps = 0;
+        } else if self.limit_torque(&mut tau) {
+            return;
         }
         bump(&mut self.stats.steps);
         self.send_torque(tau);
@@ -624,16 +934,33 @@ where
             return false;
         };
         match self.bus.transmit(&frame) {
-            Ok(None) => true,
+            Ok(None) => {
+                self.tx_fail_run = 0;
+                true
+            }
             Ok(Some(_replaced)) => {
                 // a lower-priority frame was pushed out of the mailbox for this one
                 bump(&mut self.stats.tx_dropped);
+                self.tx_fail_run = 0;
                 true
             }
             Err(_) => {
-                bump(&mut self.stats.tx_dropped);
+                self.tx_failed();
                 false
             }
+        }
+    }
+
+    /// The bus refused a frame: counted; `tx_fail_max` refusals in a row (bus-off, a dead
+    /// transceiver, a full mailbox that never drains) latch `BusOff`.
+    #[cold]
+    #[inline(never)]
+    fn tx_failed(&mut self) {
+        bump(&mut self.stats.tx_dropped);
+        self.tx_fail_run = self.tx_fail_run.saturating_add(1);
+        let max = self.cfg.tx_fail_max;
+        if max > 0 && self.tx_fail_run >= max && self.state != NodeState::Fault {
+            self.trip(FaultCode::BusOff);
         }
     }
 }

@@ -63,6 +63,7 @@ fn fault_code(f: Fault) -> FaultCode {
         Fault::StaleJoints => FaultCode::Watchdog,
         Fault::StaleForce => FaultCode::ForceStale,
         Fault::Singular | Fault::AngleOutOfRange => FaultCode::Model,
+        Fault::OffGuide => FaultCode::ConstraintResidual,
     }
 }
 
@@ -152,12 +153,7 @@ impl Robot for RpRobot {
             lambda_d: input.setpoint.lambda_d,
             force: input.force.map(|(lambda, seq)| ForceSample { lambda, seq }),
         });
-        self.telemetry = [
-            input.setpoint.u_d - out.e_u,
-            out.e_u,
-            out.lambda_fb,
-            out.e_lambda,
-        ];
+        self.telemetry = [out.u, out.e_u, out.lambda_fb, out.e_lambda];
         RobotOutput {
             tau: [out.tau.x, out.tau.y, 0.0],
             fault: out.fault.map(fault_code),

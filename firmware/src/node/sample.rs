@@ -45,7 +45,31 @@ pub enum ForceVerdict {
     Dropped,
     /// Saturated, non-finite or beyond the bound: not kept, a fault in Run.
     Implausible,
+    /// Kept, but the same value as in more than the allowed number of samples in a row while
+    /// the seq advanced (a frozen sensor): a fault in Run.
+    Frozen,
 }
+
+/// The per-sample plausibility bounds [`Sampler::take`] applies to a sample set (the node's
+/// rows `joint_jump_max`, `q_min_i`, `q_max_i`, `qd_max_i`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointBounds {
+    /// Largest |q_k - q_(k-1)| per sample period (0: no check).
+    pub jump: f32,
+    /// Lower position limits.
+    pub q_min: [f32; MAX_JOINTS],
+    /// Upper position limits.
+    pub q_max: [f32; MAX_JOINTS],
+    /// Speed limits |qdot|.
+    pub qd_max: [f32; MAX_JOINTS],
+}
+
+/// [`Sample::flags`] bit: a joint jumped further than [`JointBounds::jump`] allows.
+pub const JUMP: u8 = 1;
+/// [`Sample::flags`] bit: a joint beyond its position limits.
+pub const POSITION: u8 = 2;
+/// [`Sample::flags`] bit: a joint beyond its speed limit.
+pub const VELOCITY: u8 = 4;
 
 /// What [`Sampler::take`] reports of the sample set it completed (its positions and
 /// velocities go straight into the caller's arrays).
@@ -57,6 +81,8 @@ pub struct Sample {
     pub count: u32,
     /// Samples lost just before this one.
     pub missed: u32,
+    /// The bounds this set broke ([`JUMP`], [`POSITION`], [`VELOCITY`]; 0 nominally).
+    pub flags: u8,
 }
 
 /// Collects joint states and force readings. The number of joints is the robot's constant
@@ -70,6 +96,8 @@ pub struct Sampler {
     count: u32,
     force: Option<(f32, u32)>,
     force_seq: Option<u8>,
+    /// Force samples in a row with the value of the latest one.
+    force_same: u32,
 }
 
 impl Default for Sampler {
@@ -87,6 +115,7 @@ impl Sampler {
             count: 0,
             force: None,
             force_seq: None,
+            force_same: 0,
         }
     }
 
@@ -122,8 +151,10 @@ impl Sampler {
     /// Stores a force reading if it is plausible: a `Fault` reading is dropped (its value
     /// must not be used); a `Saturated` one, a non-finite one or one with |lambda_meas| >
     /// `max_abs` (N) is refused as [`ForceVerdict::Implausible`] (the real force may be anything
-    /// beyond the sensor's range: never taken as a value).
-    pub fn force(&mut self, f: &ForceReading, max_abs: f32) -> ForceVerdict {
+    /// beyond the sensor's range: never taken as a value). A new sample with the same value
+    /// as the previous one in more than `frozen_max` samples in a row (0: no check) is
+    /// [`ForceVerdict::Frozen`].
+    pub fn force(&mut self, f: &ForceReading, max_abs: f32, frozen_max: u32) -> ForceVerdict {
         match f.status {
             ForceStatus::Fault => return ForceVerdict::Dropped,
             ForceStatus::Saturated => return ForceVerdict::Implausible,
@@ -139,10 +170,38 @@ impl Sampler {
         let gap = self
             .force_seq
             .map_or(1, |p| u32::from(seq.wrapping_sub(p) & SEQ_MASK));
-        let n = self.force.map_or(0, |(_, n)| n).wrapping_add(gap);
-        self.force = Some((f.lambda_meas, n));
+        let (last, n) = self.force.map_or((f32::NAN, 0), |x| x);
+        // the same bits (a NaN `last` before the first sample never equals)
+        self.force_same = if last.to_bits() == f.lambda_meas.to_bits() {
+            self.force_same.saturating_add(1)
+        } else {
+            1
+        };
+        self.force = Some((f.lambda_meas, n.wrapping_add(gap)));
         self.force_seq = Some(seq);
+        if frozen_max > 0 && self.force_same > frozen_max {
+            return ForceVerdict::Frozen;
+        }
         ForceVerdict::Kept
+    }
+
+    /// The latest frame of each of the first `joints` joints, if every one has one: (q, qdot).
+    pub fn latest(&self, joints: usize) -> Option<([f32; MAX_JOINTS], [f32; MAX_JOINTS])> {
+        let (mut q, mut qd) = ([0.0; MAX_JOINTS], [0.0; MAX_JOINTS]);
+        for ((s, qk), qdk) in self
+            .slots
+            .iter()
+            .zip(q.iter_mut())
+            .zip(qd.iter_mut())
+            .take(joints)
+        {
+            if s.seq == NONE {
+                return None;
+            }
+            *qk = s.q;
+            *qdk = s.qd;
+        }
+        Some((q, qd))
     }
 
     /// The latest force reading and its running number.
@@ -153,7 +212,9 @@ impl Sampler {
     /// The complete, not yet used sample set of the first `joints` joints (1..=`MAX_JOINTS`),
     /// if there is one whose frames were all received within `max_age_us` before `now_us`
     /// (then marked used): its positions and velocities are written to `q` and `qd` (the other
-    /// entries are left as they are).
+    /// entries are left as they are; `q` must hold the previous set's positions, the jump's
+    /// reference), and [`Sample::flags`] tells which of `bounds` it broke (the jump is not
+    /// judged on the first set after [`Sampler::clear_joints`]).
     #[inline]
     pub fn take(
         &mut self,
@@ -162,6 +223,7 @@ impl Sampler {
         qd: &mut [f32; MAX_JOINTS],
         now_us: u64,
         max_age_us: u32,
+        bounds: &JointBounds,
     ) -> Option<Sample> {
         let [first, ..] = &self.slots;
         let seq = first.seq;
@@ -177,27 +239,47 @@ impl Sampler {
                 return None;
             }
         }
-        for ((s, qk), qdk) in self
+        let (gap, jump) = if self.used == NONE {
+            // no previous set: no jump bound (infinite)
+            (1, f32::INFINITY)
+        } else {
+            let gap = u32::from(seq.wrapping_sub(self.used) & SEQ_MASK);
+            #[allow(clippy::cast_precision_loss)] // gap <= 15
+            let jump = if bounds.jump > 0.0 {
+                bounds.jump * gap as f32
+            } else {
+                f32::INFINITY
+            };
+            (gap, jump)
+        };
+        // the bounds, without branches per joint (`|` of the comparisons); a NaN breaks none
+        // here (the law refuses it)
+        let (mut jumped, mut outside, mut fast) = (false, false, false);
+        for (((((s, qk), qdk), lo), hi), vmax) in self
             .slots
             .iter()
             .zip(q.iter_mut())
             .zip(qd.iter_mut())
+            .zip(&bounds.q_min)
+            .zip(&bounds.q_max)
+            .zip(&bounds.qd_max)
             .take(joints)
         {
+            jumped |= (s.q - *qk).abs() > jump;
+            outside |= (s.q < *lo) | (s.q > *hi);
+            fast |= s.qd.abs() > *vmax;
             *qk = s.q;
             *qdk = s.qd;
         }
-        let gap = if self.used == NONE {
-            1
-        } else {
-            u32::from(seq.wrapping_sub(self.used) & SEQ_MASK)
-        };
         self.count = self.count.wrapping_add(gap);
         self.used = seq;
         Some(Sample {
             seq,
             count: self.count,
             missed: gap.saturating_sub(1),
+            flags: u8::from(jumped) * JUMP
+                | u8::from(outside) * POSITION
+                | u8::from(fast) * VELOCITY,
         })
     }
 }

@@ -31,6 +31,14 @@ pub struct NodeStats {
     pub samples_missed: u32,
     /// Watchdog trips.
     pub watchdog_trips: u32,
+    /// Receive overruns reported by the bus driver (frames lost before the node saw them).
+    pub rx_overruns: u32,
+    /// Host heartbeats with a token other than this session's (stale, replayed).
+    pub bad_tokens: u32,
+    /// Host (command) timeouts.
+    pub host_timeouts: u32,
+    /// Frames only this node sends, received under its id (a second controller).
+    pub foreign_frames: u32,
 }
 
 /// Adds one, saturating.

@@ -5,8 +5,8 @@ use firmware::control::hybrid::HybridConfig;
 use firmware::model::rp::RpParams;
 use firmware::node::{ControllerNode, ManualClock, MemBus, NodeConfig, RpRobot};
 use firmware::protocol::{
-    CanFrame, ForceReading, ForceStatus, JointState, Message, ModeCommand, ModeRequest,
-    Node as BusNode, Setpoint, Topology,
+    CanFrame, ForceReading, ForceStatus, HostHeartbeat, JointState, Message, ModeCommand,
+    ModeRequest, Node as BusNode, Setpoint, Topology,
 };
 
 /// Wire ids of the rows the tests write, looked up by name in the descriptions.
@@ -52,6 +52,22 @@ pub fn host(msg: Message) -> CanFrame {
 
 pub fn mode(r: ModeRequest) -> CanFrame {
     host(Message::Mode(ModeCommand { request: r }))
+}
+
+/// A host heartbeat echoing `arm_token`.
+pub fn host_heartbeat(arm_token: u16) -> CanFrame {
+    host(Message::HostHeartbeat(HostHeartbeat { arm_token }))
+}
+
+/// The host heartbeat that arms `n`: its current token echoed (what a host reads from the
+/// node's heartbeat; `node_faults::arming_needs_the_token_of_this_session` checks the two agree).
+pub fn arm<B, C, R: firmware::node::Robot, F>(n: &ControllerNode<B, C, R, F>) -> CanFrame
+where
+    B: embedded_can::nb::Can,
+    C: firmware::node::Clock,
+    F: firmware::node::ForceInput,
+{
+    host_heartbeat(n.arm_token())
 }
 
 pub fn setpoint(u_d: f32, lambda_d: f32) -> CanFrame {

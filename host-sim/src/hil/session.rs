@@ -12,8 +12,8 @@ use firmware::node::{NodeConfig, NodeStats};
 use firmware::protocol::bus_load::{bus_load, schedule};
 use firmware::protocol::profile::RP;
 use firmware::protocol::{
-    CanFrame, Message, ModeCommand, ModeRequest, Node as BusNode, NodeState, ParamResult, ParamSet,
-    Setpoint, Topology,
+    CanFrame, HostHeartbeat, Message, ModeCommand, ModeRequest, Node as BusNode, NodeState,
+    ParamResult, ParamSet, Setpoint, Topology,
 };
 use hal_socketcan::CanBus;
 
@@ -97,6 +97,17 @@ impl Host {
         })
     }
 
+    /// Echoes the arm token of the node's next heartbeat (Run needs it: docs/safety.md).
+    fn arm(&mut self) -> Result<()> {
+        let token = self
+            .expect(Duration::from_secs(5), |m| match m {
+                Message::Heartbeat(h) => Some(h.arm_token),
+                _ => None,
+            })?
+            .context("no heartbeat (arm token) from the controller node within 5 s")?;
+        self.send(Message::HostHeartbeat(HostHeartbeat { arm_token: token }))
+    }
+
     fn mode(&mut self, request: ModeRequest) -> Result<()> {
         self.send(Message::Mode(ModeCommand { request }))
     }
@@ -136,6 +147,8 @@ fn node_params(cfg: &RpGuideConfig, watchdog: u32) -> Result<Vec<(u16, f32)>> {
     let ctl = cfg.controller()?;
     let node = NodeConfig {
         watchdog_periods: watchdog,
+        // the keep-alive answers each 10 Hz heartbeat; 2 s tolerates a loaded (emulated) host
+        host_timeout_s: 2.0,
         ..NodeConfig::default()
     };
     Ok(rows(ctl.config())
@@ -161,10 +174,17 @@ pub fn run(cfg: &RpGuideConfig, opt: &HilOptions) -> Result<HilRun> {
     } else {
         None
     };
+    // the host heartbeat (the node's command timeout) on a socket of its own, echoing the
+    // token of every node heartbeat, until the run ends
+    let keep_alive = {
+        let (mut bus, stop) = (open(&opt.iface)?, Arc::clone(&stop));
+        std::thread::spawn(move || keep_alive(&mut bus, topology, &stop))
+    };
     let result = drive(cfg, opt, &mut host, topology, n);
     // leave the node stopped, then end it
     let _ = host.mode(ModeRequest::Stop);
     stop.store(true, Ordering::Relaxed);
+    let _ = keep_alive.join();
     let node = match node_thread {
         Some(t) => Some(
             t.join()
@@ -183,6 +203,24 @@ pub fn run(cfg: &RpGuideConfig, opt: &HilOptions) -> Result<HilRun> {
 }
 
 type Driven = (Table, f64, DeviceStats, f64);
+
+/// Answers every heartbeat of the controller node with a host heartbeat echoing its arm token,
+/// until `stop`.
+fn keep_alive(bus: &mut CanBus<CanFrame>, topology: Topology, stop: &AtomicBool) {
+    while !stop.load(Ordering::Relaxed) {
+        let Ok(Some(r)) = bus.receive_timeout(Duration::from_millis(50)) else {
+            continue;
+        };
+        if let Ok((BusNode::Controller, Message::Heartbeat(h))) = topology.decode(&r.frame) {
+            let echo = Message::HostHeartbeat(HostHeartbeat {
+                arm_token: h.arm_token,
+            });
+            if let Ok(f) = topology.encode::<CanFrame>(BusNode::Controller, &echo) {
+                let _ = bus.transmit(&f);
+            }
+        }
+    }
+}
 
 fn drive(
     cfg: &RpGuideConfig,
@@ -215,6 +253,7 @@ fn drive(
         u_d: cfg.u_d as f32,
         lambda_d: cfg.lambda_d as f32,
     }))?;
+    host.arm()?;
     host.mode(ModeRequest::Run)?;
     let t0 = Instant::now();
     device.run(opt.mode, n, opt.timeout)?;

@@ -197,6 +197,8 @@ impl Header {
                 law,
                 lambda_source,
                 max_force_age: age,
+                // rows the trace does not record (residual bound, slew limits): the defaults
+                ..HybridConfig::default()
             },
             lambda_init: flag("lambda(0^-) given", has_init)?.then(|| f(init)),
         })
