@@ -1,19 +1,25 @@
 //! Node-local defects of issue 14 as typed faults: an implausible force sample (ForceRange),
-//! a stale one (ForceStale, not the joint watchdog's code), a fresh seq on every zero-torque
-//! frame, Stop/Config dropping the set-point, the watchdog time bound, and joint frames from
-//! Config or too old not used.
+//! a stale one (ForceStale, not the joint watchdog's code), a frozen one (ForceFrozen), a
+//! joint jump, the constraint residual |h(q)|, one torque limit and sustained saturation, the
+//! arm token, the set-point slew, the host timeout (zero or damped), a second controller,
+//! bus-off and receive errors, position and velocity limits with hysteresis; a fresh seq on
+//! every zero-torque frame, Stop/Config dropping the set-point, the watchdog time bound, and
+//! joint frames from Config or too old not used (docs/safety.md ties each fault to its test).
 mod node_support;
 
+use embedded_can::nb::Can;
+use embedded_can::ErrorKind;
 use firmware::config::{id_of, Described};
 use firmware::control::hybrid::HybridConfig;
-use firmware::model::rp::RpParams;
+use firmware::model::rp::{RpArm, RpParams};
 use firmware::node::{
     ControllerNode, ForceInput, ManualClock, MemBus, NodeConfig, RpRobot, MAX_WATCHDOG_MS,
 };
 use firmware::protocol::{
-    FaultCode, ForceReading, ForceStatus, Message, ModeRequest, Node as BusNode, NodeState,
-    ParamAck, ParamResult, ParamSet, Topology,
+    CanFrame, FaultCode, ForceReading, ForceStatus, Heartbeat, Message, ModeRequest,
+    Node as BusNode, NodeState, ParamAck, ParamResult, ParamSet, Topology,
 };
+use nalgebra::Vector2;
 use node_support::*;
 
 const T_C: u16 = id_of(HybridConfig::FIELDS, "T_c");
@@ -314,5 +320,549 @@ fn joint_frames_older_than_the_watchdog_time_are_not_used() {
         r.torque.is_none_or(|t| t.iter().all(|&x| x == 0.0)),
         "a set with a frame older than the watchdog time drove a torque: {:?}",
         r.torque
+    );
+}
+
+// ---- issue 14, the remaining points: plausibility, one torque limit, arming, bus, limits ----
+
+/// Wire id of a node row by name.
+fn node_id(name: &str) -> u16 {
+    id_of(NodeConfig::FIELDS, name)
+}
+
+/// The heartbeats in `msgs`.
+fn heartbeats(msgs: &[Message]) -> Vec<Heartbeat> {
+    msgs.iter()
+        .filter_map(|m| match m {
+            Message::Heartbeat(h) => Some(*h),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Config, the `rows` written, the set-point, the token echoed, Run: the node in Run.
+fn run_with(n: &mut TestNode<'_>, rows: &[(u16, f32)], sp: (f32, f32)) {
+    inject(n, &[mode(ModeRequest::Config)]);
+    n.tick();
+    let mut frames: Vec<_> = rows.iter().map(|&(id, v)| set(id, v)).collect();
+    frames.extend([setpoint(sp.0, sp.1), arm(n), mode(ModeRequest::Run)]);
+    inject(n, &frames);
+    n.tick();
+    assert!(
+        acks(&sent(n)).iter().all(|a| a.result == ParamResult::Ok),
+        "a row was refused"
+    );
+    assert_eq!(n.state(), NodeState::Run);
+}
+
+/// One sample set (q, qdot, seq k, lambda) in, one period on, the report.
+fn step(
+    n: &mut TestNode<'_>,
+    clock: &ManualClock,
+    q: [f32; 2],
+    qd: [f32; 2],
+    k: u8,
+    lambda: f32,
+) -> firmware::node::TickReport {
+    inject(n, &sample(q, qd, k, lambda));
+    clock.advance(T_US);
+    n.tick()
+}
+
+#[test]
+fn a_frozen_force_value_is_a_fault_after_its_bound() {
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    let frozen = 5;
+    run_with(
+        &mut n,
+        &[
+            (param::LAMBDA_SOURCE, 1.0),
+            (node_id("force_frozen_samples"), frozen as f32),
+        ],
+        (0.05, 5.0),
+    );
+    let (q, qd) = on_guide(0.8, 0.05);
+    // a live sensor: the value changes every sample, no trip for many samples
+    for k in 0..40u8 {
+        let r = step(&mut n, &clock, q, qd, k, 5.0 + 0.001 * f32::from(k));
+        assert!(r.tripped.is_none(), "a changing value tripped at {k}");
+    }
+    sent(&mut n);
+    // frozen: the same value with the seq advancing; the (frozen + 1)-th equal sample trips
+    let mut tripped_at = None;
+    for k in 40..60u8 {
+        let r = step(&mut n, &clock, q, qd, k, 7.5);
+        if let Some(f) = r.tripped {
+            tripped_at = Some((k - 40 + 1, f));
+            break;
+        }
+        sent(&mut n);
+    }
+    assert_eq!(tripped_at, Some((frozen + 1, FaultCode::ForceFrozen)));
+    // the last torque answered the sample before
+    assert_tripped(&mut n, FaultCode::ForceFrozen, (40 + frozen - 1) & 15);
+}
+
+#[test]
+fn a_joint_jump_is_a_fault_at_once() {
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    run_with(&mut n, &[], (0.05, 5.0));
+    let (q, qd) = on_guide(0.8, 0.05);
+    for k in 0..3u8 {
+        assert!(step(&mut n, &clock, q, qd, k, 5.0).tripped.is_none());
+    }
+    sent(&mut n);
+    // 0.2 rad along the guide in one period (still on the guide: only the jump is wrong)
+    let (q2, qd2) = on_guide(1.0, 0.05);
+    let r = step(&mut n, &clock, q2, qd2, 3, 5.0);
+    assert_eq!(r.tripped, Some(FaultCode::JointJump));
+    assert_tripped(&mut n, FaultCode::JointJump, 2);
+    // a jump within the bound per period, over a gap of 3 lost samples, is not one
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    run_with(&mut n, &[], (0.05, 5.0));
+    assert!(step(&mut n, &clock, q, qd, 0, 5.0).tripped.is_none());
+    let (q3, qd3) = on_guide(0.8 + 0.35, 0.05);
+    let r = step(&mut n, &clock, q3, qd3, 4, 5.0);
+    assert_eq!(r.tripped, None, "4 periods allow 0.4 rad");
+    assert!(r.torque.is_some());
+}
+
+#[test]
+fn a_joint_off_the_guide_is_a_constraint_residual_fault() {
+    // the issue's spoof: q2 = 3 m, 3.2 m off the guide; first caught as a jump ...
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    run_with(&mut n, &[], (0.05, 5.0));
+    let (q, qd) = on_guide(0.8, 0.05);
+    assert!(step(&mut n, &clock, q, qd, 0, 5.0).tripped.is_none());
+    let r = step(&mut n, &clock, [q[0], 3.0], qd, 1, 5.0);
+    assert_eq!(r.tripped, Some(FaultCode::JointJump));
+    // ... and with the jump check off, by |h(q)| > h_max (a drift of 6 cm over 60 periods)
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    run_with(&mut n, &[(node_id("joint_jump_max"), 0.0)], (0.05, 5.0));
+    let h_max = HybridConfig::default().h_max;
+    let mut tripped = None;
+    for k in 0..80u8 {
+        let off = 0.001 * f32::from(k);
+        let r = step(&mut n, &clock, [q[0], q[1] + off], qd, k, 5.0);
+        if let Some(f) = r.tripped {
+            tripped = Some((k, f));
+            break;
+        }
+        sent(&mut n);
+    }
+    // h = (q2 + off) sigma - L = off sigma: the first sample with off sigma > h_max trips
+    let sigma = q[0].sin() + q[0].cos();
+    let first = (0..80u8)
+        .find(|&k| 0.001 * f32::from(k) * sigma > h_max)
+        .unwrap();
+    assert_eq!(tripped, Some((first, FaultCode::ConstraintResidual)));
+    assert_tripped(&mut n, FaultCode::ConstraintResidual, (first - 1) & 15);
+}
+
+/// The RP arm on the guide as a plant (the firmware's model, seed (17)/(18)): state q1 and u,
+/// q2 = L / sigma, qdot = G u; explicit Euler at T_c.
+struct GuidePlant {
+    arm: RpArm,
+    q1: f32,
+    u: f32,
+}
+
+impl GuidePlant {
+    fn state(&self) -> ([f32; 2], [f32; 2]) {
+        on_guide(self.q1, self.u)
+    }
+    /// Applies `tau` for one period; returns lambda under it (18).
+    fn advance(&mut self, tau: [f32; 3]) -> f32 {
+        let (q, qd) = self.state();
+        let (q, qd) = (Vector2::new(q[0], q[1]), Vector2::new(qd[0], qd[1]));
+        let tau = Vector2::new(tau[0], tau[1]);
+        let lambda = self.arm.lambda(&q, &qd, &tau).unwrap();
+        let udot = self.arm.udot(&q, &qd, &tau).unwrap();
+        self.q1 += qd.x * 1e-3;
+        self.u += udot * 1e-3;
+        lambda
+    }
+}
+
+#[test]
+fn one_torque_limit_the_reported_lambda_is_the_plants_and_long_saturation_faults() {
+    // the issue's case: lambda_d = 40 N beyond what a 32.767 N m / N actuator can press
+    let limit = 32.767;
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    let tau1 = id_of(HybridConfig::FIELDS, "tau_max_1");
+    let tau2 = id_of(HybridConfig::FIELDS, "tau_max_2");
+    run_with(&mut n, &[(tau1, limit), (tau2, limit)], (0.0, 40.0));
+    let mut plant = GuidePlant {
+        arm: RpArm::new(RpParams::default()).unwrap(),
+        q1: 0.8,
+        u: 0.0,
+    };
+    let (mut worst, mut compared, mut saturated_run, mut warned) = (0.0f32, 0, 0u32, false);
+    let mut lambda_prev: Option<f32> = None;
+    let mut trip = None;
+    for k in 0..1500u32 {
+        let (q, qd) = plant.state();
+        if k % 100 == 0 {
+            // the host is alive
+            let hb = arm(&n);
+            inject(&mut n, &[hb]);
+        }
+        let r = step(&mut n, &clock, q, qd, k as u8, 0.0);
+        let msgs = sent(&mut n);
+        if let Some(f) = r.tripped {
+            trip = Some((k, f, saturated_run));
+            break;
+        }
+        let tau = r.torque.expect("a torque every period");
+        assert!(tau.iter().all(|t| t.abs() <= limit), "{tau:?}");
+        // the law at its limit: clamped, or held just inside it by the anti-windup (the
+        // torque stops changing while lambda_d is out of reach)
+        if tau[1].abs() > 0.95 * limit {
+            saturated_run += 1;
+        } else {
+            saturated_run = 0;
+        }
+        warned |= heartbeats(&msgs)
+            .iter()
+            .any(|h| h.warnings & Heartbeat::WARN_SATURATED != 0);
+        // telemetry: lambda_{k-1}, the estimate over the last period, against the plant's
+        for m in &msgs {
+            if let (Message::Telemetry(t), Some(l)) = (m, lambda_prev) {
+                worst = worst.max((t.lambda - l).abs());
+                compared += 1;
+                assert!(t.lambda < 39.0, "telemetry says lambda = {} N", t.lambda);
+            }
+        }
+        lambda_prev = Some(plant.advance(tau));
+    }
+    assert!(compared > 50, "{compared}");
+    assert!(worst < 0.5, "telemetry lambda off the plant's by {worst} N");
+    assert!(warned, "no heartbeat warned of the saturation");
+    // saturated for saturation_max_s = 1 s (1000 periods): the next saturated step faults
+    // (counted here from |tau_2| > 95 % of the limit, a few periods before the law's hold)
+    let (_, fault, run) = trip.expect("no Saturation fault in 1.5 s at the limit");
+    assert_eq!(fault, FaultCode::Saturation);
+    assert!(
+        (1000..=1005).contains(&run),
+        "tripped after {run} periods at the limit"
+    );
+}
+
+#[test]
+fn tau_max_beyond_the_wire_is_refused() {
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    let tau1 = id_of(HybridConfig::FIELDS, "tau_max_1");
+    let wire = firmware::control::hybrid::wire_tau_max(0);
+    inject(&mut n, &[mode(ModeRequest::Config)]);
+    n.tick();
+    inject(&mut n, &[set(tau1, wire), set(tau1, wire * 1.001)]);
+    n.tick();
+    let a = acks(&sent(&mut n));
+    assert_eq!(
+        a.iter().map(|a| a.result).collect::<Vec<_>>(),
+        [ParamResult::Ok, ParamResult::OutOfRange]
+    );
+}
+
+#[test]
+fn arming_needs_the_token_of_this_session() {
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    inject(&mut n, &[mode(ModeRequest::Config)]);
+    n.tick();
+    // the heartbeat of this tick carries the session's token
+    let hb = heartbeats(&sent(&mut n));
+    let token = hb.last().expect("a heartbeat on the new session").arm_token;
+    assert_eq!(token, n.arm_token());
+    // no echo: refused; a wrong one: refused and counted
+    inject(&mut n, &[setpoint(0.0, 1.0), mode(ModeRequest::Run)]);
+    n.tick();
+    assert_eq!(n.state(), NodeState::Config);
+    inject(
+        &mut n,
+        &[host_heartbeat(token ^ 0x5A5A), mode(ModeRequest::Run)],
+    );
+    n.tick();
+    assert_eq!((n.state(), n.stats().bad_tokens), (NodeState::Config, 1));
+    // the echo arms
+    let session: Vec<_> = vec![
+        setpoint(0.0, 1.0),
+        host_heartbeat(token),
+        mode(ModeRequest::Run),
+    ];
+    inject(&mut n, &session);
+    n.tick();
+    assert_eq!(n.state(), NodeState::Run);
+    // Stop ends the session: the recorded session replayed (Config, set-point, echo, Run)
+    // cannot arm again
+    inject(&mut n, &[mode(ModeRequest::Stop)]);
+    n.tick();
+    assert_ne!(n.arm_token(), token);
+    inject(&mut n, &[mode(ModeRequest::Config)]);
+    inject(&mut n, &session);
+    n.tick();
+    assert_eq!(n.state(), NodeState::Config, "a replayed session armed");
+    assert_eq!(n.stats().bad_tokens, 2);
+}
+
+#[test]
+fn the_setpoint_slew_is_limited() {
+    // the issue's step (0.1 m/s, 5 N -> 10 m/s, 1000 N) against a node that gets the
+    // set-point moved by exactly one period's slew: the same torque, bit for bit
+    let c = HybridConfig::default();
+    let (du, dl) = (c.u_d_rate_max * c.t_c, c.lambda_d_rate_max * c.t_c);
+    let (q, qd) = on_guide(0.8, 0.1);
+    let mut tau = Vec::new();
+    for target in [(10.0, 1000.0), (0.1 + du, 5.0 + dl)] {
+        let clock = ManualClock::new(0);
+        let mut n = node(&clock);
+        run_with(&mut n, &[], (0.1, 5.0));
+        for k in 0..3u8 {
+            step(&mut n, &clock, q, qd, k, 5.0);
+        }
+        inject(&mut n, &[setpoint(target.0, target.1)]);
+        let r = step(&mut n, &clock, q, qd, 3, 5.0);
+        tau.push(r.torque.unwrap());
+    }
+    assert_eq!(tau[0], tau[1], "the set-point jumped past its slew limit");
+}
+
+#[test]
+fn the_host_timeout_trips_with_zero_torque_or_holds_damped() {
+    for damp in [false, true] {
+        let clock = ManualClock::new(0);
+        let mut n = node(&clock);
+        let mut rows = vec![(node_id("host_timeout_s"), 0.01), (node_id("damping"), 2.0)];
+        if damp {
+            rows.push((node_id("host_timeout_action"), 1.0));
+        }
+        run_with(&mut n, &rows, (0.05, 5.0));
+        let (q, qd) = on_guide(0.8, 0.05);
+        // the host keeps answering for 20 periods, then falls silent
+        let mut k = 0u8;
+        for _ in 0..20 {
+            let hb = arm(&n);
+            inject(&mut n, &[hb]);
+            assert!(step(&mut n, &clock, q, qd, k, 5.0).tripped.is_none());
+            k = k.wrapping_add(1);
+        }
+        sent(&mut n);
+        let mut periods = 0;
+        let trip = loop {
+            periods += 1;
+            let r = step(&mut n, &clock, q, qd, k, 5.0);
+            k = k.wrapping_add(1);
+            if let Some(f) = r.tripped {
+                break f;
+            }
+            sent(&mut n);
+            assert!(periods < 20, "no host timeout");
+        };
+        // 10 ms (10 periods) after the last host heartbeat
+        assert_eq!((trip, periods), (FaultCode::HostTimeout, 10));
+        assert_eq!(n.stats().host_timeouts, 1);
+        assert_tripped(&mut n, FaultCode::HostTimeout, k.wrapping_sub(2) & 15);
+        // then: nothing (zero), or tau = -damping qdot on each sample until ClearFault
+        let r = step(&mut n, &clock, q, qd, k, 5.0);
+        match (r.torque, damp) {
+            (None, false) => {}
+            (Some(t), true) => {
+                // up to the wire's quantisation of qdot (0.1 mrad/s) and tau (1 mN m)
+                for (t, qd) in t.iter().zip([qd[0], qd[1], 0.0]) {
+                    assert!((t + 2.0 * qd).abs() < 1e-3, "{t} vs -2 x {qd}");
+                }
+            }
+            other => panic!("{other:?} after the timeout"),
+        }
+        assert_eq!(n.state(), NodeState::Fault);
+        inject(&mut n, &[mode(ModeRequest::ClearFault)]);
+        n.tick();
+        assert_eq!(step(&mut n, &clock, q, qd, k + 1, 5.0).torque, None);
+    }
+}
+
+#[test]
+fn a_second_controller_on_the_bus_is_a_fault() {
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    let steps = running(&mut n, &clock, false, 3);
+    // a heartbeat under the controller's id that this node did not send
+    let other = host(Message::Heartbeat(Heartbeat {
+        state: NodeState::Run,
+        fault: FaultCode::None,
+        errors: Default::default(),
+        seq: 7,
+        arm_token: 1,
+        warnings: 0,
+    }));
+    let (q, qd) = on_guide(0.8, 0.05);
+    inject(&mut n, &[other]);
+    let r = step(&mut n, &clock, q, qd, steps, 5.0);
+    assert_eq!(r.tripped, Some(FaultCode::SecondController));
+    assert_eq!(n.stats().foreign_frames, 1);
+    assert_tripped(&mut n, FaultCode::SecondController, steps - 1);
+}
+
+/// The rig's bus, with transmit failures and receive errors on demand.
+struct FlakyBus {
+    inner: MemBus<DEPTH>,
+    fail_tx: bool,
+    rx_error: Option<ErrorKind>,
+}
+
+#[derive(Debug)]
+struct BusError(ErrorKind);
+
+impl embedded_can::Error for BusError {
+    fn kind(&self) -> ErrorKind {
+        self.0
+    }
+}
+
+impl Can for FlakyBus {
+    type Frame = CanFrame;
+    type Error = BusError;
+    fn transmit(&mut self, f: &CanFrame) -> nb::Result<Option<CanFrame>, BusError> {
+        if self.fail_tx {
+            return Err(nb::Error::Other(BusError(ErrorKind::Acknowledge)));
+        }
+        self.inner.transmit(f).map_err(|_| nb::Error::WouldBlock)
+    }
+    fn receive(&mut self) -> nb::Result<CanFrame, BusError> {
+        if let Some(k) = self.rx_error.take() {
+            return Err(nb::Error::Other(BusError(k)));
+        }
+        self.inner.receive().map_err(|_| nb::Error::WouldBlock)
+    }
+}
+
+#[test]
+fn refused_transmits_are_bus_off_and_receive_errors_are_warned() {
+    let clock = ManualClock::new(0);
+    let robot = RpRobot::new(RpParams::default(), HybridConfig::default()).unwrap();
+    let bus = FlakyBus {
+        inner: MemBus::new(),
+        fail_tx: false,
+        rx_error: None,
+    };
+    let mut n = ControllerNode::new(bus, &clock, robot, Topology::DEFAULT, NodeConfig::default());
+    let put = |n: &mut ControllerNode<FlakyBus, &ManualClock, RpRobot>, f| {
+        assert!(n.bus_mut().inner.inject(f));
+    };
+    put(&mut n, mode(ModeRequest::Config));
+    n.tick();
+    for f in [setpoint(0.05, 5.0), arm(&n), mode(ModeRequest::Run)] {
+        put(&mut n, f);
+    }
+    n.tick();
+    assert_eq!(n.state(), NodeState::Run);
+    let (q, qd) = on_guide(0.8, 0.05);
+    // an error frame and an overrun: counted by kind, the next heartbeat warns
+    n.bus_mut().rx_error = Some(ErrorKind::Bit);
+    clock.advance(100_000);
+    for f in sample(q, qd, 0, 5.0) {
+        put(&mut n, f);
+    }
+    n.tick();
+    n.bus_mut().rx_error = Some(ErrorKind::Overrun);
+    n.tick();
+    assert_eq!((n.stats().rx_bus_errors, n.stats().rx_overruns), (1, 1));
+    assert_eq!(n.fault(), FaultCode::Watchdog, "100 ms without samples");
+    let mut warned = false;
+    while let Some(f) = n.bus_mut().inner.pop_sent() {
+        if let Ok((_, Message::Heartbeat(h))) = Topology::DEFAULT.decode(&f) {
+            warned |= h.warnings & Heartbeat::WARN_RX_ERRORS != 0;
+        }
+    }
+    assert!(warned, "no heartbeat warned of the receive errors");
+    // the transceiver gone (bus-off): tx_fail_max refused frames in a row trip BusOff
+    put(&mut n, mode(ModeRequest::ClearFault));
+    n.tick();
+    for f in [setpoint(0.05, 5.0), arm(&n), mode(ModeRequest::Run)] {
+        put(&mut n, f);
+    }
+    n.tick();
+    assert_eq!(n.state(), NodeState::Run);
+    let dropped = n.stats().tx_dropped;
+    n.bus_mut().fail_tx = true;
+    let max = NodeConfig::default().tx_fail_max;
+    let mut k = 1u8;
+    let mut tripped = None;
+    for _ in 0..200 {
+        for f in sample(q, qd, k, 5.0) {
+            put(&mut n, f);
+        }
+        k = k.wrapping_add(1);
+        clock.advance(T_US);
+        if let Some(f) = n.tick().tripped {
+            tripped = Some(f);
+            break;
+        }
+    }
+    assert_eq!(tripped, Some(FaultCode::BusOff));
+    // the max-th refusal trips; the zero torque and the heartbeat of that tick are refused too
+    assert_eq!(n.stats().tx_dropped - dropped, max + 2);
+}
+
+#[test]
+fn position_and_velocity_limits_fault_and_rearm_with_hysteresis() {
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    let rows = [
+        (node_id("q_max_1"), 0.85),
+        (node_id("limit_hysteresis"), 0.02),
+    ];
+    run_with(&mut n, &rows, (0.05, 5.0));
+    // q1 creeping up 5 mrad a period: the first sample beyond 0.85 trips
+    let mut tripped = None;
+    for k in 0..20u8 {
+        let q1 = 0.8 + 0.005 * f32::from(k);
+        let (q, qd) = on_guide(q1, 0.05);
+        if let Some(f) = step(&mut n, &clock, q, qd, k, 5.0).tripped {
+            tripped = Some((q1, f));
+            break;
+        }
+    }
+    let (q1, f) = tripped.unwrap();
+    assert_eq!(f, FaultCode::PositionLimit);
+    assert!(q1 > 0.85 && q1 < 0.85 + 0.006, "{q1}");
+    // back inside the limit but within the hysteresis band: Run refused, the heartbeat warns
+    inject(&mut n, &[mode(ModeRequest::ClearFault)]);
+    n.tick();
+    let (q, qd) = on_guide(0.84, 0.0);
+    inject(&mut n, &sample(q, qd, 1, 5.0));
+    let hb = arm(&n);
+    inject(&mut n, &[setpoint(0.0, 5.0), hb, mode(ModeRequest::Run)]);
+    clock.advance(200_000);
+    n.tick();
+    assert_eq!(n.state(), NodeState::Stopped);
+    let hb = heartbeats(&sent(&mut n));
+    assert!(hb
+        .iter()
+        .any(|h| h.warnings & Heartbeat::WARN_NEAR_LIMIT != 0));
+    // out of the band: Run
+    let (q, qd) = on_guide(0.82, 0.0);
+    inject(&mut n, &sample(q, qd, 2, 5.0));
+    let hb = arm(&n);
+    inject(&mut n, &[setpoint(0.0, 5.0), hb, mode(ModeRequest::Run)]);
+    n.tick();
+    assert_eq!(n.state(), NodeState::Run);
+    // a speed beyond qd_max: VelocityLimit
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    run_with(&mut n, &[(node_id("qd_max_1"), 0.5)], (0.05, 5.0));
+    let (q, mut qd) = on_guide(0.8, 0.05);
+    assert!(step(&mut n, &clock, q, qd, 0, 5.0).tripped.is_none());
+    qd[0] = -0.6;
+    assert_eq!(
+        step(&mut n, &clock, q, qd, 1, 5.0).tripped,
+        Some(FaultCode::VelocityLimit)
     );
 }

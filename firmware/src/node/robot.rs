@@ -118,4 +118,13 @@ pub trait Robot {
 
     /// Per-joint torque limits (N m, N) in force; entries past `JOINTS` are 0.
     fn tau_max(&self) -> [f32; MAX_JOINTS];
+
+    /// Whether the last [`Robot::step`] was limited by a torque limit (clamped, or its
+    /// integral held by an anti-windup): the node counts it towards its saturation time
+    /// (`saturation_max_s`) and the heartbeat's warning. Default: only the node's own clamp
+    /// counts.
+    #[inline(always)]
+    fn saturated(&self) -> bool {
+        false
+    }
 }

@@ -31,6 +31,8 @@ pub struct RpRobot {
     first: bool,
     /// (u, e_u, lambda, e_lambda) of the last step.
     telemetry: [f32; 4],
+    /// The last step was clamped or held by the anti-windup.
+    saturated: bool,
 }
 
 impl RpRobot {
@@ -43,6 +45,7 @@ impl RpRobot {
             ctl,
             first: true,
             telemetry: [0.0; 4],
+            saturated: false,
         })
     }
 
@@ -122,6 +125,7 @@ impl Robot for RpRobot {
             ctl,
             first: true,
             telemetry: [0.0; 4],
+            saturated: false,
         };
         Ok(())
     }
@@ -154,6 +158,7 @@ impl Robot for RpRobot {
             force: input.force.map(|(lambda, seq)| ForceSample { lambda, seq }),
         });
         self.telemetry = [out.u, out.e_u, out.lambda_fb, out.e_lambda];
+        self.saturated = out.saturated[0] | out.saturated[1] | out.windup_hold;
         RobotOutput {
             tau: [out.tau.x, out.tau.y, 0.0],
             fault: out.fault.map(fault_code),
@@ -167,5 +172,10 @@ impl Robot for RpRobot {
 
     fn tau_max(&self) -> [f32; MAX_JOINTS] {
         [self.cfg.tau_max_1, self.cfg.tau_max_2, 0.0]
+    }
+
+    #[inline(always)]
+    fn saturated(&self) -> bool {
+        self.saturated
     }
 }
