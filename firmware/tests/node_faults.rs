@@ -766,15 +766,20 @@ fn refused_transmits_are_bus_off_and_receive_errors_are_warned() {
     let (q, qd) = on_guide(0.8, 0.05);
     // an error frame and an overrun: counted by kind, the next heartbeat warns
     n.bus_mut().rx_error = Some(ErrorKind::Bit);
-    clock.advance(100_000);
+    clock.advance(T_US);
     for f in sample(q, qd, 0, 5.0) {
         put(&mut n, f);
     }
-    n.tick();
+    // the frames behind the error frame are read in the same tick
+    assert!(
+        n.tick().torque.is_some(),
+        "an error frame stopped the receive loop"
+    );
     n.bus_mut().rx_error = Some(ErrorKind::Overrun);
     n.tick();
     assert_eq!((n.stats().rx_bus_errors, n.stats().rx_overruns), (1, 1));
-    assert_eq!(n.fault(), FaultCode::Watchdog, "100 ms without samples");
+    clock.advance(100_000);
+    n.tick();
     let mut warned = false;
     while let Some(f) = n.bus_mut().inner.pop_sent() {
         if let Ok((_, Message::Heartbeat(h))) = Topology::DEFAULT.decode(&f) {

@@ -678,7 +678,10 @@ impl HybridState {
         let (u_d, lambda_d) = if first {
             self.sp = (input.u_d, input.lambda_d);
             self.sp
-        } else if (input.u_d, input.lambda_d) == self.sp {
+        } else if input.u_d.to_bits() == self.sp.0.to_bits()
+            && input.lambda_d.to_bits() == self.sp.1.to_bits()
+        {
+            // unchanged (bit-equal: two integer comparisons)
             self.sp
         } else {
             self.slew(c, input, gap)

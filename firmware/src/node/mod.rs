@@ -195,10 +195,12 @@ pub struct ControllerNode<B, C, R: Robot, F = NoForceInput> {
     token_state: u32,
     /// A HostHeartbeat with this session's token arrived (Run needs it).
     armed: bool,
-    /// When the last valid HostHeartbeat arrived (us), and the command timeout (us; 0: none),
-    /// set on entering Run from `host_timeout_s`.
+    /// When the last valid HostHeartbeat arrived (us), the command timeout (us; 0: none), set
+    /// on entering Run from `host_timeout_s`, and their sum (u64::MAX without a timeout): Run
+    /// trips at the deadline.
     host_seen_us: u64,
     host_timeout_us: u64,
+    host_deadline_us: u64,
     /// In Fault after a host timeout with the damped fallback: damping torques go out.
     damping_hold: bool,
     /// Transmissions refused in a row (the bus-off detector).
@@ -269,12 +271,7 @@ where
             torque_seq: 0,
             tau_wire: [0, 1, 2].map(|i| wire_max(&TORQUE_COMMAND, i)),
             tau_limit: [0.0; MAX_JOINTS],
-            bounds: JointBounds {
-                jump: 0.0,
-                q_min: [0.0; MAX_JOINTS],
-                q_max: [0.0; MAX_JOINTS],
-                qd_max: [0.0; MAX_JOINTS],
-            },
+            bounds: JointBounds::new(0.0, [0.0; MAX_JOINTS], [0.0; MAX_JOINTS], [0.0; MAX_JOINTS]),
             sat_steps: 0,
             sat_max_steps: 0,
             arm_token: 0,
@@ -282,6 +279,7 @@ where
             armed: false,
             host_seen_us: 0,
             host_timeout_us: 0,
+            host_deadline_us: u64::MAX,
             damping_hold: false,
             tx_fail_run: 0,
             warn_rx: 0,
@@ -384,19 +382,16 @@ where
                     accepted += u32::from(self.on_frame(&frame, now));
                 }
                 Err(nb::Error::WouldBlock) => break,
-                Err(nb::Error::Other(e)) => {
-                    self.on_rx_error(&e);
-                    break;
-                }
+                // an error frame (or a driver error) is counted and the frames behind it are
+                // still read (an error flood cannot starve the node; the loop is bounded)
+                Err(nb::Error::Other(e)) => self.on_rx_error(&e),
             }
         }
         self.report.received = received;
         self.stats.rx_frames = self.stats.rx_frames.saturating_add(received);
         self.stats.accepted = self.stats.accepted.saturating_add(accepted);
         if self.state == NodeState::Run {
-            if self.host_timeout_us > 0
-                && now.saturating_sub(self.host_seen_us) >= self.host_timeout_us
-            {
+            if now >= self.host_deadline_us {
                 self.host_timeout();
             } else {
                 match self.sampler.take(
@@ -644,9 +639,20 @@ where
         if h.arm_token == self.arm_token && self.state != NodeState::Fault {
             self.armed = true;
             self.host_seen_us = now;
+            self.set_host_deadline();
         } else {
             bump(&mut self.stats.bad_tokens);
         }
+    }
+
+    /// The command timeout's deadline: the last valid host heartbeat plus the timeout (never
+    /// without a timeout).
+    fn set_host_deadline(&mut self) {
+        self.host_deadline_us = if self.host_timeout_us > 0 {
+            self.host_seen_us.saturating_add(self.host_timeout_us)
+        } else {
+            u64::MAX
+        };
     }
 
     /// Frames only this node sends (heartbeat, torque, telemetry, parameter answers) arrived
@@ -739,17 +745,13 @@ where
         if next == NodeState::Run && self.state != NodeState::Run {
             self.tau_limit = self.torque_limits();
             let (q_min, q_max, qd_max) = self.cfg.joint_limits();
-            self.bounds = JointBounds {
-                jump: self.cfg.joint_jump_max,
-                q_min,
-                q_max,
-                qd_max,
-            };
+            self.bounds = JointBounds::new(self.cfg.joint_jump_max, q_min, q_max, qd_max);
             let period = period_us(self.robot.period_s()).max(1);
             self.sat_max_steps =
                 u32::try_from(seconds_us(self.cfg.saturation_max_s) / period).unwrap_or(u32::MAX);
             self.sat_steps = 0;
             self.host_timeout_us = host_timeout;
+            self.set_host_deadline();
             self.robot.start();
             // frames received before Run (in Config, Stopped) are not a sample of this run
             self.sampler.clear_joints();

@@ -51,17 +51,46 @@ pub enum ForceVerdict {
 }
 
 /// The per-sample plausibility bounds [`Sampler::take`] applies to a sample set (the node's
-/// rows `joint_jump_max`, `q_min_i`, `q_max_i`, `qd_max_i`).
+/// rows `joint_jump_max`, `q_min_i`, `q_max_i`, `qd_max_i`), in the form one comparison per
+/// bound needs: position limits as a center and a half-width.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointBounds {
-    /// Largest |q_k - q_(k-1)| per sample period (0: no check).
+    /// Largest |q_k - q_(k-1)| per sample period (infinite: no check).
     pub jump: f32,
-    /// Lower position limits.
-    pub q_min: [f32; MAX_JOINTS],
-    /// Upper position limits.
-    pub q_max: [f32; MAX_JOINTS],
+    /// (q_min + q_max) / 2 per joint.
+    pub q_mid: [f32; MAX_JOINTS],
+    /// (q_max - q_min) / 2 per joint (q is inside when |q - q_mid| <= it).
+    pub q_half: [f32; MAX_JOINTS],
     /// Speed limits |qdot|.
     pub qd_max: [f32; MAX_JOINTS],
+}
+
+impl JointBounds {
+    /// The bounds of the limits `q_min`, `q_max`, `qd_max` and the jump bound `jump` (0: none).
+    pub fn new(
+        jump: f32,
+        q_min: [f32; MAX_JOINTS],
+        q_max: [f32; MAX_JOINTS],
+        qd_max: [f32; MAX_JOINTS],
+    ) -> Self {
+        let mut q_mid = [0.0; MAX_JOINTS];
+        let mut q_half = [0.0; MAX_JOINTS];
+        for (((m, h), lo), hi) in q_mid
+            .iter_mut()
+            .zip(q_half.iter_mut())
+            .zip(q_min)
+            .zip(q_max)
+        {
+            *m = 0.5 * (lo + hi);
+            *h = 0.5 * (hi - lo);
+        }
+        Self {
+            jump: if jump > 0.0 { jump } else { f32::INFINITY },
+            q_mid,
+            q_half,
+            qd_max,
+        }
+    }
 }
 
 /// [`Sample::flags`] bit: a joint jumped further than [`JointBounds::jump`] allows.
@@ -239,34 +268,31 @@ impl Sampler {
                 return None;
             }
         }
+        let gap = u32::from(seq.wrapping_sub(self.used) & SEQ_MASK);
         let (gap, jump) = if self.used == NONE {
-            // no previous set: no jump bound (infinite)
+            // no previous set: no jump bound
             (1, f32::INFINITY)
+        } else if gap == 1 {
+            (1, bounds.jump)
         } else {
-            let gap = u32::from(seq.wrapping_sub(self.used) & SEQ_MASK);
             #[allow(clippy::cast_precision_loss)] // gap <= 15
-            let jump = if bounds.jump > 0.0 {
-                bounds.jump * gap as f32
-            } else {
-                f32::INFINITY
-            };
-            (gap, jump)
+            (gap, bounds.jump * gap as f32)
         };
         // the bounds, without branches per joint (`|` of the comparisons); a NaN breaks none
         // here (the law refuses it)
         let (mut jumped, mut outside, mut fast) = (false, false, false);
-        for (((((s, qk), qdk), lo), hi), vmax) in self
+        for (((((s, qk), qdk), mid), half), vmax) in self
             .slots
             .iter()
             .zip(q.iter_mut())
             .zip(qd.iter_mut())
-            .zip(&bounds.q_min)
-            .zip(&bounds.q_max)
+            .zip(&bounds.q_mid)
+            .zip(&bounds.q_half)
             .zip(&bounds.qd_max)
             .take(joints)
         {
             jumped |= (s.q - *qk).abs() > jump;
-            outside |= (s.q < *lo) | (s.q > *hi);
+            outside |= (s.q - *mid).abs() > *half;
             fast |= s.qd.abs() > *vmax;
             *qk = s.q;
             *qdk = s.qd;
