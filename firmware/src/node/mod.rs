@@ -679,9 +679,10 @@ where
             if NodeConfig::field(*id).is_some() {
                 let mut cfg = self.cfg;
                 cfg.set(*id, *v).map_err(ParamResult::from).and_then(|()| {
-                    // the watchdog time stays within its bound
+                    // the watchdog time stays within its bound, and q_min_i <= q_max_i
                     if watchdog_us(self.robot.period_s(), cfg.watchdog_periods)
                         > MAX_WATCHDOG_MS * 1000
+                        || !cfg.limits_ordered()
                     {
                         return Err(ParamResult::OutOfRange);
                     }
@@ -815,7 +816,15 @@ where
     #[cold]
     #[inline(never)]
     fn sample_fault(&mut self, flags: u8) {
-        let fault = if flags & sample::JUMP != 0 {
+        let finite = self
+            .input
+            .q
+            .iter()
+            .chain(&self.input.qd)
+            .all(|x| x.is_finite());
+        let fault = if !finite {
+            FaultCode::NonFinite
+        } else if flags & sample::JUMP != 0 {
             FaultCode::JointJump
         } else if flags & sample::POSITION != 0 {
             FaultCode::PositionLimit

@@ -87,6 +87,13 @@ crate::described! {
 }
 
 impl NodeConfig {
+    /// Whether every lower position limit is at most its upper one (a write that breaks it is
+    /// refused).
+    pub fn limits_ordered(&self) -> bool {
+        let (lo, hi, _) = self.joint_limits();
+        lo.iter().zip(&hi).all(|(l, h)| l <= h)
+    }
+
     /// Lower and upper position limits and the speed limits per joint.
     pub fn joint_limits(&self) -> ([f32; 3], [f32; 3], [f32; 3]) {
         (

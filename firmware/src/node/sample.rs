@@ -93,6 +93,24 @@ impl JointBounds {
     }
 }
 
+/// Top bit set iff |x| > w, for a bound `w_bits` = the bits of a w in [0, inf] (a NaN x is
+/// beyond every bound): the magnitudes' bit patterns order as the magnitudes do and stay below
+/// 2^31, so w - |x| as i32 is negative exactly when |x| > w.
+#[inline(always)]
+fn beyond(x: f32, w_bits: u32) -> u32 {
+    w_bits.wrapping_sub(x.to_bits() & 0x7FFF_FFFF)
+}
+
+/// `bit` if the top bit of `acc` (an OR of [`beyond`]) is set.
+#[inline(always)]
+fn flag(acc: u32, bit: u8) -> u8 {
+    if acc >> 31 != 0 {
+        bit
+    } else {
+        0
+    }
+}
+
 /// [`Sample::flags`] bit: a joint jumped further than [`JointBounds::jump`] allows.
 pub const JUMP: u8 = 1;
 /// [`Sample::flags`] bit: a joint beyond its position limits.
@@ -278,9 +296,10 @@ impl Sampler {
             #[allow(clippy::cast_precision_loss)] // gap <= 15
             (gap, bounds.jump * gap as f32)
         };
-        // the bounds, without branches per joint (`|` of the comparisons); a NaN breaks none
-        // here (the law refuses it)
-        let (mut jumped, mut outside, mut fast) = (false, false, false);
+        // the bounds, without branches or FPU flag transfers per joint: |x| > w as
+        // `beyond(x, w)` on the bits (a NaN is beyond every bound), ORed
+        let jump = jump.to_bits();
+        let (mut jumped, mut outside, mut fast) = (0_u32, 0_u32, 0_u32);
         for (((((s, qk), qdk), mid), half), vmax) in self
             .slots
             .iter()
@@ -291,9 +310,9 @@ impl Sampler {
             .zip(&bounds.qd_max)
             .take(joints)
         {
-            jumped |= (s.q - *qk).abs() > jump;
-            outside |= (s.q - *mid).abs() > *half;
-            fast |= s.qd.abs() > *vmax;
+            jumped |= beyond(s.q - *qk, jump);
+            outside |= beyond(s.q - *mid, half.to_bits());
+            fast |= beyond(s.qd, vmax.to_bits());
             *qk = s.q;
             *qdk = s.qd;
         }
@@ -303,9 +322,7 @@ impl Sampler {
             seq,
             count: self.count,
             missed: gap.saturating_sub(1),
-            flags: u8::from(jumped) * JUMP
-                | u8::from(outside) * POSITION
-                | u8::from(fast) * VELOCITY,
+            flags: flag(jumped, JUMP) | flag(outside, POSITION) | flag(fast, VELOCITY),
         })
     }
 }
