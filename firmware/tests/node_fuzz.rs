@@ -258,6 +258,12 @@ impl Robot for Flaky {
     fn telemetry(&self) -> Option<Self::Telemetry> {
         self.inner.telemetry()
     }
+    fn slew(&self, current: &Setpoint, target: &Setpoint, periods: u32) -> (Setpoint, bool) {
+        self.inner.slew(current, target, periods)
+    }
+    fn saturated(&self) -> bool {
+        self.inner.saturated()
+    }
     fn tau_max(&self) -> [f32; MAX_JOINTS] {
         self.inner.tau_max()
     }

@@ -142,6 +142,27 @@ fn stable_gain(name: &'static str, k: f32, t_c: f32) -> Result<f32, ModelError> 
 }
 
 impl HybridConfig {
+    /// The set-point (u_d, lambda_d) one step after `current` towards `target`, each moved by
+    /// at most its slew limit times `periods` T_c; `true` when it reached `target`. A
+    /// non-finite target is taken at once (the law then refuses it).
+    pub fn slew(
+        &self,
+        current: (f32, f32),
+        target: (f32, f32),
+        periods: u32,
+    ) -> ((f32, f32), bool) {
+        if !(target.0.is_finite() && target.1.is_finite()) {
+            return (target, true);
+        }
+        #[allow(clippy::cast_precision_loss)] // sample gaps are small integers
+        let dt = self.t_c * periods.max(1) as f32;
+        let next = (
+            current.0 + clamp_abs(target.0 - current.0, self.u_d_rate_max * dt),
+            current.1 + clamp_abs(target.1 - current.1, self.lambda_d_rate_max * dt),
+        );
+        (next, next == target)
+    }
+
     /// Checks every field: T_c in (0, 1] s, gains > 0 with k T_c < 2, limits finite > 0,
     /// `max_force_age` >= 1. The error names the field and the value seen.
     pub fn validate(&self) -> Result<(), ModelError> {
@@ -314,9 +335,6 @@ struct Consts {
     /// L (m) and the residual bound h_max (m).
     l: f32,
     h_max: f32,
-    /// Largest set-point change per step: u_d (m/s), lambda_d (N).
-    du_d: f32,
-    dlambda_d: f32,
 }
 
 impl Consts {
@@ -329,8 +347,6 @@ impl Consts {
             tau_max: Vector2::new(cfg.tau_max_1, cfg.tau_max_2),
             l,
             h_max: cfg.h_max,
-            du_d: cfg.u_d_rate_max * cfg.t_c,
-            dlambda_d: cfg.lambda_d_rate_max * cfg.t_c,
         }
     }
 }
@@ -477,8 +493,6 @@ pub struct HybridState {
     force_lambda: f32,
     force_age: u32,
     fault: Option<Fault>,
-    /// The set-point in force after the slew limit (u_d, lambda_d).
-    sp: (f32, f32),
 }
 
 impl Default for HybridState {
@@ -492,7 +506,6 @@ impl Default for HybridState {
             force_lambda: 0.0,
             force_age: 0,
             fault: None,
-            sp: (0.0, 0.0),
         }
     }
 }
@@ -603,25 +616,6 @@ impl HybridState {
         }
     }
 
-    /// The set-point moved towards the commanded one by at most the slew limit per sample
-    /// period (`gap` periods since the last step); a non-finite command is passed through (the
-    /// law then refuses it).
-    #[cold]
-    #[inline(never)]
-    fn slew(&mut self, c: &Hybrid, input: &HybridInput, gap: u32) -> (f32, f32) {
-        if !(input.u_d.is_finite() && input.lambda_d.is_finite()) {
-            return (input.u_d, input.lambda_d);
-        }
-        #[allow(clippy::cast_precision_loss)] // sample gaps are small integers
-        let n = gap.max(1) as f32;
-        let (u, l) = self.sp;
-        self.sp = (
-            u + clamp_abs(input.u_d - u, c.k.du_d * n),
-            l + clamp_abs(input.lambda_d - l, c.k.dlambda_d * n),
-        );
-        self.sp
-    }
-
     /// The state broke the residual bound: a non-finite input (an infinite q2), singular
     /// (|q2| < [`Q2_MIN`]) or off the guide.
     #[cold]
@@ -674,18 +668,7 @@ impl HybridState {
         if t.h(k.l).abs() > k.h_max {
             return self.off_guide(input);
         }
-        // the set-point in force: the commanded one, within the slew limit
-        let (u_d, lambda_d) = if first {
-            self.sp = (input.u_d, input.lambda_d);
-            self.sp
-        } else if input.u_d.to_bits() == self.sp.0.to_bits()
-            && input.lambda_d.to_bits() == self.sp.1.to_bits()
-        {
-            // unchanged (bit-equal: two integer comparisons)
-            self.sp
-        } else {
-            self.slew(c, input, gap)
-        };
+        let (u_d, lambda_d) = (input.u_d, input.lambda_d);
         let e = t.e2();
         let kk = kk(&t, &e);
         let ec = t.e2_t_c();

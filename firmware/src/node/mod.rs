@@ -203,6 +203,8 @@ pub struct ControllerNode<B, C, R: Robot, F = NoForceInput> {
     host_deadline_us: u64,
     /// In Fault after a host timeout with the damped fallback: damping torques go out.
     damping_hold: bool,
+    /// The set-point in force (`input.setpoint`) is still slewing towards `setpoint`.
+    slewing: bool,
     /// Transmissions refused in a row (the bus-off detector).
     tx_fail_run: u32,
     /// `stats.rx_bus_errors` and `stats.tx_dropped` at the last heartbeat (its warnings).
@@ -281,6 +283,7 @@ where
             host_timeout_us: 0,
             host_deadline_us: u64::MAX,
             damping_hold: false,
+            slewing: false,
             tx_fail_run: 0,
             warn_rx: 0,
             warn_tx: 0,
@@ -610,7 +613,11 @@ where
             (BusNode::ForceSensor, Message::Force(f)) => self.on_force(&f),
             (BusNode::Controller, Message::Mode(m)) => self.on_mode(m.request, now),
             (BusNode::Controller, Message::Setpoint(_)) => match R::setpoint_of(&msg) {
-                Some(sp) if self.state != NodeState::Fault => self.setpoint = Some(sp),
+                Some(sp) if self.state != NodeState::Fault => {
+                    self.setpoint = Some(sp);
+                    // in Run the set-point in force follows it within the slew limit
+                    self.slewing = self.state == NodeState::Run;
+                }
                 // faulted (or not this robot's set-point): ignored, counted
                 _ => bump(&mut self.stats.ignored),
             },
@@ -751,6 +758,11 @@ where
             self.sat_max_steps =
                 u32::try_from(seconds_us(self.cfg.saturation_max_s) / period).unwrap_or(u32::MAX);
             self.sat_steps = 0;
+            // the first step takes the set-point as it is
+            if let Some(sp) = self.setpoint {
+                self.input.setpoint = sp;
+            }
+            self.slewing = false;
             self.host_timeout_us = host_timeout;
             self.set_host_deadline();
             self.robot.start();
@@ -811,25 +823,40 @@ where
         self.new_token(now);
     }
 
-    /// A sample set that broke a bound of [`JointBounds`] (`flags` of [`Sample`]): the fault
-    /// of the first broken one (jump, position, velocity).
+    /// The set-point in force one step (`periods` sample periods) nearer the commanded one,
+    /// within the robot's slew limit ([`Robot::slew`]).
     #[cold]
     #[inline(never)]
-    fn sample_fault(&mut self, flags: u8) {
+    fn slew(&mut self, periods: u32) {
+        if let Some(target) = self.setpoint {
+            let (next, done) = self.robot.slew(&self.input.setpoint, &target, periods);
+            self.input.setpoint = next;
+            self.slewing = !done;
+        }
+    }
+
+    /// A sample set that broke a bound of [`JointBounds`] ([`Sample::broken`]): a non-finite
+    /// value, else a position beyond its limits, a speed beyond its limit, else the jump.
+    #[cold]
+    #[inline(never)]
+    fn sample_fault(&mut self) {
         let finite = self
             .input
             .q
             .iter()
             .chain(&self.input.qd)
             .all(|x| x.is_finite());
+        let (position, speed) = self
+            .bounds
+            .outside(R::JOINTS, &self.input.q, &self.input.qd);
         let fault = if !finite {
             FaultCode::NonFinite
-        } else if flags & sample::JUMP != 0 {
-            FaultCode::JointJump
-        } else if flags & sample::POSITION != 0 {
+        } else if position {
             FaultCode::PositionLimit
-        } else {
+        } else if speed {
             FaultCode::VelocityLimit
+        } else {
+            FaultCode::JointJump
         };
         self.trip(fault);
     }
@@ -865,20 +892,22 @@ where
     }
 
     fn control(&mut self, s: &Sample, now: u64) {
-        let Some(setpoint) = self.setpoint else {
+        if self.setpoint.is_none() {
             self.trip(FaultCode::Config);
             return;
-        };
-        if s.flags != 0 {
-            self.sample_fault(s.flags);
+        }
+        if s.broken {
+            self.sample_fault();
             return;
         }
         self.last_sample_us = now;
         self.stats.samples_missed = self.stats.samples_missed.saturating_add(s.missed);
         self.torque_seq = s.seq;
-        // q and qdot are in `self.input` already (`Sampler::take`)
+        // q and qdot are in `self.input` already (`Sampler::take`), the set-point in force too
         self.input.sample = s.count;
-        self.input.setpoint = setpoint;
+        if self.slewing {
+            self.slew(s.missed + 1);
+        }
         self.input.force = self.sampler.latest_force();
         let out = self.robot.step(&self.input);
         if let Some(f) = out.fault {

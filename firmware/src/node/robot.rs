@@ -119,6 +119,19 @@ pub trait Robot {
     /// Per-joint torque limits (N m, N) in force; entries past `JOINTS` are 0.
     fn tau_max(&self) -> [f32; MAX_JOINTS];
 
+    /// The set-point in force one step after `current` towards the commanded `target`, within
+    /// the robot's slew limit, `periods` sample periods later, and whether it reached `target`.
+    /// The node calls it only while a set-point received in Run is not yet reached (the first
+    /// step of a run takes its set-point as it is). Default: `target` at once.
+    fn slew(
+        &self,
+        _current: &Self::Setpoint,
+        target: &Self::Setpoint,
+        _periods: u32,
+    ) -> (Self::Setpoint, bool) {
+        (*target, true)
+    }
+
     /// Whether the last [`Robot::step`] was limited by a torque limit (clamped, or its
     /// integral held by an anti-windup): the node counts it towards its saturation time
     /// (`saturation_max_s`) and the heartbeat's warning. Default: only the node's own clamp

@@ -178,4 +178,14 @@ impl Robot for RpRobot {
     fn saturated(&self) -> bool {
         self.saturated
     }
+
+    /// The slew limits of [`HybridConfig`] (`u_d_rate_max`, `lambda_d_rate_max`).
+    fn slew(&self, current: &Setpoint, target: &Setpoint, periods: u32) -> (Setpoint, bool) {
+        let ((u_d, lambda_d), done) = self.cfg.slew(
+            (current.u_d, current.lambda_d),
+            (target.u_d, target.lambda_d),
+            periods,
+        );
+        (Setpoint { u_d, lambda_d }, done)
+    }
 }

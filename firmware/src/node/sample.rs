@@ -66,6 +66,25 @@ pub struct JointBounds {
 }
 
 impl JointBounds {
+    /// Whether a joint of the first `joints` of `q`, `qd` is beyond its position limits
+    /// (first) or its speed limit (second).
+    pub fn outside(
+        &self,
+        joints: usize,
+        q: &[f32; MAX_JOINTS],
+        qd: &[f32; MAX_JOINTS],
+    ) -> (bool, bool) {
+        let joint = |i: usize| {
+            let (q, qd) = (q.get(i).copied()?, qd.get(i).copied()?);
+            let (m, h) = (self.q_mid.get(i).copied()?, self.q_half.get(i).copied()?);
+            let v = self.qd_max.get(i).copied()?;
+            Some(((q - m).abs() > h, qd.abs() > v))
+        };
+        (0..joints)
+            .filter_map(joint)
+            .fold((false, false), |(p, v), (pi, vi)| (p | pi, v | vi))
+    }
+
     /// The bounds of the limits `q_min`, `q_max`, `qd_max` and the jump bound `jump` (0: none).
     pub fn new(
         jump: f32,
@@ -101,23 +120,6 @@ fn beyond(x: f32, w_bits: u32) -> u32 {
     w_bits.wrapping_sub(x.to_bits() & 0x7FFF_FFFF)
 }
 
-/// `bit` if the top bit of `acc` (an OR of [`beyond`]) is set.
-#[inline(always)]
-fn flag(acc: u32, bit: u8) -> u8 {
-    if acc >> 31 != 0 {
-        bit
-    } else {
-        0
-    }
-}
-
-/// [`Sample::flags`] bit: a joint jumped further than [`JointBounds::jump`] allows.
-pub const JUMP: u8 = 1;
-/// [`Sample::flags`] bit: a joint beyond its position limits.
-pub const POSITION: u8 = 2;
-/// [`Sample::flags`] bit: a joint beyond its speed limit.
-pub const VELOCITY: u8 = 4;
-
 /// What [`Sampler::take`] reports of the sample set it completed (its positions and
 /// velocities go straight into the caller's arrays).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -128,8 +130,9 @@ pub struct Sample {
     pub count: u32,
     /// Samples lost just before this one.
     pub missed: u32,
-    /// The bounds this set broke ([`JUMP`], [`POSITION`], [`VELOCITY`]; 0 nominally).
-    pub flags: u8,
+    /// The set broke a bound of [`JointBounds`] (jump, position or speed; which one is the
+    /// caller's to tell, [`JointBounds::outside`]).
+    pub broken: bool,
 }
 
 /// Collects joint states and force readings. The number of joints is the robot's constant
@@ -299,7 +302,7 @@ impl Sampler {
         // the bounds, without branches or FPU flag transfers per joint: |x| > w as
         // `beyond(x, w)` on the bits (a NaN is beyond every bound), ORed
         let jump = jump.to_bits();
-        let (mut jumped, mut outside, mut fast) = (0_u32, 0_u32, 0_u32);
+        let mut broken = 0_u32;
         for (((((s, qk), qdk), mid), half), vmax) in self
             .slots
             .iter()
@@ -310,9 +313,9 @@ impl Sampler {
             .zip(&bounds.qd_max)
             .take(joints)
         {
-            jumped |= beyond(s.q - *qk, jump);
-            outside |= beyond(s.q - *mid, half.to_bits());
-            fast |= beyond(s.qd, vmax.to_bits());
+            broken |= beyond(s.q - *qk, jump)
+                | beyond(s.q - *mid, half.to_bits())
+                | beyond(s.qd, vmax.to_bits());
             *qk = s.q;
             *qdk = s.qd;
         }
@@ -322,7 +325,7 @@ impl Sampler {
             seq,
             count: self.count,
             missed: gap.saturating_sub(1),
-            flags: flag(jumped, JUMP) | flag(outside, POSITION) | flag(fast, VELOCITY),
+            broken: broken >> 31 != 0,
         })
     }
 }
