@@ -261,9 +261,6 @@ impl Robot for Flaky {
     fn slew(&self, current: &Setpoint, target: &Setpoint, periods: u32) -> (Setpoint, bool) {
         self.inner.slew(current, target, periods)
     }
-    fn saturated(&self) -> bool {
-        self.inner.saturated()
-    }
     fn tau_max(&self) -> [f32; MAX_JOINTS] {
         self.inner.tau_max()
     }

@@ -448,9 +448,10 @@ impl Hybrid {
     }
 
     /// A command `new` (integral z_new) outside a limit: conditional-integration anti-windup
-    /// (keep z_old, and the command `old`, when `new` lies further past a limit than `old`),
-    /// then each joint clamped to its limit. Returns the torque, z, which joints were clamped
-    /// and whether z was held.
+    /// (keep z_old when `new` lies further past a limit than `old`, the command with z_old),
+    /// then each joint of `new` clamped to its limit (the torque sent is at the limit whenever
+    /// the law is limited: what the node's saturation time counts). Returns the torque, z,
+    /// which joints were clamped and whether z was held.
     #[cold]
     #[inline(never)]
     fn saturate(
@@ -463,9 +464,9 @@ impl Hybrid {
         let max = self.k.tau_max;
         let past = |n: f32, o: f32, max: f32| n.abs() > max && n.abs() > o.abs();
         let hold = past(new.x, old.x, max.x) || past(new.y, old.y, max.y);
-        let (tau, z) = if hold { (old, z_old) } else { (new, z_new) };
-        let t = Vector2::new(clamp_abs(tau.x, max.x), clamp_abs(tau.y, max.y));
-        (t, z, [t.x != tau.x, t.y != tau.y], hold)
+        let z = if hold { z_old } else { z_new };
+        let t = Vector2::new(clamp_abs(new.x, max.x), clamp_abs(new.y, max.y));
+        (t, z, [t.x != new.x, t.y != new.y], hold)
     }
 }
 

@@ -861,10 +861,10 @@ where
         self.trip(fault);
     }
 
-    /// The torque of a step outside (or at) a limit, or limited by the law
-    /// ([`Robot::saturated`]): a NaN trips `NonFinite`; otherwise each joint is clamped, and a
-    /// step at a limit for longer than `saturation_max_s` (consecutive steps) trips
-    /// `Saturation`. `true` if it tripped.
+    /// The torque of a step outside (or at) a limit (a law sends its limit when it is limited:
+    /// the RP law clamps, also while its anti-windup holds): a NaN trips `NonFinite`; otherwise
+    /// each joint is clamped, and a step at a limit for longer than `saturation_max_s`
+    /// (consecutive steps) trips `Saturation`. `true` if it tripped.
     #[cold]
     #[inline(never)]
     fn limit_torque(&mut self, tau: &mut [f32; MAX_JOINTS]) -> bool {
@@ -877,8 +877,6 @@ where
             *t = clamp_abs(*t, m);
             at_limit |= j < R::JOINTS && t.abs() >= m;
         }
-        // the law's own limit (clamp or anti-windup hold) counts too
-        at_limit |= self.robot.saturated();
         if !at_limit {
             self.sat_steps = 0;
             return false;
@@ -926,7 +924,7 @@ where
                 t.abs() <= l
             }
         };
-        if inside(t1, l1, 0) && inside(t2, l2, 1) && inside(t3, l3, 2) && !self.robot.saturated() {
+        if inside(t1, l1, 0) && inside(t2, l2, 1) && inside(t3, l3, 2) {
             self.sat_steps = 0;
         } else if self.limit_torque(&mut tau) {
             return;

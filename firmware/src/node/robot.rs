@@ -131,13 +131,4 @@ pub trait Robot {
     ) -> (Self::Setpoint, bool) {
         (*target, true)
     }
-
-    /// Whether the last [`Robot::step`] was limited by a torque limit (clamped, or its
-    /// integral held by an anti-windup): the node counts it towards its saturation time
-    /// (`saturation_max_s`) and the heartbeat's warning. Default: only the node's own clamp
-    /// counts.
-    #[inline(always)]
-    fn saturated(&self) -> bool {
-        false
-    }
 }

@@ -31,8 +31,6 @@ pub struct RpRobot {
     first: bool,
     /// (u, e_u, lambda, e_lambda) of the last step.
     telemetry: [f32; 4],
-    /// The last step was clamped or held by the anti-windup.
-    saturated: bool,
 }
 
 impl RpRobot {
@@ -45,7 +43,6 @@ impl RpRobot {
             ctl,
             first: true,
             telemetry: [0.0; 4],
-            saturated: false,
         })
     }
 
@@ -125,7 +122,6 @@ impl Robot for RpRobot {
             ctl,
             first: true,
             telemetry: [0.0; 4],
-            saturated: false,
         };
         Ok(())
     }
@@ -158,7 +154,6 @@ impl Robot for RpRobot {
             force: input.force.map(|(lambda, seq)| ForceSample { lambda, seq }),
         });
         self.telemetry = [out.u, out.e_u, out.lambda_fb, out.e_lambda];
-        self.saturated = out.saturated[0] | out.saturated[1] | out.windup_hold;
         RobotOutput {
             tau: [out.tau.x, out.tau.y, 0.0],
             fault: out.fault.map(fault_code),
@@ -172,11 +167,6 @@ impl Robot for RpRobot {
 
     fn tau_max(&self) -> [f32; MAX_JOINTS] {
         [self.cfg.tau_max_1, self.cfg.tau_max_2, 0.0]
-    }
-
-    #[inline(always)]
-    fn saturated(&self) -> bool {
-        self.saturated
     }
 
     /// The slew limits of [`HybridConfig`] (`u_d_rate_max`, `lambda_d_rate_max`).
