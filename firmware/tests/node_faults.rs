@@ -837,9 +837,7 @@ fn position_and_velocity_limits_fault_and_rearm_with_hysteresis() {
     }
     let (q1, f) = tripped.unwrap();
     assert_eq!(f, FaultCode::PositionLimit);
-    // within two sample sets of the crossing (position and speed limits are judged on
-    // alternate sets)
-    assert!(q1 > 0.85 && q1 < 0.85 + 2.0 * 0.005 + 1e-4, "{q1}");
+    assert!(q1 > 0.85 && q1 < 0.85 + 0.006, "{q1}");
     // back inside the limit but within the hysteresis band: Run refused, the heartbeat warns
     inject(&mut n, &[mode(ModeRequest::ClearFault)]);
     n.tick();
@@ -868,8 +866,8 @@ fn position_and_velocity_limits_fault_and_rearm_with_hysteresis() {
     let (q, mut qd) = on_guide(0.8, 0.05);
     assert!(step(&mut n, &clock, q, qd, 0, 5.0).tripped.is_none());
     qd[0] = -0.6;
-    // within two sets
-    let r = step(&mut n, &clock, q, qd, 1, 5.0);
-    let tripped = r.tripped.or_else(|| step(&mut n, &clock, q, qd, 2, 5.0).tripped);
-    assert_eq!(tripped, Some(FaultCode::VelocityLimit));
+    assert_eq!(
+        step(&mut n, &clock, q, qd, 1, 5.0).tripped,
+        Some(FaultCode::VelocityLimit)
+    );
 }

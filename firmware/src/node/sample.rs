@@ -148,8 +148,6 @@ pub struct Sampler {
     force_seq: Option<u8>,
     /// Force samples in a row with the value of the latest one.
     force_same: u32,
-    /// The next set taken is judged against the speed limits (else the position limits).
-    speed_next: bool,
 }
 
 impl Default for Sampler {
@@ -168,7 +166,6 @@ impl Sampler {
             force: None,
             force_seq: None,
             force_same: 0,
-            speed_next: false,
         }
     }
 
@@ -266,9 +263,8 @@ impl Sampler {
     /// if there is one whose frames were all received within `max_age_us` before `now_us`
     /// (then marked used): its positions and velocities are written to `q` and `qd` (the other
     /// entries are left as they are; `q` must hold the previous set's positions, the jump's
-    /// reference), and [`Sample::broken`] tells whether it broke `bounds`: the jump on every
-    /// set (not on the first after [`Sampler::clear_joints`]), the position and the speed limits
-    /// on every other set each, alternately (so within two sets).
+    /// reference), and [`Sample::flags`] tells which of `bounds` it broke (the jump is not
+    /// judged on the first set after [`Sampler::clear_joints`]).
     #[inline]
     pub fn take(
         &mut self,
@@ -305,26 +301,24 @@ impl Sampler {
         };
         // the bounds, without branches or FPU flag transfers per joint: |x| > w as
         // `beyond(x, w)` on the bits (a NaN is beyond every bound), ORed
-        // the jump on every set; the position limits and the speed limits on every other set
-        // each, alternately (each within 2 sets)
         let jump = jump.to_bits();
         let mut broken = 0_u32;
-        let joints_of = self.slots.iter().zip(q.iter_mut()).zip(qd.iter_mut());
-        if self.speed_next {
-            for (((s, qk), qdk), vmax) in joints_of.zip(&bounds.qd_max).take(joints) {
-                broken |= beyond(s.q - *qk, jump) | beyond(s.qd, vmax.to_bits());
-                *qk = s.q;
-                *qdk = s.qd;
-            }
-        } else {
-            let limits = bounds.q_mid.iter().zip(&bounds.q_half);
-            for (((s, qk), qdk), (mid, half)) in joints_of.zip(limits).take(joints) {
-                broken |= beyond(s.q - *qk, jump) | beyond(s.q - *mid, half.to_bits());
-                *qk = s.q;
-                *qdk = s.qd;
-            }
+        for (((((s, qk), qdk), mid), half), vmax) in self
+            .slots
+            .iter()
+            .zip(q.iter_mut())
+            .zip(qd.iter_mut())
+            .zip(&bounds.q_mid)
+            .zip(&bounds.q_half)
+            .zip(&bounds.qd_max)
+            .take(joints)
+        {
+            broken |= beyond(s.q - *qk, jump)
+                | beyond(s.q - *mid, half.to_bits())
+                | beyond(s.qd, vmax.to_bits());
+            *qk = s.q;
+            *qdk = s.qd;
         }
-        self.speed_next = !self.speed_next;
         self.count = self.count.wrapping_add(gap);
         self.used = seq;
         Some(Sample {
