@@ -783,7 +783,8 @@ fn refused_transmits_are_bus_off_and_receive_errors_are_warned() {
     let mut warned = false;
     while let Some(f) = n.bus_mut().inner.pop_sent() {
         if let Ok((_, Message::Heartbeat(h))) = Topology::DEFAULT.decode(&f) {
-            warned |= h.warnings & Heartbeat::WARN_RX_ERRORS != 0;
+            // the receive errors, and nothing else (no torque at a limit, no refused frame)
+            warned |= h.warnings == Heartbeat::WARN_RX_ERRORS;
         }
     }
     assert!(warned, "no heartbeat warned of the receive errors");
@@ -870,4 +871,53 @@ fn position_and_velocity_limits_fault_and_rearm_with_hysteresis() {
         step(&mut n, &clock, q, qd, 1, 5.0).tripped,
         Some(FaultCode::VelocityLimit)
     );
+}
+
+#[test]
+fn arm_tokens_are_new_every_session_and_the_first_is_the_rigs() {
+    let clock = ManualClock::new(12_345);
+    let mut n = node(&clock);
+    assert_eq!(n.arm_token(), 0, "no session before the first Config");
+    inject(&mut n, &[mode(ModeRequest::Config)]);
+    n.tick();
+    assert_eq!(n.arm_token(), firmware::node::first_session_token(12_345));
+    // 300 sessions (Stop, Config) at irregular times: never 0, never the previous token, and
+    // spread over the 16 bits (a uniform draw repeats ~0.7 of 300 by the birthday bound)
+    let mut seen = std::collections::HashSet::new();
+    let mut last = n.arm_token();
+    seen.insert(last);
+    for k in 0..300u64 {
+        clock.advance(1 + (k * 7919) % 1013);
+        inject(
+            &mut n,
+            &[mode(ModeRequest::Stop), mode(ModeRequest::Config)],
+        );
+        n.tick();
+        let t = n.arm_token();
+        assert!(t != 0 && t != last, "session {k}: token {t:#06x}");
+        seen.insert(t);
+        last = t;
+    }
+    assert!(seen.len() >= 296, "{} distinct tokens of 301", seen.len());
+}
+
+#[test]
+fn a_nominal_run_warns_of_nothing() {
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    run_with(&mut n, &[], (0.05, 5.0));
+    let (q, qd) = on_guide(0.8, 0.05);
+    let mut beats = 0;
+    for k in 0..300u32 {
+        if k % 100 == 0 {
+            let hb = arm(&n);
+            inject(&mut n, &[hb]);
+        }
+        assert!(step(&mut n, &clock, q, qd, k as u8, 5.0).tripped.is_none());
+        for h in heartbeats(&sent(&mut n)) {
+            assert_eq!(h.warnings, 0, "{h:?}");
+            beats += 1;
+        }
+    }
+    assert!(beats >= 2);
 }

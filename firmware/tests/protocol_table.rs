@@ -104,7 +104,7 @@ fn signals_fit_their_frame_without_overlap_and_their_raw_range_fits_their_width(
 
 #[test]
 fn version_byte_opens_heartbeat_and_mode_command() {
-    for name in ["Heartbeat", "ModeCommand"] {
+    for name in ["Heartbeat", "ModeCommand", "HostHeartbeat"] {
         let m = MESSAGES.iter().find(|m| m.name == name).unwrap();
         let s = m.signals.first().unwrap();
         assert!(s.is_version && s.start == 0 && s.len == 8, "{name}");
@@ -114,7 +114,7 @@ fn version_byte_opens_heartbeat_and_mode_command() {
         .flat_map(|m| m.signals.iter())
         .filter(|s| s.is_version)
         .count();
-    assert_eq!(versioned, 2);
+    assert_eq!(versioned, 3);
 }
 
 #[test]

@@ -26,12 +26,16 @@
 //! 0 < k_lambda T_c < 2 (and likewise the u loop, e_u,{k+1} = (1 - k_u T_c) e_u,k, under a
 //! zero-order-hold torque). [`HybridConfig::validate`] refuses gains outside that range.
 //!
-//! Torque limits: each joint is clamped to +-tau_max. Anti-windup by conditional integration:
-//! z is not integrated on a step where the new command would exceed a joint's limit and move
-//! further past it than the command with the old z.
+//! Torque limits: each joint is clamped to +-tau_max, which may not exceed the wire's
+//! `TorqueCommand` range ([`wire_tau_max`]: one torque limit, what the law saturates to is what
+//! the node sends). Anti-windup by conditional integration: z is not integrated on a step where
+//! the new command would exceed a joint's limit and move further past it than the command with
+//! the old z (the clamped command is sent: the torque is at the limit whenever the law is
+//! limited).
 //!
-//! Faults ([`Fault`]) are latched: a non-finite, stale or out-of-range (|q1| > ANGLE_MAX) input, a state where (A; D) is
-//! singular, or a non-finite result gives zero torque until [`HybridController::reset`].
+//! Faults ([`Fault`]) are latched: a non-finite, stale or out-of-range (|q1| > ANGLE_MAX) input,
+//! a state off the guide (|h(q)| > `h_max`, seed (20)), a state where (A; D) is singular, or a
+//! non-finite result gives zero torque until [`HybridController::reset`].
 //!
 //! One model path: every term of (19), (23), (24) and of the model-based lambda comes from one
 //! [`RpTerms`] of [`crate::model::rp`] (one `sigma_delta` per step, the model's

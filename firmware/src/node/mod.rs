@@ -116,6 +116,11 @@ pub fn first_session_token(now_us: u64) -> u16 {
 fn next_token(state: u32, now_us: u64, previous: u16) -> (u32, u16) {
     #[allow(clippy::cast_possible_truncation)] // the low bits of the clock
     let mut x = state ^ (now_us as u32) ^ 0x9E37_79B9;
+    // xorshift32 (13, 17, 5). cargo-mutants: the shift directions and the `^` of the mixing
+    // line are equivalent mutants for what is asked of a token (new per session, never 0 or
+    // the previous one, `arm_tokens_are_new_every_session_and_the_first_is_the_rigs`): any
+    // mixing with a long enough period passes; a mutant that collapses the state loops forever
+    // (a timeout, caught)
     loop {
         x ^= x << 13;
         x ^= x >> 17;
