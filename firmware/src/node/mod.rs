@@ -402,14 +402,7 @@ where
             if now >= self.host_deadline_us {
                 self.host_timeout();
             } else {
-                match self.sampler.take(
-                    R::JOINTS,
-                    &mut self.input.q,
-                    &mut self.input.qd,
-                    now,
-                    self.sample_age_us,
-                    &self.bounds,
-                ) {
+                match self.take_sample(now) {
                     Some(s) => self.control(&s, now),
                     None => {
                         if now.saturating_sub(self.last_sample_us) >= self.watchdog_us {
@@ -432,6 +425,20 @@ where
         }
         self.heartbeat(now);
         self.report
+    }
+
+    /// The next complete, young enough sample set, its q and qdot written to the robot's input
+    /// ([`Sampler::take`] with the node's bounds).
+    #[inline(always)]
+    fn take_sample(&mut self, now: u64) -> Option<Sample> {
+        self.sampler.take(
+            R::JOINTS,
+            &mut self.input.q,
+            &mut self.input.qd,
+            now,
+            self.sample_age_us,
+            &self.bounds,
+        )
     }
 
     /// A force sample from the bus or the local port: kept if plausible; an implausible one
@@ -475,14 +482,7 @@ where
     #[cold]
     #[inline(never)]
     fn damp(&mut self, now: u64) {
-        let Some(s) = self.sampler.take(
-            R::JOINTS,
-            &mut self.input.q,
-            &mut self.input.qd,
-            now,
-            self.sample_age_us,
-            &self.bounds,
-        ) else {
+        let Some(s) = self.take_sample(now) else {
             return;
         };
         let mut tau = [0.0; MAX_JOINTS];
