@@ -815,6 +815,17 @@ fn refused_transmits_are_bus_off_and_receive_errors_are_warned() {
     assert_eq!(tripped, Some(FaultCode::BusOff));
     // the max-th refusal trips; the zero torque and the heartbeat of that tick are refused too
     assert_eq!(n.stats().tx_dropped - dropped, max + 2);
+    // the bus back: the next heartbeat warns of the refused frames
+    n.bus_mut().fail_tx = false;
+    clock.advance(200_000);
+    n.tick();
+    let mut tx_warned = false;
+    while let Some(f) = n.bus_mut().inner.pop_sent() {
+        if let Ok((_, Message::Heartbeat(h))) = Topology::DEFAULT.decode(&f) {
+            tx_warned |= h.warnings & Heartbeat::WARN_TX_FAILED != 0;
+        }
+    }
+    assert!(tx_warned, "no heartbeat warned of the refused frames");
 }
 
 #[test]

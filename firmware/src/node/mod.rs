@@ -120,7 +120,8 @@ fn next_token(state: u32, now_us: u64, previous: u16) -> (u32, u16) {
     // line are equivalent mutants for what is asked of a token (new per session, never 0 or
     // the previous one, `arm_tokens_are_new_every_session_and_the_first_is_the_rigs`): any
     // mixing with a long enough period passes; a mutant that collapses the state loops forever
-    // (a timeout, caught)
+    // (a timeout, caught); `&&` -> `||` below lets a 0 or repeated token through only when
+    // the generator draws one (2^-15 per session), which no test can force
     loop {
         x ^= x << 13;
         x ^= x >> 17;
