@@ -139,7 +139,8 @@ fn the_robot_is_chosen_in_config_only_and_swaps_the_rows_served() {
     assert_eq!(n.robot().param(m3), Some(RrpParams::default().m3));
     // in Run: refused
     exchange(&mut n, &clock, &[motion(RrpMotionCode::Hold)]);
-    exchange(&mut n, &clock, &[mode(ModeRequest::Run)]);
+    let armed = arm(&n);
+    exchange(&mut n, &clock, &[armed, mode(ModeRequest::Run)]);
     assert_eq!(n.state(), NodeState::Run);
     let a = acks(&exchange(&mut n, &clock, &[set(ROBOT, 0.0)]));
     assert_eq!(a, vec![(ROBOT, 0.0, ParamResult::WrongState)]);
@@ -161,11 +162,21 @@ fn another_robots_setpoint_is_ignored_and_run_needs_the_own_one() {
         }))],
     );
     assert_eq!(n.stats().ignored, ignored + 1);
-    exchange(&mut n, &clock, &[mode(ModeRequest::Run)]);
+    // armed (the session's token echoed), still no Run without the robot's own set-point
+    let armed = arm(&n);
+    exchange(&mut n, &clock, &[armed, mode(ModeRequest::Run)]);
     assert_eq!(n.state(), NodeState::Config, "Run without an RRP set-point");
     exchange(&mut n, &clock, &[motion(RrpMotionCode::Hold)]);
-    exchange(&mut n, &clock, &[mode(ModeRequest::Run)]);
+    let armed = arm(&n);
+    exchange(&mut n, &clock, &[armed, mode(ModeRequest::Run)]);
     assert_eq!(n.state(), NodeState::Run);
+}
+
+/// The host heartbeat that arms `n` (its current arm token echoed).
+fn arm(n: &Node<'_>) -> firmware::protocol::CanFrame {
+    host(Message::HostHeartbeat(firmware::protocol::HostHeartbeat {
+        arm_token: n.arm_token(),
+    }))
 }
 
 /// U(q) of the RRP arm written from the DH geometry (f64): the COMs at heights dc1 s1,
@@ -200,10 +211,14 @@ fn the_rrp_hold_at_rest_balances_gravity_and_the_self_motion_starts_and_stops_ov
     let p = RrpParams::default();
     let q = [cfg.q_hold_1, cfg.q_hold_2, cfg.q_hold_3];
     exchange(&mut n, &clock, &[motion(RrpMotionCode::Hold)]);
-    exchange(&mut n, &clock, &[mode(ModeRequest::Run)]);
+    let armed = arm(&n);
+    exchange(&mut n, &clock, &[armed, mode(ModeRequest::Run)]);
+    assert_eq!(n.state(), NodeState::Run);
     let mut seq = 0u8;
+    // the host's heartbeat with every sample set (the node's command timeout)
     let mut step = |n: &mut Node<'_>, extra: &[CanFrame]| {
         let mut frames = extra.to_vec();
+        frames.push(arm(n));
         frames.extend(joints(q, seq));
         seq = (seq + 1) & 15;
         exchange(n, &clock, &frames)

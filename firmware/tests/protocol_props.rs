@@ -5,10 +5,10 @@ use embedded_can::{ExtendedId, Frame, Id, StandardId};
 use firmware::protocol::spec::{Encoding, Payload, SignalSpec};
 use firmware::protocol::{
     CanFrame, ConfigErase, ConfigSave, DecodeError, ErrorCounters, ErrorKind, FaultCode,
-    ForceReading, ForceStatus, Gains, Heartbeat, JointState, LambdaSourceCode, LambdaSourceSelect,
-    Message, ModeCommand, ModeRequest, Node, NodeState, ParamAck, ParamGet, ParamResult, ParamSet,
-    RrpMotion, RrpMotionCode, RrpProgress, Setpoint, Telemetry, Topology, TorqueCommand,
-    ValueError, MESSAGES,
+    ForceReading, ForceStatus, Gains, Heartbeat, HostHeartbeat, JointState, LambdaSourceCode,
+    LambdaSourceSelect, Message, ModeCommand, ModeRequest, Node, NodeState, ParamAck, ParamGet,
+    ParamResult, ParamSet, RrpMotion, RrpMotionCode, RrpProgress, Setpoint, Telemetry, Topology,
+    TorqueCommand, ValueError, MESSAGES,
 };
 use proptest::prelude::*;
 use proptest::sample::select;
@@ -28,22 +28,27 @@ fn message() -> impl Strategy<Value = (Node, Message)> {
         (
             select(NodeState::ALL),
             select(FaultCode::ALL),
-            any::<[u8; 5]>()
+            any::<[u8; 6]>(),
+            any::<u16>()
         )
-            .prop_map(move |(state, fault, [a, b, d, e, seq])| (
-                c,
-                Message::Heartbeat(Heartbeat {
-                    state,
-                    fault,
-                    errors: ErrorCounters {
-                        length: a,
-                        unknown_id: b,
-                        version: d,
-                        value: e
-                    },
-                    seq
-                })
-            )),
+            .prop_map(
+                move |(state, fault, [a, b, d, e, seq, warnings], arm_token)| (
+                    c,
+                    Message::Heartbeat(Heartbeat {
+                        state,
+                        fault,
+                        errors: ErrorCounters {
+                            length: a,
+                            unknown_id: b,
+                            version: d,
+                            value: e
+                        },
+                        seq,
+                        arm_token,
+                        warnings
+                    })
+                )
+            ),
         select(ModeRequest::ALL)
             .prop_map(move |request| (c, Message::Mode(ModeCommand { request }))),
         Just((c, Message::ConfigSave(ConfigSave))),
@@ -135,11 +140,13 @@ fn message() -> impl Strategy<Value = (Node, Message)> {
                     motion
                 })
             )),
+        any::<u16>()
+            .prop_map(move |arm_token| (c, Message::HostHeartbeat(HostHeartbeat { arm_token }))),
     ]
 }
 
 /// Per-signal physical values of a message, via its payload type.
-fn values_of(m: &Message) -> [f32; 8] {
+fn values_of(m: &Message) -> [f32; firmware::protocol::spec::MAX_SIGNALS] {
     match m {
         Message::Heartbeat(p) => p.to_values(),
         Message::Mode(p) => p.to_values(),
@@ -157,6 +164,7 @@ fn values_of(m: &Message) -> [f32; 8] {
         Message::ConfigErase(p) => p.to_values(),
         Message::RrpMotion(p) => p.to_values(),
         Message::RrpProgress(p) => p.to_values(),
+        Message::HostHeartbeat(p) => p.to_values(),
     }
 }
 
@@ -316,7 +324,7 @@ proptest! {
         prop_assume!(version != firmware::protocol::PROTOCOL_VERSION);
         let node = Node::Controller;
         let msg = if hb {
-            Message::Heartbeat(Heartbeat { state, fault: FaultCode::None, errors: ErrorCounters::default(), seq: 0 })
+            Message::Heartbeat(Heartbeat { state, fault: FaultCode::None, errors: ErrorCounters::default(), seq: 0, arm_token: 0, warnings: 0 })
         } else {
             Message::Mode(ModeCommand { request })
         };

@@ -105,7 +105,13 @@ fn signals_fit_their_frame_without_overlap_and_their_raw_range_fits_their_width(
 #[test]
 fn version_byte_opens_heartbeat_and_mode_command() {
     // (and the store commands: a host of another version must not save or erase)
-    for name in ["Heartbeat", "ModeCommand", "ConfigSave", "ConfigErase"] {
+    for name in [
+        "Heartbeat",
+        "ModeCommand",
+        "HostHeartbeat",
+        "ConfigSave",
+        "ConfigErase",
+    ] {
         let m = MESSAGES.iter().find(|m| m.name == name).unwrap();
         let s = m.signals.first().unwrap();
         assert!(s.is_version && s.start == 0 && s.len == 8, "{name}");
@@ -115,7 +121,7 @@ fn version_byte_opens_heartbeat_and_mode_command() {
         .flat_map(|m| m.signals.iter())
         .filter(|s| s.is_version)
         .count();
-    assert_eq!(versioned, 4);
+    assert_eq!(versioned, 5);
 }
 
 #[test]
@@ -255,10 +261,15 @@ fn heartbeat_and_mode_known_answer() {
                 value: 4,
             },
             seq: 200,
+            arm_token: 0xBEEF,
+            warnings: 5,
         }),
     );
     assert_eq!(raw_id(&f), 0x20);
-    assert_eq!(f.data(), &[PROTOCOL_VERSION, 2, 1, 1, 2, 3, 4, 200]);
+    assert_eq!(
+        f.data(),
+        &[PROTOCOL_VERSION, 2, 1, 1, 2, 3, 4, 200, 0xEF, 0xBE, 5, 0]
+    );
     let m = encode(
         Node::Controller,
         Message::Mode(ModeCommand {

@@ -55,7 +55,7 @@ fn f<T: Into<f64>>(x: T) -> f64 {
 
 fn random_case(r: &mut Rng) -> Case {
     let c = Node::Controller;
-    match r.below(16) {
+    match r.below(17) {
         // the store commands (persist): the version byte only
         12 => (
             c,
@@ -109,6 +109,8 @@ fn random_case(r: &mut Rng) -> Case {
                     value: e[3],
                 },
                 seq,
+                arm_token: r.next() as u16,
+                warnings: r.next() as u8 & 0x0F,
             };
             let v = vec![
                 ("version", f(PROTOCOL_VERSION)),
@@ -119,6 +121,8 @@ fn random_case(r: &mut Rng) -> Case {
                 ("err_version", f(e[2])),
                 ("err_value", f(e[3])),
                 ("seq", f(seq)),
+                ("arm_token", f(hb.arm_token)),
+                ("warnings", f(hb.warnings)),
             ];
             (c, Message::Heartbeat(hb), v)
         }
@@ -225,6 +229,18 @@ fn random_case(r: &mut Rng) -> Case {
             (
                 Node::Joint(joint),
                 Message::JointState(JointState { q, qdot, seq }),
+                v,
+            )
+        }
+        16 => {
+            let arm_token = r.next() as u16;
+            let v = vec![
+                ("version", f(PROTOCOL_VERSION)),
+                ("arm_token", f(arm_token)),
+            ];
+            (
+                c,
+                Message::HostHeartbeat(firmware::protocol::HostHeartbeat { arm_token }),
                 v,
             )
         }
@@ -361,9 +377,9 @@ fn cantools_decodes_what_the_firmware_encodes() {
 fn cantools_reads_the_dbc_as_the_rust_table() {
     let out = cantools("defs", "");
     let messages = out["messages"].as_array().unwrap();
-    // the RP arm's bus: 14 controller messages (ConfigSave, ConfigErase, the RRP arm's two
-    // included), 2 joint states, the force reading
-    assert_eq!(messages.len(), 17);
+    // the RP arm's bus: 15 controller messages (ConfigSave, ConfigErase, the RRP arm's two,
+    // the host heartbeat included), 2 joint states, the force reading
+    assert_eq!(messages.len(), 18);
     for m in messages {
         let name = m["name"].as_str().unwrap();
         let id = m["id"].as_u64().unwrap();

@@ -16,10 +16,11 @@ use embedded_can::nb::Can;
 use firmware::control::hybrid::HybridConfig;
 use firmware::model::rp::{RpArm, RpParams};
 use firmware::node::{
-    Clock, ControllerNode, ManualClock, MemBus, NodeConfig, Robot, RpRobot, TickReport,
+    first_session_token, Clock, ControllerNode, ManualClock, MemBus, NodeConfig, Robot, RpRobot,
+    TickReport,
 };
 use firmware::protocol::{
-    CanFrame, EncodeError, FaultCode, JointState, Message, ModeCommand, ModeRequest,
+    CanFrame, EncodeError, FaultCode, HostHeartbeat, JointState, Message, ModeCommand, ModeRequest,
     Node as BusNode, NodeState, Setpoint, Topology, MAX_JOINTS,
 };
 use firmware::ModelError;
@@ -35,6 +36,26 @@ pub const SETPOINT: Setpoint = Setpoint {
     u_d: 0.2,
     lambda_d: 0.0,
 };
+
+/// The node's settings of the rig: the defaults, with a host (command) timeout of 10 s, longer
+/// than any run of the rig (which sends no host heartbeat after the start): the check runs on
+/// every tick, and never trips.
+pub fn rig_config() -> NodeConfig {
+    NodeConfig {
+        host_timeout_s: 10.0,
+        ..NodeConfig::default()
+    }
+}
+
+/// The host heartbeat that echoes the arm token a node picks when its clock first reads
+/// `now_us` ([`first_session_token`]): Run needs it after Config.
+pub fn arm_frame(topo: &Topology, now_us: u64) -> Result<CanFrame, RigError> {
+    let hb = Message::HostHeartbeat(HostHeartbeat {
+        arm_token: first_session_token(now_us),
+    });
+    topo.encode::<CanFrame>(BusNode::Controller, &hb)
+        .map_err(RigError::Encode)
+}
 
 /// The node the board runs: RP hybrid controller on the in-memory bus.
 pub type BoardNode<'c> = ControllerNode<MemBus<BUS_DEPTH>, &'c ManualClock, RpRobot>;
@@ -143,14 +164,16 @@ impl Setup {
         &self,
         clock: C,
     ) -> Result<ControllerNode<MemBus<D>, C, RpRobot>, RigError> {
+        let [config, setpoint, run] = self.start;
+        let arm = arm_frame(&self.topo, clock.now_us())?;
         let mut node = ControllerNode::new(
             MemBus::new(),
             clock,
             self.robot.clone(),
             self.topo,
-            NodeConfig::default(),
+            rig_config(),
         );
-        for f in self.start {
+        for f in [config, setpoint, arm, run] {
             if !node.bus_mut().inject(f) {
                 return Err(RigError::BusFull);
             }
@@ -283,6 +306,10 @@ impl Can for ScheduledBus<'_> {
 /// Most start frames of a [`Preset`].
 pub const MAX_START: usize = 4;
 
+/// Start frames of the RP presets: Config, the set-point, the host heartbeat echoing the arm
+/// token, Run.
+pub const START_FRAMES: usize = 4;
+
 /// What a [`Preloaded`] node runs: its robot, the start frames (Config, robot choice and
 /// set-point, Run) and its sample state's joint-state frames for each 4-bit sequence number.
 pub struct Preset<R> {
@@ -305,8 +332,11 @@ impl Preset<RpRobot> {
     /// moving with u_d.
     pub fn rp() -> Result<Self, RigError> {
         let setup = Setup::new()?;
+        // the preloaded node's clock first reads one period (the start tick)
+        let [config, setpoint, run] = setup.start;
+        let first = [config, setpoint, arm_frame(&setup.topo, T_US)?, run];
         let mut start = [CanFrame::EMPTY; MAX_START];
-        for (slot, f) in start.iter_mut().zip(setup.start) {
+        for (slot, f) in start.iter_mut().zip(first) {
             *slot = f;
         }
         let mut frames = [[CanFrame::EMPTY; MAX_JOINTS]; 16];
@@ -319,7 +349,7 @@ impl Preset<RpRobot> {
             robot: setup.robot,
             topo: setup.topo,
             start,
-            start_len: setup.start.len(),
+            start_len: first.len(),
             frames,
             joints: 2,
         })
@@ -412,8 +442,7 @@ impl<'a, R: Robot> Preloaded<'a, R> {
             released,
             per_tick,
         };
-        let mut node =
-            ControllerNode::new(bus, clock, preset.robot, preset.topo, NodeConfig::default());
+        let mut node = ControllerNode::new(bus, clock, preset.robot, preset.topo, rig_config());
         node.tick();
         match node.state() {
             NodeState::Run => Ok(Self { node }),
@@ -461,7 +490,7 @@ mod tests {
         ];
         for preset in presets {
             let joints = preset.joints;
-            let mut schedule = Schedule::<{ 3 + 3 * 300 }>::of(&preset);
+            let mut schedule = Schedule::<{ 4 + 3 * 300 }>::of(&preset);
             let ticks = schedule.ticks();
             let mut p = Preloaded::with(&mut schedule, preset).unwrap();
             for k in 0..ticks {
@@ -477,7 +506,7 @@ mod tests {
 
     #[test]
     fn the_preloaded_node_runs_every_queued_tick_on_its_nominal_path() {
-        let mut schedule = Schedule::<2051>::new().unwrap();
+        let mut schedule = Schedule::<{ START_FRAMES + 2 * 1024 }>::new().unwrap();
         assert_eq!(schedule.ticks(), 1024);
         let mut p = Preloaded::new(&mut schedule).unwrap();
         for k in 0..1024 {

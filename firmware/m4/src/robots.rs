@@ -25,7 +25,8 @@ pub fn any_rp() -> Result<Preset<AnyRobot>, RigError> {
     })
 }
 
-/// The RRP arm at its hold pose at rest, started with `motion` (Config, `RrpMotion`, Run).
+/// The RRP arm at its hold pose at rest, started with `motion` (Config, `RrpMotion`, the host
+/// heartbeat that arms it, Run).
 pub fn rrp(motion: RrpMotionCode) -> Result<Preset<AnyRobot>, RigError> {
     let cfg = RrpControl::default();
     let robot =
@@ -51,6 +52,8 @@ pub fn rrp(motion: RrpMotionCode) -> Result<Preset<AnyRobot>, RigError> {
             BusNode::Controller,
             Message::RrpMotion(RrpMotion { motion }),
         )?,
+        // the preloaded node's clock first reads one period (the start tick)
+        crate::board::arm_frame(&topo, crate::board::T_US)?,
         mode(ModeRequest::Run)?,
     ];
     for (slot, f) in start.iter_mut().zip(first) {

@@ -54,6 +54,8 @@ pub mod cmd {
     pub const RRP_MOTION: u8 = 0x0A;
     /// RRP arm: self-motion progress (U, |p - p0|, distance to q_m).
     pub const RRP_PROGRESS: u8 = 0x0B;
+    /// Host heartbeat: the host is alive and echoes the node's arm token.
+    pub const HOST_HEARTBEAT: u8 = 0x0E;
 }
 
 /// `ParamAck.param_id` of the answers to commands that are no parameter: `0xFF00 | cmd`
@@ -178,12 +180,12 @@ const TO_HOST: &[Endpoint] = &[Endpoint::Host];
 pub static HEARTBEAT: MessageSpec = MessageSpec {
     name: "Heartbeat",
     cmd: cmd::HEARTBEAT,
-    dlc: 8,
+    dlc: 12,
     role: Role::Controller,
     sender: Endpoint::Controller,
     receivers: &[Endpoint::Host, Endpoint::Joints],
     period_s: 0.1,
-    comment: "Controller state, latched fault, refused-frame counters by kind, protocol version",
+    comment: "Controller state, latched fault, refused-frame counters by kind, protocol version, arm token, warnings",
     signals: &[
         version(0),
         choice("state", 8, 8, NodeState::CHOICES, "Node state"),
@@ -213,6 +215,18 @@ pub static HEARTBEAT: MessageSpec = MessageSpec {
             "Frames refused for a value (saturating)",
         ),
         count("seq", 56, 8, "Heartbeat counter (wraps)"),
+        count(
+            "arm_token",
+            64,
+            16,
+            "Arm token of this session (new at boot and on every entry into Stopped or Fault): Run needs a HostHeartbeat echoing it, received after the last Config or Stop",
+        ),
+        count(
+            "warnings",
+            80,
+            8,
+            "Bit 0: torque saturated at the last step; bit 1: CAN receive errors (error frames, error-passive) since the last heartbeat; bit 2: transmit failures since the last heartbeat; bit 3: a joint position or velocity inside its hysteresis band",
+        ),
     ],
 };
 
@@ -584,9 +598,31 @@ pub static CONFIG_ERASE: MessageSpec = MessageSpec {
     signals: &[version(0)],
 };
 
+/// Host heartbeat, 10 Hz: the host is alive (the node's command timeout) and echoes the
+/// node's arm token (Run needs one with the token of the current session).
+pub static HOST_HEARTBEAT: MessageSpec = MessageSpec {
+    name: "HostHeartbeat",
+    cmd: cmd::HOST_HEARTBEAT,
+    dlc: 3,
+    role: Role::Controller,
+    sender: Endpoint::Host,
+    receivers: TO_CONTROLLER,
+    period_s: 0.1,
+    comment: "The host is alive; echoes the arm token of the node's latest Heartbeat",
+    signals: &[
+        version(0),
+        count(
+            "arm_token",
+            8,
+            16,
+            "The arm_token of the node's latest Heartbeat",
+        ),
+    ],
+};
+
 /// Every message of the protocol: the first twelve in command order, later ones in the order
 /// they were added (new messages at the end).
-pub static MESSAGES: [&MessageSpec; 16] = [
+pub static MESSAGES: [&MessageSpec; 17] = [
     &HEARTBEAT,
     &MODE_COMMAND,
     &SETPOINT,
@@ -603,6 +639,7 @@ pub static MESSAGES: [&MessageSpec; 16] = [
     &RRP_PROGRESS,
     &CONFIG_SAVE,
     &CONFIG_ERASE,
+    &HOST_HEARTBEAT,
 ];
 
 /// The largest payload of the table: the frame type's capacity ([`MAX_DLC`]).

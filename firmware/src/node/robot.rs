@@ -132,6 +132,19 @@ pub trait Robot {
 
     /// Per-joint torque limits (N m, N) in force; entries past `JOINTS` are 0.
     fn tau_max(&self) -> [f32; MAX_JOINTS];
+
+    /// The set-point in force one step after `current` towards the commanded `target`, within
+    /// the robot's slew limit, `periods` sample periods later, and whether it reached `target`.
+    /// The node calls it only while a set-point received in Run is not yet reached (the first
+    /// step of a run takes its set-point as it is). Default: `target` at once.
+    fn slew(
+        &self,
+        _current: &Self::Setpoint,
+        target: &Self::Setpoint,
+        _periods: u32,
+    ) -> (Self::Setpoint, bool) {
+        (*target, true)
+    }
 }
 
 /// Writes `items` into the rows of `a` or, for an id `a` does not have, of `b` (a robot's two

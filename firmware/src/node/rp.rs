@@ -63,6 +63,7 @@ fn fault_code(f: Fault) -> FaultCode {
         Fault::StaleJoints => FaultCode::Watchdog,
         Fault::StaleForce => FaultCode::ForceStale,
         Fault::Singular | Fault::AngleOutOfRange => FaultCode::Model,
+        Fault::OffGuide => FaultCode::ConstraintResidual,
     }
 }
 
@@ -138,6 +139,16 @@ impl Robot for RpRobot {
     fn tau_max(&self) -> [f32; MAX_JOINTS] {
         [self.cfg.tau_max_1, self.cfg.tau_max_2, 0.0]
     }
+
+    /// The slew limits of [`HybridConfig`] (`u_d_rate_max`, `lambda_d_rate_max`).
+    fn slew(&self, current: &Setpoint, target: &Setpoint, periods: u32) -> (Setpoint, bool) {
+        let ((u_d, lambda_d), done) = self.cfg.slew(
+            (current.u_d, current.lambda_d),
+            (target.u_d, target.lambda_d),
+            periods,
+        );
+        (Setpoint { u_d, lambda_d }, done)
+    }
 }
 
 impl RpRobot {
@@ -164,7 +175,7 @@ impl RpRobot {
             lambda_d: sp.lambda_d,
             force: input.force.map(|(lambda, seq)| ForceSample { lambda, seq }),
         });
-        self.telemetry = [sp.u_d - out.e_u, out.e_u, out.lambda_fb, out.e_lambda];
+        self.telemetry = [out.u, out.e_u, out.lambda_fb, out.e_lambda];
         RobotOutput {
             tau: [out.tau.x, out.tau.y, 0.0],
             fault: out.fault.map(fault_code),

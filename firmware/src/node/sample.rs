@@ -45,6 +45,79 @@ pub enum ForceVerdict {
     Dropped,
     /// Saturated, non-finite or beyond the bound: not kept, a fault in Run.
     Implausible,
+    /// Kept, but the same value as in more than the allowed number of samples in a row while
+    /// the seq advanced (a frozen sensor): a fault in Run.
+    Frozen,
+}
+
+/// The per-sample plausibility bounds [`Sampler::take`] applies to a sample set (the node's
+/// rows `joint_jump_max`, `q_min_i`, `q_max_i`, `qd_max_i`), in the form one comparison per
+/// bound needs: position limits as a center and a half-width.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointBounds {
+    /// Largest |q_k - q_(k-1)| per sample period (infinite: no check).
+    pub jump: f32,
+    /// (q_min + q_max) / 2 per joint.
+    pub q_mid: [f32; MAX_JOINTS],
+    /// (q_max - q_min) / 2 per joint (q is inside when |q - q_mid| <= it).
+    pub q_half: [f32; MAX_JOINTS],
+    /// Speed limits |qdot|.
+    pub qd_max: [f32; MAX_JOINTS],
+}
+
+impl JointBounds {
+    /// Whether a joint of the first `joints` of `q`, `qd` is beyond its position limits
+    /// (first) or its speed limit (second).
+    pub fn outside(
+        &self,
+        joints: usize,
+        q: &[f32; MAX_JOINTS],
+        qd: &[f32; MAX_JOINTS],
+    ) -> (bool, bool) {
+        let joint = |i: usize| {
+            let (q, qd) = (q.get(i).copied()?, qd.get(i).copied()?);
+            let (m, h) = (self.q_mid.get(i).copied()?, self.q_half.get(i).copied()?);
+            let v = self.qd_max.get(i).copied()?;
+            Some(((q - m).abs() > h, qd.abs() > v))
+        };
+        (0..joints)
+            .filter_map(joint)
+            .fold((false, false), |(p, v), (pi, vi)| (p | pi, v | vi))
+    }
+
+    /// The bounds of the limits `q_min`, `q_max`, `qd_max` and the jump bound `jump` (0: none).
+    pub fn new(
+        jump: f32,
+        q_min: [f32; MAX_JOINTS],
+        q_max: [f32; MAX_JOINTS],
+        qd_max: [f32; MAX_JOINTS],
+    ) -> Self {
+        let mut q_mid = [0.0; MAX_JOINTS];
+        let mut q_half = [0.0; MAX_JOINTS];
+        for (((m, h), lo), hi) in q_mid
+            .iter_mut()
+            .zip(q_half.iter_mut())
+            .zip(q_min)
+            .zip(q_max)
+        {
+            *m = 0.5 * (lo + hi);
+            *h = 0.5 * (hi - lo);
+        }
+        Self {
+            jump: if jump > 0.0 { jump } else { f32::INFINITY },
+            q_mid,
+            q_half,
+            qd_max,
+        }
+    }
+}
+
+/// Top bit set iff |x| > w, for a bound `w_bits` = the bits of a w in [0, inf] (a NaN x is
+/// beyond every bound): the magnitudes' bit patterns order as the magnitudes do and stay below
+/// 2^31, so w - |x| as i32 is negative exactly when |x| > w.
+#[inline(always)]
+fn beyond(x: f32, w_bits: u32) -> u32 {
+    w_bits.wrapping_sub(x.to_bits() & 0x7FFF_FFFF)
 }
 
 /// What [`Sampler::take`] reports of the sample set it completed (its positions and
@@ -57,6 +130,9 @@ pub struct Sample {
     pub count: u32,
     /// Samples lost just before this one.
     pub missed: u32,
+    /// The set broke a bound of [`JointBounds`] (jump, position or speed; which one is the
+    /// caller's to tell, [`JointBounds::outside`]).
+    pub broken: bool,
 }
 
 /// Collects joint states and force readings. The number of joints is the robot's constant
@@ -70,6 +146,8 @@ pub struct Sampler {
     count: u32,
     force: Option<(f32, u32)>,
     force_seq: Option<u8>,
+    /// Force samples in a row with the value of the latest one.
+    force_same: u32,
 }
 
 impl Default for Sampler {
@@ -87,6 +165,7 @@ impl Sampler {
             count: 0,
             force: None,
             force_seq: None,
+            force_same: 0,
         }
     }
 
@@ -122,8 +201,10 @@ impl Sampler {
     /// Stores a force reading if it is plausible: a `Fault` reading is dropped (its value
     /// must not be used); a `Saturated` one, a non-finite one or one with |lambda_meas| >
     /// `max_abs` (N) is refused as [`ForceVerdict::Implausible`] (the real force may be anything
-    /// beyond the sensor's range: never taken as a value).
-    pub fn force(&mut self, f: &ForceReading, max_abs: f32) -> ForceVerdict {
+    /// beyond the sensor's range: never taken as a value). A new sample with the same value
+    /// as the previous one in more than `frozen_max` samples in a row (0: no check) is
+    /// [`ForceVerdict::Frozen`].
+    pub fn force(&mut self, f: &ForceReading, max_abs: f32, frozen_max: u32) -> ForceVerdict {
         match f.status {
             ForceStatus::Fault => return ForceVerdict::Dropped,
             ForceStatus::Saturated => return ForceVerdict::Implausible,
@@ -139,10 +220,38 @@ impl Sampler {
         let gap = self
             .force_seq
             .map_or(1, |p| u32::from(seq.wrapping_sub(p) & SEQ_MASK));
-        let n = self.force.map_or(0, |(_, n)| n).wrapping_add(gap);
-        self.force = Some((f.lambda_meas, n));
+        let (last, n) = self.force.map_or((f32::NAN, 0), |x| x);
+        // the same bits (a NaN `last` before the first sample never equals)
+        self.force_same = if last.to_bits() == f.lambda_meas.to_bits() {
+            self.force_same.saturating_add(1)
+        } else {
+            1
+        };
+        self.force = Some((f.lambda_meas, n.wrapping_add(gap)));
         self.force_seq = Some(seq);
+        if frozen_max > 0 && self.force_same > frozen_max {
+            return ForceVerdict::Frozen;
+        }
         ForceVerdict::Kept
+    }
+
+    /// The latest frame of each of the first `joints` joints, if every one has one: (q, qdot).
+    pub fn latest(&self, joints: usize) -> Option<([f32; MAX_JOINTS], [f32; MAX_JOINTS])> {
+        let (mut q, mut qd) = ([0.0; MAX_JOINTS], [0.0; MAX_JOINTS]);
+        for ((s, qk), qdk) in self
+            .slots
+            .iter()
+            .zip(q.iter_mut())
+            .zip(qd.iter_mut())
+            .take(joints)
+        {
+            if s.seq == NONE {
+                return None;
+            }
+            *qk = s.q;
+            *qdk = s.qd;
+        }
+        Some((q, qd))
     }
 
     /// The latest force reading and its running number.
@@ -153,7 +262,9 @@ impl Sampler {
     /// The complete, not yet used sample set of the first `joints` joints (1..=`MAX_JOINTS`),
     /// if there is one whose frames were all received within `max_age_us` before `now_us`
     /// (then marked used): its positions and velocities are written to `q` and `qd` (the other
-    /// entries are left as they are).
+    /// entries are left as they are; `q` must hold the previous set's positions, the jump's
+    /// reference), and [`Sample::flags`] tells which of `bounds` it broke (the jump is not
+    /// judged on the first set after [`Sampler::clear_joints`]).
     #[inline]
     pub fn take(
         &mut self,
@@ -162,6 +273,7 @@ impl Sampler {
         qd: &mut [f32; MAX_JOINTS],
         now_us: u64,
         max_age_us: u32,
+        bounds: &JointBounds,
     ) -> Option<Sample> {
         let [first, ..] = &self.slots;
         let seq = first.seq;
@@ -177,27 +289,43 @@ impl Sampler {
                 return None;
             }
         }
-        for ((s, qk), qdk) in self
+        let gap = u32::from(seq.wrapping_sub(self.used) & SEQ_MASK);
+        let (gap, jump) = if self.used == NONE {
+            // no previous set: no jump bound
+            (1, f32::INFINITY)
+        } else if gap == 1 {
+            (1, bounds.jump)
+        } else {
+            #[allow(clippy::cast_precision_loss)] // gap <= 15
+            (gap, bounds.jump * gap as f32)
+        };
+        // the bounds, without branches or FPU flag transfers per joint: |x| > w as
+        // `beyond(x, w)` on the bits (a NaN is beyond every bound), ORed
+        let jump = jump.to_bits();
+        let mut broken = 0_u32;
+        for (((((s, qk), qdk), mid), half), vmax) in self
             .slots
             .iter()
             .zip(q.iter_mut())
             .zip(qd.iter_mut())
+            .zip(&bounds.q_mid)
+            .zip(&bounds.q_half)
+            .zip(&bounds.qd_max)
             .take(joints)
         {
+            broken |= beyond(s.q - *qk, jump)
+                | beyond(s.q - *mid, half.to_bits())
+                | beyond(s.qd, vmax.to_bits());
             *qk = s.q;
             *qdk = s.qd;
         }
-        let gap = if self.used == NONE {
-            1
-        } else {
-            u32::from(seq.wrapping_sub(self.used) & SEQ_MASK)
-        };
         self.count = self.count.wrapping_add(gap);
         self.used = seq;
         Some(Sample {
             seq,
             count: self.count,
             missed: gap.saturating_sub(1),
+            broken: broken >> 31 != 0,
         })
     }
 }

@@ -238,4 +238,21 @@ impl Robot for AnyRobot {
             Self::Rrp(r) => r.tau_max(),
         }
     }
+
+    /// The chosen robot's slew limit (the RP arm's rates; the RRP arm's motion is a choice, at
+    /// once).
+    fn slew(
+        &self,
+        current: &AnySetpoint,
+        target: &AnySetpoint,
+        periods: u32,
+    ) -> (AnySetpoint, bool) {
+        match (self, current, target) {
+            (Self::Rp(r), AnySetpoint::Rp(c), AnySetpoint::Rp(t)) => {
+                let (sp, done) = r.slew(c, t, periods);
+                (AnySetpoint::Rp(sp), done)
+            }
+            _ => (*target, true),
+        }
+    }
 }

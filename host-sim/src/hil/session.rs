@@ -13,8 +13,8 @@ use firmware::node::{NodeConfig, NodeStats, RobotKind};
 use firmware::protocol::bus_load::{bus_load, schedule};
 use firmware::protocol::profile::{Profile, RP, RRP};
 use firmware::protocol::{
-    CanFrame, Message, ModeCommand, ModeRequest, Node as BusNode, NodeState, ParamResult, ParamSet,
-    RrpMotion, RrpMotionCode, Setpoint, Topology,
+    CanFrame, HostHeartbeat, Message, ModeCommand, ModeRequest, Node as BusNode, NodeState,
+    ParamResult, ParamSet, RrpMotion, RrpMotionCode, Setpoint, Topology,
 };
 use hal_socketcan::CanBus;
 
@@ -215,6 +215,17 @@ impl Host {
         })
     }
 
+    /// Echoes the arm token of the node's next heartbeat (Run needs it: docs/safety.md).
+    fn arm(&mut self) -> Result<()> {
+        let token = self
+            .expect(Duration::from_secs(5), |m| match m {
+                Message::Heartbeat(h) => Some(h.arm_token),
+                _ => None,
+            })?
+            .context("no heartbeat (arm token) from the controller node within 5 s")?;
+        self.send(Message::HostHeartbeat(HostHeartbeat { arm_token: token }))
+    }
+
     fn mode(&mut self, request: ModeRequest) -> Result<()> {
         self.send(Message::Mode(ModeCommand { request }))
     }
@@ -253,6 +264,8 @@ fn rows<T: Described>(t: &T) -> impl Iterator<Item = (u16, f32)> + '_ {
 fn node_params<S: HilScenario>(cfg: &S, watchdog: u32) -> Result<Vec<(u16, f32)>> {
     let node = NodeConfig {
         watchdog_periods: watchdog,
+        // the keep-alive answers each 10 Hz heartbeat; 2 s tolerates a loaded (emulated) host
+        host_timeout_s: 2.0,
         ..NodeConfig::default()
     };
     let choice = (ROBOT, f32::from(cfg.robot().code()));
@@ -279,10 +292,17 @@ pub fn run<S: HilScenario>(cfg: &S, opt: &HilOptions) -> Result<HilRun> {
     } else {
         None
     };
+    // the host heartbeat (the node's command timeout) on a socket of its own, echoing the
+    // token of every node heartbeat, until the run ends
+    let keep_alive = {
+        let (mut bus, stop) = (open(&opt.iface)?, Arc::clone(&stop));
+        std::thread::spawn(move || keep_alive(&mut bus, topology, &stop))
+    };
     let result = drive(cfg, opt, &mut host, topology, n);
     // leave the node stopped, then end it
     let _ = host.mode(ModeRequest::Stop);
     stop.store(true, Ordering::Relaxed);
+    let _ = keep_alive.join();
     let node = match node_thread {
         Some(t) => Some(
             t.join()
@@ -302,6 +322,24 @@ pub fn run<S: HilScenario>(cfg: &S, opt: &HilOptions) -> Result<HilRun> {
 }
 
 type Driven<P> = (Table, P, DeviceStats, f64);
+
+/// Answers every heartbeat of the controller node with a host heartbeat echoing its arm token,
+/// until `stop`.
+fn keep_alive(bus: &mut CanBus<CanFrame>, topology: Topology, stop: &AtomicBool) {
+    while !stop.load(Ordering::Relaxed) {
+        let Ok(Some(r)) = bus.receive_timeout(Duration::from_millis(50)) else {
+            continue;
+        };
+        if let Ok((BusNode::Controller, Message::Heartbeat(h))) = topology.decode(&r.frame) {
+            let echo = Message::HostHeartbeat(HostHeartbeat {
+                arm_token: h.arm_token,
+            });
+            if let Ok(f) = topology.encode::<CanFrame>(BusNode::Controller, &echo) {
+                let _ = bus.transmit(&f);
+            }
+        }
+    }
+}
 
 fn drive<S: HilScenario>(
     cfg: &S,
@@ -331,6 +369,7 @@ fn drive<S: HilScenario>(
     let (plant, columns) = cfg.plant()?;
     let mut device = PlantDevice::new(open(&opt.iface)?, topology, plant, columns);
     host.send(cfg.setpoint())?;
+    host.arm()?;
     host.mode(ModeRequest::Run)?;
     let t0 = Instant::now();
     device.run(opt.mode, n, opt.timeout)?;
