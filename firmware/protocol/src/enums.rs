@@ -127,5 +127,10 @@ wire_enum! {
         ReadOnly = 3,
         /// Not writable in the current state (e.g. in Run).
         WrongState = 4,
+        /// The `ParamSet` value is NaN or infinite (refused by the decoder); unchanged.
+        NotFinite = 5,
+        /// The `ParamSet` value is finite but beyond the wire's range |value| <= 1e6 (refused
+        /// by the decoder); unchanged.
+        BeyondWire = 6,
     }
 }

@@ -2,12 +2,13 @@
 //! and the addressed encode/decode that every transport uses.
 use embedded_can::{Frame, Id};
 
-use super::error::{DecodeError, EncodeError};
+use super::enums::ParamResult;
+use super::error::{DecodeError, EncodeError, ValueError};
 use super::fast;
 use super::frame::{compose_id, extended_raw, split_id, NodeId, MAX_DLC};
 use super::messages::{JointState, Message, Telemetry, TorqueCommand, MAX_JOINTS};
 use super::spec::{MessageSpec, Role};
-use super::table::{spec_of, MESSAGES};
+use super::table::{spec_of, MESSAGES, PARAM_SET};
 
 /// A bus participant with a node id.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -201,6 +202,44 @@ impl Topology {
             cmd,
         })??;
         Ok((node, msg))
+    }
+
+    /// The answer a controller owes for a `ParamSet` that [`Topology::decode`] refused for
+    /// its value: `Some((param_id, NotFinite | BeyondWire))` when `frame` is a standard-id
+    /// `ParamSet` to the controller, of the right length, whose value field is NaN or infinite
+    /// or finite with |value| > 1e6 (`err` is the decoder's verdict on it); `None` for every
+    /// other frame or error (a wrong length, version or id gets no answer: it names no
+    /// parameter for sure). So every `ParamSet` a node can read is answered by a `ParamAck`.
+    pub fn refused_param_set<F: Frame>(
+        &self,
+        frame: &F,
+        err: &DecodeError,
+    ) -> Option<(u16, ParamResult)> {
+        let DecodeError::Value(v) = err else {
+            return None;
+        };
+        let result = match v {
+            ValueError::NonFinite { message, .. } if *message == PARAM_SET.name => {
+                ParamResult::NotFinite
+            }
+            ValueError::OutOfRange { message, .. } if *message == PARAM_SET.name => {
+                ParamResult::BeyondWire
+            }
+            _ => return None,
+        };
+        let Id::Standard(id) = frame.id() else {
+            return None;
+        };
+        let (node_id, cmd) = split_id(id);
+        if cmd != PARAM_SET.cmd || self.node(node_id) != Some(Node::Controller) {
+            return None;
+        }
+        match frame.data() {
+            [lo, hi, ..] if frame.data().len() == usize::from(PARAM_SET.dlc) => {
+                Some((u16::from_le_bytes([*lo, *hi]), result))
+            }
+            _ => None,
+        }
     }
 
     /// The per-tick hot path of [`Topology::decode`] for a joint state (`table::JOINT_STATE`,

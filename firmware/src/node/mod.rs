@@ -33,7 +33,9 @@
 //! - **Parameters** (the rows of [`NodeConfig`] and of the robot's description,
 //!   [`Robot::FIELDS`]; docs/parameters.md), gains and lambda source are writable
 //!   in Config only and validated (all or none); every write or read is answered with a
-//!   `ParamAck` (`WrongState`, `OutOfRange`, `UnknownParam` on refusal; value 0 then).
+//!   `ParamAck` (`WrongState`, `OutOfRange`, `UnknownParam` on refusal; value 0 then), a
+//!   write whose value the decoder refuses too (`NotFinite`, `BeyondWire`: counted as a refused
+//!   frame and answered).
 //! - **Bad frames**: anything [`Topology::decode`] refuses (wrong length, unknown id, wrong
 //!   version, non-finite or out-of-range values, extended or remote frames, frames for other
 //!   nodes) and valid messages the node does not receive (its own outputs, a joint the robot
@@ -381,6 +383,10 @@ where
             Ok(x) => x,
             Err(e) => {
                 self.stats.errors.record(e.kind());
+                // a parameter write refused for its value is still answered, with the reason
+                if let Some((id, why)) = self.topology.refused_param_set(frame, &e) {
+                    self.ack(id, 0.0, why);
+                }
                 return false;
             }
         };

@@ -1,0 +1,103 @@
+//! Every `ParamSet` the node can read is answered (issue 16: NaN, +-inf and |value| > 1e6 went
+//! unanswered because the decoder refuses them): the `ParamAck` names the parameter and the
+//! reason (`NotFinite`, `BeyondWire`), the parameter keeps its value, and the frame still counts
+//! as refused for its value in the heartbeat's counters. A frame that names no parameter for
+//! sure (wrong length, another node's id) gets no answer.
+mod node_support;
+
+use firmware::config::Described;
+use firmware::model::rp::RpParams;
+use firmware::node::{ManualClock, Robot};
+use firmware::protocol::embedded_can::{Frame, StandardId};
+use firmware::protocol::{CanFrame, Message, ModeRequest, ParamAck, ParamResult};
+use node_support::{inject, mode, node, param, sent};
+
+/// A `ParamSet` frame written byte by byte (the encoder refuses these values): id 1 << 5 | 7.
+fn raw_param_set(node_id: u16, param_id: u16, value_bits: u32, len: usize) -> CanFrame {
+    let mut d = [0u8; 8];
+    d[..2].copy_from_slice(&param_id.to_le_bytes());
+    d[2..6].copy_from_slice(&value_bits.to_le_bytes());
+    CanFrame::new(StandardId::new(node_id << 5 | 0x07).unwrap(), &d[..len]).unwrap()
+}
+
+fn acks(msgs: &[Message]) -> Vec<ParamAck> {
+    msgs.iter()
+        .filter_map(|m| match m {
+            Message::ParamAck(a) => Some(*a),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn a_param_set_the_decoder_refuses_is_answered_with_its_reason() {
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    inject(&mut n, &[mode(ModeRequest::Config)]);
+    n.tick();
+    sent(&mut n);
+    let k_u_before = n.robot().param(param::K_U).unwrap();
+    let cases = [
+        (f32::NAN.to_bits(), ParamResult::NotFinite),
+        (0x7FC0_0001, ParamResult::NotFinite), // another NaN payload
+        (f32::INFINITY.to_bits(), ParamResult::NotFinite),
+        (f32::NEG_INFINITY.to_bits(), ParamResult::NotFinite),
+        (2.0e6_f32.to_bits(), ParamResult::BeyondWire),
+        ((-1.0e7_f32).to_bits(), ParamResult::BeyondWire),
+        (f32::MAX.to_bits(), ParamResult::BeyondWire),
+    ];
+    let value_errors_before = n.stats().errors.counters().value;
+    for (bits, want) in cases {
+        inject(&mut n, &[raw_param_set(1, param::K_U, bits, 6)]);
+        n.tick();
+        let a = acks(&sent(&mut n));
+        assert_eq!(a.len(), 1, "value bits {bits:#010x}: {a:?}");
+        assert_eq!(a[0].param_id, param::K_U, "{bits:#010x}");
+        assert_eq!(a[0].result, want, "{bits:#010x}");
+        assert_eq!(a[0].value, 0.0, "{bits:#010x}");
+        assert_eq!(n.robot().param(param::K_U), Some(k_u_before));
+    }
+    // still refused frames for the heartbeat's counters
+    assert_eq!(
+        u32::from(n.stats().errors.counters().value - value_errors_before),
+        cases.len() as u32
+    );
+    // an id no row has gets the decoder's reason too (not UnknownParam: the value is checked first)
+    inject(&mut n, &[raw_param_set(1, 0x7777, f32::NAN.to_bits(), 6)]);
+    n.tick();
+    let a = acks(&sent(&mut n));
+    assert_eq!(
+        (a[0].param_id, a[0].result),
+        (0x7777, ParamResult::NotFinite)
+    );
+    // the boundary itself is on the wire: 1e6 goes to the row's own checks
+    let m2 = RpParams::field_named("m2").unwrap();
+    inject(&mut n, &[raw_param_set(1, m2.id, 1.0e6_f32.to_bits(), 6)]);
+    n.tick();
+    let a = acks(&sent(&mut n));
+    assert_eq!(a[0].param_id, m2.id);
+    assert!(
+        !matches!(a[0].result, ParamResult::NotFinite | ParamResult::BeyondWire),
+        "{a:?}"
+    );
+}
+
+#[test]
+fn a_frame_that_names_no_parameter_for_sure_is_not_answered() {
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    inject(&mut n, &[mode(ModeRequest::Config)]);
+    n.tick();
+    sent(&mut n);
+    for f in [
+        // too short, too long
+        raw_param_set(1, param::K_U, f32::NAN.to_bits(), 5),
+        raw_param_set(1, param::K_U, f32::NAN.to_bits(), 8),
+        // another node's ParamSet
+        raw_param_set(2, param::K_U, f32::NAN.to_bits(), 6),
+    ] {
+        inject(&mut n, &[f]);
+        n.tick();
+        assert!(acks(&sent(&mut n)).is_empty(), "{f:?}");
+    }
+}
