@@ -9,4 +9,5 @@ pub mod params;
 pub mod plant;
 pub mod scenario;
 pub mod sensors;
+pub mod tool;
 pub mod trace;

@@ -22,12 +22,19 @@ pub struct Args {
     /// Bus, pacing and scenario options.
     #[command(flatten)]
     pub session: SessionArgs,
+    /// Only the devices (joints, force sensor) at wall-clock rate for the scenario's duration:
+    /// no host role, so a host tool (`robot-tool`) configures and runs the node.
+    #[arg(long)]
+    pub device_only: bool,
 }
 
 /// Runs `host-sim plant`.
 pub fn run(a: &Args) -> Result<()> {
     if a.session.scenario.sweep {
         bail!("--sweep runs in-process only (host-sim run rp-guide --sweep)");
+    }
+    if a.device_only {
+        return crate::hil::device::run_device_only(&a.session);
     }
     match a.robot {
         RobotKind::Rp => run_session(&a.session, false),

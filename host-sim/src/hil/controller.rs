@@ -9,7 +9,7 @@ use anyhow::{Context, Result};
 use firmware::control::hybrid::HybridConfig;
 use firmware::model::rp::RpParams;
 use firmware::node::{ControllerNode, NodeConfig, NodeStats, RpRobot};
-use firmware::protocol::{NodeId, Topology};
+use firmware::protocol::{FaultCode, NodeId, NodeState, Topology};
 
 use super::{open, wait_readable, WallClock};
 
@@ -30,6 +30,29 @@ pub fn topology(node_id: u8) -> Result<Topology> {
 
 /// Runs the node on `iface` until `stop` is set; returns its counters.
 pub fn run(iface: &str, node_id: u8, stop: &AtomicBool) -> Result<NodeStats> {
+    run_observed(iface, node_id, stop, Duration::MAX, |_| {})
+}
+
+/// What [`run_observed`] shows its observer: the node's state, latched fault and counters.
+#[derive(Debug, Clone, Copy)]
+pub struct Observed {
+    /// The node's state.
+    pub state: NodeState,
+    /// The latched fault.
+    pub fault: FaultCode,
+    /// The counters.
+    pub stats: NodeStats,
+}
+
+/// [`run`], calling `observe` every `every` (and once at the end) with the node's state and
+/// counters (`host-sim controller` prints them live).
+pub fn run_observed(
+    iface: &str,
+    node_id: u8,
+    stop: &AtomicBool,
+    every: Duration,
+    mut observe: impl FnMut(&Observed),
+) -> Result<NodeStats> {
     let bus = open(iface)?;
     let robot = RpRobot::new(RpParams::default(), HybridConfig::default())
         .map_err(|e| anyhow::anyhow!("default RP robot: {e}"))?;
@@ -40,10 +63,23 @@ pub fn run(iface: &str, node_id: u8, stop: &AtomicBool) -> Result<NodeStats> {
         topology(node_id)?,
         NodeConfig::default(),
     );
+    let seen = |n: &ControllerNode<_, _, RpRobot>| Observed {
+        state: n.state(),
+        fault: n.fault(),
+        stats: *n.stats(),
+    };
+    let mut next = std::time::Instant::now().checked_add(every);
     while !stop.load(Ordering::Relaxed) {
         let period = f64::from(firmware::node::Robot::period_s(node.robot()));
         wait_readable(node.bus(), Duration::from_secs_f64(period / 4.0))?;
         node.tick();
+        if let Some(t) = next {
+            if std::time::Instant::now() >= t {
+                observe(&seen(&node));
+                next = t.checked_add(every);
+            }
+        }
     }
+    observe(&seen(&node));
     Ok(*node.stats())
 }

@@ -204,3 +204,19 @@ impl PlantDevice {
         Ok(())
     }
 }
+
+/// `host-sim plant --device-only`: the plant of the scenario as devices only, at wall-clock
+/// rate (realtime) for the scenario's duration, whatever the node's state (zero torque held
+/// until it sends one); prints the device counters at the end.
+pub fn run_device_only(s: &crate::cmd::hil::SessionArgs) -> Result<()> {
+    let cfg = s.scenario.config()?;
+    let topology = super::controller::topology(s.node_id)?;
+    let mut device = PlantDevice::new(super::open(&s.iface)?, topology, &cfg)?;
+    device.run(Mode::Realtime, cfg.ticks()?, Duration::ZERO)?;
+    let st = device.stats();
+    println!(
+        "plant devices: {} samples, {} torques applied, {} missed deadlines",
+        st.samples, st.torques, st.missed_deadlines
+    );
+    Ok(())
+}
