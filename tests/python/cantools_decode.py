@@ -9,6 +9,7 @@ Prints one JSON object:
  "decoded": [{"id", "name", "signals": {name: physical value},
               "labels": {name: value-table name}} for each frame, in order,
              or {"id", "refused": <why>} for a frame no DBC message describes]}.
+A NaN or infinite value (a float signal) is the string "nan", "inf" or "-inf" (JSON has none).
 "labels" holds the signals whose raw value has a name in the DBC's value table (VAL_).
 A frame matches a DBC message only if its id *and* its id format (11 or 29 bits) are the
 message's: cantools looks messages up by the id's number alone, so a 29-bit 0x110 would
@@ -16,6 +17,7 @@ otherwise decode as JointState_1, a frame the node refuses.
 Exit status 3 if cantools is not installed (install it with scripts/setup).
 """
 import json
+import math
 import sys
 
 try:
@@ -40,6 +42,12 @@ def signal_def(s):
         "unit": s.unit,
         "choices": {str(int(k)): str(v) for k, v in (s.choices or {}).items()},
     }
+
+
+def num(v):
+    """A signal's value for JSON: the float, or for NaN and +-inf its name ("nan", "inf")."""
+    x = float(v)
+    return x if math.isfinite(x) else str(x)
 
 
 def main():
@@ -82,7 +90,7 @@ def main():
                 {
                     "id": frame["id"],
                     "name": msg.name,
-                    "signals": {k: float(v) for k, v in values.items()},
+                    "signals": {k: num(v) for k, v in values.items()},
                     "labels": {
                         k: str(v) for k, v in named.items() if not isinstance(v, (int, float))
                     },
