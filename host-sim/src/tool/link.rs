@@ -17,6 +17,10 @@ use crate::hil::{controller, open};
 /// Longest single wait on the socket, so Ctrl-C is seen within it.
 const SLICE: Duration = Duration::from_millis(50);
 
+/// A request (mode, parameter get/set) unanswered for this long is sent again, until the
+/// timeout.
+pub const RETRY: Duration = Duration::from_millis(500);
+
 /// A received message of the node, with its arrival time.
 #[derive(Debug, Clone, Copy)]
 pub struct Seen {
@@ -90,8 +94,17 @@ impl Link {
     }
 
     /// The first controller message within the timeout that `want` accepts.
-    pub fn expect<T>(&mut self, mut want: impl FnMut(&Message) -> Option<T>) -> Result<Option<T>> {
-        let deadline = Instant::now() + self.timeout;
+    pub fn expect<T>(&mut self, want: impl FnMut(&Message) -> Option<T>) -> Result<Option<T>> {
+        self.expect_within(self.timeout, want)
+    }
+
+    /// The first controller message within `wait` that `want` accepts.
+    pub fn expect_within<T>(
+        &mut self,
+        wait: Duration,
+        mut want: impl FnMut(&Message) -> Option<T>,
+    ) -> Result<Option<T>> {
+        let deadline = Instant::now() + wait;
         loop {
             let left = deadline.saturating_duration_since(Instant::now());
             let Some(s) = self.next(left)? else {
@@ -125,25 +138,30 @@ impl Link {
     /// Requests `request` and waits until the heartbeat shows `want` (`None`: any state);
     /// the state reached.
     pub fn mode(&mut self, request: ModeRequest, want: Option<NodeState>) -> Result<NodeState> {
-        self.send(Message::Mode(ModeCommand { request }))?;
         let deadline = Instant::now() + self.timeout;
         let (mut last, mut beats) = (None, 0);
         // a heartbeat already on its way may predate the request: wait for the state (or,
-        // with no state wanted, for the second heartbeat)
-        while Instant::now() < deadline {
-            let Some(h) = self.expect(|m| match m {
-                Message::Heartbeat(h) => Some(*h),
-                _ => None,
-            })?
-            else {
-                break;
-            };
-            last = Some(h);
-            beats += 1;
-            match want {
-                Some(w) if h.state == w => return Ok(h.state),
-                None if beats >= 2 => return Ok(h.state),
-                _ => {}
+        // with no state wanted, for the second heartbeat); the request is repeated every
+        // RETRY (a receive queue that overflowed may have lost it; requests are idempotent)
+        'send: while Instant::now() < deadline {
+            self.send(Message::Mode(ModeCommand { request }))?;
+            let resend = Instant::now() + RETRY;
+            while Instant::now() < resend.min(deadline) {
+                let left = resend.min(deadline).saturating_duration_since(Instant::now());
+                let Some(h) = self.expect_within(left, |m| match m {
+                    Message::Heartbeat(h) => Some(*h),
+                    _ => None,
+                })?
+                else {
+                    continue 'send;
+                };
+                last = Some(h);
+                beats += 1;
+                match want {
+                    Some(w) if h.state == w => return Ok(h.state),
+                    None if beats >= 2 => return Ok(h.state),
+                    _ => {}
+                }
             }
         }
         match (last, want) {
@@ -187,23 +205,37 @@ impl Link {
         self.send(Message::Setpoint(Setpoint { u_d, lambda_d }))
     }
 
-    fn ack(&mut self, id: u16, what: &str) -> Result<ParamAck> {
-        self.expect(|m| match m {
-            Message::ParamAck(a) if a.param_id == id => Some(*a),
-            _ => None,
-        })?
-        .with_context(|| {
-            format!(
-                "no ParamAck for {what} from node {} within {:?}",
-                self.node_id, self.timeout
-            )
-        })
+    /// Sends `msg` (through `send`) and waits for the `ParamAck` of `id`, sending again every
+    /// [`RETRY`] until the timeout (a lost frame; get and set are idempotent).
+    fn ack(
+        &mut self,
+        id: u16,
+        what: &str,
+        mut send: impl FnMut(&mut Self) -> Result<()>,
+    ) -> Result<ParamAck> {
+        let deadline = Instant::now() + self.timeout;
+        while Instant::now() < deadline {
+            send(self)?;
+            let wait = RETRY.min(deadline.saturating_duration_since(Instant::now()));
+            if let Some(a) = self.expect_within(wait, |m| match m {
+                Message::ParamAck(a) if a.param_id == id => Some(*a),
+                _ => None,
+            })? {
+                return Ok(a);
+            }
+        }
+        bail!(
+            "no ParamAck for {what} from node {} within {:?}",
+            self.node_id,
+            self.timeout
+        )
     }
 
     /// Reads `field` from the node.
     pub fn get(&mut self, field: &Field) -> Result<f32> {
-        self.send(Message::ParamGet(ParamGet { param_id: field.id }))?;
-        let a = self.ack(field.id, field.name)?;
+        let a = self.ack(field.id, field.name, |l| {
+            l.send(Message::ParamGet(ParamGet { param_id: field.id }))
+        })?;
         if a.result != ParamResult::Ok {
             bail!(
                 "node {} refused to read {}: {:?}",
@@ -218,16 +250,17 @@ impl Link {
     /// Writes `field` = `value`; the node's answer (its value after the write) or an error
     /// with the reason.
     pub fn set(&mut self, field: &Field, value: f32) -> Result<f32> {
-        self.send(Message::ParamSet(ParamSet {
-            param_id: field.id,
-            value,
-        }))
-        .or_else(|e| {
-            // a value the encoder refuses (NaN, |v| > 1e6): send its bits anyway, so the
-            // node's own answer (NotFinite, BeyondWire) is what the user sees
-            self.send_raw_param_set(field.id, value).context(e)
+        let a = self.ack(field.id, field.name, |l| {
+            l.send(Message::ParamSet(ParamSet {
+                param_id: field.id,
+                value,
+            }))
+            .or_else(|e| {
+                // a value the encoder refuses (NaN, |v| > 1e6): send its bits anyway, so the
+                // node's own answer (NotFinite, BeyondWire) is what the user sees
+                l.send_raw_param_set(field.id, value).context(e)
+            })
         })?;
-        let a = self.ack(field.id, field.name)?;
         match a.result {
             ParamResult::Ok => Ok(a.value),
             r => bail!(

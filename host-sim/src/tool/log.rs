@@ -53,12 +53,13 @@ pub struct LogStats {
     pub telemetry: u64,
 }
 
-/// Records `duration` (or until Ctrl-C) of traffic into `out`; `t_c` is the control period.
+/// Records `duration` (`None`: until Ctrl-C) of traffic into `out`; `t_c` is the control
+/// period.
 pub fn record(
     link: &mut Link,
     profile: &Profile,
     t_c: f64,
-    duration: Duration,
+    duration: Option<Duration>,
     out: &Path,
 ) -> Result<LogStats> {
     let mut w = csv::Writer::from_path(out)
@@ -71,9 +72,17 @@ pub fn record(
     let mut telemetry: Option<Telemetry> = None;
     let (mut k, mut last_seq) = (0u64, None::<u8>);
     let mut stats = LogStats::default();
-    let deadline = Instant::now() + duration;
+    let deadline = duration.and_then(|d| Instant::now().checked_add(d));
+    // the wait of one receive: what is left, or a second at a time without an end
+    let left = || deadline.map_or(Duration::from_secs(1), |d| d.saturating_duration_since(Instant::now()));
     let result = (|| -> Result<()> {
-        while let Some(s) = link.next(deadline.saturating_duration_since(Instant::now()))? {
+        loop {
+            let Some(s) = link.next(left())? else {
+                if deadline.is_some() {
+                    break;
+                }
+                continue;
+            };
             match (s.from, s.msg) {
                 (Node::Joint(i), Message::JointState(js)) => {
                     if let Some(p) = pending.get_mut(usize::from(i)) {
@@ -124,7 +133,7 @@ pub fn record(
                 }
                 _ => {}
             }
-            if Instant::now() >= deadline {
+            if left().is_zero() && deadline.is_some() {
                 break;
             }
         }

@@ -275,10 +275,10 @@ fn on_node(cli: &Cli, p: &NodeParams, link: &mut Link) -> Result<()> {
         Command::Watch { once: false, .. } => watch::interactive(link, &cli.iface, &units)?,
         Command::Log { out, duration } => {
             let t_c = match p.field("T_c") {
-                Ok(f) => f64::from(link.get(f)?),
+                Ok(f) => params::shortest(link.get(f)?),
                 Err(_) => 1e-3,
             };
-            let d = duration.map_or(Ok(Duration::MAX), |d| secs(d, "duration"))?;
+            let d = duration.map(|d| secs(d, "duration")).transpose()?;
             let s = log::record(link, p.profile, t_c, d, out)?;
             println!(
                 "wrote {}: {} rows ({} with telemetry, {} torques without a whole sample)",

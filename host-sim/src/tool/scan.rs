@@ -157,3 +157,50 @@ pub fn status(link: &mut Link, time: Duration) -> Result<String> {
     }
     Ok(s)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use firmware::protocol::{compose_id, ErrorCounters, FaultCode, NodeId, NodeState};
+
+    fn heartbeat_frame(node: u8, version: u8) -> CanFrame {
+        let hb = Heartbeat {
+            state: NodeState::Config,
+            fault: FaultCode::None,
+            errors: ErrorCounters {
+                length: 1,
+                unknown_id: 2,
+                version: 3,
+                value: 4,
+            },
+            seq: 9,
+        };
+        let t = crate::hil::controller::topology(node).unwrap();
+        let f: CanFrame = t
+            .encode(firmware::protocol::Node::Controller, &Message::Heartbeat(hb))
+            .unwrap();
+        let mut d = f.data().to_vec();
+        d[0] = version;
+        CanFrame::new(f.id(), &d).unwrap()
+    }
+
+    #[test]
+    fn a_heartbeat_is_read_at_any_node_id_and_another_version_is_named() {
+        let (id, v, hb) = heartbeat_of(&heartbeat_frame(5, PROTOCOL_VERSION)).unwrap();
+        assert_eq!((id, v), (5, PROTOCOL_VERSION));
+        let hb = hb.unwrap();
+        assert_eq!((hb.state, hb.errors.value, hb.seq), (NodeState::Config, 4, 9));
+        let (id, v, hb) = heartbeat_of(&heartbeat_frame(7, PROTOCOL_VERSION + 1)).unwrap();
+        assert_eq!((id, v, hb), (7, PROTOCOL_VERSION + 1, None));
+        let table = scan_table(&[Found {
+            node_id: 7,
+            version: v,
+            heartbeat: None,
+            beats: 1,
+        }]);
+        assert!(table.contains("speaks protocol 3"), "{table}");
+        // not a heartbeat: a ParamAck id
+        let sid = compose_id(NodeId::new(1).unwrap(), cmd::PARAM_ACK).unwrap();
+        assert!(heartbeat_of(&CanFrame::new(sid, &[0; 7]).unwrap()).is_none());
+    }
+}

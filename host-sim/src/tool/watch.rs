@@ -192,3 +192,50 @@ pub fn interactive(link: &mut Link, iface: &str, units: &[&str; 3]) -> Result<()
     }
     result
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tool::link::Seen;
+    use firmware::protocol::{ErrorCounters, FaultCode, Heartbeat, Message, Node, NodeState, Telemetry};
+
+    #[test]
+    fn one_frame_shows_state_counters_and_telemetry() {
+        let mut m = Monitor::new();
+        let at = Instant::now();
+        m.see(&Seen {
+            from: Node::Controller,
+            msg: Message::Heartbeat(Heartbeat {
+                state: NodeState::Run,
+                fault: FaultCode::None,
+                errors: ErrorCounters {
+                    length: 0,
+                    unknown_id: 3,
+                    version: 0,
+                    value: 1,
+                },
+                seq: 4,
+            }),
+            at,
+        });
+        for k in 0..50 {
+            m.see(&Seen {
+                from: Node::Controller,
+                msg: Message::Telemetry(Telemetry {
+                    u: 0.002 * k as f32,
+                    e_u: 0.1 - 0.002 * k as f32,
+                    lambda: 5.0,
+                    e_lambda: 0.0,
+                    saturated: 0,
+                }),
+                at,
+            });
+        }
+        let text = render_text(&m, 1, "vcan0", &["N m", "N", ""]).unwrap();
+        assert!(text.contains("state Run"), "{text}");
+        assert!(text.contains("unknown id 3"), "{text}");
+        assert!(text.contains("u = +0.09800 m/s"), "{text}");
+        assert!(text.contains("lambda = +5.00000 N"), "{text}");
+        assert_eq!(text.lines().count(), usize::from(ONCE_SIZE.1));
+    }
+}
