@@ -53,6 +53,19 @@ impl Link {
         })
     }
 
+    /// Receives only the controller's frames (a kernel filter on the socket, CAN_RAW_FILTER):
+    /// a host that only talks to the node then never queues the joints' 1 kHz traffic
+    /// behind its answers.
+    pub fn only_controller(&self) -> Result<()> {
+        use socketcan::{CanFilter, SocketOptions};
+        let id = u32::from(self.node_id) << 5;
+        let mask = 0x7E0 | socketcan::id::CAN_EFF_FLAG | socketcan::id::CAN_RTR_FLAG;
+        self.bus
+            .socket()
+            .set_filters(&[CanFilter::new(id, mask)])
+            .context("setting the CAN filter")
+    }
+
     /// The node id.
     pub fn node_id(&self) -> u8 {
         self.node_id

@@ -214,6 +214,9 @@ pub fn run(cli: &Cli) -> Result<()> {
         return Ok(());
     }
     let mut link = Link::open(&cli.iface, cli.node, secs(cli.timeout, "timeout")?)?;
+    if !matches!(cli.command, Command::Watch { .. } | Command::Log { .. }) {
+        link.only_controller()?;
+    }
     let result = on_node(cli, &p, &mut link);
     if result
         .as_ref()

@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use firmware::protocol::embedded_can::{Frame, Id};
 use firmware::protocol::table::{cmd, HEARTBEAT};
 use firmware::protocol::{split_id, CanFrame, Heartbeat, Message, PROTOCOL_VERSION};
@@ -47,6 +47,14 @@ pub fn heartbeat_of(f: &CanFrame) -> Option<(u8, u8, Option<Heartbeat>)> {
 /// Listens on `iface` for `time` and lists the nodes whose heartbeats it heard.
 pub fn scan(iface: &str, time: Duration) -> Result<Vec<Found>> {
     let mut bus: CanBus<CanFrame> = open(iface)?;
+    {
+        // heartbeats only (any node id), so the joints' traffic never queues up
+        use socketcan::{CanFilter, SocketOptions};
+        let mask = 0x01F | socketcan::id::CAN_EFF_FLAG | socketcan::id::CAN_RTR_FLAG;
+        bus.socket()
+            .set_filters(&[CanFilter::new(u32::from(cmd::HEARTBEAT), mask)])
+            .context("setting the CAN filter")?;
+    }
     let deadline = Instant::now() + time;
     let mut found: BTreeMap<u8, Found> = BTreeMap::new();
     loop {
