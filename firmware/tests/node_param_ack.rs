@@ -77,7 +77,10 @@ fn a_param_set_the_decoder_refuses_is_answered_with_its_reason() {
     let a = acks(&sent(&mut n));
     assert_eq!(a[0].param_id, m2.id);
     assert!(
-        !matches!(a[0].result, ParamResult::NotFinite | ParamResult::BeyondWire),
+        !matches!(
+            a[0].result,
+            ParamResult::NotFinite | ParamResult::BeyondWire
+        ),
         "{a:?}"
     );
 }

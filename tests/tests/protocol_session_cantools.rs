@@ -28,6 +28,11 @@ fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
+/// (signal, value) pairs a sender meant.
+type Signals = Vec<(&'static str, f64)>;
+/// (signal, value-table name) pairs a frame must decode to.
+type Labels = Vec<(&'static str, &'static str)>;
+
 /// One frame of the log and what its sender meant by it: (signal, value) pairs, and the
 /// value-table labels (signal, name) it must decode to.
 struct Entry {
@@ -74,7 +79,7 @@ fn f<T: Into<f64>>(x: T) -> f64 {
 }
 
 /// The signals a host or device message means (written from the message's fields).
-fn meant_of(msg: &Message) -> (Vec<(&'static str, f64)>, Vec<(&'static str, &'static str)>) {
+fn meant_of(msg: &Message) -> (Signals, Labels) {
     match msg {
         Message::Mode(m) => (
             vec![
@@ -140,8 +145,16 @@ impl Session<'_> {
         self.raw(fr, Some(meant), labels);
     }
 
-    fn raw(&mut self, fr: CanFrame, meant: Option<Vec<(&'static str, f64)>>, labels: Vec<(&'static str, &'static str)>) {
-        self.log.push_str(&candump_line(firmware::node::Clock::now_us(self.clock), &fr));
+    fn raw(
+        &mut self,
+        fr: CanFrame,
+        meant: Option<Vec<(&'static str, f64)>>,
+        labels: Vec<(&'static str, &'static str)>,
+    ) {
+        self.log.push_str(&candump_line(
+            firmware::node::Clock::now_us(self.clock),
+            &fr,
+        ));
         assert!(self.node.bus_mut().inject(fr));
         self.entries.push(Entry { meant, labels });
     }
@@ -152,7 +165,10 @@ impl Session<'_> {
         let report = self.node.tick();
         let mut acks = std::mem::take(&mut self.acks_due).into_iter();
         while let Some(fr) = self.node.bus_mut().pop_sent() {
-            self.log.push_str(&candump_line(firmware::node::Clock::now_us(self.clock), &fr));
+            self.log.push_str(&candump_line(
+                firmware::node::Clock::now_us(self.clock),
+                &fr,
+            ));
             let Id::Standard(id) = fr.id() else {
                 panic!("the node sent a 29-bit id")
             };
@@ -196,7 +212,9 @@ impl Session<'_> {
                     )
                 }
                 "TorqueCommand" => {
-                    let tau = report.torque.expect("a torque frame without a reported torque");
+                    let tau = report
+                        .torque
+                        .expect("a torque frame without a reported torque");
                     // the seq: the sample's (the zero torque after Stop: the next one)
                     let seq = f64::from(fr.data()[0] & 0x0F);
                     (
@@ -384,10 +402,7 @@ fn cantools_decodes_a_recorded_session_as_every_sender_meant_it() {
             .as_str()
             .unwrap_or_else(|| panic!("frame {k} refused: {got}"));
         *by_name.entry(name.to_owned()).or_default() += 1;
-        let cmd = MESSAGES
-            .iter()
-            .find(|m| name.starts_with(m.name))
-            .unwrap();
+        let cmd = MESSAGES.iter().find(|m| name.starts_with(m.name)).unwrap();
         let signals = got["signals"].as_object().unwrap();
         if !(cmd.name == "ParamSet" && meant.len() == 1) {
             assert_eq!(signals.len(), meant.len(), "frame {k} {name}: {got}");
@@ -405,7 +420,10 @@ fn cantools_decodes_a_recorded_session_as_every_sender_meant_it() {
                 Encoding::F32 { .. } => theirs as f32 == *want as f32,
                 Encoding::Int { .. } => (theirs - want).abs() <= tol,
             };
-            assert!(ok, "frame {k} {name}.{sig}: meant {want}, cantools {theirs}");
+            assert!(
+                ok,
+                "frame {k} {name}.{sig}: meant {want}, cantools {theirs}"
+            );
         }
         for (sig, label) in &e.labels {
             assert_eq!(got["labels"][*sig], *label, "frame {k} {name}.{sig}");
@@ -428,5 +446,8 @@ fn cantools_decodes_a_recorded_session_as_every_sender_meant_it() {
     }
     // 150 control steps and the zero torque after Stop
     assert_eq!(by_name["TorqueCommand"], 151, "{by_name:?}");
-    println!("cantools agreed on {} frames of the session: {by_name:?}", s.entries.len());
+    println!(
+        "cantools agreed on {} frames of the session: {by_name:?}",
+        s.entries.len()
+    );
 }

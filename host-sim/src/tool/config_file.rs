@@ -129,7 +129,11 @@ mod tests {
             for (k, v) in &dumped {
                 assert_eq!(Some(v), original.get(k), "{robot}: {k}");
             }
-            assert_eq!(dumped.len() + loaded.skipped.len(), original.len(), "{robot}");
+            assert_eq!(
+                dumped.len() + loaded.skipped.len(),
+                original.len(),
+                "{robot}"
+            );
         }
     }
 
@@ -138,7 +142,10 @@ mod tests {
         let p = NodeParams::of("rp").unwrap();
         let e = format!("{:#}", parse("I_1 = 0.5\n", &p).unwrap_err());
         assert!(e.contains("`I1`"), "{e}");
-        let e = format!("{:#}", parse("lambda_source = \"magic\"\n", &p).unwrap_err());
+        let e = format!(
+            "{:#}",
+            parse("lambda_source = \"magic\"\n", &p).unwrap_err()
+        );
         assert!(e.contains("model, sensor"), "{e}");
     }
 }

@@ -160,7 +160,9 @@ impl Link {
             self.send(Message::Mode(ModeCommand { request }))?;
             let resend = Instant::now() + RETRY;
             while Instant::now() < resend.min(deadline) {
-                let left = resend.min(deadline).saturating_duration_since(Instant::now());
+                let left = resend
+                    .min(deadline)
+                    .saturating_duration_since(Instant::now());
                 let Some(h) = self.expect_within(left, |m| match m {
                     Message::Heartbeat(h) => Some(*h),
                     _ => None,

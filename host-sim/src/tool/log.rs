@@ -62,8 +62,8 @@ pub fn record(
     duration: Option<Duration>,
     out: &Path,
 ) -> Result<LogStats> {
-    let mut w = csv::Writer::from_path(out)
-        .with_context(|| format!("cannot write {}", out.display()))?;
+    let mut w =
+        csv::Writer::from_path(out).with_context(|| format!("cannot write {}", out.display()))?;
     let cols = columns(profile);
     w.write_record(cols.iter().map(|(n, _)| n.as_str()))?;
     let joints = profile.joints.len();
@@ -74,7 +74,11 @@ pub fn record(
     let mut stats = LogStats::default();
     let deadline = duration.and_then(|d| Instant::now().checked_add(d));
     // the wait of one receive: what is left, or a second at a time without an end
-    let left = || deadline.map_or(Duration::from_secs(1), |d| d.saturating_duration_since(Instant::now()));
+    let left = || {
+        deadline.map_or(Duration::from_secs(1), |d| {
+            d.saturating_duration_since(Instant::now())
+        })
+    };
     let result = (|| -> Result<()> {
         loop {
             let Some(s) = link.next(left())? else {
@@ -92,8 +96,11 @@ pub fn record(
                 (Node::Controller, Message::Telemetry(t)) => telemetry = Some(t),
                 (Node::Controller, Message::Torque(t)) => {
                     let seq = usize::from(t.seq & 15);
-                    let states: Vec<Option<JointState>> =
-                        pending.iter_mut().take(joints).map(|p| p[seq].take()).collect();
+                    let states: Vec<Option<JointState>> = pending
+                        .iter_mut()
+                        .take(joints)
+                        .map(|p| p[seq].take())
+                        .collect();
                     if states.iter().any(Option::is_none) {
                         // a zero torque after a stop or fault answers no sample
                         stats.incomplete += 1;

@@ -235,7 +235,9 @@ fn on_node(cli: &Cli, p: &NodeParams, link: &mut Link) -> Result<()> {
     match &cli.command {
         Command::Scan { .. } => unreachable!("handled before"),
         Command::Status { time } => print!("{}", scan::status(link, secs(*time, "time")?)?),
-        Command::Param { op: ParamOp::Get { name } } => {
+        Command::Param {
+            op: ParamOp::Get { name },
+        } => {
             let f = p.field(name)?;
             println!("{} = {}", f.name, show(f, link.get(f)?));
         }
@@ -268,7 +270,10 @@ fn on_node(cli: &Cli, p: &NodeParams, link: &mut Link) -> Result<()> {
         }
         Command::Setpoint { u_d, lambda_d } => {
             link.setpoint(*u_d, *lambda_d)?;
-            println!("node {}: set-point u_d = {u_d} m/s, lambda_d = {lambda_d} N", cli.node);
+            println!(
+                "node {}: set-point u_d = {u_d} m/s, lambda_d = {lambda_d} N",
+                cli.node
+            );
         }
         Command::Watch { once: true, time } => {
             let mut m = monitor::Monitor::new();
@@ -293,7 +298,13 @@ fn on_node(cli: &Cli, p: &NodeParams, link: &mut Link) -> Result<()> {
             let cols = log::columns(p.profile);
             let units: Vec<String> = cols
                 .iter()
-                .map(|(n, u)| if u.is_empty() { n.clone() } else { format!("{n} [{u}]") })
+                .map(|(n, u)| {
+                    if u.is_empty() {
+                        n.clone()
+                    } else {
+                        format!("{n} [{u}]")
+                    }
+                })
                 .collect();
             println!("columns: {}", units.join(", "));
         }
@@ -304,7 +315,10 @@ fn on_node(cli: &Cli, p: &NodeParams, link: &mut Link) -> Result<()> {
             duration,
         } => {
             let plan = run::RunPlan {
-                config: config.as_ref().map(|f| config_file::read(f, p)).transpose()?,
+                config: config
+                    .as_ref()
+                    .map(|f| config_file::read(f, p))
+                    .transpose()?,
                 u_d: *u_d,
                 lambda_d: *lambda_d,
                 duration: secs(*duration, "duration")?,

@@ -63,7 +63,12 @@ impl NodeParams {
         }
         let mut near: Vec<(usize, &str)> = self
             .rows()
-            .map(|(_, f)| (distance(&name.to_lowercase(), &f.name.to_lowercase()), f.name))
+            .map(|(_, f)| {
+                (
+                    distance(&name.to_lowercase(), &f.name.to_lowercase()),
+                    f.name,
+                )
+            })
             .collect();
         near.sort_unstable();
         let close: Vec<&str> = near
@@ -205,7 +210,10 @@ mod tests {
         let e = format!("{:#}", p.field("tc").unwrap_err());
         assert!(e.contains("`T_c`"), "{e}");
         let e = format!("{:#}", p.field("zzzzzzzzzzzz").unwrap_err());
-        assert!(e.contains("its parameters:") && e.contains("watchdog_periods"), "{e}");
+        assert!(
+            e.contains("its parameters:") && e.contains("watchdog_periods"),
+            "{e}"
+        );
         assert!(NodeParams::of("scara").is_err());
     }
 

@@ -185,7 +185,10 @@ mod tests {
         };
         let t = crate::hil::controller::topology(node).unwrap();
         let f: CanFrame = t
-            .encode(firmware::protocol::Node::Controller, &Message::Heartbeat(hb))
+            .encode(
+                firmware::protocol::Node::Controller,
+                &Message::Heartbeat(hb),
+            )
             .unwrap();
         let mut d = f.data().to_vec();
         d[0] = version;
@@ -197,7 +200,10 @@ mod tests {
         let (id, v, hb) = heartbeat_of(&heartbeat_frame(5, PROTOCOL_VERSION)).unwrap();
         assert_eq!((id, v), (5, PROTOCOL_VERSION));
         let hb = hb.unwrap();
-        assert_eq!((hb.state, hb.errors.value, hb.seq), (NodeState::Config, 4, 9));
+        assert_eq!(
+            (hb.state, hb.errors.value, hb.seq),
+            (NodeState::Config, 4, 9)
+        );
         let (id, v, hb) = heartbeat_of(&heartbeat_frame(7, PROTOCOL_VERSION + 1)).unwrap();
         assert_eq!((id, v, hb), (7, PROTOCOL_VERSION + 1, None));
         let table = scan_table(&[Found {

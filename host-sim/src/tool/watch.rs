@@ -127,9 +127,11 @@ fn sparkline(f: &mut Frame, m: &Monitor, i: usize, name: &str, unit: &str, area:
     let xs = m.channel(i);
     let title = match xs.last() {
         Some(last) => {
-            let (lo, hi) = xs.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), &x| {
-                (l.min(x), h.max(x))
-            });
+            let (lo, hi) = xs
+                .iter()
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), &x| {
+                    (l.min(x), h.max(x))
+                });
             format!(" {name} = {last:+.5} {unit}  [{lo:+.5} .. {hi:+.5}] ")
         }
         None => format!(" {name}: no telemetry "),
@@ -170,8 +172,8 @@ pub fn interactive(link: &mut Link, iface: &str, units: &[&str; 3]) -> Result<()
             terminal.draw(|f| draw(f, &m, link.node_id(), iface, units))?;
             while event::poll(Duration::ZERO)? {
                 if let Event::Key(k) = event::read()? {
-                    let ctrl_c = k.code == KeyCode::Char('c')
-                        && k.modifiers.contains(KeyModifiers::CONTROL);
+                    let ctrl_c =
+                        k.code == KeyCode::Char('c') && k.modifiers.contains(KeyModifiers::CONTROL);
                     if ctrl_c {
                         raise();
                     }
@@ -197,7 +199,9 @@ pub fn interactive(link: &mut Link, iface: &str, units: &[&str; 3]) -> Result<()
 mod tests {
     use super::*;
     use crate::tool::link::Seen;
-    use firmware::protocol::{ErrorCounters, FaultCode, Heartbeat, Message, Node, NodeState, Telemetry};
+    use firmware::protocol::{
+        ErrorCounters, FaultCode, Heartbeat, Message, Node, NodeState, Telemetry,
+    };
 
     #[test]
     fn one_frame_shows_state_counters_and_telemetry() {
