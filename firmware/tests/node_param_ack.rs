@@ -9,8 +9,8 @@ use firmware::config::Described;
 use firmware::model::rp::RpParams;
 use firmware::node::{ManualClock, Robot};
 use firmware::protocol::embedded_can::{Frame, StandardId};
-use firmware::protocol::{CanFrame, Message, ModeRequest, ParamAck, ParamResult};
-use node_support::{inject, mode, node, param, sent};
+use firmware::protocol::{CanFrame, ModeRequest, ParamResult};
+use node_support::{acks, inject, mode, node, param, sent};
 
 /// A `ParamSet` frame written byte by byte (the encoder refuses these values): id 1 << 5 | 7.
 fn raw_param_set(node_id: u16, param_id: u16, value_bits: u32, len: usize) -> CanFrame {
@@ -18,15 +18,6 @@ fn raw_param_set(node_id: u16, param_id: u16, value_bits: u32, len: usize) -> Ca
     d[..2].copy_from_slice(&param_id.to_le_bytes());
     d[2..6].copy_from_slice(&value_bits.to_le_bytes());
     CanFrame::new(StandardId::new(node_id << 5 | 0x07).unwrap(), &d[..len]).unwrap()
-}
-
-fn acks(msgs: &[Message]) -> Vec<ParamAck> {
-    msgs.iter()
-        .filter_map(|m| match m {
-            Message::ParamAck(a) => Some(*a),
-            _ => None,
-        })
-        .collect()
 }
 
 #[test]

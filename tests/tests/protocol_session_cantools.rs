@@ -429,20 +429,19 @@ fn cantools_decodes_a_recorded_session_as_every_sender_meant_it() {
             assert_eq!(got["labels"][*sig], *label, "frame {k} {name}.{sig}");
         }
     }
-    for want in [
-        "Heartbeat",
-        "ModeCommand",
-        "Setpoint",
-        "ParamSet",
-        "ParamGet",
-        "ParamAck",
-        "TorqueCommand",
-        "Telemetry",
-        "JointState_1",
-        "JointState_2",
-        "ForceReading",
-    ] {
-        assert!(by_name.contains_key(want), "{want} missing: {by_name:?}");
+    // every message of the table but the two this session does not send
+    for spec in MESSAGES
+        .iter()
+        .filter(|m| !["Gains", "LambdaSourceSelect"].contains(&m.name))
+    {
+        let want: Vec<String> = if spec.name == "JointState" {
+            vec!["JointState_1".into(), "JointState_2".into()]
+        } else {
+            vec![spec.name.into()]
+        };
+        for w in want {
+            assert!(by_name.contains_key(&w), "{w} missing: {by_name:?}");
+        }
     }
     // 150 control steps and the zero torque after Stop
     assert_eq!(by_name["TorqueCommand"], 151, "{by_name:?}");

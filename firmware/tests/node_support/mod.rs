@@ -100,6 +100,16 @@ pub fn sent(n: &mut TestNode<'_>) -> Vec<Message> {
     out
 }
 
+/// The `ParamAck`s among `msgs`.
+pub fn acks(msgs: &[Message]) -> Vec<firmware::protocol::ParamAck> {
+    msgs.iter()
+        .filter_map(|m| match m {
+            Message::ParamAck(a) => Some(*a),
+            _ => None,
+        })
+        .collect()
+}
+
 pub fn torques(msgs: &[Message]) -> Vec<[f32; 3]> {
     msgs.iter()
         .filter_map(|m| match m {
