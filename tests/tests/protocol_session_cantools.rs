@@ -429,10 +429,11 @@ fn cantools_decodes_a_recorded_session_as_every_sender_meant_it() {
             assert_eq!(got["labels"][*sig], *label, "frame {k} {name}.{sig}");
         }
     }
-    // every message of the table but the two this session does not send
+    // every message of the table but those this session does not send (gains, lambda source
+    // and the store requests have their own tests)
     for spec in MESSAGES
         .iter()
-        .filter(|m| !["Gains", "LambdaSourceSelect"].contains(&m.name))
+        .filter(|m| !["Gains", "LambdaSourceSelect", "ConfigSave", "ConfigErase"].contains(&m.name))
     {
         let want: Vec<String> = if spec.name == "JointState" {
             vec!["JointState_1".into(), "JointState_2".into()]

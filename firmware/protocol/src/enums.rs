@@ -71,6 +71,11 @@ wire_enum! {
         ForceRange = 7,
         /// The force sensor's samples stopped advancing (older than the law's bound).
         ForceStale = 8,
+        /// The configuration stored in flash was refused at boot (corrupt, another format
+        /// version or robot, or a value its row refuses); the defaults are in force.
+        StoredConfig = 32,
+        /// The configuration store could not be read at boot (flash error); defaults in force.
+        Storage = 33,
     }
 }
 
@@ -132,5 +137,12 @@ wire_enum! {
         /// The `ParamSet` value is finite but beyond the wire's range |value| <= 1e6 (refused
         /// by the decoder); unchanged.
         BeyondWire = 6,
+        /// `ConfigSave`/`ConfigErase`: this node has no configuration store.
+        NoStore = 13,
+        /// `ConfigSave`/`ConfigErase`: the flash refused the write (the store keeps its
+        /// previous record).
+        StoreFailed = 14,
+        /// `ConfigSave`/`ConfigErase`: another one is still waiting for the store.
+        StoreBusy = 15,
     }
 }

@@ -304,6 +304,48 @@ impl Link {
         Ok(self.bus.transmit(&f)?)
     }
 
+    /// `ConfigSave` (`erase` false) or `ConfigErase`: the node's `ParamAck` under
+    /// `ack_id::CONFIG_SAVE`/`CONFIG_ERASE`; the value (stored values) or an error with the
+    /// reason (`WrongState`, `NoStore`, `StoreFailed`, `StoreBusy`).
+    pub fn store(&mut self, erase: bool) -> Result<f32> {
+        use firmware::protocol::table::ack_id;
+        use firmware::protocol::{ConfigErase, ConfigSave};
+        let (id, what, msg) = if erase {
+            (
+                ack_id::CONFIG_ERASE,
+                "config erase",
+                Message::ConfigErase(ConfigErase),
+            )
+        } else {
+            (
+                ack_id::CONFIG_SAVE,
+                "config save",
+                Message::ConfigSave(ConfigSave),
+            )
+        };
+        // (not repeated: a save is no idempotent request for the flash's wear)
+        self.send(msg)?;
+        let a = self
+            .expect(|m| match m {
+                Message::ParamAck(a) if a.param_id == id => Some(*a),
+                _ => None,
+            })?
+            .with_context(|| {
+                format!(
+                    "no answer to {what} from node {} within {:?}",
+                    self.node_id, self.timeout
+                )
+            })?;
+        match a.result {
+            ParamResult::Ok => Ok(a.value),
+            r => bail!(
+                "node {} refused {what}: {r:?} ({})",
+                self.node_id,
+                reason(r)
+            ),
+        }
+    }
+
     /// Stops the node (Ctrl-C, end of `run`): one Stop request, no wait.
     pub fn stop_now(&mut self) -> Result<()> {
         self.send(Message::Mode(ModeCommand {
@@ -324,6 +366,9 @@ pub fn reason(r: ParamResult) -> &'static str {
         ParamResult::WrongState => "parameters change in Config only (`robot-tool mode config`)",
         ParamResult::NotFinite => "not a finite number",
         ParamResult::BeyondWire => "beyond the wire's |value| <= 1e6",
+        ParamResult::NoStore => "this node has no configuration store",
+        ParamResult::StoreFailed => "the flash refused the write; the stored record is kept",
+        ParamResult::StoreBusy => "another save or erase is still in progress",
         _ => "see the ParamAck result table of docs/protocol.md",
     }
 }

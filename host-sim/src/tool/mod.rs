@@ -1,8 +1,8 @@
 //! `robot-tool`: operate any controller node on a SocketCAN interface (the firmware node on a
 //! board, or `host-sim controller` on vcan): `scan`, `status`, `param get/set` by the names of
 //! the configuration description, `config dump/load` in the simulator's parameter-file TOML,
-//! `mode`, `setpoint`, `watch` (live view), `log` (CSV), `run` (configure, arm, run, stop,
-//! summarise). Ctrl-C ends any of them cleanly: the node is told Stop first (exit status 130).
+//! `config save/erase` (the node's flash), `mode`, `setpoint`, `watch` (live view), `log`
+//! (CSV), `run` (configure, arm, run, stop, summarise). Ctrl-C ends any of them cleanly: the node is told Stop first (exit status 130).
 //! Frames go through hal-socketcan and the protocol crate's codec. docs/operating.md walks
 //! through them.
 use std::path::PathBuf;
@@ -165,6 +165,11 @@ pub enum ConfigOp {
         /// The TOML file (e.g. examples/rp.toml).
         file: PathBuf,
     },
+    /// Store the configuration in force in the node's flash (loaded at its next boot; Config
+    /// only).
+    Save,
+    /// Erase the stored configuration (the defaults at the next boot).
+    Erase,
 }
 
 /// The mode requests.
@@ -262,6 +267,17 @@ fn on_node(cli: &Cli, p: &NodeParams, link: &mut Link) -> Result<()> {
                 println!("{l}");
             }
             println!("loaded {} into node {}", file.display(), cli.node);
+        }
+        Command::Config {
+            op: op @ (ConfigOp::Save | ConfigOp::Erase),
+        } => {
+            let erase = matches!(op, ConfigOp::Erase);
+            let v = link.store(erase)?;
+            if erase {
+                println!("node {}: stored configuration erased", cli.node);
+            } else {
+                println!("node {}: configuration saved ({v} values)", cli.node);
+            }
         }
         Command::Mode { request } => {
             let (req, want) = request.request();
