@@ -49,6 +49,11 @@ pub struct BusArgs {
     /// Print the bus figures only (latency p50/p99/max, frames per tick, bus load).
     #[arg(long)]
     pub bench: bool,
+    /// `plant` only: the devices (joints, force sensor) alone at wall-clock rate for the
+    /// scenario's duration, no host role, so a host tool (`robot-tool`) configures and runs
+    /// the node.
+    #[arg(long)]
+    pub device_only: bool,
 }
 
 /// The RP arm's session: bus options and the scenario (as `run rp-guide`).
@@ -117,7 +122,17 @@ impl Args {
 
 /// Runs `host-sim hil`.
 pub fn run(a: &Args) -> Result<()> {
-    run_session(&a.session("hil")?, true)
+    let session = a.session("hil")?;
+    let device_only = match &session {
+        Session::Rp(s) => s.bus.device_only,
+        Session::Rrp(s) => s.bus.device_only,
+    };
+    if device_only {
+        return Err(usage(anyhow::anyhow!(
+            "--device-only: a flag of `host-sim plant` (hil runs the node and the host too)"
+        )));
+    }
+    run_session(&session, true)
 }
 
 fn options(s: &BusArgs, spawn_controller: bool) -> Result<HilOptions> {

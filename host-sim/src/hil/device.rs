@@ -332,3 +332,23 @@ impl<P: WirePlant> PlantDevice<P> {
         Ok(())
     }
 }
+
+/// `host-sim plant --device-only`: the plant of the scenario as devices only, at wall-clock
+/// rate (realtime) for the scenario's duration, whatever the node's state (zero torque held
+/// until it sends one); prints the device counters at the end.
+pub fn run_device_only<S: super::session::HilScenario>(
+    cfg: &S,
+    iface: &str,
+    node_id: u8,
+) -> Result<()> {
+    let topology = super::controller::topology(node_id)?;
+    let (plant, columns) = cfg.plant()?;
+    let mut device = PlantDevice::new(super::open(iface)?, topology, plant, columns);
+    device.run(Mode::Realtime, cfg.ticks()?, Duration::ZERO)?;
+    let st = device.stats();
+    println!(
+        "plant devices: {} samples, {} torques applied, {} missed deadlines",
+        st.samples, st.torques, st.missed_deadlines
+    );
+    Ok(())
+}
