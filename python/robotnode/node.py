@@ -165,6 +165,11 @@ class Node:
         while (left := end - time.monotonic()) > 0:
             msg = self.bus.recv(timeout=left)
             got = self._from_node(msg)
+            if got is not None and got[0].name == "Heartbeat" and "arm_token" in got[1]:
+                # the host heartbeat (docs/safety.md: arming, the command timeout): every node
+                # heartbeat a listening client sees is answered with its arm token, so Run can
+                # be armed and a node in Run keeps running while a client listens
+                self.send("HostHeartbeat", arm_token=int(_num(got[1]["arm_token"])))
             if got is not None and (since is None or msg.timestamp >= since) and accept(*got):
                 return got
         return None
@@ -231,6 +236,9 @@ class Node:
             choice, state = MODES[request]
         except KeyError:
             raise NodeError(f"mode {request!r}: one of {', '.join(MODES)}") from None
+        if request == "run":
+            # a heartbeat first: its arm token, echoed by _wait, arms the node for Run
+            self.status(timeout=self.timeout + 0.5)
         sent = time.time()
         self.send("ModeCommand", request=choice)
         # the first heartbeat after the send may have left the node before it took the

@@ -32,8 +32,8 @@ class Contract(unittest.TestCase):
         docs = documented_params()
         self.assertGreater(len(docs), 20)
         for robot, sections in {
-            "rp": ("node", "rp.control", "rp.model"),
-            "rrp": ("node", "rrp.model"),
+            "rp": ("node", "select", "rp.control", "rp.model"),
+            "rrp": ("node", "select", "rrp.control", "rrp.model"),
             "link": ("node", "link.model", "link.payload"),
         }.items():
             c = robotnode.load(robot)
