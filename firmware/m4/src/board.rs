@@ -519,3 +519,29 @@ mod tests {
         assert_eq!(p.node().state(), NodeState::Run);
     }
 }
+#[cfg(test)]
+mod robot_choice {
+    use super::*;
+
+    /// The RP arm behind the run-time robot choice for longer than `saturation_max_s` (1 s):
+    /// the node judged saturation over all three joint slots, and the RP arm's unused third
+    /// one (limit 0) read as a torque at its limit, so the node faulted `Saturation` after
+    /// 1000 ticks (the bench row found it).
+    #[test]
+    fn the_rp_arm_behind_the_choice_stays_on_its_nominal_path_past_the_saturation_time() {
+        let preset = crate::robots::any_rp().unwrap();
+        let mut schedule = Schedule::<{ START_FRAMES + 2 * 1100 }>::of(&preset);
+        let ticks = schedule.ticks();
+        assert_eq!(ticks, 1100);
+        let mut p = Preloaded::with(&mut schedule, preset).unwrap();
+        for k in 0..ticks {
+            let r = p.tick();
+            assert!(
+                r.received == 2 && r.torque.is_some() && r.tripped.is_none(),
+                "tick {k}: {r:?}, fault {:?}",
+                p.node().fault()
+            );
+        }
+        assert_eq!(p.node().stats().steps, 1100);
+    }
+}

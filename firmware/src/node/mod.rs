@@ -531,14 +531,14 @@ where
     /// Whether the latest joint frames (if any) lie inside every position and speed limit by
     /// `limit_hysteresis` (Run's condition after a limit fault, and the near-limit warning).
     fn inside_band(&self) -> bool {
-        let Some((q, qd)) = self.sampler.latest(R::JOINTS) else {
+        let Some((q, qd)) = self.sampler.latest(self.robot.joints()) else {
             return true;
         };
         let h = self.cfg.limit_hysteresis;
         let (lo, hi, vmax) = self.cfg.joint_limits();
         let joints = q.iter().zip(&qd).zip(lo.iter().zip(&hi)).zip(&vmax);
         joints
-            .take(R::JOINTS)
+            .take(self.robot.joints())
             .all(|(((&q, &qd), (&lo, &hi)), &vmax)| {
                 q >= lo + h && q <= hi - h && qd.abs() <= vmax - h
             })
@@ -879,9 +879,9 @@ where
             .iter()
             .chain(&self.input.qd)
             .all(|x| x.is_finite());
-        let (position, speed) = self
-            .bounds
-            .outside(R::JOINTS, &self.input.q, &self.input.qd);
+        let (position, speed) =
+            self.bounds
+                .outside(self.robot.joints(), &self.input.q, &self.input.qd);
         let fault = if !finite {
             FaultCode::NonFinite
         } else if position {
@@ -908,7 +908,7 @@ where
                 return true;
             }
             *t = clamp_abs(*t, m);
-            at_limit |= j < R::JOINTS && t.abs() >= m;
+            at_limit |= j < self.robot.joints() && t.abs() >= m;
         }
         if !at_limit {
             self.sat_steps = 0;
@@ -951,7 +951,7 @@ where
         // Nominally every torque is strictly inside its limit (a joint the robot lacks has
         // limit 0 and torque 0); otherwise clamp it, count the saturation, or trip.
         let inside = |t: f32, l: f32, j: usize| {
-            if j < R::JOINTS {
+            if j < self.robot.joints() {
                 t.abs() < l
             } else {
                 t.abs() <= l
