@@ -94,6 +94,13 @@ fn meant_of(msg: &Message) -> (Signals, Labels) {
             vec![],
         ),
         Message::ParamGet(p) => (vec![("param_id", f(p.param_id))], vec![]),
+        Message::HostHeartbeat(h) => (
+            vec![
+                ("version", f(PROTOCOL_VERSION)),
+                ("arm_token", f(h.arm_token)),
+            ],
+            vec![],
+        ),
         Message::JointState(j) => (
             vec![("q", f(j.q)), ("qdot", f(j.qdot)), ("seq", f(j.seq))],
             vec![],
@@ -107,6 +114,14 @@ fn meant_of(msg: &Message) -> (Signals, Labels) {
             vec![("status", name_of(ForceStatus::CHOICES, r.status.code()))],
         ),
         other => panic!("the test does not send {other:?}"),
+    }
+}
+
+/// The `warnings` byte of a heartbeat frame, by the protocol crate's decoder.
+fn warnings_of(fr: &CanFrame) -> u8 {
+    match Topology::DEFAULT.decode(fr) {
+        Ok((_, Message::Heartbeat(h))) => h.warnings,
+        other => panic!("not a heartbeat: {other:?}"),
     }
 }
 
@@ -190,6 +205,10 @@ impl Session<'_> {
                             ("err_version", f(e.version)),
                             ("err_value", f(e.value)),
                             ("seq", f(seq)),
+                            ("arm_token", f(self.node.arm_token())),
+                            // the warning bits as the node's own decoder reads its frame
+                            // (they cover the time since the last heartbeat: no getter)
+                            ("warnings", f(warnings_of(&fr))),
                         ],
                         vec![
                             ("state", name_of(NodeState::CHOICES, state.code())),
@@ -328,6 +347,11 @@ fn cantools_decodes_a_recorded_session_as_every_sender_meant_it() {
         u_d: 0.1,
         lambda_d: 5.0,
     }));
+    // the host heartbeat that echoes the session's arm token: Run needs it
+    let arm_token = s.node.arm_token();
+    s.host(Message::HostHeartbeat(firmware::protocol::HostHeartbeat {
+        arm_token,
+    }));
     s.host(Message::Mode(ModeCommand {
         request: ModeRequest::Run,
     }));
@@ -429,12 +453,17 @@ fn cantools_decodes_a_recorded_session_as_every_sender_meant_it() {
             assert_eq!(got["labels"][*sig], *label, "frame {k} {name}.{sig}");
         }
     }
-    // every message of the table but those this session does not send (gains, lambda source
-    // and the store requests have their own tests)
-    for spec in MESSAGES
-        .iter()
-        .filter(|m| !["Gains", "LambdaSourceSelect", "ConfigSave", "ConfigErase"].contains(&m.name))
-    {
+    // every message of the table but those this RP session does not send (gains, lambda
+    // source, the store requests and the RRP arm's messages have their own tests)
+    let elsewhere = [
+        "Gains",
+        "LambdaSourceSelect",
+        "ConfigSave",
+        "ConfigErase",
+        "RrpMotion",
+        "RrpProgress",
+    ];
+    for spec in MESSAGES.iter().filter(|m| !elsewhere.contains(&m.name)) {
         let want: Vec<String> = if spec.name == "JointState" {
             vec!["JointState_1".into(), "JointState_2".into()]
         } else {
