@@ -459,18 +459,10 @@ fn any_step(
     s: &mut ConfigStore<Flash>,
     frames: &[firmware::protocol::CanFrame],
 ) -> Vec<ParamAck> {
-    for f in frames {
-        assert!(n.bus_mut().inject(*f), "rig queue full");
-    }
+    inject(n, frames);
     n.tick();
     persist::service(n, s);
-    let mut out = Vec::new();
-    while let Some(f) = n.bus_mut().pop_sent() {
-        if let Ok((_, Message::ParamAck(a))) = firmware::protocol::Topology::DEFAULT.decode(&f) {
-            out.push(a);
-        }
-    }
-    out
+    acks(&sent(n))
 }
 
 #[test]

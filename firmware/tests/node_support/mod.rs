@@ -97,14 +97,20 @@ pub fn sample(q: [f32; 2], qd: [f32; 2], seq: u8, lambda: f32) -> [CanFrame; 3] 
     [js(0), js(1), f]
 }
 
-pub fn inject(n: &mut TestNode<'_>, frames: &[CanFrame]) {
+/// Queues `frames` for a node on the test bus (any robot).
+pub fn inject<C: firmware::node::Clock, R: firmware::node::Robot>(
+    n: &mut ControllerNode<MemBus<DEPTH>, C, R>,
+    frames: &[CanFrame],
+) {
     for f in frames {
         assert!(n.bus_mut().inject(*f), "rig queue full");
     }
 }
 
 /// Every frame the node sent since the last call, decoded.
-pub fn sent(n: &mut TestNode<'_>) -> Vec<Message> {
+pub fn sent<C: firmware::node::Clock, R: firmware::node::Robot>(
+    n: &mut ControllerNode<MemBus<DEPTH>, C, R>,
+) -> Vec<Message> {
     let mut out = Vec::new();
     while let Some(f) = n.bus_mut().pop_sent() {
         let (who, msg) = Topology::DEFAULT
