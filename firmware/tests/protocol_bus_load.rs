@@ -2,7 +2,7 @@
 //! worst-case frame time is checked against an independent bit-level model of a CAN FD data
 //! frame with an 11-bit id (its fields, dynamic bit stuffing over SOF..data split by phase, the
 //! fixed-stuffed CRC field), and each robot's schedule at a 1 kHz tick is printed and must stay
-//! below 50 % (`cargo test -p firmware --test protocol_bus_load -- --nocapture`).
+//! below 50 % (`cargo test --release --workspace --test protocol_bus_load -- --nocapture`).
 use firmware::protocol::bus_load::{
     bus_load, data_bits, frame_time_s, nominal_bits, schedule, Traffic, DATA_BITRATE,
     NOMINAL_BITRATE, TICK_HZ,
