@@ -493,6 +493,28 @@ pub fn encode_torque_command(cmd: &TorqueCommand) -> Option<[u8; MAX_DLC]> {
     Some(bytes(&words))
 }
 
+/// Encodes a `TorqueCommand` payload whose values the caller has already put in the wire's
+/// range (the node's torque clamp, min(robot limit, wire limit), and a 4-bit seq): the bytes of
+/// [`encode_torque_command`] for every such command, without a range check per field (the
+/// per-tick torque frame). Precondition: every torque finite with |tau_i| <= its field's
+/// maximum; beyond it the frame carries the rounded value's raw bits masked to the field
+/// (well-formed, not the value; asserted in debug builds). `seq` is taken mod 16.
+#[inline(always)]
+pub fn encode_torque_in_range(cmd: &TorqueCommand) -> [u8; MAX_DLC] {
+    let [t1, t2, t3, seq] = &TORQUE_COMMAND.fields;
+    let [v1, v2, v3] = cmd.tau;
+    debug_assert!(
+        v1.abs() <= t1.max && v2.abs() <= t2.max && v3.abs() <= t3.max,
+        "torque beyond the wire's range"
+    );
+    let mut words: Words = [0; MAX_DLC / 4];
+    t1.place(t1.encode_in_range(v1), &mut words);
+    t2.place(t2.encode_in_range(v2), &mut words);
+    t3.place(t3.encode_in_range(v3), &mut words);
+    seq.place(seq.masked(u32::from(cmd.seq)), &mut words);
+    bytes(&words)
+}
+
 #[cfg(test)]
 mod tests {
     extern crate std;
@@ -555,6 +577,14 @@ mod tests {
         assert_eq!(fast, generic, "{cmd:?}");
         // `==` on the errors' f32 fields does not tell -0.0 from 0.0: compare the text too.
         assert_eq!(format!("{fast:?}"), format!("{generic:?}"), "{cmd:?}");
+        // The in-range encode: the same frame for every command the generic encode takes
+        // (with seq mod 16).
+        if let Ok(f) = generic {
+            let in_range = t.encode_torque_in_range::<CanFrame>(cmd);
+            if cmd.seq < 16 {
+                assert_eq!(in_range, Ok(f), "in range {cmd:?}");
+            }
+        }
     }
 
     /// A frame from its parts: 11- or 29-bit id, data or remote, `dlc` bytes of `data`.

@@ -289,6 +289,15 @@ impl Topology {
         }
     }
 
+    /// The torque frame of a command the caller has put in the wire's range (the node's torque
+    /// clamp; seq mod 16): the same frame as [`Topology::encode_torque`] for every such command,
+    /// without a range check per field ([`fast::encode_torque_in_range`], its precondition).
+    #[inline]
+    pub fn encode_torque_in_range<F: Frame>(&self, cmd: &TorqueCommand) -> Result<F, EncodeError> {
+        let data = fast::encode_torque_in_range(cmd);
+        self.controller_frame(fast::TORQUE_COMMAND.cmd, fast::TORQUE_COMMAND.dlc, &data)
+    }
+
     /// The hot path of [`Topology::encode`] for the telemetry frame (`table::TELEMETRY`, layout
     /// [`fast::TELEMETRY`]): the same result as `self.encode(Node::Controller,
     /// &Message::Telemetry(*t))` for every input, frame or error (as

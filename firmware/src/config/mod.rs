@@ -580,6 +580,21 @@ macro_rules! described {
     };
 }
 
+/// A row's doc lines (internal to [`described!`]): none on the MCU (`target_os = "none"`),
+/// where nothing reads them (the docs table is written on the host) and they would take
+/// about 8 KB of the board's flash.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __described_doc {
+    ($($doc:literal),*) => {
+        if cfg!(target_os = "none") {
+            &[]
+        } else {
+            &[$($doc),*]
+        }
+    };
+}
+
 /// The `Field` of a row (internal to [`described!`]).
 #[doc(hidden)]
 #[macro_export]
@@ -595,7 +610,7 @@ macro_rules! __described_field {
             max: $hi,
             default: $default,
             kind: $crate::config::Kind::Real,
-            doc: &[$($doc),*],
+            doc: $crate::__described_doc!($($doc),*),
         }
     };
     ($ty:ty, $default:expr, [$($doc:literal),*],
@@ -609,7 +624,7 @@ macro_rules! __described_field {
             max: $hi as f32,
             default: $default as f32,
             kind: $crate::config::Kind::Integer,
-            doc: &[$($doc),*],
+            doc: $crate::__described_doc!($($doc),*),
         }
     };
     ($ty:ty, $default:expr, [$($doc:literal),*], choice($name:literal, $id:literal)) => {
@@ -622,7 +637,7 @@ macro_rules! __described_field {
             max: (<$ty as $crate::config::Choice>::CHOICES.len() - 1) as f32,
             default: $default as u8 as f32,
             kind: $crate::config::Kind::Choice(<$ty as $crate::config::Choice>::CHOICES),
-            doc: &[$($doc),*],
+            doc: $crate::__described_doc!($($doc),*),
         }
     };
 }

@@ -369,6 +369,12 @@ fn kk0(ec: f32, e: &Vector2<f32>, tau: &Vector2<f32>) -> f32 {
     ec - e.dot(tau)
 }
 
+/// [`HybridState::step_outside_limits`]'s flags: joint 1 clamped, joint 2 clamped, integral
+/// held by the anti-windup.
+const SAT_1: u8 = 1;
+const SAT_2: u8 = 2;
+const HOLD: u8 = 4;
+
 /// The lambda form of one step, handed to the off-nominal end of the step (see
 /// [`HybridState::commit`]).
 #[derive(Debug, Clone, Copy)]
@@ -625,8 +631,8 @@ impl HybridState {
     /// (|q2| < [`Q2_MIN`]) or off the guide.
     #[cold]
     #[inline(never)]
-    fn off_guide(&mut self, input: &HybridInput) -> HybridOutput {
-        if !Self::finite_input(input) {
+    fn off_guide(&mut self, input: HybridInput) -> HybridOutput {
+        if !Self::finite_input(&input) {
             self.trip(Fault::NonFiniteInput)
         } else if input.q.y.abs() < Q2_MIN {
             self.trip(Fault::Singular)
@@ -671,7 +677,7 @@ impl HybridState {
         // |h(q)| <= h_max <= L / 2 also keeps q2 away from the singularity (a NaN passes here
         // and is refused off the nominal path)
         if t.h(k.l).abs() > k.h_max {
-            return self.off_guide(input);
+            return self.off_guide(*input);
         }
         let (u_d, lambda_d) = (input.u_d, input.lambda_d);
         let e = t.e2();
@@ -718,84 +724,106 @@ impl HybridState {
                 (t.tau_24(k.k_u * e_u, big_lambda), z_old, z_new)
             }
         };
-        let a = t.a_t();
-        let out = HybridOutput {
-            tau: tau_new,
-            u,
-            e_u,
-            e_lambda,
-            lambda_fb,
-            z: z_new,
-            saturated: [false; 2],
-            windup_hold: false,
-            fault: None,
-        };
         if tau_new.x.abs() <= k.tau_max.x && tau_new.y.abs() <= k.tau_max.y {
             // inside both limits: finite, nothing to clamp, nothing to hold
-            self.commit(input, &out, kk, e, ec);
-            return out;
+            self.commit(input, tau_new, z_new, kk, e, ec);
+            return HybridOutput {
+                tau: tau_new,
+                u,
+                e_u,
+                e_lambda,
+                lambda_fb,
+                z: z_new,
+                saturated: [false; 2],
+                windup_hold: false,
+                fault: None,
+            };
         }
-        self.step_outside_limits(c, input, out, z_old, a, Lambda { kk, e, ec })
+        // Off the nominal path: the limited torque and z come back in the state (committed),
+        // the flags as bits, so that no output goes through memory on the nominal one.
+        let flags =
+            self.step_outside_limits(c, *input, tau_new, z_old, z_new, t.a_t(), Lambda { kk, e, ec });
+        match self.fault {
+            Some(f) => HybridOutput::zero(f),
+            None => HybridOutput {
+                tau: self.prev.tau,
+                u,
+                e_u,
+                e_lambda,
+                lambda_fb,
+                z: self.z,
+                saturated: [flags & SAT_1 != 0, flags & SAT_2 != 0],
+                windup_hold: flags & HOLD != 0,
+                fault: None,
+            },
+        }
     }
 
-    /// The end of a step whose command `out.tau` lies outside a limit (or is not finite): the
-    /// input check, the anti-windup and the clamp ([`Hybrid::saturate`]), the output
-    /// check, then [`HybridState::commit`].
+    /// The end of a step whose command `tau` (integral `z_new`) lies outside a limit (or is
+    /// not finite): the input check, the anti-windup and the clamp ([`Hybrid::saturate`]), the
+    /// output check, then [`HybridState::commit`] (the torque and z sent are the state's
+    /// `prev.tau` and `z` after it). Returns the flags [`SAT_1`], [`SAT_2`], [`HOLD`]; a fault
+    /// is latched in the state (0 then). The input by value: the caller's copy is made on this
+    /// cold path only (a reference would keep the input in memory on the nominal one).
     #[cold]
     #[inline(never)]
+    #[allow(clippy::too_many_arguments)]
     fn step_outside_limits(
         &mut self,
         c: &Hybrid,
-        input: &HybridInput,
-        mut out: HybridOutput,
+        input: HybridInput,
+        tau: Vector2<f32>,
         z_old: f32,
+        z_new: f32,
         a: Vector2<f32>,
         l: Lambda,
-    ) -> HybridOutput {
+    ) -> u8 {
         // A non-finite q, qdot, u_d or lambda_d always reaches the torque (through sin_cos, c,
         // u or A^T lambda_d), so it is classified here, off the nominal path.
-        if !Self::finite_input(input) {
-            return self.trip(Fault::NonFiniteInput);
+        if !Self::finite_input(&input) {
+            self.trip(Fault::NonFiniteInput);
+            return 0;
         }
         // An angle beyond ANGLE_MAX makes sin_cos_pi_4, and so the torque, NaN: also here.
         if crate::error::angle_in_range("q1", input.q.x).is_err() {
-            return self.trip(Fault::AngleOutOfRange);
+            self.trip(Fault::AngleOutOfRange);
+            return 0;
         }
         // An overflow (inf) would be clamped to a finite limit below: refuse it here.
-        if !crate::model::all_finite(&[out.tau.x, out.tau.y, out.z]) {
-            return self.trip(Fault::NonFiniteOutput);
+        if !crate::model::all_finite(&[tau.x, tau.y, z_new]) {
+            self.trip(Fault::NonFiniteOutput);
+            return 0;
         }
         // the command with the previous integral: tau_new + A^T k_lambda (z_new - z_old)
-        let tau_old = out.tau + a * (c.k.k_lambda * (out.z - z_old));
-        let (tau, z, saturated, hold) = c.saturate(tau_old, out.tau, z_old, out.z);
+        let tau_old = tau + a * (c.k.k_lambda * (z_new - z_old));
+        let (tau, z, saturated, hold) = c.saturate(tau_old, tau, z_old, z_new);
         if !crate::model::all_finite(&[tau.x, tau.y, z]) {
-            return self.trip(Fault::NonFiniteOutput);
+            self.trip(Fault::NonFiniteOutput);
+            return 0;
         }
-        out.tau = tau;
-        out.z = z;
-        out.saturated = saturated;
-        out.windup_hold = hold;
-        self.commit(input, &out, l.kk, l.e, l.ec);
-        out
+        self.commit(&input, tau, z, l.kk, l.e, l.ec);
+        let [s1, s2] = saturated;
+        u8::from(s1) * SAT_1 | u8::from(s2) * SAT_2 | u8::from(hold) * HOLD
     }
 
-    /// Keeps what the next step needs: z, and the sample, the torque and the lambda form
-    /// kk . qdd + kk0 of this one (kk0 = E^T c - E^T tau, with `ec` = E^T c).
+    /// Keeps what the next step needs: z, and the sample, the torque `tau` sent and the lambda
+    /// form kk . qdd + kk0 of this one (kk0 = E^T c - E^T tau, with `ec` = E^T c).
     #[inline(always)]
     fn commit(
         &mut self,
         input: &HybridInput,
-        out: &HybridOutput,
+        tau: Vector2<f32>,
+        z: f32,
         kk: Vector2<f32>,
         e: Vector2<f32>,
         ec: f32,
     ) {
-        self.z = out.z;
+        self.z = z;
         self.prev.valid = true;
         self.prev.joint_seq = input.joint_seq;
         self.prev.qd = input.qd;
-        self.prev.tau = out.tau;
+        self.prev.tau = tau;
         self.prev.kk = kk;
-        self.prev.kk0 = kk0(ec, &e, &out.tau);
+        self.prev.kk0 = kk0(ec, &e, &tau);
     }
 }

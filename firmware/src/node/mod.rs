@@ -399,7 +399,7 @@ where
             match self.bus.receive() {
                 Ok(frame) => {
                     received += 1;
-                    accepted += u32::from(self.on_frame(&frame, now));
+                    accepted += u32::from(self.on_frame(frame, now));
                 }
                 Err(nb::Error::WouldBlock) => break,
                 // an error frame (or a driver error) is counted and the frames behind it are
@@ -566,12 +566,15 @@ where
 
     /// Acts on one received frame; `true` if it was accepted (addressed to this node and
     /// valid), `false` if it was refused (counted in `stats.errors`).
+    ///
+    /// The frame by value, also to [`ControllerNode::on_other_frame`]: its copy is made on that
+    /// path only, so a joint state is decoded from the registers the bus read it into.
     #[inline]
-    fn on_frame(&mut self, frame: &B::Frame, now: u64) -> bool {
+    fn on_frame(&mut self, frame: B::Frame, now: u64) -> bool {
         // The per-tick frames first: a joint state costs a few dozen instructions this way
         // (`Topology::decode_joint_state`, same result as `decode`), everything else takes the
         // generic table-driven decode.
-        if let Some((i, js)) = self.topology.decode_joint_state(frame) {
+        if let Some((i, js)) = self.topology.decode_joint_state(&frame) {
             if self
                 .sampler
                 .joint(usize::from(i), &js, self.robot.joints(), now)
@@ -586,13 +589,13 @@ where
 
     /// Every frame but a valid joint state: the generic decode and the dispatch.
     #[inline(never)]
-    fn on_other_frame(&mut self, frame: &B::Frame, now: u64) -> bool {
-        let (node, msg) = match self.topology.decode(frame) {
+    fn on_other_frame(&mut self, frame: B::Frame, now: u64) -> bool {
+        let (node, msg) = match self.topology.decode(&frame) {
             Ok(x) => x,
             Err(e) => {
                 self.stats.errors.record(e.kind());
                 // a parameter write refused for its value is still answered, with the reason
-                if let Some((id, why)) = self.topology.refused_param_set(frame, &e) {
+                if let Some((id, why)) = self.topology.refused_param_set(&frame, &e) {
                     self.ack(id, 0.0, why);
                 }
                 return false;
@@ -897,29 +900,31 @@ where
     /// The torque of a step outside (or at) a limit (a law sends its limit when it is limited:
     /// the RP law clamps, also while its anti-windup holds): a NaN trips `NonFinite`; otherwise
     /// each joint is clamped, and a step at a limit for longer than `saturation_max_s`
-    /// (consecutive steps) trips `Saturation`. `true` if it tripped.
+    /// (consecutive steps) trips `Saturation`. The torque to send, `None` if it tripped (the
+    /// torques as scalars: the nominal step keeps them in registers).
     #[cold]
     #[inline(never)]
-    fn limit_torque(&mut self, tau: &mut [f32; MAX_JOINTS]) -> bool {
+    fn limit_torque(&mut self, t1: f32, t2: f32, t3: f32) -> Option<[f32; MAX_JOINTS]> {
+        let mut tau = [t1, t2, t3];
         let mut at_limit = false;
         for (j, (t, &m)) in tau.iter_mut().zip(&self.tau_limit).enumerate() {
             if !t.is_finite() {
                 self.trip(FaultCode::NonFinite);
-                return true;
+                return None;
             }
             *t = clamp_abs(*t, m);
             at_limit |= j < self.robot.joints() && t.abs() >= m;
         }
         if !at_limit {
             self.sat_steps = 0;
-            return false;
+            return Some(tau);
         }
         self.sat_steps = self.sat_steps.saturating_add(1);
         if self.sat_max_steps > 0 && self.sat_steps > self.sat_max_steps {
             self.trip(FaultCode::Saturation);
-            return true;
+            return None;
         }
-        false
+        Some(tau)
     }
 
     fn control(&mut self, s: &Sample, now: u64) {
@@ -932,7 +937,9 @@ where
             return;
         }
         self.last_sample_us = now;
-        self.stats.samples_missed = self.stats.samples_missed.saturating_add(s.missed);
+        if s.missed != 0 {
+            self.stats.samples_missed = self.stats.samples_missed.saturating_add(s.missed);
+        }
         self.torque_seq = s.seq;
         // q and qdot are in `self.input` already (`Sampler::take`), the set-point in force too
         self.input.sample = s.count;
@@ -945,9 +952,8 @@ where
             self.trip(f);
             return;
         }
-        let mut tau = out.tau;
         let [l1, l2, l3] = self.tau_limit;
-        let [t1, t2, t3] = tau;
+        let [t1, t2, t3] = out.tau;
         // Nominally every torque is strictly inside its limit (a joint the robot lacks has
         // limit 0 and torque 0); otherwise clamp it, count the saturation, or trip.
         let inside = |t: f32, l: f32, j: usize| {
@@ -957,11 +963,14 @@ where
                 t.abs() <= l
             }
         };
-        if inside(t1, l1, 0) && inside(t2, l2, 1) && inside(t3, l3, 2) {
+        let tau = if inside(t1, l1, 0) && inside(t2, l2, 1) && inside(t3, l3, 2) {
             self.sat_steps = 0;
-        } else if self.limit_torque(&mut tau) {
+            [t1, t2, t3]
+        } else if let Some(limited) = self.limit_torque(t1, t2, t3) {
+            limited
+        } else {
             return;
-        }
+        };
         bump(&mut self.stats.steps);
         self.send_torque(tau);
         // every `telemetry_divider`-th step (never with 0)
@@ -985,8 +994,11 @@ where
             tau,
             seq: self.torque_seq,
         };
-        // the per-tick frame: `Topology::encode_torque`, the same frame as `encode`
-        let sent = self.transmit(self.topology.encode_torque(&cmd));
+        // the per-tick frame: every torque sent is within `tau_limit` <= the wire's limit (the
+        // law's output checked in `control`, the zero torque, the damped hold's clamp), so
+        // `Topology::encode_torque_in_range` is the frame of `encode` without a range check
+        // per field (torque_seq is 4 bits)
+        let sent = self.transmit(self.topology.encode_torque_in_range(&cmd));
         if sent {
             self.report.torque = Some(tau);
         }
