@@ -306,6 +306,7 @@ pub struct HybridOutput {
 }
 
 impl HybridOutput {
+    #[inline(always)]
     fn zero(fault: Fault) -> Self {
         Self {
             tau: Vector2::zeros(),
@@ -601,11 +602,13 @@ impl HybridController {
 }
 
 impl HybridState {
+    /// Latches `fault` and returns it; the step returns [`HybridOutput::zero`] of it, built
+    /// in place (an output returned from a call would keep the step's output in memory).
     #[cold]
     #[inline(never)]
-    fn trip(&mut self, fault: Fault) -> HybridOutput {
+    fn trip(&mut self, fault: Fault) -> Fault {
         self.fault = Some(fault);
-        HybridOutput::zero(fault)
+        fault
     }
 
     /// Tracks the force samples; returns the latest lambda, or the stale or non-finite fault.
@@ -628,10 +631,10 @@ impl HybridState {
     }
 
     /// The state broke the residual bound: a non-finite input (an infinite q2), singular
-    /// (|q2| < [`Q2_MIN`]) or off the guide.
+    /// (|q2| < [`Q2_MIN`]) or off the guide; the fault latched.
     #[cold]
     #[inline(never)]
-    fn off_guide(&mut self, input: HybridInput) -> HybridOutput {
+    fn off_guide(&mut self, input: HybridInput) -> Fault {
         if !Self::finite_input(&input) {
             self.trip(Fault::NonFiniteInput)
         } else if input.q.y.abs() < Q2_MIN {
@@ -669,7 +672,7 @@ impl HybridState {
         let first = !self.prev.valid;
         let gap = input.joint_seq.wrapping_sub(self.prev.joint_seq);
         if !first && gap == 0 {
-            return self.trip(Fault::StaleJoints);
+            return HybridOutput::zero(self.trip(Fault::StaleJoints));
         }
 
         let k = c.k;
@@ -677,7 +680,7 @@ impl HybridState {
         // |h(q)| <= h_max <= L / 2 also keeps q2 away from the singularity (a NaN passes here
         // and is refused off the nominal path)
         if t.h(k.l).abs() > k.h_max {
-            return self.off_guide(*input);
+            return HybridOutput::zero(self.off_guide(*input));
         }
         let (u_d, lambda_d) = (input.u_d, input.lambda_d);
         let e = t.e2();
@@ -687,7 +690,7 @@ impl HybridState {
         let lambda_fb = match c.cfg.lambda_source {
             LambdaSource::Sensor => match self.force_feedback(c, input.force) {
                 Ok(l) => l,
-                Err(f) => return self.trip(f),
+                Err(f) => return HybridOutput::zero(self.trip(f)),
             },
             LambdaSource::Model if first => self.lambda_init.unwrap_or(lambda_d),
             LambdaSource::Model => {
