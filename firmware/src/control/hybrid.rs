@@ -597,7 +597,7 @@ impl HybridController {
     /// and the board image has one copy of the law inside the node tick.
     #[inline(always)]
     pub fn step_inlined(&mut self, input: &HybridInput) -> HybridOutput {
-        self.state.step(&self.law, input)
+        self.state.step_on(&self.law, *input)
     }
 }
 
@@ -665,6 +665,13 @@ impl HybridState {
     /// trapezoid over the last interval) or the sensor (see the module docs).
     #[inline(always)]
     pub fn step(&mut self, c: &Hybrid, input: &HybridInput) -> HybridOutput {
+        self.step_on(c, *input)
+    }
+
+    /// [`HybridState::step`] on the input by value: the node's robot builds it in registers
+    /// ([`HybridController::step_inlined`]), and no reference keeps it in memory.
+    #[inline(always)]
+    fn step_on(&mut self, c: &Hybrid, input: HybridInput) -> HybridOutput {
         if let Some(f) = self.fault {
             return HybridOutput::zero(f);
         }
@@ -680,7 +687,7 @@ impl HybridState {
         // |h(q)| <= h_max <= L / 2 also keeps q2 away from the singularity (a NaN passes here
         // and is refused off the nominal path)
         if t.h(k.l).abs() > k.h_max {
-            return HybridOutput::zero(self.off_guide(*input));
+            return HybridOutput::zero(self.off_guide(input));
         }
         let (u_d, lambda_d) = (input.u_d, input.lambda_d);
         let e = t.e2();
@@ -729,7 +736,7 @@ impl HybridState {
         };
         if tau_new.x.abs() <= k.tau_max.x && tau_new.y.abs() <= k.tau_max.y {
             // inside both limits: finite, nothing to clamp, nothing to hold
-            self.commit(input, tau_new, z_new, kk, e, ec);
+            self.commit(&input, tau_new, z_new, kk, e, ec);
             return HybridOutput {
                 tau: tau_new,
                 u,
@@ -745,7 +752,7 @@ impl HybridState {
         // Off the nominal path: the limited torque and z come back in the state (committed),
         // the flags as bits, so that no output goes through memory on the nominal one.
         let flags =
-            self.step_outside_limits(c, *input, tau_new, z_old, z_new, t.a_t(), Lambda { kk, e, ec });
+            self.step_outside_limits(c, input, tau_new, z_old, z_new, t.a_t(), Lambda { kk, e, ec });
         match self.fault {
             Some(f) => HybridOutput::zero(f),
             None => HybridOutput {

@@ -960,7 +960,9 @@ where
             if j < self.robot.joints() {
                 t.abs() < l
             } else {
-                t.abs() <= l
+                // the limit is >= 0: a zero torque (a robot's constant for a joint it lacks)
+                // is inside without a comparison
+                t == 0.0 || t.abs() <= l
             }
         };
         let tau = if inside(t1, l1, 0) && inside(t2, l2, 1) && inside(t3, l3, 2) {
