@@ -634,30 +634,28 @@ impl HybridState {
     /// (|q2| < [`Q2_MIN`]) or off the guide; the fault latched.
     #[cold]
     #[inline(never)]
-    fn off_guide(&mut self, x: [f32; 6]) -> Fault {
-        let [_, q2, ..] = x;
-        if !crate::model::all_finite(&x) {
+    fn off_guide(&mut self, input: HybridInput) -> Fault {
+        if !Self::finite_input(&input) {
             self.trip(Fault::NonFiniteInput)
-        } else if q2.abs() < Q2_MIN {
+        } else if input.q.y.abs() < Q2_MIN {
             self.trip(Fault::Singular)
         } else {
             self.trip(Fault::OffGuide)
         }
     }
 
-    /// q, qdot, u_d and lambda_d of `input`, the values the off-nominal paths judge, built
-    /// where they are called (a copy of the whole input there would keep it in memory on the
-    /// nominal path).
-    #[inline(always)]
-    fn values(input: &HybridInput) -> [f32; 6] {
-        [
+    /// Whether q, qdot, u_d and lambda_d are all finite.
+    #[cold]
+    #[inline(never)]
+    fn finite_input(input: &HybridInput) -> bool {
+        crate::model::all_finite(&[
             input.q.x,
             input.q.y,
             input.qd.x,
             input.qd.y,
             input.u_d,
             input.lambda_d,
-        ]
+        ])
     }
 
     /// One control step at t_k: returns the saturated torque to hold over [t_k, t_k + T_c).
@@ -689,7 +687,7 @@ impl HybridState {
         // |h(q)| <= h_max <= L / 2 also keeps q2 away from the singularity (a NaN passes here
         // and is refused off the nominal path)
         if t.h(k.l).abs() > k.h_max {
-            return HybridOutput::zero(self.off_guide(Self::values(&input)));
+            return HybridOutput::zero(self.off_guide(input));
         }
         let (u_d, lambda_d) = (input.u_d, input.lambda_d);
         let e = t.e2();
@@ -738,7 +736,7 @@ impl HybridState {
         };
         if tau_new.x.abs() <= k.tau_max.x && tau_new.y.abs() <= k.tau_max.y {
             // inside both limits: finite, nothing to clamp, nothing to hold
-            self.commit(input.joint_seq, input.qd, tau_new, z_new, kk, e, ec);
+            self.commit(&input, tau_new, z_new, kk, e, ec);
             return HybridOutput {
                 tau: tau_new,
                 u,
@@ -753,17 +751,15 @@ impl HybridState {
         }
         // Off the nominal path: the limited torque and z come back in the state (committed),
         // the flags as bits, so that no output goes through memory on the nominal one.
-        let flags =
-            self.step_outside_limits(
-                c,
-                Self::values(&input),
-                input.joint_seq,
-                tau_new,
-                z_old,
-                z_new,
-                t.a_t(),
-                Lambda { kk, e, ec },
-            );
+        let flags = self.step_outside_limits(
+            c,
+            input,
+            tau_new,
+            z_old,
+            z_new,
+            t.a_t(),
+            Lambda { kk, e, ec },
+        );
         match self.fault {
             Some(f) => HybridOutput::zero(f),
             None => HybridOutput {
@@ -785,16 +781,14 @@ impl HybridState {
     /// output check, then [`HybridState::commit`] (the torque and z sent are the state's
     /// `prev.tau` and `z` after it). Returns the flags [`SAT_1`], [`SAT_2`], [`HOLD`]; a fault
     /// is latched in the state (0 then). The input by value: the caller's copy is made on this
-    /// cold path only as `x` = [q1, q2, qd1, qd2, u_d, lambda_d] ([`HybridState::values`])
-    /// and `joint_seq`.
+    /// cold path only (a reference would keep the input in memory on the nominal one).
     #[cold]
     #[inline(never)]
     #[allow(clippy::too_many_arguments)]
     fn step_outside_limits(
         &mut self,
         c: &Hybrid,
-        x: [f32; 6],
-        joint_seq: u32,
+        input: HybridInput,
         tau: Vector2<f32>,
         z_old: f32,
         z_new: f32,
@@ -803,13 +797,12 @@ impl HybridState {
     ) -> u8 {
         // A non-finite q, qdot, u_d or lambda_d always reaches the torque (through sin_cos, c,
         // u or A^T lambda_d), so it is classified here, off the nominal path.
-        let [q1, _, qd1, qd2, ..] = x;
-        if !crate::model::all_finite(&x) {
+        if !Self::finite_input(&input) {
             self.trip(Fault::NonFiniteInput);
             return 0;
         }
         // An angle beyond ANGLE_MAX makes sin_cos_pi_4, and so the torque, NaN: also here.
-        if crate::error::angle_in_range("q1", q1).is_err() {
+        if crate::error::angle_in_range("q1", input.q.x).is_err() {
             self.trip(Fault::AngleOutOfRange);
             return 0;
         }
@@ -825,7 +818,7 @@ impl HybridState {
             self.trip(Fault::NonFiniteOutput);
             return 0;
         }
-        self.commit(joint_seq, Vector2::new(qd1, qd2), tau, z, l.kk, l.e, l.ec);
+        self.commit(&input, tau, z, l.kk, l.e, l.ec);
         let [s1, s2] = saturated;
         u8::from(s1) * SAT_1 | u8::from(s2) * SAT_2 | u8::from(hold) * HOLD
     }
@@ -833,11 +826,9 @@ impl HybridState {
     /// Keeps what the next step needs: z, and the sample, the torque `tau` sent and the lambda
     /// form kk . qdd + kk0 of this one (kk0 = E^T c - E^T tau, with `ec` = E^T c).
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     fn commit(
         &mut self,
-        joint_seq: u32,
-        qd: Vector2<f32>,
+        input: &HybridInput,
         tau: Vector2<f32>,
         z: f32,
         kk: Vector2<f32>,
@@ -846,8 +837,8 @@ impl HybridState {
     ) {
         self.z = z;
         self.prev.valid = true;
-        self.prev.joint_seq = joint_seq;
-        self.prev.qd = qd;
+        self.prev.joint_seq = input.joint_seq;
+        self.prev.qd = input.qd;
         self.prev.tau = tau;
         self.prev.kk = kk;
         self.prev.kk0 = kk0(ec, &e, &tau);

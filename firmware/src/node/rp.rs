@@ -152,19 +152,6 @@ impl Robot for RpRobot {
 }
 
 impl RpRobot {
-    /// lambda(0^-) of the first step after `start`: no torque before Run (out of line, the
-    /// state by value: the nominal step keeps q and qdot in registers).
-    #[cold]
-    #[inline(never)]
-    fn first_step(&mut self, q: Vector2<f32>, qd: Vector2<f32>) {
-        // A refused state faults in the step that follows.
-        if let Ok(l0) = self.ctl.arm().lambda(&q, &qd, &Vector2::zeros()) {
-            // finite by construction of `lambda`
-            let _ = self.ctl.set_initial_lambda(l0);
-        }
-        self.first = false;
-    }
-
     /// One step on set-point `sp`, for any input type (the run-time robot choice,
     /// [`super::select`], passes its own); inlined into the node tick.
     #[inline(always)]
@@ -173,7 +160,12 @@ impl RpRobot {
         let [qd1, qd2, _] = input.qd;
         let (q, qd) = (Vector2::new(q1, q2), Vector2::new(qd1, qd2));
         if self.first {
-            self.first_step(q, qd);
+            // lambda(0^-): no torque before Run. A refused state faults in `step` below.
+            if let Ok(l0) = self.ctl.arm().lambda(&q, &qd, &Vector2::zeros()) {
+                // finite by construction of `lambda`
+                let _ = self.ctl.set_initial_lambda(l0);
+            }
+            self.first = false;
         }
         let out = self.ctl.step_inlined(&HybridInput {
             q,
