@@ -820,7 +820,7 @@ impl HybridState {
         }
         self.commit(&input, tau, z, l.kk, l.e, l.ec);
         let [s1, s2] = saturated;
-        u8::from(s1) * SAT_1 | u8::from(s2) * SAT_2 | u8::from(hold) * HOLD
+        (u8::from(s1) * SAT_1) | (u8::from(s2) * SAT_2) | (u8::from(hold) * HOLD)
     }
 
     /// Keeps what the next step needs: z, and the sample, the torque `tau` sent and the lambda
