@@ -932,3 +932,87 @@ fn a_nominal_run_warns_of_nothing() {
     }
     assert!(beats >= 2);
 }
+
+/// The position and speed limits are inclusive ("outside [q_min, q_max]", "|qdot| > qd_max"):
+/// a joint exactly at q_max, or exactly at qd_max, as the node decodes it from the wire, is
+/// inside; one wire quantum beyond trips. The limits are set to the decoded values so the
+/// comparisons meet them exactly. Which code a broken set gets is judged by the same inclusive
+/// rule: at q_max with a speed beyond qd_max is `VelocityLimit`, at qd_max with a jump is
+/// `JointJump` (`JointBounds::outside` against `>=`).
+#[test]
+fn a_joint_exactly_at_its_limit_is_inside_and_one_quantum_beyond_trips() {
+    // the value the node decodes from a JointState carrying (q, qdot)
+    let wire = |q: f32, qdot: f32| {
+        let t = Topology::DEFAULT;
+        let js = firmware::protocol::JointState { q, qdot, seq: 0 };
+        let f: CanFrame = t
+            .encode(BusNode::Joint(0), &Message::JointState(js))
+            .unwrap();
+        match t.decode(&f).unwrap() {
+            (_, Message::JointState(js)) => (js.q, js.qdot),
+            other => panic!("{other:?}"),
+        }
+    };
+    let (q_at, v_at) = wire(0.85, 0.5);
+    let (q_beyond, v_beyond) = wire(0.850_001, 0.5001);
+    assert!(q_beyond > q_at && v_beyond > v_at);
+    // joint 2 held where the guide has it at q1 = 0.8 (|h(q)| stays ~1e-3 m), its position
+    // limit 1 mm above
+    let g2 = on_guide(0.8, 0.0).0[1];
+    let rows = [
+        (node_id("q_min_1"), -q_at),
+        (node_id("q_max_1"), q_at),
+        (node_id("qd_max_1"), v_at),
+        (node_id("q_max_2"), g2 + 0.001),
+        (node_id("qd_max_2"), v_at),
+    ];
+    let beyond2 = g2 + 0.002;
+    // (q1 of the first set, (q, qdot) of the second, the fault of the second)
+    let cases = [
+        (0.8, ([q_at, g2], [0.0, 0.0]), None),
+        (
+            0.8,
+            ([q_beyond, g2], [0.0, 0.0]),
+            Some(FaultCode::PositionLimit),
+        ),
+        (0.8, ([0.8, g2], [v_at, 0.0]), None),
+        (0.8, ([0.8, g2], [-v_at, 0.0]), None),
+        (
+            0.8,
+            ([0.8, g2], [v_beyond, 0.0]),
+            Some(FaultCode::VelocityLimit),
+        ),
+        (
+            0.8,
+            ([0.8, g2], [-v_beyond, 0.0]),
+            Some(FaultCode::VelocityLimit),
+        ),
+        (
+            0.8,
+            ([q_at, g2], [v_beyond, 0.0]),
+            Some(FaultCode::VelocityLimit),
+        ),
+        (0.6, ([0.8, g2], [v_at, 0.0]), Some(FaultCode::JointJump)),
+        // both joints beyond: still the limit's code (not cancelled out)
+        (
+            0.8,
+            ([q_beyond, beyond2], [0.0, 0.0]),
+            Some(FaultCode::PositionLimit),
+        ),
+        (
+            0.8,
+            ([0.8, g2], [v_beyond, -v_beyond]),
+            Some(FaultCode::VelocityLimit),
+        ),
+    ];
+    for (q0, (q, qd), fault) in cases {
+        let clock = ManualClock::new(0);
+        let mut n = node(&clock);
+        run_with(&mut n, &rows, (0.05, 5.0));
+        assert!(step(&mut n, &clock, [q0, g2], [0.0; 2], 0, 5.0)
+            .tripped
+            .is_none());
+        let got = step(&mut n, &clock, q, qd, 1, 5.0).tripped;
+        assert_eq!(got, fault, "q1 {q0} -> {q:?}, qdot {qd:?}");
+    }
+}

@@ -49,6 +49,9 @@ pub struct Stats {
     pub rx_timeouts: u64,
     /// Received frames the caller's frame type refused.
     pub rx_unconvertible: u64,
+    /// Frames the kernel dropped before this socket read them (its receive queue was full:
+    /// `SO_RXQ_OVFL`'s drop counter), each reported once as [`Error::RxOverrun`].
+    pub rx_overruns: u64,
 }
 
 /// A received frame with its kernel arrival time (when timestamps are on).
@@ -74,6 +77,11 @@ pub struct CanBus<F> {
     retry: TxRetry,
     timestamps: bool,
     stats: Stats,
+    /// The kernel's drop counter at the last frame read (`SO_RXQ_OVFL`).
+    drops_seen: u32,
+    /// Room for the control messages of a peek (the drop counter, and the timestamp when
+    /// timestamps are on), made once.
+    cmsg: Vec<u8>,
     _frame: PhantomData<fn() -> F>,
 }
 
@@ -112,7 +120,8 @@ pub fn write_with_retry(
 
 impl<F: Frame> CanBus<F> {
     /// Opens `iface` (e.g. "vcan0", "can0") with CAN FD frames on, non-blocking, error frames
-    /// delivered, FD with bit-rate switch, default transmit retry, timestamps off.
+    /// delivered, the kernel's drop counter on (`SO_RXQ_OVFL`: receive overruns are reported,
+    /// [`Error::RxOverrun`]), FD with bit-rate switch, default transmit retry, timestamps off.
     pub fn open(iface: &str) -> Result<Self, Error> {
         let open_err = |source| Error::Open {
             iface: iface.to_owned(),
@@ -121,6 +130,8 @@ impl<F: Frame> CanBus<F> {
         let socket = CanFdSocket::open(iface).map_err(open_err)?;
         socket.set_nonblocking(true).map_err(open_err)?;
         socket.set_error_filter_accept_all().map_err(open_err)?;
+        nix::sys::socket::setsockopt(&socket, nix::sys::socket::sockopt::RxqOvfl, &1)
+            .map_err(|e| open_err(e.into()))?;
         Ok(Self {
             socket,
             iface: iface.to_owned(),
@@ -128,6 +139,8 @@ impl<F: Frame> CanBus<F> {
             retry: TxRetry::default(),
             timestamps: false,
             stats: Stats::default(),
+            drops_seen: 0,
+            cmsg: vec![0; 256],
             _frame: PhantomData,
         })
     }
@@ -181,8 +194,47 @@ impl<F: Frame> CanBus<F> {
         write_with_retry(|| socket.write_frame(&raw), self.retry, &mut self.stats)
     }
 
-    /// Reads one frame if one is queued, without waiting.
+    /// The kernel's drop counter carried by the next queued frame (`SO_RXQ_OVFL`), without
+    /// taking the frame; `None` when nothing is queued.
+    fn peek_drops(&mut self) -> Result<Option<u32>, Error> {
+        use nix::sys::socket::{recvmsg, ControlMessageOwned, MsgFlags};
+        use std::os::fd::AsRawFd;
+        let mut buf = [0u8; 1];
+        let mut iov = [io::IoSliceMut::new(&mut buf)];
+        let flags = MsgFlags::MSG_PEEK | MsgFlags::MSG_DONTWAIT | MsgFlags::MSG_TRUNC;
+        let fd = self.socket.as_raw_fd();
+        match recvmsg::<()>(fd, &mut iov, Some(&mut self.cmsg[..]), flags) {
+            // (a truncated control buffer, which 256 bytes rule out, would read as no drops)
+            Ok(msg) => Ok(Some(
+                msg.cmsgs()
+                    .ok()
+                    .and_then(|mut c| {
+                        c.find_map(|c| match c {
+                            ControlMessageOwned::RxqOvfl(n) => Some(n),
+                            _ => None,
+                        })
+                    })
+                    .unwrap_or(self.drops_seen),
+            )),
+            Err(Errno::EAGAIN | Errno::EINTR) => Ok(None),
+            Err(e) => Err(Error::Io(e.into())),
+        }
+    }
+
+    /// Reads one frame if one is queued, without waiting. When the kernel dropped frames
+    /// since the last read (the socket's receive queue overflowed), the call returns
+    /// [`Error::RxOverrun`] with their number instead, once, and leaves the frame queued for
+    /// the next call: the loss is reported and reading goes on.
     pub fn try_receive(&mut self) -> Result<Option<Received<F>>, Error> {
+        let Some(drops) = self.peek_drops()? else {
+            return Ok(None);
+        };
+        let lost = drops.wrapping_sub(self.drops_seen);
+        self.drops_seen = drops;
+        if lost > 0 {
+            self.stats.rx_overruns += u64::from(lost);
+            return Err(Error::RxOverrun { lost });
+        }
         let read = if self.timestamps {
             self.socket
                 .read_frame_with_timestamp()
@@ -212,12 +264,15 @@ impl<F: Frame> CanBus<F> {
     }
 
     /// Waits up to `timeout` for a frame: `Ok(None)` when none came (counted as a timeout).
-    /// An error frame returns [`Error::Bus`] at once.
+    /// An error frame returns [`Error::Bus`] at once; a receive overrun is only counted
+    /// ([`Stats::rx_overruns`]) and the frames after it are read.
     pub fn receive_timeout(&mut self, timeout: Duration) -> Result<Option<Received<F>>, Error> {
         let deadline = Instant::now() + timeout;
         loop {
-            if let Some(r) = self.try_receive()? {
-                return Ok(Some(r));
+            match self.try_receive() {
+                Ok(Some(r)) => return Ok(Some(r)),
+                Ok(None) | Err(Error::RxOverrun { .. }) => {}
+                Err(e) => return Err(e),
             }
             let left = deadline.saturating_duration_since(Instant::now());
             if left.is_zero() {

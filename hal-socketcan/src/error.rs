@@ -35,6 +35,13 @@ pub enum Error {
     },
     /// The caller's frame type refused a received identifier or data length.
     Unconvertible,
+    /// The kernel dropped `lost` received frames because this socket's receive queue was
+    /// full (`SO_RXQ_OVFL`); the frames after them are read as usual. An `Overrun` for
+    /// `embedded_can`.
+    RxOverrun {
+        /// Frames lost since the previous read.
+        lost: u32,
+    },
 }
 
 impl fmt::Display for Error {
@@ -54,6 +61,9 @@ impl fmt::Display for Error {
             }
             Self::Oversize { len } => write!(f, "{len} data bytes fit no frame of the transmit format (classic: 0..=8; CAN FD: 0..=8, 12, 16, 20, 24, 32, 48, 64)"),
             Self::Unconvertible => f.write_str("the frame type refused a received frame"),
+            Self::RxOverrun { lost } => {
+                write!(f, "CAN receive queue overrun: {lost} frames dropped by the kernel")
+            }
         }
     }
 }
@@ -109,7 +119,7 @@ impl embedded_can::Error for Error {
         use embedded_can::ErrorKind;
         match self {
             Self::Bus(e) => embedded_can::Error::kind(e),
-            Self::TxQueueFull { .. } => ErrorKind::Overrun,
+            Self::TxQueueFull { .. } | Self::RxOverrun { .. } => ErrorKind::Overrun,
             _ => ErrorKind::Other,
         }
     }

@@ -161,6 +161,67 @@ fn error_frames_are_reported_and_counted() {
     assert_eq!(got.frame, f);
 }
 
+/// A socket that does not read while frames arrive loses some when its receive queue is full
+/// (SO_RCVBUF at the kernel's minimum). The kernel stamps its drop counter on the frames queued
+/// after a loss (`SO_RXQ_OVFL`): once the queue is read empty, the first frame sent after the
+/// burst reports the loss once (`RxOverrun`, an `embedded_can` Overrun), then is read itself;
+/// read + lost = sent.
+#[test]
+fn receive_overruns_are_reported_once_and_reading_goes_on() {
+    let _g = bus_lock();
+    let mut rx = open();
+    drain(&mut rx);
+    // the kernel doubles and floors it (SOCK_MIN_RCVBUF, ~2.3 KiB): a few frames fit
+    nix::sys::socket::setsockopt(rx.socket(), nix::sys::socket::sockopt::RcvBuf, &1).unwrap();
+    let mut tx = open();
+    let sent: u32 = 500;
+    let frame =
+        |id: u16, k: u32| CanFrame::new(StandardId::new(id).unwrap(), &k.to_le_bytes()).unwrap();
+    for k in 0..sent {
+        tx.transmit(&frame(0x11, k)).unwrap();
+    }
+    std::thread::sleep(Duration::from_millis(100));
+    let (mut read, mut lost, mut reports, mut marker) = (0u32, 0u32, 0u32, false);
+    let mut last = None;
+    let mut read_all = |rx: &mut CanBus<CanFrame>| loop {
+        match rx.try_receive() {
+            Ok(Some(r)) if r.frame.id() == frame(0x12, 0).id() => marker = true,
+            Ok(Some(r)) => {
+                let k = u32::from_le_bytes(r.frame.data().try_into().unwrap());
+                assert!(last.is_none_or(|l| k > l), "frames in order");
+                last = Some(k);
+                read += 1;
+            }
+            Ok(None) => break,
+            Err(e @ Error::RxOverrun { lost: n }) => {
+                assert!(
+                    n > 0 && !marker,
+                    "one report, before the frame after the loss"
+                );
+                assert_eq!(
+                    embedded_can::Error::kind(&e),
+                    embedded_can::ErrorKind::Overrun
+                );
+                lost += n;
+                reports += 1;
+            }
+            Err(e) => panic!("{e}"),
+        }
+    };
+    // the frames the queue held
+    read_all(&mut rx);
+    // room again: the next frame is queued, stamped with the drops
+    tx.transmit(&frame(0x12, 0)).unwrap();
+    std::thread::sleep(Duration::from_millis(20));
+    read_all(&mut rx);
+    println!("{sent} frames sent to a full socket: {read} read, {lost} lost ({reports} report)");
+    assert!(marker, "the frame after the loss is read");
+    assert_eq!(reports, 1);
+    assert!(read > 0, "{read} read, {lost} lost");
+    assert_eq!(read + lost, sent);
+    assert_eq!(rx.stats().rx_overruns, u64::from(lost));
+}
+
 #[test]
 fn oversize_frames_are_refused_before_the_bus() {
     #[derive(Debug)]

@@ -365,3 +365,466 @@ fn rrp_hold_and_self_motion_over_vcan_match_in_process_and_cantools_decodes_them
         std::fs::remove_dir_all(&dir).ok();
     }
 }
+
+// ---- the safety cases over the bus (docs/safety.md; issue 14's HIL acceptance) ----
+
+use firmware::config::Described;
+use firmware::node::NodeConfig;
+use firmware::protocol::{
+    CanFrame, FaultCode, ForceStatus, HostHeartbeat, Message, ModeCommand, ModeRequest,
+    Node as BusNode, NodeState, ParamResult, ParamSet, TorqueCommand,
+};
+use hal_socketcan::CanBus;
+use host_sim::hil::device::{PlantDevice, RpPlant};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+/// A frame the host socket heard from the controller node or a joint, decoded with the
+/// protocol's table, and when it arrived.
+struct Heard {
+    at: Instant,
+    from: BusNode,
+    msg: Message,
+}
+
+/// The controller node (a thread on its own socket, as `host-sim hil` runs it), a host socket
+/// and a host-heartbeat thread that echoes every node heartbeat's arm token while `beating`
+/// (the instant of its last echo in `last_beat`).
+struct SafetyRig {
+    host: CanBus<CanFrame>,
+    topology: firmware::protocol::Topology,
+    stop: Arc<AtomicBool>,
+    beating: Arc<AtomicBool>,
+    last_beat: Arc<Mutex<Option<Instant>>>,
+    /// The node's state and counters, every 20 ms.
+    observed: Arc<Mutex<Option<host_sim::hil::controller::Observed>>>,
+    threads: Vec<std::thread::JoinHandle<()>>,
+}
+
+impl SafetyRig {
+    fn start() -> Self {
+        let topology = host_sim::hil::controller::topology(1).unwrap();
+        let stop = Arc::new(AtomicBool::new(false));
+        let beating = Arc::new(AtomicBool::new(true));
+        let last_beat = Arc::new(Mutex::new(None));
+        let host = host_sim::hil::open(&iface()).expect("host socket");
+        let observed = Arc::new(Mutex::new(None));
+        let node = {
+            let (stop, seen) = (Arc::clone(&stop), Arc::clone(&observed));
+            std::thread::spawn(move || {
+                let every = Duration::from_millis(20);
+                host_sim::hil::controller::run_observed(&iface(), 1, &stop, every, |o| {
+                    *seen.lock().unwrap() = Some(*o);
+                })
+                .expect("controller node");
+            })
+        };
+        let beat = {
+            let (stop, beating, last) = (
+                Arc::clone(&stop),
+                Arc::clone(&beating),
+                Arc::clone(&last_beat),
+            );
+            let mut bus = host_sim::hil::open(&iface()).expect("heartbeat socket");
+            std::thread::spawn(move || {
+                while !stop.load(Ordering::Relaxed) {
+                    let Ok(Some(r)) = bus.receive_timeout(Duration::from_millis(20)) else {
+                        continue;
+                    };
+                    let Ok((BusNode::Controller, Message::Heartbeat(h))) =
+                        topology.decode(&r.frame)
+                    else {
+                        continue;
+                    };
+                    if beating.load(Ordering::Relaxed) {
+                        let echo = Message::HostHeartbeat(HostHeartbeat {
+                            arm_token: h.arm_token,
+                        });
+                        let f: CanFrame = topology.encode(BusNode::Controller, &echo).unwrap();
+                        if bus.transmit(&f).is_ok() {
+                            *last.lock().unwrap() = Some(Instant::now());
+                        }
+                    }
+                }
+            })
+        };
+        Self {
+            host,
+            topology,
+            stop,
+            beating,
+            last_beat,
+            observed,
+            threads: vec![node, beat],
+        }
+    }
+
+    fn send(&mut self, msg: Message) {
+        let f: CanFrame = self.topology.encode(BusNode::Controller, &msg).unwrap();
+        self.host.transmit(&f).expect("host frame");
+    }
+
+    /// Frames heard until `done` accepts one or `timeout` passes (`done`'s frame included).
+    fn listen(&mut self, timeout: Duration, mut done: impl FnMut(&Heard) -> bool) -> Vec<Heard> {
+        let deadline = Instant::now() + timeout;
+        let mut heard = Vec::new();
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return heard;
+            }
+            // an error frame is not a message: skip it
+            let Ok(Some(r)) = self.host.receive_timeout(left) else {
+                continue;
+            };
+            let at = Instant::now();
+            if let Ok((from, msg)) = self.topology.decode(&r.frame) {
+                let h = Heard { at, from, msg };
+                let end = done(&h);
+                heard.push(h);
+                if end {
+                    return heard;
+                }
+            }
+        }
+    }
+
+    /// Drops what the host socket has queued (the frames before a case's cause).
+    fn drain(&mut self) {
+        while let Ok(Some(_)) = self.host.try_receive() {}
+    }
+
+    fn node_heartbeat(&mut self) -> firmware::protocol::Heartbeat {
+        let heard = self.listen(Duration::from_secs(10), |h| {
+            matches!(h.msg, Message::Heartbeat(_)) && h.from == BusNode::Controller
+        });
+        match heard.last().map(|h| &h.msg) {
+            Some(Message::Heartbeat(hb)) => *hb,
+            _ => panic!("no heartbeat from the controller node within 10 s"),
+        }
+    }
+
+    /// Config, the node rows `rows` (each answered Ok), the RP feedback set-point, the echo of
+    /// the session's token, Run.
+    fn configure_and_run(&mut self, rows: &[(&str, f32)]) {
+        if self.node_heartbeat().state == NodeState::Fault {
+            self.send(Message::Mode(ModeCommand {
+                request: ModeRequest::ClearFault,
+            }));
+        }
+        self.send(Message::Mode(ModeCommand {
+            request: ModeRequest::Config,
+        }));
+        for &(name, value) in rows {
+            let id = NodeConfig::field_named(name).unwrap().id;
+            self.send(Message::ParamSet(ParamSet {
+                param_id: id,
+                value,
+            }));
+            let heard = self.listen(
+                Duration::from_secs(5),
+                |h| matches!(&h.msg, Message::ParamAck(a) if a.param_id == id),
+            );
+            match heard.last().map(|h| &h.msg) {
+                Some(Message::ParamAck(a)) => assert_eq!(a.result, ParamResult::Ok, "{name}"),
+                _ => panic!("no ParamAck for {name}"),
+            }
+        }
+        let cfg = RpGuideConfig::new(Scenario::Feedback);
+        self.send(session_setpoint(&cfg));
+        // the heartbeat thread echoes the session's token: Run after two echoes following
+        // Config (the first may answer a heartbeat sent before it, with the old token)
+        for _ in 0..2 {
+            *self.last_beat.lock().unwrap() = None;
+            let t = Instant::now();
+            while self.last_beat.lock().unwrap().is_none() {
+                assert!(t.elapsed() < Duration::from_secs(5), "no token echoed");
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        }
+        self.send(Message::Mode(ModeCommand {
+            request: ModeRequest::Run,
+        }));
+    }
+
+    /// The RP plant device of the feedback scenario, run `ticks` periods in lockstep (so the
+    /// node is in Run and its control loop closed over the bus).
+    fn plant(&mut self, ticks: usize) -> PlantDevice<RpPlant> {
+        let cfg = RpGuideConfig::new(Scenario::Feedback);
+        let bus = host_sim::hil::open(&iface()).expect("plant socket");
+        let mut dev = PlantDevice::new(
+            bus,
+            self.topology,
+            RpPlant::new(&cfg).unwrap(),
+            &rp_guide::COLUMNS,
+        );
+        dev.run(Mode::Lockstep, ticks, Duration::from_secs(20))
+            .expect("the node closes the loop over the bus");
+        dev
+    }
+}
+
+impl Drop for SafetyRig {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        for t in self.threads.drain(..) {
+            let _ = t.join();
+        }
+    }
+}
+
+fn session_setpoint(cfg: &RpGuideConfig) -> Message {
+    <RpGuideConfig as session::HilScenario>::setpoint(cfg)
+}
+
+fn torques(heard: &[Heard]) -> Vec<(Instant, TorqueCommand)> {
+    heard
+        .iter()
+        .filter_map(|h| match (&h.from, &h.msg) {
+            (BusNode::Controller, Message::Torque(t)) => Some((h.at, *t)),
+            _ => None,
+        })
+        .collect()
+}
+
+/// The first heartbeat heard in `state` with `fault`, if any.
+fn fault_heartbeat(heard: &[Heard], fault: FaultCode) -> Option<Instant> {
+    heard.iter().find_map(|h| match &h.msg {
+        Message::Heartbeat(hb) if hb.state == NodeState::Fault && hb.fault == fault => Some(h.at),
+        _ => None,
+    })
+}
+
+/// The saturated-sensor and host-silent cases of docs/safety.md on the bus, decoded from the
+/// wire with the protocol's table:
+/// - the plant's force sensor reports `Saturated` (lambda_meas = 0, the ADS1220 case of issue
+///   14): the node latches `ForceRange` in the tick that receives it (no torque answers a
+///   later sample) and sends zeros with a fresh seq (the last torque's + 1);
+/// - the host falls silent (its heartbeats stop) with `host_timeout_s` = 0.5 s and the damped
+///   fallback: `HostTimeout` no earlier than 0.5 s after the last host heartbeat, zeros with a
+///   fresh seq, then tau_i = -damping qdot_i of each joint sample on the wire (seq the
+///   sample's).
+#[test]
+fn saturated_sensor_and_silent_host_fault_over_vcan_with_zero_torque_and_a_fresh_seq() {
+    let mut rig = SafetyRig::start();
+    // lockstep on an emulated host: the watchdog guards a dead plant only (as `host-sim hil`)
+    rig.configure_and_run(&[("watchdog_periods", 1000.0), ("host_timeout_s", 2.0)]);
+    let mut dev = rig.plant(200);
+    let period = RpGuideConfig::new(Scenario::Feedback).t_c();
+
+    // 1. the saturated force sensor
+    rig.drain();
+    dev.set_force_status(ForceStatus::Saturated);
+    let cause = Instant::now();
+    dev.publish().unwrap();
+    let heard = rig.listen(
+        Duration::from_secs(2),
+        |h| matches!(&h.msg, Message::Heartbeat(hb) if hb.state == NodeState::Fault),
+    );
+    let at_fault = fault_heartbeat(&heard, FaultCode::ForceRange)
+        .unwrap_or_else(|| panic!("no ForceRange heartbeat within 2 s"));
+    let sent = torques(&heard);
+    // the sample the sensor saturated in is seq 200 mod 16 = 8; the last answered one 7
+    let zero = sent
+        .iter()
+        .position(|(_, t)| t.tau == [0.0; 3])
+        .expect("a zero torque after the saturated sample");
+    assert!(
+        zero <= 1 && sent[..zero].iter().all(|(_, t)| t.seq == 8),
+        "torques after the saturated sample before the zeros: {:?}",
+        sent.iter().map(|(_, t)| t).collect::<Vec<_>>()
+    );
+    let before = if zero == 0 { 7 } else { 8 };
+    assert_eq!(
+        sent[zero].1.seq,
+        (before + 1) % 16,
+        "the zeros' seq is fresh"
+    );
+    assert_eq!(sent.len(), zero + 1, "no torque after the zeros");
+    let t_zero = sent[zero].0 - cause;
+    println!(
+        "saturated sensor: ForceRange, zeros (seq {}) {:.2} ms after the sample was sent \
+         ({:.1} periods), fault heartbeat at {:.1} ms",
+        sent[zero].1.seq,
+        t_zero.as_secs_f64() * 1e3,
+        t_zero.as_secs_f64() / period,
+        (at_fault - cause).as_secs_f64() * 1e3
+    );
+    drop(dev);
+
+    // 2. the silent host, the damped fallback
+    let damp_code = NodeConfig::field_named("host_timeout_action")
+        .unwrap()
+        .choice_code("damp")
+        .unwrap();
+    let damping = 2.0;
+    rig.configure_and_run(&[
+        ("host_timeout_s", 0.5),
+        ("host_timeout_action", damp_code),
+        ("damping", damping),
+    ]);
+    let mut dev = rig.plant(100);
+    rig.drain();
+    rig.beating.store(false, Ordering::Relaxed);
+    let silent_from = Instant::now();
+    let last_beat = rig.last_beat.lock().unwrap().expect("a host heartbeat");
+    // the plant goes on (lockstep, without giving up on a missing answer) while the host is
+    // silent; the host socket hears the traffic
+    let mut heard = Vec::new();
+    while silent_from.elapsed() < Duration::from_secs(3) {
+        dev.publish().unwrap();
+        let deadline = Instant::now() + Duration::from_millis(50);
+        let tau = dev.wait_torque(deadline).unwrap().unwrap_or([0.0; 3]);
+        dev.advance(&tau).unwrap();
+        while let Ok(Some(r)) = rig.host.try_receive() {
+            if let Ok((from, msg)) = rig.topology.decode(&r.frame) {
+                heard.push(Heard {
+                    at: Instant::now(),
+                    from,
+                    msg,
+                });
+            }
+        }
+        let damped = torques(&heard)
+            .iter()
+            .skip_while(|(_, t)| t.tau != [0.0; 3])
+            .count();
+        if fault_heartbeat(&heard, FaultCode::HostTimeout).is_some() && damped > 20 {
+            break;
+        }
+    }
+    let at_fault = fault_heartbeat(&heard, FaultCode::HostTimeout)
+        .expect("no HostTimeout heartbeat within 3 s of the host's silence");
+    let sent = torques(&heard);
+    let zero = sent
+        .iter()
+        .position(|(_, t)| t.tau == [0.0; 3])
+        .expect("zeros at the host timeout");
+    let (t_zero, z) = sent[zero];
+    if zero > 0 {
+        assert_eq!(
+            z.seq,
+            (sent[zero - 1].1.seq + 1) % 16,
+            "the zeros' seq is fresh"
+        );
+    }
+    let timeout = t_zero - last_beat;
+    println!(
+        "silent host: HostTimeout, zeros (seq {}) {:.1} ms after the last host heartbeat \
+         (host_timeout_s 500 ms), fault heartbeat at {:.1} ms",
+        z.seq,
+        timeout.as_secs_f64() * 1e3,
+        (at_fault - last_beat).as_secs_f64() * 1e3
+    );
+    assert!(
+        timeout >= Duration::from_millis(500),
+        "HostTimeout before host_timeout_s: {timeout:?}"
+    );
+    // the documented bound is "to the period"; the emulated VM's scheduling adds the rest
+    assert!(
+        timeout <= Duration::from_millis(600),
+        "HostTimeout late: {timeout:?}"
+    );
+    // the damped hold: each later torque is -damping qdot of the joint sample with its seq
+    let mut checked = 0;
+    for (at, t) in &sent[zero + 1..] {
+        let qdot: Vec<f32> = (0..2)
+            .map(|i| {
+                heard
+                    .iter()
+                    .rev()
+                    .filter(|h| h.at <= *at && h.from == BusNode::Joint(i))
+                    .find_map(|h| match &h.msg {
+                        Message::JointState(js) if js.seq == t.seq => Some(js.qdot),
+                        _ => None,
+                    })
+                    .expect("the joint sample a damped torque answers")
+            })
+            .collect();
+        for (tau, qd) in t.tau.iter().zip(&qdot) {
+            let want = -damping * qd;
+            assert!(
+                (tau - want).abs() <= 1.5e-3,
+                "damped torque {tau} vs -damping qdot = {want}"
+            );
+        }
+        checked += 1;
+    }
+    assert!(checked >= 10, "{checked} damped torques");
+    println!("silent host: {checked} damped torques = -{damping} qdot of their samples");
+    rig.send(Message::Mode(ModeCommand {
+        request: ModeRequest::ClearFault,
+    }));
+}
+
+/// The deaf-node case of issue 14 (docs/safety.md, "Floods"): `cangen` floods the bus at the
+/// highest rate it reaches (no gap, random ids, lengths and data: classic frames, then CAN FD
+/// with the bit-rate switch), twice; after each the controller node answers a `ParamGet`
+/// within 100 ms, and every flood frame was either read by the node or reported lost
+/// (hal-socketcan's receive overrun, `NodeStats::rx_overruns` counts the reports).
+#[test]
+fn after_cangen_floods_the_node_answers_a_param_get_within_100_ms() {
+    let mut rig = SafetyRig::start();
+    rig.node_heartbeat();
+    let frames: u32 = 20_000;
+    let id = NodeConfig::field_named("watchdog_periods").unwrap().id;
+    let mut flooded = 0;
+    for (round, fd) in [(1, &[][..]), (2, &["-f", "-b"][..])] {
+        let t = Instant::now();
+        let st = Command::new("cangen")
+            .arg(iface())
+            .args(["-g", "0", "-p", "10", "-I", "r", "-L", "r", "-D", "r"])
+            .args(["-n", &frames.to_string()])
+            .args(fd)
+            .status()
+            .expect("cangen (can-utils) must be installed: scripts/setup");
+        assert!(st.success(), "cangen: {st}");
+        let flood_s = t.elapsed().as_secs_f64();
+        flooded += frames;
+        // the host socket heard the flood too: forget it, then ask
+        rig.drain();
+        let asked = Instant::now();
+        rig.send(Message::ParamGet(firmware::protocol::ParamGet {
+            param_id: id,
+        }));
+        let heard = rig.listen(
+            Duration::from_secs(2),
+            |h| matches!(&h.msg, Message::ParamAck(a) if a.param_id == id),
+        );
+        let answer = heard
+            .last()
+            .filter(|h| matches!(&h.msg, Message::ParamAck(a) if a.param_id == id))
+            .map(|h| h.at - asked)
+            .expect("no ParamAck within 2 s after the flood: the node is deaf");
+        std::thread::sleep(Duration::from_millis(60));
+        let o = rig.observed.lock().unwrap().expect("node counters");
+        println!(
+            "flood {round}{}: {frames} frames in {flood_s:.2} s ({:.0} frames/s); ParamGet \
+             answered in {:.2} ms; node: {} frames read, {} refused, {} overrun reports, {} \
+             bus errors, state {:?}",
+            if fd.is_empty() {
+                " (classic)"
+            } else {
+                " (CAN FD)"
+            },
+            f64::from(frames) / flood_s,
+            answer.as_secs_f64() * 1e3,
+            o.stats.rx_frames,
+            o.stats.errors.total(),
+            o.stats.rx_overruns,
+            o.stats.rx_bus_errors,
+            o.state
+        );
+        assert!(
+            answer <= Duration::from_millis(100),
+            "ParamGet answered {answer:?} after the flood"
+        );
+        // every flood frame read, or its loss reported
+        assert!(
+            o.stats.rx_frames >= flooded || o.stats.rx_overruns > 0,
+            "{} frames read of {flooded}, no overrun reported",
+            o.stats.rx_frames
+        );
+    }
+}

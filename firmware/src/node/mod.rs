@@ -129,7 +129,9 @@ fn next_token(state: u32, now_us: u64, previous: u16) -> (u32, u16) {
     // the previous one, `arm_tokens_are_new_every_session_and_the_first_is_the_rigs`): any
     // mixing with a long enough period passes; a mutant that collapses the state loops forever
     // (a timeout, caught); `&&` -> `||` below lets a 0 or repeated token through only when
-    // the generator draws one (2^-15 per session), which no test can force
+    // the generator draws one (2^-15 per session), which no test can force. Not equivalent but
+    // accepted: `^=` -> `|=` in a step weakens the mixing (the tokens stay new per session and
+    // spread, as the test checks; docs/safety-mutants.tsv)
     loop {
         x ^= x << 13;
         x ^= x >> 17;

@@ -203,6 +203,7 @@ pub struct PlantDevice<P> {
     seq: u8,
     table: Table,
     stats: DeviceStats,
+    force_status: ForceStatus,
 }
 
 impl<P: WirePlant> PlantDevice<P> {
@@ -215,7 +216,15 @@ impl<P: WirePlant> PlantDevice<P> {
             seq: 0,
             table: Table::new(columns),
             stats: DeviceStats::default(),
+            force_status: ForceStatus::Ok,
         }
+    }
+
+    /// The status the force sensor reports from the next sample on (`Ok` at first). Any other
+    /// (an ADS1220 saturation: `Saturated`) is sent with `lambda_meas = 0`, as the board's
+    /// `LocalForceBus` does (the saturated-sensor HIL case, docs/safety.md).
+    pub fn set_force_status(&mut self, status: ForceStatus) {
+        self.force_status = status;
     }
 
     /// The counters.
@@ -250,9 +259,10 @@ impl<P: WirePlant> PlantDevice<P> {
             self.send(BusNode::Joint(i), Message::JointState(js))?;
         }
         if let Some(lambda_meas) = s.force {
+            let ok = self.force_status == ForceStatus::Ok;
             let f = ForceReading {
-                lambda_meas,
-                status: ForceStatus::Ok,
+                lambda_meas: if ok { lambda_meas } else { 0.0 },
+                status: self.force_status,
                 seq: self.seq,
             };
             self.send(BusNode::ForceSensor, Message::Force(f))?;
