@@ -174,10 +174,11 @@ fn print(robot: &Profile, traffic: &[Traffic]) -> f32 {
 #[test]
 fn every_robot_schedule_stays_below_half_the_bus() {
     // by hand, us per second: joint state 54.6, force reading 48.6, torque 64.6 (all at 1 kHz),
-    // telemetry 64.6 at 100 Hz, heartbeat 64.6 at 10 Hz (12 bytes since the arm token)
+    // telemetry and the RRP progress 64.6 at 100 Hz, heartbeat 64.6 at 10 Hz (12 bytes since
+    // the arm token)
     let expected = [
         ("rp", 2.0 * 54.6e3 + 48.6e3 + 64.6e3 + 64.6e2 + 64.6e1),
-        ("rrp", 3.0 * 54.6e3 + 64.6e3 + 64.6e1),
+        ("rrp", 3.0 * 54.6e3 + 64.6e3 + 64.6e2 + 64.6e1),
         ("link", 54.6e3 + 64.6e3 + 64.6e1),
     ];
     for (robot, (name, us)) in PROFILES.iter().zip(expected) {

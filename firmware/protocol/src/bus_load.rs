@@ -4,7 +4,9 @@
 use super::messages::MAX_JOINTS;
 use super::profile::Profile;
 use super::spec::MessageSpec;
-use super::table::{FORCE_READING, HEARTBEAT, JOINT_STATE, TELEMETRY, TORQUE_COMMAND};
+use super::table::{
+    FORCE_READING, HEARTBEAT, JOINT_STATE, RRP_PROGRESS, TELEMETRY, TORQUE_COMMAND,
+};
 
 /// Arbitration-phase bit rate, bit/s (as classic CAN: the bus length limit is this one's).
 pub const NOMINAL_BITRATE: f32 = 1.0e6;
@@ -79,9 +81,9 @@ pub fn bus_load(traffic: &[Traffic]) -> f32 {
 }
 
 /// The periodic traffic of a robot: one joint state per joint, the force reading (if it has
-/// a sensor) and the torque command every tick, telemetry at 100 Hz (if it sends it), the
-/// heartbeat at 10 Hz.
-pub fn schedule(robot: &Profile) -> [Traffic; 5] {
+/// a sensor) and the torque command every tick, telemetry and the RRP arm's progress at
+/// 100 Hz (if it sends them), the heartbeat at 10 Hz.
+pub fn schedule(robot: &Profile) -> [Traffic; 6] {
     // at most MAX_JOINTS = 3 joints: the cast is exact
     #[allow(clippy::cast_possible_truncation)]
     let joints = robot.joints.len().min(MAX_JOINTS) as u32;
@@ -101,6 +103,10 @@ pub fn schedule(robot: &Profile) -> [Traffic; 5] {
         Traffic {
             message: &TELEMETRY,
             count: u32::from(robot.telemetry),
+        },
+        Traffic {
+            message: &RRP_PROGRESS,
+            count: u32::from(robot.progress),
         },
         Traffic {
             message: &HEARTBEAT,

@@ -17,6 +17,8 @@ pub struct Profile {
     pub force_sensor: bool,
     /// The node sends task-space `Telemetry` (the hybrid law's u, lambda and errors).
     pub telemetry: bool,
+    /// The node sends `RrpProgress` (U, |p - p0|, distance to q_m) at the telemetry rate.
+    pub progress: bool,
 }
 
 use JointKind::{Prismatic, Revolute};
@@ -29,16 +31,18 @@ pub const RP: Profile = Profile {
     joints: &[Revolute, Prismatic],
     force_sensor: true,
     telemetry: true,
+    progress: false,
 };
 
 /// RRP arm in a vertical plane (seed Ex. 1, gravity hold and self-motion (5)): revolute,
-/// revolute, prismatic; no force sensor, no task telemetry.
+/// revolute, prismatic; no force sensor, no task telemetry; its progress (`RrpProgress`).
 pub const RRP: Profile = Profile {
     name: "rrp",
     title: "RRP arm (Ex. 1, gravity hold, self-motion (5))",
     joints: &[Revolute, Revolute, Prismatic],
     force_sensor: false,
     telemetry: false,
+    progress: true,
 };
 
 /// Single link with a tip payload (seed Ex. 2, identification): one revolute joint.
@@ -48,6 +52,7 @@ pub const LINK: Profile = Profile {
     joints: &[Revolute],
     force_sensor: false,
     telemetry: false,
+    progress: false,
 };
 
 /// Every robot's profile.

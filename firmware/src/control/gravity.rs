@@ -105,11 +105,61 @@ impl GravityHold {
         q_d: &Vector3<f32>,
         qd_d: &Vector3<f32>,
     ) -> Result<(Vector3<f32>, [bool; 3]), ModelError> {
-        crate::model::check("qd", qd)?;
-        let g_hat = t.y_g()? * self.rho_g_hat;
-        let pd =
-            self.gains.kp.component_mul(&(q_d - t.q())) + self.gains.kd.component_mul(&(qd_d - qd));
-        Ok(self.limit.clamp(&(g_hat + pd)))
+        let tau = self.torque(t, qd, q_d, qd_d)?;
+        Ok(self.limit.clamp(&tau))
+    }
+
+    /// Y_g(q) rho_g_hat + K_p (q_d - q) + K_d (qdot_d - qdot) before the limits, with one
+    /// finiteness test for the lot: a non-finite q, qdot or target makes it non-finite, and the
+    /// error names the first of q, qdot, the angle range, Y_g rho_g_hat, in this order.
+    #[inline(always)]
+    fn torque(
+        &self,
+        t: &RrpTerms<'_>,
+        qd: &Vector3<f32>,
+        q_d: &Vector3<f32>,
+        qd_d: &Vector3<f32>,
+    ) -> Result<Vector3<f32>, ModelError> {
+        let tau = self.torque_unchecked(t, qd, q_d, qd_d);
+        if crate::model::all_finite(tau.as_slice()) {
+            return Ok(tau);
+        }
+        Err(Self::refused(t, qd, &t.y_g_rho(&self.rho_g_hat), &tau))
+    }
+
+    /// [`GravityHold::torque`] without the test (terms from [`RrpArm::terms_unchecked`]
+    /// allowed): non-finite whenever q, qdot or the target is (NaN times any gain is NaN), or
+    /// an angle is beyond [`crate::math::ANGLE_MAX`]; the caller tests it and asks
+    /// [`GravityHold::step`] for the error.
+    #[inline(always)]
+    pub(crate) fn torque_unchecked(
+        &self,
+        t: &RrpTerms<'_>,
+        qd: &Vector3<f32>,
+        q_d: &Vector3<f32>,
+        qd_d: &Vector3<f32>,
+    ) -> Vector3<f32> {
+        t.y_g_rho(&self.rho_g_hat)
+            + self.gains.kp.component_mul(&(q_d - t.q()))
+            + self.gains.kd.component_mul(&(qd_d - qd))
+    }
+
+    /// Why [`GravityHold::torque`] came out non-finite (off the nominal path).
+    #[cold]
+    #[inline(never)]
+    fn refused(
+        t: &RrpTerms<'_>,
+        qd: &Vector3<f32>,
+        g_hat: &Vector3<f32>,
+        tau: &Vector3<f32>,
+    ) -> ModelError {
+        if let Err(e) = crate::model::check("q", t.q()).and(crate::model::check("qd", qd)) {
+            return e;
+        }
+        if !crate::model::all_finite(g_hat.as_slice()) {
+            return t.diagnose("Y_g(q) rho_g", g_hat.as_slice());
+        }
+        t.diagnose("tau", tau.as_slice())
     }
 }
 

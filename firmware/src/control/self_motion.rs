@@ -9,7 +9,7 @@
 //! p - p0 decay at rate k_p. Near a singularity of J (det(J J^T) below a threshold) J^# is the
 //! damped least-squares inverse J^T (J J^T + mu^2 I)^-1 with mu^2 growing as det(J J^T) falls, so
 //! no vanishing determinant is ever divided by.
-use nalgebra::{Matrix2, Vector2, Vector3};
+use nalgebra::{Vector2, Vector3};
 
 use super::gravity::PdGains;
 use super::limits::TorqueLimit;
@@ -92,38 +92,75 @@ impl SelfMotion {
     /// J, g and k, shared with the caller's other terms).
     #[inline]
     pub fn command_at(&self, terms: &RrpTerms<'_>) -> Result<SelfMotionOutput, ModelError> {
-        let j = terms.j()?;
-        let g = terms.g()?;
-        let p = terms.k()?;
-        let jjt: Matrix2<f32> = j * j.transpose();
-        let det = jjt.determinant();
-        let damped = det.is_nan() || det < self.cfg.det_min;
-        let mu2 = if damped {
+        let out = self.command_unchecked(terms, &terms.g_k_j().0)?;
+        if crate::model::all_finite(out.qdot.as_slice()) {
+            return Ok(out);
+        }
+        Err(refused_command(terms, &out.qdot))
+    }
+
+    /// [`SelfMotion::command_at`] with the gravity vector `g` given (the model's g(q) (3), or
+    /// the joint loop's Y_g(q) rho_g_hat (4), equal to it for the exact rho_g), without the
+    /// finiteness test of qdot (the singularity test stays): for a caller that tests what it
+    /// builds from qdot (the joint loop's torque is non-finite whenever qdot is,
+    /// [`TrackerConfig::torque_unchecked`]).
+    #[inline(always)]
+    pub(crate) fn command_unchecked(
+        &self,
+        terms: &RrpTerms<'_>,
+        g: &Vector3<f32>,
+    ) -> Result<SelfMotionOutput, ModelError> {
+        let (_, p, j) = terms.g_k_j();
+        // J J^T (symmetric: three products of rows)
+        let (r1, r2) = (j.row(0), j.row(1));
+        let (a11, a12, a22) = (r1.dot(&r1), r1.dot(&r2), r2.dot(&r2));
+        let det = a11 * a22 - a12 * a12;
+        // NaN counts as damped
+        let damped = !(det >= self.cfg.det_min);
+        let (a11, a22, det_a) = if damped {
             let ratio = (det / self.cfg.det_min).clamp(0.0, 1.0);
-            self.cfg.mu2_max * (1.0 - ratio)
+            let mu2 = self.cfg.mu2_max * (1.0 - ratio);
+            let (a11, a22) = (a11 + mu2, a22 + mu2);
+            (a11, a22, a11 * a22 - a12 * a12)
         } else {
-            0.0
+            // mu^2 = 0: det(J J^T) >= det_min > 0
+            (a11, a22, det)
         };
-        let a = jjt + Matrix2::identity() * mu2;
-        let det_a = a.determinant();
-        if det_a.is_nan() || det_a <= 0.0 || det_a.is_infinite() {
+        if !(det_a > 0.0 && det_a < f32::INFINITY) {
             return Err(ModelError::Singular {
                 what: "J J^T + mu^2 I",
                 value: det_a,
             });
         }
         // Closed-form 2x2 inverse: no pivoting needed for a symmetric positive definite matrix.
-        let inv = Matrix2::new(a.m22, -a.m12, -a.m21, a.m11) / det_a;
         // With J+ = J^T inv: -alpha (I - J+ J) g + J+ k_p (p0 - p)
         //   = J^T inv (alpha J g + k_p (p0 - p)) - alpha g  (no 3x3 product formed).
         let w = (j * g) * self.cfg.alpha + (self.p0 - p) * self.cfg.k_p;
-        let qdot = j.transpose() * (inv * w) - g * self.cfg.alpha;
+        let x = Vector2::new(a22 * w.x - a12 * w.y, a11 * w.y - a12 * w.x) / det_a;
+        let qdot = j.tr_mul(&x) - g * self.cfg.alpha;
         Ok(SelfMotionOutput {
-            qdot: crate::model::output("qdot", qdot)?,
+            qdot,
             det_jjt: det,
             damped,
         })
     }
+}
+
+/// Why the command came out non-finite (off the nominal path).
+#[cold]
+#[inline(never)]
+fn refused_command(terms: &RrpTerms<'_>, qdot: &Vector3<f32>) -> ModelError {
+    let (g, p, j) = terms.g_k_j();
+    for (name, v) in [
+        ("g(q)", g.as_slice()),
+        ("k(q)", p.as_slice()),
+        ("J(q)", j.as_slice()),
+    ] {
+        if !crate::model::all_finite(v) {
+            return terms.diagnose(name, v);
+        }
+    }
+    terms.diagnose("qdot", qdot.as_slice())
 }
 
 /// Joint-space loop that follows a velocity command: it integrates the reference
@@ -223,10 +260,51 @@ impl TrackerConfig {
         qd_ref: &Vector3<f32>,
     ) -> Result<(Vector3<f32>, [bool; 3]), ModelError> {
         crate::model::check("qd_ref", qd_ref)?;
+        let tau = self.torque(state, t, qd, qd_ref)?;
+        Ok(self.limit.clamp(&tau))
+    }
+
+    /// One tick of [`TrackerConfig::track_at`] before the limits, with one finiteness test for
+    /// the lot: on a non-finite torque nothing is advanced and the error names the first of q,
+    /// qdot, qdot_ref, the angle range, tau.
+    #[inline(always)]
+    fn torque(
+        &self,
+        state: &mut TrackerState,
+        t: &RrpTerms<'_>,
+        qd: &Vector3<f32>,
+        qd_ref: &Vector3<f32>,
+    ) -> Result<Vector3<f32>, ModelError> {
+        let g_hat = self.g_hat(t);
+        let (tau, next) = self.torque_unchecked(state, t, qd, qd_ref, &g_hat);
+        if !crate::model::all_finite(tau.as_slice()) {
+            return Err(refused_track(t, qd, qd_ref, &tau));
+        }
+        *state = next;
+        Ok(tau)
+    }
+
+    /// Y_g(q) rho_g_hat (4), the loop's gravity term.
+    #[inline(always)]
+    pub(crate) fn g_hat(&self, t: &RrpTerms<'_>) -> Vector3<f32> {
+        t.y_g_rho(&self.rho_g_hat)
+    }
+
+    /// [`TrackerConfig::torque`] without the test, with the loop's gravity term `g_hat`
+    /// ([`TrackerConfig::g_hat`]) given: the torque and the state after the tick, which the
+    /// caller keeps only when the torque is finite. A non-finite q, qdot or qdot_ref makes the
+    /// torque non-finite (through the position error: NaN times any gain is NaN, and M has a
+    /// positive diagonal).
+    #[inline(always)]
+    pub(crate) fn torque_unchecked(
+        &self,
+        state: &TrackerState,
+        t: &RrpTerms<'_>,
+        qd: &Vector3<f32>,
+        qd_ref: &Vector3<f32>,
+        g_hat: &Vector3<f32>,
+    ) -> (Vector3<f32>, TrackerState) {
         let q = t.q();
-        let d = t.dynamics(qd)?;
-        let (m, c) = (d.m, d.c);
-        let g = t.y_g()? * self.rho_g_hat;
         // Fast2Sum per joint (|q_ref| >= |y| for every joint that moves): t + lo' = q_ref + y
         // exactly.
         let y = qd_ref * self.t_c + state.lo;
@@ -239,12 +317,31 @@ impl TrackerConfig {
         let e = (q_ref - q) + lo;
         let v =
             qdd_ref + self.gains.kp.component_mul(&e) + self.gains.kd.component_mul(&(qd_ref - qd));
-        let tau = crate::model::output("tau", m * v + c + g)?;
-        state.q_ref = q_ref;
-        state.lo = lo;
-        state.qd_ref_prev = Some(*qd_ref);
-        Ok(self.limit.clamp(&tau))
+        let next = TrackerState {
+            q_ref,
+            lo,
+            qd_ref_prev: Some(*qd_ref),
+        };
+        (t.m_v_c(&v, qd, g_hat), next)
     }
+}
+
+/// Why the joint loop's torque came out non-finite (off the nominal path).
+#[cold]
+#[inline(never)]
+fn refused_track(
+    t: &RrpTerms<'_>,
+    qd: &Vector3<f32>,
+    qd_ref: &Vector3<f32>,
+    tau: &Vector3<f32>,
+) -> ModelError {
+    if let Err(e) = crate::model::check("q", t.q())
+        .and(crate::model::check("qdot", qd))
+        .and(crate::model::check("qd_ref", qd_ref))
+    {
+        return e;
+    }
+    t.diagnose("tau", tau.as_slice())
 }
 
 impl JointTracker {

@@ -268,6 +268,71 @@ impl RrpTerms<'_> {
     pub fn j(&self) -> Result<Matrix2x3<f32>, ModelError> {
         self.out("J(q)", self.arm.j_at(&self.t, self.q.z))
     }
+
+    /// The error a non-finite result `values` named `name` stands for: `AngleOutOfRange` when
+    /// q1 or q2 is beyond [`crate::math::ANGLE_MAX`], else `NonFiniteState` (the diagnosis of
+    /// the unchecked terms, off the nominal path).
+    #[cold]
+    #[inline(never)]
+    pub(crate) fn diagnose(&self, name: &'static str, values: &[f32]) -> ModelError {
+        if let Err(e) = check("q", &self.q) {
+            return e;
+        }
+        non_finite_result(&[("q1", self.q.x), ("q2", self.q.y)], name, values)
+    }
+
+    /// Y_g(q) rho of seed eq. (4) for coefficients `rho` = (rho_1, rho_2, rho_3), in closed
+    /// form (no 3x3 product): with b = rho_1 q3 - rho_2,
+    /// Y_g rho = g0 (b s12 + rho_3 c1, b s12, -rho_1 c12). Unchecked: the caller tests what it
+    /// builds from it (finite for a finite q within [`crate::math::ANGLE_MAX`] and finite rho).
+    #[inline(always)]
+    pub(crate) fn y_g_rho(&self, rho: &Vector3<f32>) -> Vector3<f32> {
+        let (t, g0) = (&self.t, self.arm.p.g0);
+        let bs12 = (rho.x * self.q.z - rho.y) * t.s12;
+        Vector3::new(
+            g0 * (bs12 + rho.z * t.c1),
+            g0 * bs12,
+            -g0 * rho.x * t.c12,
+        )
+    }
+
+    /// M(q) v + c(q, qdot) + g_hat, the computed torque of a joint loop (seed Ex. 1 a), c of
+    /// [`RrpArm::c`]), with M's zeros not multiplied (M23 = M32 = 0). Unchecked (as
+    /// [`RrpTerms::y_g_rho`]).
+    #[inline(always)]
+    pub(crate) fn m_v_c(
+        &self,
+        v: &Vector3<f32>,
+        qd: &Vector3<f32>,
+        g_hat: &Vector3<f32>,
+    ) -> Vector3<f32> {
+        let (t, q3) = (&self.t, self.q.z);
+        let m = self.arm.m_at(t.s2, t.c2, q3);
+        let c = self.arm.c_at(t.s2, t.c2, q3, qd);
+        Vector3::new(
+            m.m11 * v.x + m.m12 * v.y + m.m13 * v.z + c.x + g_hat.x,
+            m.m12 * v.x + m.m22 * v.y + c.y + g_hat.y,
+            m.m13 * v.x + m.m33 * v.z + c.z + g_hat.z,
+        )
+    }
+
+    /// g(q) (3), k(q) and J(q) (6) unchecked (as [`RrpTerms::y_g_rho`]).
+    #[inline(always)]
+    pub(crate) fn g_k_j(&self) -> (Vector3<f32>, Vector2<f32>, Matrix2x3<f32>) {
+        let (t, q3) = (&self.t, self.q.z);
+        (
+            self.arm.g_at(t, q3),
+            self.arm.k_at(t, q3),
+            self.arm.j_at(t, q3),
+        )
+    }
+
+    /// U(q) and k(q) unchecked (as [`RrpTerms::y_g_rho`]).
+    #[inline(always)]
+    pub(crate) fn u_k(&self) -> (f32, Vector2<f32>) {
+        let (t, q3) = (&self.t, self.q.z);
+        (self.arm.u_at(t, q3), self.arm.k_at(t, q3))
+    }
 }
 
 /// M(q), c(q, qdot) and g(q) of the RRP arm at one state (see [`RrpTerms::dynamics`]): the
@@ -292,6 +357,10 @@ pub struct RrpArm {
     k11: f32,
     /// rho3 = m1 dc1 + (m2 + m3) L.
     rho3: f32,
+    /// m2 dc2 (in b).
+    m2dc2: f32,
+    /// m3 L (M13, c).
+    m3l: f32,
 }
 
 impl RrpArm {
@@ -303,6 +372,8 @@ impl RrpArm {
             k22: p.ic2 + p.m2 * p.dc2 * p.dc2 + p.ic3,
             k11: p.ic1 + p.m1 * p.dc1 * p.dc1 + (p.m2 + p.m3) * p.l * p.l,
             rho3: p.m1 * p.dc1 + (p.m2 + p.m3) * p.l,
+            m2dc2: p.m2 * p.dc2,
+            m3l: p.m3 * p.l,
         })
     }
 
@@ -325,6 +396,19 @@ impl RrpArm {
         })
     }
 
+    /// The arm at configuration q without a test of q: for a q the caller knows finite (the
+    /// node's sample set, decoded from the wire's fixed-point signals) or whose results the
+    /// caller tests (a non-finite q makes the torque of every law on these terms non-finite,
+    /// through its position error; [`RrpTerms::diagnose`] names it).
+    #[inline(always)]
+    pub(crate) fn terms_unchecked(&self, q: &Vector3<f32>) -> RrpTerms<'_> {
+        RrpTerms {
+            arm: self,
+            q: *q,
+            t: Trig::of(q),
+        }
+    }
+
     /// M(q), c(q, qdot) and g(q) at one state from one evaluation of the sines and cosines
     /// (see [`RrpTerms::dynamics`]; errors: non-finite q, non-finite qdot, non-finite output).
     #[inline]
@@ -342,7 +426,7 @@ impl RrpArm {
     /// b = m3 (q3 - dc3) - m2 dc2, the coefficient of s12 in g1, g2 (3).
     #[inline]
     fn b(&self, q3: f32) -> f32 {
-        self.p.m3 * (q3 - self.p.dc3) - self.p.m2 * self.p.dc2
+        self.p.m3 * (q3 - self.p.dc3) - self.m2dc2
     }
 
     /// Inertia matrix M(q), seed Ex. 1 part a) (moving frames):
@@ -363,7 +447,7 @@ impl RrpArm {
         let m22 = self.k22 + p.m3 * e * e;
         let m12 = m22 + lbs2;
         let m11 = m22 + self.k11 + 2.0 * lbs2;
-        let m13 = -p.m3 * p.l * c2;
+        let m13 = -self.m3l * c2;
         Matrix3::new(m11, m12, m13, m12, m22, 0.0, m13, 0.0, p.m3)
     }
 
@@ -414,9 +498,13 @@ impl RrpArm {
         let e = q3 - p.dc3;
         let lbc2 = p.l * self.b(q3) * c2;
         let w = qd.x + qd.y;
-        let c1 = lbc2 * qd.y * (2.0 * qd.x + qd.y) + 2.0 * p.m3 * qd.z * (p.l * s2 + e) * w;
-        let c2v = -lbc2 * qd.x * qd.x + 2.0 * p.m3 * e * qd.z * w;
-        let c3 = -p.m3 * (p.l * s2 * qd.x * qd.x + e * w * w);
+        // 2 m3 qd3 (qd1 + qd2), shared by c1 and c2
+        let m3w = 2.0 * p.m3 * qd.z * w;
+        let ls2 = p.l * s2;
+        let qd1s = qd.x * qd.x;
+        let c1 = lbc2 * qd.y * (2.0 * qd.x + qd.y) + m3w * (ls2 + e);
+        let c2v = -lbc2 * qd1s + m3w * e;
+        let c3 = -p.m3 * (ls2 * qd1s + e * w * w);
         Vector3::new(c1, c2v, c3)
     }
 

@@ -28,7 +28,9 @@ pub struct RobotInput<S> {
 /// What one control step produced.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RobotOutput {
-    /// Joint torques (N m, N) for every joint; within [`Robot::tau_max`], finite.
+    /// Joint torques (N m, N) for every joint, finite; the node clamps them into its limits
+    /// (the least of [`Robot::tau_max`] and the wire's range) and counts the saturation, so a
+    /// robot may leave that to it.
     pub tau: [f32; MAX_JOINTS],
     /// A fault the law detected (the node latches it and sends zero torque).
     pub fault: Option<FaultCode>,

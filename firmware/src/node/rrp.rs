@@ -20,6 +20,7 @@ use crate::control::gravity::{GravityHold, PdGains};
 use crate::control::limits::TorqueLimit;
 use crate::control::self_motion::{SelfMotion, SelfMotionConfig, TrackerConfig, TrackerState};
 use crate::error::ModelError;
+use crate::math::clamp_abs;
 use crate::model::rrp::{RrpArm, RrpParams};
 use crate::protocol::{
     EncodeError, FaultCode, Message, Node as BusNode, ParamResult, RrpMotionCode, RrpProgress,
@@ -215,16 +216,65 @@ impl RrpRobot {
         Ok(())
     }
 
+    /// The torque of the phase in force at the measured (q, qdot) (not limited), from one
+    /// evaluation of the sines and cosines and one finiteness test of the torque: the node's q
+    /// and qdot come from fixed-point wire signals (finite, |q| within the angle range), and a
+    /// non-finite one makes the torque non-finite, whose error the checked laws then name
+    /// ([`RrpRobot::refusal`]).
+    #[inline(always)]
     fn law(&mut self, q: &Vector3<f32>, qd: &Vector3<f32>) -> Result<Vector3<f32>, ModelError> {
         let Laws { arm, hold, tracker } = &self.laws;
-        // one evaluation of the sines and cosines for the whole step
-        let t = arm.terms(q)?;
-        match &mut self.phase {
-            Phase::Hold { q_d } => Ok(hold.step_at(&t, qd, q_d)?.0),
-            Phase::Moving { command, state } => {
-                let qd_ref = command.command_at(&t)?.qdot;
-                Ok(tracker.track_at(state, &t, qd, &qd_ref)?.0)
+        let t = arm.terms_unchecked(q);
+        let tau = match &mut self.phase {
+            Phase::Hold { q_d } => {
+                let tau = hold.torque_unchecked(&t, qd, q_d, &Vector3::zeros());
+                if !crate::model::all_finite(tau.as_slice()) {
+                    return Err(self.refusal(q, qd));
+                }
+                tau
             }
+            Phase::Moving { command, state } => {
+                // one gravity term for (5) and the joint loop: Y_g rho_g_hat (4)
+                let g_hat = tracker.g_hat(&t);
+                let qd_ref = command.command_unchecked(&t, &g_hat)?.qdot;
+                let (tau, next) = tracker.torque_unchecked(state, &t, qd, &qd_ref, &g_hat);
+                if !crate::model::all_finite(tau.as_slice()) {
+                    return Err(self.refusal(q, qd));
+                }
+                *state = next;
+                tau
+            }
+        };
+        // not clamped here: the node clamps into the least of `tau_max` and the wire's range
+        // and counts the saturation (`RobotOutput`), one test on the nominal path
+        Ok(tau)
+    }
+
+    /// Why the law's torque at (q, qdot) came out non-finite: the error of the checked laws
+    /// ([`GravityHold::step`], [`SelfMotion::command`], [`TrackerConfig::track`]) on the same
+    /// input, nothing advanced (off the nominal path).
+    #[cold]
+    #[inline(never)]
+    fn refusal(&self, q: &Vector3<f32>, qd: &Vector3<f32>) -> ModelError {
+        let Laws { arm, hold, tracker } = &self.laws;
+        let result = match &self.phase {
+            Phase::Hold { q_d } => hold.step(arm, q, qd, q_d, &Vector3::zeros()).map(|_| ()),
+            Phase::Moving { command, state } => {
+                let mut state = *state;
+                command
+                    .command(arm, q)
+                    .and_then(|c| tracker.track(&mut state, arm, q, qd, &c.qdot))
+                    .map(|_| ())
+            }
+        };
+        match result {
+            Err(e) => e,
+            // the checked laws compute (5) with the model's g: a torque that overflowed only
+            // with Y_g rho_g_hat in (5)
+            Ok(()) => ModelError::NonFiniteState {
+                name: "tau",
+                value: f32::NAN,
+            },
         }
     }
 }
@@ -236,13 +286,33 @@ fn fault_code(e: ModelError) -> FaultCode {
     }
 }
 
+/// |v| of a 2-vector (m): Newton's iteration for the square root from an estimate of the
+/// exponent's half (three steps from within 6 %: to the f32 rounding), four divisions instead
+/// of libm's bitwise `sqrtf` (the Cortex-M4F's VSQRT is not reachable without `unsafe`).
+fn norm2(v: &Vector2<f32>) -> f32 {
+    let x = v.x * v.x + v.y * v.y;
+    if !(x > 0.0 && x < f32::INFINITY) {
+        // 0, or overflow/NaN (the telemetry's finiteness test refuses it)
+        return x;
+    }
+    let mut y = f32::from_bits((x.to_bits() >> 1) + 0x1fbd_1df5);
+    for _ in 0..3 {
+        y = 0.5 * (y + x / y);
+    }
+    y
+}
+
 /// Largest of |wrapped angle difference| (q1, q2) and |q3 difference|, as the host's
 /// `config_distance` (rad or m).
 fn distance(a: &Vector3<f32>, b: &Vector3<f32>) -> f32 {
     // |x| wrapped into [0, pi] (x within a few turns: the model's angles are bounded)
+    // (round to nearest by the 1.5 2^23 trick, exact for |x / 2 pi| < 2^22; a tie, |r| = pi,
+    // is pi either way)
+    const MAGIC: f32 = 12_582_912.0;
+    const INV_TAU: f32 = 1.0 / core::f32::consts::TAU;
     let wrap = |x: f32| {
-        let r = x - core::f32::consts::TAU * libm::roundf(x / core::f32::consts::TAU);
-        r.abs()
+        let turns = (x * INV_TAU + MAGIC) - MAGIC;
+        (x - core::f32::consts::TAU * turns).abs()
     };
     let (d1, d2, d3) = (wrap(a.x - b.x), wrap(a.y - b.y), (a.z - b.z).abs());
     let m = if d1 > d2 { d1 } else { d2 };
@@ -292,14 +362,16 @@ impl Robot for RrpRobot {
     }
 
     fn telemetry(&self) -> Option<RrpTelemetry> {
-        let t = self.laws.arm.terms(&self.q).ok()?;
-        let (u, p) = (t.u().ok()?, t.k().ok()?);
+        let (u, p) = self.laws.arm.terms_unchecked(&self.q).u_k();
+        if !crate::model::all_finite(&[u, p.x, p.y]) {
+            return None;
+        }
         Some(RrpTelemetry(RrpProgress {
             u,
-            p_err: (p - self.p0).norm(),
+            p_err: norm2(&(p - self.p0)),
             // within the signal's range (+-83.9): a distance of angles wrapped to pi and a q3
             // difference within the model's bounds
-            dist_q_m: crate::math::clamp_abs(distance(&self.q, &self.q_m), 83.0),
+            dist_q_m: clamp_abs(distance(&self.q, &self.q_m), 83.0),
             motion: self.motion.unwrap_or(RrpMotionCode::Hold),
         }))
     }
@@ -338,5 +410,47 @@ impl RrpRobot {
                 fault: Some(fault_code(e)),
             },
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::{distance, norm2};
+    use nalgebra::{Vector2, Vector3};
+
+    /// Newton's square root against the f64 hypotenuse, over 13 decades and both signs.
+    #[test]
+    fn norm2_is_the_f64_hypotenuse_to_the_f32_rounding() {
+        assert_eq!(norm2(&Vector2::zeros()), 0.0);
+        assert!(norm2(&Vector2::new(f32::NAN, 0.0)).is_nan());
+        let mut worst = 0.0_f64;
+        for k in -60..=70 {
+            let r = 10.0_f64.powf(f64::from(k) / 10.0);
+            for (a, b) in [(0.6, 0.8), (-1.0, 1e-3), (0.3, -0.95), (1.0, 0.0)] {
+                let v = Vector2::new((a * r) as f32, (b * r) as f32);
+                let exact = f64::from(v.x).hypot(f64::from(v.y));
+                let err = (f64::from(norm2(&v)) - exact).abs() / exact;
+                worst = worst.max(err);
+            }
+        }
+        assert!(worst < 2.5e-7, "worst relative error {worst}");
+    }
+
+    /// The wrapped distance against the f64 remainder, across turns and at the tie.
+    #[test]
+    fn distance_wraps_angles_as_the_f64_remainder() {
+        let tau = std::f64::consts::TAU;
+        for k in -40..=40 {
+            let x = f64::from(k) * 0.77;
+            let a = Vector3::new(x as f32, 0.0, 0.5);
+            let b = Vector3::new(0.0, (-x / 3.0) as f32, 0.5);
+            let wrap = |d: f64| (d - tau * (d / tau).round()).abs();
+            let expected = wrap(f64::from(a.x)).max(wrap(f64::from(-b.y)));
+            let got = f64::from(distance(&a, &b));
+            assert!((got - expected).abs() < 2e-6, "{x}: {got} vs {expected}");
+        }
+        let tie = distance(&Vector3::new(std::f32::consts::PI, 0.0, 0.0), &Vector3::zeros());
+        assert!((tie - std::f32::consts::PI).abs() < 1e-6);
     }
 }
