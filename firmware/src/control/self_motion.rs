@@ -115,7 +115,9 @@ impl SelfMotion {
         let (r1, r2) = (j.row(0), j.row(1));
         let (a11, a12, a22) = (r1.dot(&r1), r1.dot(&r2), r2.dot(&r2));
         let det = a11 * a22 - a12 * a12;
-        // NaN counts as damped
+        // one comparison, a NaN det counted as damped (is_nan() || < costs 4 more instructions
+        // on the M4's step)
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         let damped = !(det >= self.cfg.det_min);
         let (a11, a22, det_a) = if damped {
             let ratio = (det / self.cfg.det_min).clamp(0.0, 1.0);

@@ -289,11 +289,7 @@ impl RrpTerms<'_> {
     pub(crate) fn y_g_rho(&self, rho: &Vector3<f32>) -> Vector3<f32> {
         let (t, g0) = (&self.t, self.arm.p.g0);
         let bs12 = (rho.x * self.q.z - rho.y) * t.s12;
-        Vector3::new(
-            g0 * (bs12 + rho.z * t.c1),
-            g0 * bs12,
-            -g0 * rho.x * t.c12,
-        )
+        Vector3::new(g0 * (bs12 + rho.z * t.c1), g0 * bs12, -g0 * rho.x * t.c12)
     }
 
     /// M(q) v + c(q, qdot) + g_hat, the computed torque of a joint loop (seed Ex. 1 a), c of

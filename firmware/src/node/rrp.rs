@@ -450,7 +450,10 @@ mod tests {
             let got = f64::from(distance(&a, &b));
             assert!((got - expected).abs() < 2e-6, "{x}: {got} vs {expected}");
         }
-        let tie = distance(&Vector3::new(std::f32::consts::PI, 0.0, 0.0), &Vector3::zeros());
+        let tie = distance(
+            &Vector3::new(std::f32::consts::PI, 0.0, 0.0),
+            &Vector3::zeros(),
+        );
         assert!((tie - std::f32::consts::PI).abs() < 1e-6);
     }
 }
