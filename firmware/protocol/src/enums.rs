@@ -178,3 +178,51 @@ wire_enum! {
         Stop = 2,
     }
 }
+
+wire_enum! {
+    /// What the payload link does (seed Ex. 2), as `LinkCommand` carries it: the link robot's
+    /// set-point on the node.
+    LinkCommandCode {
+        /// Hold the start of the exciting trajectory (PD plus the feedforward in force); no
+        /// identification.
+        Hold = 0,
+        /// Start (or restart) the identification: fresh RLS, the exciting trajectory from t = 0.
+        Identify = 1,
+        /// Stop identifying: the estimate is frozen, the link holds the reference reached.
+        Stop = 2,
+        /// Switch the feedforward to the identified payload (only with a `Converged` verdict),
+        /// the estimate frozen, the trajectory followed on.
+        Apply = 3,
+    }
+}
+
+wire_enum! {
+    /// State of the payload identification on the node (seed Ex. 2), in `LinkIdent`.
+    LinkIdentState {
+        /// Not identifying (before the first `Identify`).
+        Idle = 0,
+        /// Identifying: the RLS updates every tick, the verdict not yet reached.
+        Identifying = 1,
+        /// Excited in every direction and every standard error within its bound.
+        Converged = 2,
+        /// The data do not excite every direction (the reason says which test failed).
+        NotExciting = 3,
+    }
+}
+
+wire_enum! {
+    /// Why the excitation verdict of `LinkIdent` is what it is.
+    LinkIdentReason {
+        /// Every test passed (or none has been made yet).
+        None = 0,
+        /// The information matrix is ill conditioned (cond > cond_max): the regressor columns
+        /// are (nearly) dependent, the rank is short.
+        IllConditioned = 1,
+        /// Too little information in the weakest direction (lambda_min < info_min).
+        LowInformation = 2,
+        /// Excited, but a standard error is above se_rel_max times its estimate.
+        LargeError = 3,
+        /// The last samples were refused (non-finite or overflowing): nothing learned from them.
+        Rejected = 4,
+    }
+}

@@ -53,7 +53,8 @@ pub mod topology;
 /// The frame-type boundary crate, re-exported so users name the same `Frame` trait.
 pub use embedded_can;
 pub use enums::{
-    FaultCode, ForceStatus, LambdaSourceCode, ModeRequest, NodeState, ParamResult, RrpMotionCode,
+    FaultCode, ForceStatus, LambdaSourceCode, LinkCommandCode, LinkIdentReason, LinkIdentState,
+    ModeRequest, NodeState, ParamResult, RrpMotionCode,
 };
 pub use error::{
     Count, DecodeError, EncodeError, ErrorCounters, ErrorCounts, ErrorKind, ValueError,
@@ -61,8 +62,8 @@ pub use error::{
 pub use frame::{compose_id, is_fd_length, split_id, CanFrame, NodeId, MAX_DLC};
 pub use messages::{
     ConfigErase, ConfigSave, ForceReading, Gains, Heartbeat, HostHeartbeat, JointState,
-    LambdaSourceSelect, Message, ModeCommand, ParamAck, ParamGet, ParamSet, RrpMotion, RrpProgress,
-    Setpoint, Telemetry, TorqueCommand, MAX_JOINTS,
+    LambdaSourceSelect, LinkCommand, LinkIdent, Message, ModeCommand, ParamAck, ParamGet, ParamSet,
+    RrpMotion, RrpProgress, Setpoint, Telemetry, TorqueCommand, MAX_JOINTS,
 };
 pub use profile::{Profile, PROFILES};
 pub use spec::{

@@ -3,7 +3,8 @@
 //! Each struct lists its fields in the order of its row's signals; the generic codec in
 //! [`super::spec`] does all bit work, range and version checks.
 use super::enums::{
-    FaultCode, ForceStatus, LambdaSourceCode, ModeRequest, NodeState, ParamResult, RrpMotionCode,
+    FaultCode, ForceStatus, LambdaSourceCode, LinkCommandCode, LinkIdentReason, LinkIdentState,
+    ModeRequest, NodeState, ParamResult, RrpMotionCode,
 };
 use super::error::{DecodeError, ErrorCounters, ValueError};
 use super::frame::MAX_DLC;
@@ -509,6 +510,74 @@ impl Payload for RrpProgress {
     }
 }
 
+/// The payload link's set-point (seed Ex. 2): hold, identify, stop, apply.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LinkCommand {
+    /// What the link does.
+    pub command: LinkCommandCode,
+}
+
+impl Payload for LinkCommand {
+    const SPEC: &'static MessageSpec = &table::LINK_COMMAND;
+    fn to_values(&self) -> Values {
+        values([f32::from(self.command.code())])
+    }
+    fn from_values(v: &Values) -> Result<Self, ValueError> {
+        Ok(Self {
+            command: pick(Self::SPEC, 0, v[0], LinkCommandCode::from_code)?,
+        })
+    }
+}
+
+/// The payload identification (seed Ex. 2): estimates, standard errors, verdict.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinkIdent {
+    /// m_p (kg) of (8), or I_p + m_p l^2 (kg m^2) of (10) in the horizontal case.
+    pub theta_1: f32,
+    /// I_p (kg m^2) of (8); 0 in the horizontal case.
+    pub theta_2: f32,
+    /// Standard error of `theta_1` (quantum 1e-5, at most 0.04095).
+    pub se_1: f32,
+    /// Standard error of `theta_2` (quantum 1e-6, at most 0.004095).
+    pub se_2: f32,
+    /// Identification state.
+    pub state: LinkIdentState,
+    /// Why the verdict is what it is.
+    pub reason: LinkIdentReason,
+    /// The horizontal case (10).
+    pub horizontal: bool,
+    /// The feedforward uses the identified payload.
+    pub applied: bool,
+}
+
+impl Payload for LinkIdent {
+    const SPEC: &'static MessageSpec = &table::LINK_IDENT;
+    fn to_values(&self) -> Values {
+        values([
+            self.theta_1,
+            self.theta_2,
+            self.se_1,
+            self.se_2,
+            f32::from(self.state.code()),
+            f32::from(self.reason.code()),
+            f32::from(u8::from(self.horizontal)),
+            f32::from(u8::from(self.applied)),
+        ])
+    }
+    fn from_values(v: &Values) -> Result<Self, ValueError> {
+        Ok(Self {
+            theta_1: v[0],
+            theta_2: v[1],
+            se_1: v[2],
+            se_2: v[3],
+            state: pick(Self::SPEC, 4, v[4], LinkIdentState::from_code)?,
+            reason: pick(Self::SPEC, 5, v[5], LinkIdentReason::from_code)?,
+            horizontal: v[6] != 0.0,
+            applied: v[7] != 0.0,
+        })
+    }
+}
+
 /// Declares [`Message`] over the payload types, with table lookup and dispatch.
 macro_rules! message_set {
     ($($(#[$m:meta])* $var:ident($ty:ty)),+ $(,)?) => {
@@ -584,4 +653,8 @@ message_set! {
     RrpProgress(RrpProgress),
     /// Host heartbeat (arm token echo).
     HostHeartbeat(HostHeartbeat),
+    /// Payload link: hold / identify / stop / apply.
+    LinkCommand(LinkCommand),
+    /// Payload link: identification estimates and verdict.
+    LinkIdent(LinkIdent),
 }

@@ -11,7 +11,8 @@
 //! rare configuration frames (set-point, gains, parameters) carry raw `f32`, lossless and with
 //! a wide range.
 use super::enums::{
-    FaultCode, ForceStatus, LambdaSourceCode, ModeRequest, NodeState, ParamResult, RrpMotionCode,
+    FaultCode, ForceStatus, LambdaSourceCode, LinkCommandCode, LinkIdentReason, LinkIdentState,
+    ModeRequest, NodeState, ParamResult, RrpMotionCode,
 };
 use super::frame::{is_fd_length, MAX_DLC};
 use super::spec::Unit;
@@ -56,6 +57,10 @@ pub mod cmd {
     pub const RRP_PROGRESS: u8 = 0x0B;
     /// Host heartbeat: the host is alive and echoes the node's arm token.
     pub const HOST_HEARTBEAT: u8 = 0x0E;
+    /// Payload link: hold / identify / stop / apply (the link's set-point).
+    pub const LINK_COMMAND: u8 = 0x0C;
+    /// Payload link: identification estimates, standard errors, verdict.
+    pub const LINK_IDENT: u8 = 0x0D;
 }
 
 /// `ParamAck.param_id` of the answers to commands that are no parameter: `0xFF00 | cmd`
@@ -110,6 +115,29 @@ const fn sint(
             scale,
             offset: 0.0,
             raw_min: -raw_max,
+            raw_max,
+        },
+        unit,
+        ..uint(name, start, len, raw_max, comment)
+    }
+}
+
+/// Unsigned scaled integer `0..=2^len - 1` times `scale` (a magnitude, e.g. a standard error).
+const fn ufix(
+    name: &'static str,
+    start: u8,
+    len: u8,
+    scale: f32,
+    unit: Unit,
+    comment: &'static str,
+) -> SignalSpec {
+    let raw_max = (1 << len) - 1;
+    SignalSpec {
+        encoding: Encoding::Int {
+            signed: false,
+            scale,
+            offset: 0.0,
+            raw_min: 0,
             raw_max,
         },
         unit,
@@ -620,9 +648,101 @@ pub static HOST_HEARTBEAT: MessageSpec = MessageSpec {
     ],
 };
 
+/// The payload link's set-point (seed Ex. 2), on event: hold, identify, stop, apply.
+pub static LINK_COMMAND: MessageSpec = MessageSpec {
+    name: "LinkCommand",
+    cmd: cmd::LINK_COMMAND,
+    dlc: 1,
+    role: Role::Controller,
+    sender: Endpoint::Host,
+    receivers: TO_CONTROLLER,
+    period_s: 0.0,
+    comment: "Payload link (Ex. 2): hold, identify the payload on the exciting trajectory, stop, apply the identified payload to the feedforward",
+    signals: &[choice(
+        "command",
+        0,
+        8,
+        LinkCommandCode::CHOICES,
+        "What the payload link does",
+    )],
+};
+
+/// The payload identification on the node (seed Ex. 2 a), b)), at the telemetry rate (100 Hz):
+/// the RLS estimates, their standard errors and the excitation verdict.
+pub static LINK_IDENT: MessageSpec = MessageSpec {
+    name: "LinkIdent",
+    cmd: cmd::LINK_IDENT,
+    dlc: 12,
+    role: Role::Controller,
+    sender: Endpoint::Controller,
+    receivers: TO_HOST,
+    period_s: 0.01,
+    comment: "Payload link (Ex. 2): estimates of (8) (m_p, I_p) or of (10) (I_p + m_p l^2, 0), standard errors, identification state and verdict",
+    signals: &[
+        float(
+            "theta_1",
+            0,
+            -1.0e6,
+            1.0e6,
+            NO_UNIT,
+            "Gravity case (8): m_p (kg); horizontal case (10): I_p + m_p l^2 (kg m^2), the only identifiable coefficient",
+        ),
+        float(
+            "theta_2",
+            32,
+            -1.0e6,
+            1.0e6,
+            Unit::Si("kg m^2"),
+            "Gravity case (8): I_p; horizontal case: 0 (not identifiable apart)",
+        ),
+        ufix(
+            "se_1",
+            64,
+            12,
+            1e-5,
+            NO_UNIT,
+            "Standard error of theta_1 (its unit); saturates at 0.04095",
+        ),
+        ufix(
+            "se_2",
+            76,
+            12,
+            1e-6,
+            Unit::Si("kg m^2"),
+            "Standard error of theta_2; saturates at 0.004095",
+        ),
+        choice(
+            "state",
+            88,
+            3,
+            LinkIdentState::CHOICES,
+            "Identification state",
+        ),
+        choice(
+            "reason",
+            91,
+            3,
+            LinkIdentReason::CHOICES,
+            "Why the verdict is what it is",
+        ),
+        count(
+            "horizontal",
+            94,
+            1,
+            "1: horizontal case (g0 = 0, eq. (10)), theta_1 = I_p + m_p l^2",
+        ),
+        count(
+            "applied",
+            95,
+            1,
+            "1: the feedforward uses the identified payload",
+        ),
+    ],
+};
+
 /// Every message of the protocol: the first twelve in command order, later ones in the order
 /// they were added (new messages at the end).
-pub static MESSAGES: [&MessageSpec; 17] = [
+pub static MESSAGES: [&MessageSpec; 19] = [
     &HEARTBEAT,
     &MODE_COMMAND,
     &SETPOINT,
@@ -640,6 +760,8 @@ pub static MESSAGES: [&MessageSpec; 17] = [
     &CONFIG_SAVE,
     &CONFIG_ERASE,
     &HOST_HEARTBEAT,
+    &LINK_COMMAND,
+    &LINK_IDENT,
 ];
 
 /// The largest payload of the table: the frame type's capacity ([`MAX_DLC`]).

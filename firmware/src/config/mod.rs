@@ -19,6 +19,7 @@ use crate::control::hybrid::HybridConfig;
 use crate::model::link::{LinkParams, Payload};
 use crate::model::rp::RpParams;
 use crate::model::rrp::RrpParams;
+use crate::node::link::LinkControl;
 use crate::node::rrp::RrpControl;
 use crate::node::select::Selection;
 use crate::node::NodeConfig;
@@ -356,6 +357,13 @@ pub const RRP_MODEL: Section = Section::new(
     RrpParams::FIELDS,
 );
 
+/// The payload link's controller, identification and trajectory on the node (seed Ex. 2).
+pub const LINK_CONTROL: Section = Section::new(
+    "link.control",
+    "Single link: payload identification on the node, then compensation (seed Ex. 2)",
+    LinkControl::FIELDS,
+);
+
 /// The single link's parameters (seed Ex. 2, (2)).
 pub const LINK_MODEL: Section = Section::new(
     "link.model",
@@ -389,7 +397,7 @@ pub const ROBOTS: &[RobotDescription] = &[
     robot_of("rrp", &[SELECT, RRP_CONTROL, RRP_MODEL], &["rrp.model"]),
     robot_of(
         "link",
-        &[LINK_MODEL, LINK_PAYLOAD],
+        &[SELECT, LINK_CONTROL, LINK_MODEL, LINK_PAYLOAD],
         &["link.model", "link.payload"],
     ),
 ];

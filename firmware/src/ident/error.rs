@@ -24,6 +24,8 @@ pub enum IdentError {
         /// What was expected.
         expected: &'static str,
     },
+    /// A model input or output of the sample was refused (the model's reason).
+    Model(crate::error::ModelError),
 }
 
 impl fmt::Display for IdentError {
@@ -41,6 +43,7 @@ impl fmt::Display for IdentError {
                 f,
                 "invalid RLS setting {name} = {value}: expected {expected}"
             ),
+            Self::Model(e) => write!(f, "sample refused by the model: {e}"),
         }
     }
 }

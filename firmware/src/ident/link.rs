@@ -8,6 +8,7 @@
 //! | gravity       | (8)  | (m_p, I_p)                             | Y_p(q, qdd)      | tau_p      |
 //! | horizontal    | (10) | (I_p + m_p l^2)                        | Y_p^0(qdd) = qdd | tau_p^0    |
 //! | all unknown   | (11) | (m d_c + m_p l, I + I_p + m_p l^2)     | Y(q, qdd)        | tau        |
+use super::filter::FilteredSample;
 use crate::error::{finite_state, ModelError};
 use crate::model::link::Link;
 use nalgebra::{SVector, Vector1};
@@ -46,4 +47,24 @@ pub fn all_unknown_sample(
     let row = link.y(q, qdd)?;
     let tau = finite_state("tau", tau)?;
     Ok((row.transpose(), tau))
+}
+
+/// Gravity case, seed eq. (8), on the node's filtered channels ([`super::filter`]): the row is
+/// linear in (sin q, qdd, tau), so `phi = Y_p(sin q_f, qdd_f)^T`, `y = tau_p(tau_f, ...)` with
+/// every channel filtered alike; theta = (m_p, I_p).
+pub fn payload_sample_filtered(
+    link: &Link,
+    s: &FilteredSample,
+) -> Result<(SVector<f32, 2>, f32), ModelError> {
+    let row = link.y_p_of_sin(s.sin_q, s.qdd)?;
+    Ok((row.transpose(), link.tau_p_of_sin(s.tau, s.sin_q, s.qdd)?))
+}
+
+/// Horizontal case, seed eq. (10), on the filtered channels: `phi = qdd_f`,
+/// `y = tau_f - I qdd_f`; theta = (I_p + m_p l^2), the only identifiable coefficient.
+pub fn horizontal_sample_filtered(
+    link: &Link,
+    s: &FilteredSample,
+) -> Result<(SVector<f32, 1>, f32), ModelError> {
+    horizontal_sample(link, s.qdd, s.tau)
 }

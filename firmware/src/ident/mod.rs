@@ -11,12 +11,19 @@
 //! - [`link`]: regression rows `(phi, y)` for the three cases of Ex. 2 (gravity, horizontal,
 //!   all unknown).
 //!
+//! - [`filter`]: the node's causal estimate of qdd (period mean of the velocity difference) with
+//!   the same low-pass on sin q, qdd and tau, so the filtered rows stay consistent (its bias in
+//!   the module doc).
+//! - [`payload`]: the identification the node runs (gravity (8) or horizontal (10)), standard
+//!   errors, verdict.
+//!
 //! The acceleration `qdd` of the seed is "estimated offline"; on the host it comes from a
-//! zero-phase filter (see `host-sim`'s `ident::accel`). A causal estimate used at the control rate
-//! adds its own lag and bias, and must be judged by the user.
+//! zero-phase filter (see `host-sim`'s `ident::accel`), on the node from [`filter`].
 pub mod error;
 pub mod excitation;
+pub mod filter;
 pub mod link;
+pub mod payload;
 pub mod rls;
 
 pub use error::IdentError;

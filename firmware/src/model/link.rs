@@ -159,21 +159,36 @@ impl Link {
     /// Y_p (m_p, I_p)^T = tau_p.
     pub fn y_p(&self, q: f32, qdd: f32) -> Result<RowVector2<f32>, ModelError> {
         finite_state("q", q)?;
+        self.y_p_of_sin(libm::sinf(q), qdd)
+    }
+
+    /// Y_p of seed eq. (8) from `sin_q` = sin q rather than q: (l^2 qdd + l g sin_q, qdd). The
+    /// regressor is linear in (sin q, qdd), so a linear filter applied to both channels (the
+    /// node's causal estimate, [`crate::ident::filter`]) gives the row of the filtered signals.
+    pub fn y_p_of_sin(&self, sin_q: f32, qdd: f32) -> Result<RowVector2<f32>, ModelError> {
+        finite_state("sin q", sin_q)?;
         finite_state("qdd", qdd)?;
         let l = self.p.l;
-        let c1 = finite_out("Y_p[0]", l * l * qdd + l * self.p.g0 * libm::sinf(q))?;
+        let c1 = finite_out("Y_p[0]", l * l * qdd + l * self.p.g0 * sin_q)?;
         Ok(RowVector2::new(c1, qdd))
     }
 
     /// Modified torque tau_p(tau, q, qdd) = tau - I qdd - m d_c g sin q of seed eq. (8)
     /// (the known link's share removed from the measured torque).
     pub fn tau_p(&self, tau: f32, q: f32, qdd: f32) -> Result<f32, ModelError> {
-        finite_state("tau", tau)?;
         finite_state("q", q)?;
+        self.tau_p_of_sin(tau, libm::sinf(q), qdd)
+    }
+
+    /// tau_p of seed eq. (8) from `sin_q` = sin q: tau - I qdd - m d_c g sin_q (linear in the
+    /// three channels, see [`Link::y_p_of_sin`]).
+    pub fn tau_p_of_sin(&self, tau: f32, sin_q: f32, qdd: f32) -> Result<f32, ModelError> {
+        finite_state("tau", tau)?;
+        finite_state("sin q", sin_q)?;
         finite_state("qdd", qdd)?;
         finite_out(
             "tau_p",
-            tau - self.p.i * qdd - self.p.m_dc * self.p.g0 * libm::sinf(q),
+            tau - self.p.i * qdd - self.p.m_dc * self.p.g0 * sin_q,
         )
     }
 

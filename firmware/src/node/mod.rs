@@ -45,6 +45,7 @@
 //! [`Robot::step`] plus two or three frame encodings.
 pub mod clock;
 pub mod force;
+pub mod link;
 pub mod membus;
 pub mod params;
 pub mod robot;
@@ -58,6 +59,7 @@ pub mod store;
 
 pub use clock::{Clock, ManualClock};
 pub use force::{ForceInput, NoForceInput};
+pub use link::{LinkControl, LinkRobot};
 pub use membus::MemBus;
 pub use params::{NodeConfig, TimeoutAction};
 pub use robot::{ParamWrites, Robot, RobotInput, RobotOutput, TelemetryFrame};
@@ -606,6 +608,7 @@ where
                 Message::Mode(_)
                 | Message::Setpoint(_)
                 | Message::RrpMotion(_)
+                | Message::LinkCommand(_)
                 | Message::Gains(_)
                 | Message::LambdaSource(_)
                 | Message::ParamSet(_)
@@ -640,7 +643,10 @@ where
             }
             (BusNode::ForceSensor, Message::Force(f)) => self.on_force(&f),
             (BusNode::Controller, Message::Mode(m)) => self.on_mode(m.request, now),
-            (BusNode::Controller, Message::Setpoint(_) | Message::RrpMotion(_)) => {
+            (
+                BusNode::Controller,
+                Message::Setpoint(_) | Message::RrpMotion(_) | Message::LinkCommand(_),
+            ) => {
                 match R::setpoint_of(&msg) {
                     Some(sp) if self.state != NodeState::Fault && self.robot.takes(&sp) => {
                         self.setpoint = Some(sp);

@@ -6,25 +6,30 @@
 //!
 //! Each call is one `match` on the variant, which hands the node's input to the robot's own
 //! step without copying it.
+use super::link::{LinkControl, LinkRobot, LinkTelemetry};
 use super::robot::{ParamWrites, Robot, RobotInput, RobotOutput, TaskTelemetry, TelemetryFrame};
 use super::rp::RpRobot;
 use super::rrp::{RrpControl, RrpRobot, RrpTelemetry};
 use crate::config::{Choice, Described, Field};
 use crate::control::hybrid::HybridConfig;
 use crate::error::ModelError;
+use crate::model::link::{LinkParams, Payload};
 use crate::model::rp::RpParams;
 use crate::model::rrp::RrpParams;
 use crate::protocol::{
-    EncodeError, FaultCode, Message, ParamResult, RrpMotionCode, Setpoint, Topology, MAX_JOINTS,
+    EncodeError, FaultCode, LinkCommandCode, Message, ParamResult, RrpMotionCode, Setpoint,
+    Topology, MAX_JOINTS,
 };
 
 crate::described_enum! {
-    /// The robot a node runs (seed Ex. 3, Ex. 1).
+    /// The robot a node runs (seed Ex. 3, Ex. 1, Ex. 2).
     pub enum RobotKind (default Rp) {
         /// RP arm on the guide x + y = L, hybrid force/velocity control (seed Ex. 3).
         Rp = 0 => "rp",
         /// RRP arm in the vertical plane: gravity hold (4), self-motion (5) (seed Ex. 1).
         Rrp = 1 => "rrp",
+        /// Single link with a tip payload: identify the payload, then compensate (seed Ex. 2).
+        Link = 2 => "link",
     }
 }
 
@@ -52,6 +57,8 @@ pub enum AnySetpoint {
     Rp(Setpoint),
     /// The RRP arm's motion.
     Rrp(RrpMotionCode),
+    /// The payload link's command.
+    Link(LinkCommandCode),
 }
 
 /// Any robot's telemetry frame.
@@ -61,6 +68,8 @@ pub enum AnyTelemetry {
     Rp(TaskTelemetry),
     /// The RRP arm's progress.
     Rrp(RrpTelemetry),
+    /// The payload link's identification.
+    Link(LinkTelemetry),
 }
 
 impl TelemetryFrame for AnyTelemetry {
@@ -69,6 +78,7 @@ impl TelemetryFrame for AnyTelemetry {
         match self {
             Self::Rp(t) => t.frame(topology),
             Self::Rrp(t) => t.frame(topology),
+            Self::Link(t) => t.frame(topology),
         }
     }
 }
@@ -80,6 +90,8 @@ pub enum AnyRobot {
     Rp(RpRobot),
     /// The RRP arm (seed Ex. 1).
     Rrp(RrpRobot),
+    /// The payload link (seed Ex. 2).
+    Link(LinkRobot),
 }
 
 impl AnyRobot {
@@ -90,6 +102,11 @@ impl AnyRobot {
             RobotKind::Rrp => {
                 Self::Rrp(RrpRobot::new(RrpParams::default(), RrpControl::default())?)
             }
+            RobotKind::Link => Self::Link(LinkRobot::new(
+                LinkParams::default(),
+                Payload::default(),
+                LinkControl::default(),
+            )?),
         })
     }
 
@@ -98,6 +115,7 @@ impl AnyRobot {
         match self {
             Self::Rp(_) => RobotKind::Rp,
             Self::Rrp(_) => RobotKind::Rrp,
+            Self::Link(_) => RobotKind::Link,
         }
     }
 }
@@ -114,6 +132,12 @@ impl From<RrpRobot> for AnyRobot {
     }
 }
 
+impl From<LinkRobot> for AnyRobot {
+    fn from(r: LinkRobot) -> Self {
+        Self::Link(r)
+    }
+}
+
 impl Robot for AnyRobot {
     /// The most joints of any robot; [`Robot::joints`] gives the chosen robot's.
     const JOINTS: usize = MAX_JOINTS;
@@ -123,6 +147,9 @@ impl Robot for AnyRobot {
         RpParams::FIELDS,
         RrpControl::FIELDS,
         RrpParams::FIELDS,
+        LinkControl::FIELDS,
+        LinkParams::FIELDS,
+        Payload::FIELDS,
     ];
     type Setpoint = AnySetpoint;
     const NO_SETPOINT: AnySetpoint = AnySetpoint::Rp(RpRobot::NO_SETPOINT);
@@ -133,6 +160,7 @@ impl Robot for AnyRobot {
         match self {
             Self::Rp(_) => RpRobot::JOINTS,
             Self::Rrp(_) => RrpRobot::JOINTS,
+            Self::Link(_) => LinkRobot::JOINTS,
         }
     }
 
@@ -141,12 +169,15 @@ impl Robot for AnyRobot {
         RpRobot::setpoint_of(msg)
             .map(AnySetpoint::Rp)
             .or_else(|| RrpRobot::setpoint_of(msg).map(AnySetpoint::Rrp))
+            .or_else(|| LinkRobot::setpoint_of(msg).map(AnySetpoint::Link))
     }
 
     fn takes(&self, sp: &AnySetpoint) -> bool {
         matches!(
             (self, sp),
-            (Self::Rp(_), AnySetpoint::Rp(_)) | (Self::Rrp(_), AnySetpoint::Rrp(_))
+            (Self::Rp(_), AnySetpoint::Rp(_))
+                | (Self::Rrp(_), AnySetpoint::Rrp(_))
+                | (Self::Link(_), AnySetpoint::Link(_))
         )
     }
 
@@ -158,6 +189,7 @@ impl Robot for AnyRobot {
         match self {
             Self::Rp(r) => r.period_s(),
             Self::Rrp(r) => r.period_s(),
+            Self::Link(r) => r.period_s(),
         }
     }
 
@@ -168,6 +200,7 @@ impl Robot for AnyRobot {
         match self {
             Self::Rp(r) => r.param(id),
             Self::Rrp(r) => r.param(id),
+            Self::Link(r) => r.param(id),
         }
     }
 
@@ -179,6 +212,7 @@ impl Robot for AnyRobot {
             return match self {
                 Self::Rp(r) => r.set_params(items),
                 Self::Rrp(r) => r.set_params(items),
+                Self::Link(r) => r.set_params(items),
             };
         };
         if items.iter().filter(|i| i.0 == ROBOT).count() > 1 {
@@ -207,6 +241,7 @@ impl Robot for AnyRobot {
         match self {
             Self::Rp(r) => r.start(),
             Self::Rrp(r) => r.start(),
+            Self::Link(r) => r.start(),
         }
     }
 
@@ -217,6 +252,7 @@ impl Robot for AnyRobot {
         match (self, input.setpoint) {
             (Self::Rp(r), AnySetpoint::Rp(sp)) => r.step_on(input, &sp),
             (Self::Rrp(r), AnySetpoint::Rrp(m)) => r.step_on(input, m),
+            (Self::Link(r), AnySetpoint::Link(c)) => r.step_on(input, c),
             _ => RobotOutput {
                 tau: [0.0; MAX_JOINTS],
                 fault: Some(FaultCode::Config),
@@ -229,6 +265,7 @@ impl Robot for AnyRobot {
         match self {
             Self::Rp(r) => r.telemetry().map(AnyTelemetry::Rp),
             Self::Rrp(r) => r.telemetry().map(AnyTelemetry::Rrp),
+            Self::Link(r) => r.telemetry().map(AnyTelemetry::Link),
         }
     }
 
@@ -236,6 +273,7 @@ impl Robot for AnyRobot {
         match self {
             Self::Rp(r) => r.tau_max(),
             Self::Rrp(r) => r.tau_max(),
+            Self::Link(r) => r.tau_max(),
         }
     }
 

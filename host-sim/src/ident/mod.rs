@@ -9,6 +9,8 @@
 //!   condition number within position/velocity limits.
 //! - [`experiment`]: the whole run on the independent plant, with both estimators (this batch
 //!   fit and the firmware's f32 RLS).
+//! - [`node_run`]: the identification as the node runs it (the firmware's link robot against
+//!   the plant, in process).
 //! - [`logged`]: a user's logged data (CSV: t, q, tau, optionally qd, qdd) for `ident --input`.
 //! - [`report`]: the result of `host-sim ident` as one serialisable value.
 pub mod accel;
@@ -18,5 +20,6 @@ pub mod excite;
 pub mod experiment;
 pub mod logged;
 pub mod nelder_mead;
+pub mod node_run;
 pub mod regressor;
 pub mod report;
