@@ -103,7 +103,7 @@ fn the_robot_is_chosen_in_config_only_and_swaps_the_rows_served() {
     assert_eq!(n.robot().kind(), RobotKind::Rp);
     exchange(&mut n, &clock, &[mode(ModeRequest::Config)]);
     // an unknown code and a fractional one are refused
-    for bad in [2.0, 0.5, -1.0] {
+    for bad in [3.0, 0.5, -1.0] {
         let a = acks(&exchange(&mut n, &clock, &[set(ROBOT, bad)]));
         assert_eq!(a, vec![(ROBOT, 0.0, ParamResult::OutOfRange)], "{bad}");
     }

@@ -6,9 +6,10 @@ use firmware::protocol::spec::{Encoding, Payload, SignalSpec};
 use firmware::protocol::{
     CanFrame, ConfigErase, ConfigSave, DecodeError, ErrorCounters, ErrorKind, FaultCode,
     ForceReading, ForceStatus, Gains, Heartbeat, HostHeartbeat, JointState, LambdaSourceCode,
-    LambdaSourceSelect, Message, ModeCommand, ModeRequest, Node, NodeState, ParamAck, ParamGet,
-    ParamResult, ParamSet, RrpMotion, RrpMotionCode, RrpProgress, Setpoint, Telemetry, Topology,
-    TorqueCommand, ValueError, MESSAGES,
+    LambdaSourceSelect, LinkCommand, LinkCommandCode, LinkIdent, LinkIdentReason, LinkIdentState,
+    Message, ModeCommand, ModeRequest, Node, NodeState, ParamAck, ParamGet, ParamResult, ParamSet,
+    RrpMotion, RrpMotionCode, RrpProgress, Setpoint, Telemetry, Topology, TorqueCommand,
+    ValueError, MESSAGES,
 };
 use proptest::prelude::*;
 use proptest::sample::select;
@@ -142,6 +143,34 @@ fn message() -> impl Strategy<Value = (Node, Message)> {
             )),
         any::<u16>()
             .prop_map(move |arm_token| (c, Message::HostHeartbeat(HostHeartbeat { arm_token }))),
+        select(LinkCommandCode::ALL)
+            .prop_map(move |command| (c, Message::LinkCommand(LinkCommand { command }))),
+        (
+            (value(-1.0e6, 1.0e6), value(-1.0e6, 1.0e6)),
+            (value(0.0, 0.040_95), value(0.0, 0.004_095)),
+            (select(LinkIdentState::ALL), select(LinkIdentReason::ALL)),
+            (any::<bool>(), any::<bool>())
+        )
+            .prop_map(
+                move |(
+                    (theta_1, theta_2),
+                    (se_1, se_2),
+                    (state, reason),
+                    (horizontal, applied),
+                )| (
+                    c,
+                    Message::LinkIdent(LinkIdent {
+                        theta_1,
+                        theta_2,
+                        se_1,
+                        se_2,
+                        state,
+                        reason,
+                        horizontal,
+                        applied
+                    })
+                )
+            ),
     ]
 }
 
@@ -165,6 +194,8 @@ fn values_of(m: &Message) -> [f32; firmware::protocol::spec::MAX_SIGNALS] {
         Message::RrpMotion(p) => p.to_values(),
         Message::RrpProgress(p) => p.to_values(),
         Message::HostHeartbeat(p) => p.to_values(),
+        Message::LinkCommand(p) => p.to_values(),
+        Message::LinkIdent(p) => p.to_values(),
     }
 }
 

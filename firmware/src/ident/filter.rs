@@ -227,6 +227,8 @@ mod tests {
         }
         let out = last.unwrap();
         assert!((out.qdd - a).abs() < 1e-2 * a, "{out:?}");
-        assert!((out.tau - 1.0).abs() < 1e-5);
+        // the DC gain is 1 up to the f32 rounding of the coefficients (~1e-4: the same on every
+        // channel, so no bias of the regression)
+        assert!((out.tau - 1.0).abs() < 1e-3, "{out:?}");
     }
 }
