@@ -16,7 +16,8 @@ use firmware::protocol::spec::Encoding;
 use firmware::protocol::{
     CanFrame, ErrorCounters, FaultCode, ForceReading, ForceStatus, Gains, Heartbeat, JointState,
     LambdaSourceCode, LambdaSourceSelect, Message, ModeCommand, ModeRequest, Node, NodeState,
-    ParamAck, ParamGet, ParamResult, ParamSet, RrpMotion, RrpMotionCode, RrpProgress, Setpoint,
+    LinkCommand, LinkCommandCode, LinkIdent, LinkIdentReason, LinkIdentState, ParamAck, ParamGet,
+    ParamResult, ParamSet, RrpMotion, RrpMotionCode, RrpProgress, Setpoint,
     Telemetry, Topology, TorqueCommand, MESSAGES, PROTOCOL_VERSION,
 };
 use serde_json::Value;
@@ -55,7 +56,7 @@ fn f<T: Into<f64>>(x: T) -> f64 {
 
 fn random_case(r: &mut Rng) -> Case {
     let c = Node::Controller;
-    match r.below(17) {
+    match r.below(19) {
         // the store commands (persist): the version byte only
         12 => (
             c,
@@ -89,6 +90,38 @@ fn random_case(r: &mut Rng) -> Case {
                 motion,
             };
             (c, Message::RrpProgress(p), v)
+        }
+        17 => {
+            let command = r.pick(LinkCommandCode::ALL);
+            let v = vec![("command", f(command as u8))];
+            (c, Message::LinkCommand(LinkCommand { command }), v)
+        }
+        18 => {
+            let (theta_1, theta_2) = (r.uniform(-1e6, 1e6), r.uniform(-1e6, 1e6));
+            let (se_1, se_2) = (r.uniform(0.0, 0.040_95), r.uniform(0.0, 0.004_095));
+            let (state, reason) = (r.pick(LinkIdentState::ALL), r.pick(LinkIdentReason::ALL));
+            let (horizontal, applied) = (r.pick(&[false, true]), r.pick(&[false, true]));
+            let v = vec![
+                ("theta_1", f(theta_1)),
+                ("theta_2", f(theta_2)),
+                ("se_1", f(se_1)),
+                ("se_2", f(se_2)),
+                ("state", f(state as u8)),
+                ("reason", f(reason as u8)),
+                ("horizontal", f(u8::from(horizontal))),
+                ("applied", f(u8::from(applied))),
+            ];
+            let p = LinkIdent {
+                theta_1,
+                theta_2,
+                se_1,
+                se_2,
+                state,
+                reason,
+                horizontal,
+                applied,
+            };
+            (c, Message::LinkIdent(p), v)
         }
         0 => {
             let (state, fault) = (r.pick(NodeState::ALL), r.pick(FaultCode::ALL));
@@ -377,9 +410,9 @@ fn cantools_decodes_what_the_firmware_encodes() {
 fn cantools_reads_the_dbc_as_the_rust_table() {
     let out = cantools("defs", "");
     let messages = out["messages"].as_array().unwrap();
-    // the RP arm's bus: 15 controller messages (ConfigSave, ConfigErase, the RRP arm's two,
-    // the host heartbeat included), 2 joint states, the force reading
-    assert_eq!(messages.len(), 18);
+    // the RP arm's bus: 17 controller messages (ConfigSave, ConfigErase, the RRP arm's two,
+    // the host heartbeat, the link's two included), 2 joint states, the force reading
+    assert_eq!(messages.len(), 20);
     for m in messages {
         let name = m["name"].as_str().unwrap();
         let id = m["id"].as_u64().unwrap();

@@ -462,6 +462,8 @@ fn cantools_decodes_a_recorded_session_as_every_sender_meant_it() {
         "ConfigErase",
         "RrpMotion",
         "RrpProgress",
+        "LinkCommand",
+        "LinkIdent",
     ];
     for spec in MESSAGES.iter().filter(|m| !elsewhere.contains(&m.name)) {
         let want: Vec<String> = if spec.name == "JointState" {
