@@ -15,10 +15,10 @@ use firmware::protocol::profile::RP;
 use firmware::protocol::spec::Encoding;
 use firmware::protocol::{
     CanFrame, ErrorCounters, FaultCode, ForceReading, ForceStatus, Gains, Heartbeat, JointState,
-    LambdaSourceCode, LambdaSourceSelect, Message, ModeCommand, ModeRequest, Node, NodeState,
-    LinkCommand, LinkCommandCode, LinkIdent, LinkIdentReason, LinkIdentState, ParamAck, ParamGet,
-    ParamResult, ParamSet, RrpMotion, RrpMotionCode, RrpProgress, Setpoint,
-    Telemetry, Topology, TorqueCommand, MESSAGES, PROTOCOL_VERSION,
+    LambdaSourceCode, LambdaSourceSelect, LinkCommand, LinkCommandCode, LinkIdent, LinkIdentReason,
+    LinkIdentState, Message, ModeCommand, ModeRequest, Node, NodeState, ParamAck, ParamGet,
+    ParamResult, ParamSet, RrpMotion, RrpMotionCode, RrpProgress, Setpoint, Telemetry, Topology,
+    TorqueCommand, MESSAGES, PROTOCOL_VERSION,
 };
 use serde_json::Value;
 

@@ -79,15 +79,15 @@ pub fn link_identify() -> Result<Preset<AnyRobot>, RigError> {
     use firmware::node::link::{LinkControl, LinkRobot};
     use firmware::protocol::{LinkCommand, LinkCommandCode};
     let mut cfg = LinkControl::default();
-    cfg.set_named("tau_max", 1.0e5).map_err(|_| RigError::Model(
-        firmware::error::ModelError::InvalidParameter {
+    cfg.set_named("tau_max", 1.0e5).map_err(|_| {
+        RigError::Model(firmware::error::ModelError::InvalidParameter {
             name: "tau_max",
             value: 1.0e5,
             expected: "a row value",
-        },
-    ))?;
-    let robot = LinkRobot::new(LinkParams::default(), Payload::default(), cfg)
-        .map_err(RigError::Model)?;
+        })
+    })?;
+    let robot =
+        LinkRobot::new(LinkParams::default(), Payload::default(), cfg).map_err(RigError::Model)?;
     let topo = Topology::DEFAULT;
     let encode = |from: BusNode, msg: Message| {
         topo.encode::<CanFrame>(from, &msg)
@@ -97,7 +97,10 @@ pub fn link_identify() -> Result<Preset<AnyRobot>, RigError> {
     for (seq, set) in (0_u8..).zip(frames.iter_mut()) {
         let (q, qdot, _) = cfg.trajectory(f32::from(seq) * cfg.t_c);
         if let Some(slot) = set.first_mut() {
-            *slot = encode(BusNode::Joint(0), Message::JointState(JointState { q, qdot, seq }))?;
+            *slot = encode(
+                BusNode::Joint(0),
+                Message::JointState(JointState { q, qdot, seq }),
+            )?;
         }
     }
     let mode = |request| encode(BusNode::Controller, Message::Mode(ModeCommand { request }));

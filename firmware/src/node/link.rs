@@ -73,9 +73,6 @@ crate::described! {
     }
 }
 
-/// Harmonics of the trajectory.
-const HARMONICS: usize = 3;
-
 impl LinkControl {
     /// `(q_d, qd_d, qdd_d)` of the Fourier trajectory at time `t` (module doc).
     pub fn trajectory(&self, t: f32) -> (f32, f32, f32) {
@@ -109,8 +106,6 @@ impl LinkControl {
         }
     }
 }
-
-const _: () = assert!(HARMONICS == 3);
 
 /// What the link does.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -218,11 +213,12 @@ impl LinkRobot {
     pub fn ident_message(&self) -> LinkIdent {
         let r = self.ident.report();
         let (state, reason) = match (self.started, r.verdict) {
-            (_, _) if self.ident.rejected() > 0 && !self.started => {
-                (LinkIdentState::Idle, LinkIdentReason::Rejected)
-            }
             (false, _) => (LinkIdentState::Idle, LinkIdentReason::None),
             (true, Verdict::Converged) => (LinkIdentState::Converged, LinkIdentReason::None),
+            // refused rows (non-finite, overflowing) said first: nothing was learned from them
+            (true, Verdict::LargeError) if self.ident.rejected() > 0 => {
+                (LinkIdentState::Identifying, LinkIdentReason::Rejected)
+            }
             (true, Verdict::LargeError) => {
                 (LinkIdentState::Identifying, LinkIdentReason::LargeError)
             }
