@@ -97,9 +97,7 @@ fn a_non_exciting_trajectory_is_refused_with_its_reason() {
     assert_eq!(r.message.reason, LinkIdentReason::IllConditioned);
     assert!(!r.message.applied, "Apply took a non-exciting estimate");
     // standing still: no information at all
-    for n in ["a_1"] {
-        s.control.set_named(n, 0.0).unwrap();
-    }
+    s.control.set_named("a_1", 0.0).unwrap();
     let r = run(&s).unwrap();
     assert_eq!(
         r.message.state,

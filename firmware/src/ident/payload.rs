@@ -137,7 +137,8 @@ impl PayloadIdent {
 
     fn se<const N: usize>(&self, rls: &Rls<N>) -> SVector<f32, N> {
         let p = rls.covariance();
-        SVector::from_fn(|i, _| libm::sqrtf(self.s2 * self.n_c * p[(i, i)]))
+        let d = p.diagonal();
+        d.map(|pii| libm::sqrtf(self.s2 * self.n_c * pii))
     }
 
     fn verdict<const N: usize>(
@@ -147,9 +148,12 @@ impl PayloadIdent {
         theta: &SVector<f32, N>,
         se: &SVector<f32, N>,
     ) -> Verdict {
-        if !(ex.cond <= cfg.cond_max) {
+        // NaN figures fail the tests (is_excited compares, NaN compares false)
+        let conditioned = ex.cond <= cfg.cond_max;
+        let informed = ex.info_min >= cfg.info_min;
+        if !conditioned {
             Verdict::IllConditioned
-        } else if !(ex.info_min >= cfg.info_min) {
+        } else if !informed {
             Verdict::LowInformation
         } else if theta
             .iter()
@@ -180,7 +184,7 @@ impl PayloadIdent {
             }
             Estimator::Horizontal(rls) => {
                 // N = 1: the information is 1 / P, the condition number 1.
-                let p = rls.covariance()[(0, 0)];
+                let p = rls.covariance().x;
                 let ex = Excitation {
                     cond: 1.0,
                     info_min: if p > 0.0 { 1.0 / p } else { 0.0 },
