@@ -44,26 +44,12 @@ pub fn rrp(motion: RrpMotionCode) -> Result<Preset<AnyRobot>, RigError> {
             *slot = encode(BusNode::Joint(i), Message::JointState(js))?;
         }
     }
-    let mode = |request| encode(BusNode::Controller, Message::Mode(ModeCommand { request }));
-    let mut start = [CanFrame::EMPTY; MAX_START];
-    let first = [
-        mode(ModeRequest::Config)?,
-        encode(
-            BusNode::Controller,
-            Message::RrpMotion(RrpMotion { motion }),
-        )?,
-        // the preloaded node's clock first reads one period (the start tick)
-        crate::board::arm_frame(&topo, crate::board::T_US)?,
-        mode(ModeRequest::Run)?,
-    ];
-    for (slot, f) in start.iter_mut().zip(first) {
-        *slot = f;
-    }
+    let (start, start_len) = start_frames(&topo, Message::RrpMotion(RrpMotion { motion }))?;
     Ok(Preset {
         robot: AnyRobot::Rrp(robot),
         topo,
         start,
-        start_len: first.len(),
+        start_len,
         frames,
         joints: 3,
     })
@@ -103,28 +89,39 @@ pub fn link_identify() -> Result<Preset<AnyRobot>, RigError> {
             )?;
         }
     }
+    let command = LinkCommandCode::Identify;
+    let (start, start_len) = start_frames(&topo, Message::LinkCommand(LinkCommand { command }))?;
+    Ok(Preset {
+        robot: AnyRobot::Link(robot),
+        topo,
+        start,
+        start_len,
+        frames,
+        joints: 1,
+    })
+}
+
+/// The start frames of a preset whose set-point is `setpoint`: Config, the set-point, the host
+/// heartbeat that arms the node, Run (and how many there are).
+fn start_frames(
+    topo: &Topology,
+    setpoint: Message,
+) -> Result<([CanFrame; MAX_START], usize), RigError> {
+    let encode = |from: BusNode, msg: Message| {
+        topo.encode::<CanFrame>(from, &msg)
+            .map_err(RigError::Encode)
+    };
     let mode = |request| encode(BusNode::Controller, Message::Mode(ModeCommand { request }));
     let mut start = [CanFrame::EMPTY; MAX_START];
     let first = [
         mode(ModeRequest::Config)?,
-        encode(
-            BusNode::Controller,
-            Message::LinkCommand(LinkCommand {
-                command: LinkCommandCode::Identify,
-            }),
-        )?,
-        crate::board::arm_frame(&topo, crate::board::T_US)?,
+        encode(BusNode::Controller, setpoint)?,
+        // the preloaded node's clock first reads one period (the start tick)
+        crate::board::arm_frame(topo, crate::board::T_US)?,
         mode(ModeRequest::Run)?,
     ];
     for (slot, f) in start.iter_mut().zip(first) {
         *slot = f;
     }
-    Ok(Preset {
-        robot: AnyRobot::Link(robot),
-        topo,
-        start,
-        start_len: first.len(),
-        frames,
-        joints: 1,
-    })
+    Ok((start, first.len()))
 }
