@@ -185,15 +185,7 @@ fn robot_node_ticks(b: &mut Bench<'_>) {
         "node tick, robot choice: RRP self-motion (5)",
         crate::robots::rrp(RrpMotionCode::SelfMotion),
     );
-    node_tick_of::<PRELOAD_FRAMES_1>(
-        b,
-        "node tick, robot choice: link identifying (Ex. 2)",
-        crate::robots::link_identify(),
-    );
 }
-
-/// Frames of a one-joint preloaded schedule (the payload link): start frames and 1100 periods.
-const PRELOAD_FRAMES_1: usize = crate::board::START_FRAMES + 1100;
 
 /// One `node tick` row of `preset` on its own schedule (out of line: the schedule lives on this
 /// function's stack only).

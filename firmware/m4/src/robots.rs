@@ -1,7 +1,7 @@
 //! The node of the board image with the run-time robot choice ([`AnyRobot`], as
 //! `firmware/board-g4` runs it) on a [`Schedule`] for each robot: the RP arm (as the `RpRobot`
 //! rows, to show the cost of the choice), the RRP arm in gravity hold and in the self-motion
-//! (5) (seed Ex. 1), the payload link identifying (seed Ex. 2). Each preset is every documented default; the RRP sample state is the
+//! (5) (seed Ex. 1). Each preset is every documented default; the RRP sample state is the
 //! default hold pose q_hold at rest.
 use firmware::node::rrp::{RrpControl, RrpRobot};
 use firmware::node::AnyRobot;
@@ -44,84 +44,27 @@ pub fn rrp(motion: RrpMotionCode) -> Result<Preset<AnyRobot>, RigError> {
             *slot = encode(BusNode::Joint(i), Message::JointState(js))?;
         }
     }
-    let (start, start_len) = start_frames(&topo, Message::RrpMotion(RrpMotion { motion }))?;
-    Ok(Preset {
-        robot: AnyRobot::Rrp(robot),
-        topo,
-        start,
-        start_len,
-        frames,
-        joints: 3,
-    })
-}
-
-/// The payload link identifying (seed Ex. 2): every default but a torque limit that the
-/// schedule's repeating trajectory never reaches; the joint frames follow 16 periods of the
-/// default exciting trajectory, the node runs `Identify` (RLS update every tick, the
-/// `LinkIdent` report at the telemetry rate).
-pub fn link_identify() -> Result<Preset<AnyRobot>, RigError> {
-    use firmware::config::Described;
-    use firmware::model::link::{LinkParams, Payload};
-    use firmware::node::link::{LinkControl, LinkRobot};
-    use firmware::protocol::{LinkCommand, LinkCommandCode};
-    let mut cfg = LinkControl::default();
-    cfg.set_named("tau_max", 1.0e5).map_err(|_| {
-        RigError::Model(firmware::error::ModelError::InvalidParameter {
-            name: "tau_max",
-            value: 1.0e5,
-            expected: "a row value",
-        })
-    })?;
-    let robot =
-        LinkRobot::new(LinkParams::default(), Payload::default(), cfg).map_err(RigError::Model)?;
-    let topo = Topology::DEFAULT;
-    let encode = |from: BusNode, msg: Message| {
-        topo.encode::<CanFrame>(from, &msg)
-            .map_err(RigError::Encode)
-    };
-    let mut frames = [[CanFrame::EMPTY; MAX_JOINTS]; 16];
-    for (seq, set) in (0_u8..).zip(frames.iter_mut()) {
-        let (q, qdot, _) = cfg.trajectory(f32::from(seq) * cfg.t_c);
-        if let Some(slot) = set.first_mut() {
-            *slot = encode(
-                BusNode::Joint(0),
-                Message::JointState(JointState { q, qdot, seq }),
-            )?;
-        }
-    }
-    let command = LinkCommandCode::Identify;
-    let (start, start_len) = start_frames(&topo, Message::LinkCommand(LinkCommand { command }))?;
-    Ok(Preset {
-        robot: AnyRobot::Link(robot),
-        topo,
-        start,
-        start_len,
-        frames,
-        joints: 1,
-    })
-}
-
-/// The start frames of a preset whose set-point is `setpoint`: Config, the set-point, the host
-/// heartbeat that arms the node, Run (and how many there are).
-fn start_frames(
-    topo: &Topology,
-    setpoint: Message,
-) -> Result<([CanFrame; MAX_START], usize), RigError> {
-    let encode = |from: BusNode, msg: Message| {
-        topo.encode::<CanFrame>(from, &msg)
-            .map_err(RigError::Encode)
-    };
     let mode = |request| encode(BusNode::Controller, Message::Mode(ModeCommand { request }));
     let mut start = [CanFrame::EMPTY; MAX_START];
     let first = [
         mode(ModeRequest::Config)?,
-        encode(BusNode::Controller, setpoint)?,
+        encode(
+            BusNode::Controller,
+            Message::RrpMotion(RrpMotion { motion }),
+        )?,
         // the preloaded node's clock first reads one period (the start tick)
-        crate::board::arm_frame(topo, crate::board::T_US)?,
+        crate::board::arm_frame(&topo, crate::board::T_US)?,
         mode(ModeRequest::Run)?,
     ];
     for (slot, f) in start.iter_mut().zip(first) {
         *slot = f;
     }
-    Ok((start, first.len()))
+    Ok(Preset {
+        robot: AnyRobot::Rrp(robot),
+        topo,
+        start,
+        start_len: first.len(),
+        frames,
+        joints: 3,
+    })
 }
