@@ -170,6 +170,22 @@ impl RowSink for Table {
     }
 }
 
+/// A sink that keeps nothing (rows nobody reads: `host-sim plant --device-only`).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Discard;
+
+impl RowSink for Discard {
+    fn push(&mut self, _row: &[f64]) -> Result<()> {
+        Ok(())
+    }
+}
+
+impl<S: RowSink + ?Sized> RowSink for &mut S {
+    fn push(&mut self, row: &[f64]) -> Result<()> {
+        (**self).push(row)
+    }
+}
+
 /// A file written under a temporary name in its destination's directory and renamed onto the
 /// destination by [`AtomicFile::commit`]: a failed or interrupted write (a full disk) leaves the
 /// previous file or none, never a truncated one. Dropped uncommitted, the temporary is removed.

@@ -144,6 +144,8 @@ fn lockstep() -> HilOptions {
         watchdog_periods: None,
         timeout: Duration::from_secs(20),
         spawn_controller: true,
+        out: None,
+        keep_rows: true,
     }
 }
 
@@ -244,7 +246,7 @@ fn feedback_lockstep_over_vcan_matches_in_process_and_cantools_decodes_the_traff
     // the torques cantools decodes are those the plant applied, in order
     torques_match(
         &decoded,
-        &hil.table,
+        hil.table.as_ref().expect("rows kept"),
         &[("tau1", "tau_1"), ("tau2", "tau_2")],
     );
     std::fs::remove_dir_all(&dir).ok();
@@ -339,11 +341,11 @@ fn rrp_hold_and_self_motion_over_vcan_match_in_process_and_cantools_decodes_them
         }
         torques_match(
             &decoded,
-            &hil.table,
+            hil.table.as_ref().expect("rows kept"),
             &[("tau1", "tau_1"), ("tau2", "tau_2"), ("tau3", "tau_3")],
         );
         // the progress the node reports: U of its model at the plant's state (100 Hz)
-        let u_plant = hil.table.require("U").unwrap();
+        let u_plant = hil.table.as_ref().expect("rows kept").require("U").unwrap();
         let u_node: Vec<f64> = decoded
             .iter()
             .filter(|d| d["name"] == "RrpProgress")

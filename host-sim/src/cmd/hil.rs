@@ -14,7 +14,6 @@ use super::run::{RpGuideArgs, RrpArgs};
 use super::usage;
 use crate::hil::session::{self, HilOptions, HilRun, HilScenario};
 use crate::hil::Mode;
-use crate::output;
 
 /// The robots a HIL session can run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -135,7 +134,11 @@ pub fn run(a: &Args) -> Result<()> {
     run_session(&session, true)
 }
 
-fn options(s: &BusArgs, spawn_controller: bool) -> Result<HilOptions> {
+fn options(
+    s: &BusArgs,
+    spawn_controller: bool,
+    out: Option<&std::path::Path>,
+) -> Result<HilOptions> {
     Ok(HilOptions {
         iface: s.iface.clone(),
         mode: s.mode,
@@ -143,6 +146,8 @@ fn options(s: &BusArgs, spawn_controller: bool) -> Result<HilOptions> {
         watchdog_periods: s.watchdog_periods,
         timeout: Duration::try_from_secs_f64(s.timeout).map_err(|e| usage(e.into()))?,
         spawn_controller,
+        out: out.map(std::path::Path::to_path_buf),
+        keep_rows: false,
     })
 }
 
@@ -156,12 +161,18 @@ pub fn run_session(session: &Session, spawn_controller: bool) -> Result<()> {
                 bail!("--sweep runs in-process only (host-sim run rp-guide --sweep)");
             }
             let cfg = s.scenario.config()?;
-            let r = session::run(&cfg, &options(&s.bus, spawn_controller)?)?;
+            let r = session::run(
+                &cfg,
+                &options(&s.bus, spawn_controller, s.scenario.out.as_deref())?,
+            )?;
             report(&s.bus, &cfg, &r, s.scenario.json, s.scenario.out.as_deref())
         }
         Session::Rrp(s) => {
             let cfg = s.scenario.config()?;
-            let r = session::run(&cfg, &options(&s.bus, spawn_controller)?)?;
+            let r = session::run(
+                &cfg,
+                &options(&s.bus, spawn_controller, s.scenario.out.as_deref())?,
+            )?;
             report(&s.bus, &cfg, &r, s.scenario.json, s.scenario.out.as_deref())
         }
     }
@@ -182,12 +193,9 @@ fn report<S: HilScenario>(
     } else {
         print!("{}", r.summary.to_table());
     }
-    if let Some(dir) = out {
-        let files = output::write_run(&r.table, &r.plots, dir)?;
-        if !json {
-            for f in files {
-                println!("wrote {}", f.display());
-            }
+    if out.is_some() && !json {
+        for f in &r.written {
+            println!("wrote {}", f.display());
         }
     }
     Ok(())

@@ -18,7 +18,7 @@ use hal_socketcan::CanBus;
 use nalgebra::{Vector2, Vector3};
 
 use super::Mode;
-use crate::output::Table;
+use crate::output::{Discard, RowSink, Table};
 use crate::plant::Plant;
 use crate::scenario::rp_guide::{self, RpGuideConfig};
 use crate::scenario::rrp::{self, RrpConfig};
@@ -60,9 +60,9 @@ pub trait WirePlant {
     fn t_c(&self) -> f64;
     /// The sample of the current state (sensor models applied).
     fn sample(&mut self) -> Result<WireSample>;
-    /// Records this period's row (the in-process scenario's) into `table` and advances the
+    /// Hands this period's row (the in-process scenario's columns) to `rows` and advances the
     /// plant by one period under `tau` (zero-order hold).
-    fn advance(&mut self, tau: &[f64; MAX_JOINTS], table: &mut Table) -> Result<()>;
+    fn advance(&mut self, tau: &[f64; MAX_JOINTS], rows: &mut dyn RowSink) -> Result<()>;
     /// The plant's joint positions now.
     fn q(&self) -> Vec<f64>;
 }
@@ -127,7 +127,7 @@ impl WirePlant for RpPlant {
         })
     }
 
-    fn advance(&mut self, tau: &[f64; MAX_JOINTS], table: &mut Table) -> Result<()> {
+    fn advance(&mut self, tau: &[f64; MAX_JOINTS], rows: &mut dyn RowSink) -> Result<()> {
         let mut row = [f64::NAN; rp_guide::COLUMNS.len()];
         let (plant_part, controller_part) = row.split_at_mut(13);
         let tau = Vector2::new(tau[0], tau[1]);
@@ -136,7 +136,7 @@ impl WirePlant for RpPlant {
         if let Some(m) = controller_part.first_mut() {
             *m = self.last_meas;
         }
-        table.push(&row)
+        rows.push(&row)
     }
 
     fn q(&self) -> Vec<f64> {
@@ -185,9 +185,9 @@ impl WirePlant for RrpPlant {
         })
     }
 
-    fn advance(&mut self, tau: &[f64; MAX_JOINTS], table: &mut Table) -> Result<()> {
+    fn advance(&mut self, tau: &[f64; MAX_JOINTS], rows: &mut dyn RowSink) -> Result<()> {
         let row = rrp::step_plant(&mut self.plant, &self.p0, self.t_c, &Vector3::from(*tau))?;
-        table.push(&row)
+        rows.push(&row)
     }
 
     fn q(&self) -> Vec<f64> {
@@ -195,26 +195,34 @@ impl WirePlant for RrpPlant {
     }
 }
 
-/// The plant as a CAN device.
-pub struct PlantDevice<P> {
+/// The plant as a CAN device; each period's row goes to `rows` (a whole [`Table`] by default; a
+/// HIL run streams them: `hil::session`).
+pub struct PlantDevice<P, S = Table> {
     bus: CanBus<CanFrame>,
     topology: Topology,
     plant: P,
     seq: u8,
-    table: Table,
+    rows: S,
     stats: DeviceStats,
     force_status: ForceStatus,
 }
 
 impl<P: WirePlant> PlantDevice<P> {
-    /// `plant` on `bus`, recording rows with `columns`.
+    /// `plant` on `bus`, keeping every row (columns `columns`) in a [`Table`].
     pub fn new(bus: CanBus<CanFrame>, topology: Topology, plant: P, columns: &[&str]) -> Self {
+        Self::with_rows(bus, topology, plant, Table::new(columns))
+    }
+}
+
+impl<P: WirePlant, S: RowSink> PlantDevice<P, S> {
+    /// `plant` on `bus`, handing each period's row to `rows`.
+    pub fn with_rows(bus: CanBus<CanFrame>, topology: Topology, plant: P, rows: S) -> Self {
         Self {
             bus,
             topology,
             plant,
             seq: 0,
-            table: Table::new(columns),
+            rows,
             stats: DeviceStats::default(),
             force_status: ForceStatus::Ok,
         }
@@ -232,9 +240,9 @@ impl<P: WirePlant> PlantDevice<P> {
         &self.stats
     }
 
-    /// The rows recorded so far, the plant and the counters.
-    pub fn finish(self) -> (Table, P, DeviceStats) {
-        (self.table, self.plant, self.stats)
+    /// The rows' sink, the plant and the counters.
+    pub fn finish(self) -> (S, P, DeviceStats) {
+        (self.rows, self.plant, self.stats)
     }
 
     fn send(&mut self, node: BusNode, msg: Message) -> Result<()> {
@@ -294,7 +302,7 @@ impl<P: WirePlant> PlantDevice<P> {
     /// Records the row of this period and advances the plant under `tau`; the next sample's
     /// seq.
     pub fn advance(&mut self, tau: &[f64; MAX_JOINTS]) -> Result<()> {
-        self.plant.advance(tau, &mut self.table)?;
+        self.plant.advance(tau, &mut self.rows)?;
         self.seq = firmware::protocol::next_seq(self.seq, 4);
         Ok(())
     }
@@ -352,8 +360,8 @@ pub fn run_device_only<S: super::session::HilScenario>(
     node_id: u8,
 ) -> Result<()> {
     let topology = super::controller::topology(node_id)?;
-    let (plant, columns) = cfg.plant()?;
-    let mut device = PlantDevice::new(super::open(iface)?, topology, plant, columns);
+    let (plant, _) = cfg.plant()?; // nothing recorded: the devices only
+    let mut device = PlantDevice::with_rows(super::open(iface)?, topology, plant, Discard);
     device.run(Mode::Realtime, cfg.ticks()?, Duration::ZERO)?;
     let st = device.stats();
     println!(

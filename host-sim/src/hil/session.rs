@@ -20,7 +20,7 @@ use hal_socketcan::CanBus;
 
 use super::device::{DeviceStats, PlantDevice, RpPlant, RrpPlant, WirePlant};
 use super::{controller, open, percentile, Mode};
-use crate::output::{PlotSpec, Table};
+use crate::output::{PlotSpec, RowSink, RunFiles, Table};
 use crate::scenario::rp_guide::{self, RpGuideConfig};
 use crate::scenario::rrp::{self, RrpConfig, Scenario as RrpScenario};
 use crate::scenario::Summary;
@@ -44,8 +44,16 @@ pub trait HilScenario {
     fn setpoint(&self) -> Message;
     /// The plant at the scenario's initial state, and the columns of its rows.
     fn plant(&self) -> Result<(Self::Plant, &'static [&'static str])>;
+    /// The online analysis of the plant's rows (the in-process run's summary, row by row).
+    type Analysis: RowSink;
+    /// A fresh analysis of a run of this scenario.
+    fn analysis(&self) -> Result<Self::Analysis>;
     /// The in-process run's summary of the plant's rows, and the plots its `--out` writes.
-    fn summarize(&self, table: &Table, plant: &Self::Plant) -> Result<(Summary, Vec<PlotSpec>)>;
+    fn summarize(
+        &self,
+        rows: Self::Analysis,
+        plant: &Self::Plant,
+    ) -> Result<(Summary, Vec<PlotSpec>)>;
 }
 
 impl HilScenario for RpGuideConfig {
@@ -81,11 +89,18 @@ impl HilScenario for RpGuideConfig {
         Ok((RpPlant::new(self)?, &rp_guide::COLUMNS))
     }
 
-    fn summarize(&self, table: &Table, plant: &RpPlant) -> Result<(Summary, Vec<PlotSpec>)> {
-        Ok((
-            rp_guide::summarize(self, table, plant.h())?,
-            rp_guide::plots(self),
-        ))
+    type Analysis = rp_guide::RpAnalyzer;
+
+    fn analysis(&self) -> Result<rp_guide::RpAnalyzer> {
+        Ok(rp_guide::RpAnalyzer::new(self))
+    }
+
+    fn summarize(
+        &self,
+        rows: rp_guide::RpAnalyzer,
+        plant: &RpPlant,
+    ) -> Result<(Summary, Vec<PlotSpec>)> {
+        Ok((rows.finish(plant.h()).to_summary(), rp_guide::plots(self)))
     }
 }
 
@@ -130,11 +145,17 @@ impl HilScenario for RrpConfig {
         Ok((RrpPlant::new(self)?, &rrp::COLUMNS))
     }
 
-    fn summarize(&self, table: &Table, plant: &RrpPlant) -> Result<(Summary, Vec<PlotSpec>)> {
+    type Analysis = rrp::RrpRows;
+
+    fn analysis(&self) -> Result<rrp::RrpRows> {
+        rrp::RrpRows::new(self)
+    }
+
+    fn summarize(&self, rows: rrp::RrpRows, plant: &RrpPlant) -> Result<(Summary, Vec<PlotSpec>)> {
         let q = plant.q();
         let q_end = nalgebra::Vector3::from_iterator(q.iter().copied());
         let rho = rrp::firmware_arm(&self.params)?.rho_g().map(f64::from);
-        let s = rrp::summarize(self, table, &q_end, rho)?;
+        let s = rows.finish(self, &q_end, rho)?;
         Ok((s.to_summary(), rrp::plots(self, &s)))
     }
 }
@@ -156,13 +177,21 @@ pub struct HilOptions {
     /// Start the controller node in this process (a thread on its own socket); otherwise an
     /// external `host-sim controller` must be on the bus.
     pub spawn_controller: bool,
+    /// `--out DIR`: `run.csv` streamed there as the run goes and the plots at its end (the
+    /// directory is checked before the run starts).
+    pub out: Option<std::path::PathBuf>,
+    /// Keep every row of the plant in [`HilRun::table`] (tests comparing whole traces); a run
+    /// otherwise holds O(1) rows (the summary is computed online).
+    pub keep_rows: bool,
 }
 
 /// Result of a HIL run.
 #[derive(Debug)]
 pub struct HilRun {
-    /// The plant's rows (columns of the in-process scenario).
-    pub table: Table,
+    /// The plant's rows (columns of the in-process scenario), with [`HilOptions::keep_rows`].
+    pub table: Option<Table>,
+    /// The files `--out` wrote.
+    pub written: Vec<std::path::PathBuf>,
     /// The summary (the in-process keys plus the HIL figures).
     pub summary: Summary,
     /// The plots of the in-process run (`--out`).
@@ -278,6 +307,16 @@ fn node_params<S: HilScenario>(cfg: &S, watchdog: u32) -> Result<Vec<(u16, f32)>
 /// Runs the scenario `cfg` over the bus.
 pub fn run<S: HilScenario>(cfg: &S, opt: &HilOptions) -> Result<HilRun> {
     let n = cfg.ticks()?;
+    // the plant and where its rows go, before anything is sent (a bad --out fails now)
+    let (plant, columns) = cfg.plant()?;
+    let rows = HilRows {
+        analysis: cfg.analysis()?,
+        kept: opt.keep_rows.then(|| Table::new(columns)),
+        files: match &opt.out {
+            Some(dir) => Some(RunFiles::start(dir, columns)?),
+            None => None,
+        },
+    };
     let topology = controller::topology(opt.node_id)?;
     let stop = Arc::new(AtomicBool::new(false));
     let mut host = Host {
@@ -298,7 +337,7 @@ pub fn run<S: HilScenario>(cfg: &S, opt: &HilOptions) -> Result<HilRun> {
         let (mut bus, stop) = (open(&opt.iface)?, Arc::clone(&stop));
         std::thread::spawn(move || keep_alive(&mut bus, topology, &stop))
     };
-    let result = drive(cfg, opt, &mut host, topology, n);
+    let result = drive(cfg, opt, &mut host, topology, n, plant, rows);
     // leave the node stopped, then end it
     let _ = host.mode(ModeRequest::Stop);
     stop.store(true, Ordering::Relaxed);
@@ -310,10 +349,20 @@ pub fn run<S: HilScenario>(cfg: &S, opt: &HilOptions) -> Result<HilRun> {
         ),
         None => None,
     };
-    let (table, plant, device, wall) = result?;
-    let (summary, plots) = summarize(cfg, opt, &table, &plant, &device, node.as_ref(), wall, n)?;
+    let (rows, plant, device, wall) = result?;
+    let HilRows {
+        analysis,
+        kept,
+        files,
+    } = rows;
+    let (summary, plots) = summarize(cfg, opt, analysis, &plant, &device, node.as_ref(), wall, n)?;
+    let written = match files {
+        Some(f) => f.finish(&plots)?,
+        None => Vec::new(),
+    };
     Ok(HilRun {
-        table,
+        table: kept,
+        written,
         summary,
         plots,
         device,
@@ -321,7 +370,33 @@ pub fn run<S: HilScenario>(cfg: &S, opt: &HilOptions) -> Result<HilRun> {
     })
 }
 
-type Driven<P> = (Table, P, DeviceStats, f64);
+type Driven<S> = (
+    HilRows<<S as HilScenario>::Analysis>,
+    <S as HilScenario>::Plant,
+    DeviceStats,
+    f64,
+);
+
+/// Where the plant's rows go: the online analysis, the rows kept (tests), `--out`'s files.
+struct HilRows<A> {
+    analysis: A,
+    kept: Option<Table>,
+    files: Option<RunFiles>,
+}
+
+impl<A: RowSink> RowSink for HilRows<A> {
+    fn push(&mut self, row: &[f64]) -> Result<()> {
+        self.analysis.push(row)?;
+        if let Some(t) = &mut self.kept {
+            t.push(row)?;
+        }
+        if let Some(f) = &mut self.files {
+            f.csv.push(row)?;
+            f.plots.push(row)?;
+        }
+        Ok(())
+    }
+}
 
 /// Answers every heartbeat of the controller node with a host heartbeat echoing its arm token,
 /// until `stop`.
@@ -347,7 +422,9 @@ fn drive<S: HilScenario>(
     host: &mut Host,
     topology: Topology,
     n: usize,
-) -> Result<Driven<S::Plant>> {
+    plant: S::Plant,
+    rows: HilRows<S::Analysis>,
+) -> Result<Driven<S>> {
     // the node is up once it sends its heartbeat
     let state = host
         .heartbeat(Duration::from_secs(10))?
@@ -366,15 +443,14 @@ fn drive<S: HilScenario>(
     for (id, v) in node_params(cfg, watchdog)? {
         host.set(id, v)?;
     }
-    let (plant, columns) = cfg.plant()?;
-    let mut device = PlantDevice::new(open(&opt.iface)?, topology, plant, columns);
+    let mut device = PlantDevice::with_rows(open(&opt.iface)?, topology, plant, rows);
     host.send(cfg.setpoint())?;
     host.arm()?;
     host.mode(ModeRequest::Run)?;
     let t0 = Instant::now();
     device.run(opt.mode, n, opt.timeout)?;
     let wall = t0.elapsed().as_secs_f64();
-    Ok(device.finish()).map(|(table, plant, stats)| (table, plant, stats, wall))
+    Ok(device.finish()).map(|(rows, plant, stats)| (rows, plant, stats, wall))
 }
 
 /// The in-process run's summary ([`rp_guide::summarize`], same keys and fit floors) of the
@@ -383,14 +459,14 @@ fn drive<S: HilScenario>(
 fn summarize<S: HilScenario>(
     cfg: &S,
     opt: &HilOptions,
-    table: &Table,
+    rows: S::Analysis,
     plant: &S::Plant,
     dev: &DeviceStats,
     node: Option<&NodeStats>,
     wall: f64,
     n: usize,
 ) -> Result<(Summary, Vec<PlotSpec>)> {
-    let (mut s, plots) = cfg.summarize(table, plant)?;
+    let (mut s, plots) = cfg.summarize(rows, plant)?;
     s.text("transport", "socketcan")
         .text("iface", &opt.iface)
         .text("mode", opt.mode.name())

@@ -1069,12 +1069,7 @@ pub fn summarize(
     q_end: &Vector3<f64>,
     rho_g_hat: Vector3<f64>,
 ) -> Result<RrpSummary> {
-    let (_, p0) = initial_plant(cfg)?;
-    let mut an = RrpAnalyzer::new(cfg);
-    let minimum = self_motion_minimum(cfg, &p0)?;
-    if let Some((_, m)) = &minimum {
-        an.target = Some(m.q);
-    }
+    let mut rows = RrpRows::new(cfg)?;
     let names: Vec<&str> = COLUMNS.to_vec();
     let cols: Vec<&[f64]> = names
         .iter()
@@ -1085,10 +1080,49 @@ pub fn summarize(
         for (x, c) in row.iter_mut().zip(&cols) {
             *x = c.get(k).copied().unwrap_or(f64::NAN);
         }
-        an.push(&row)?;
+        rows.push(&row)?;
     }
-    let rho = (cfg.scenario == Scenario::GravityHold).then_some(rho_g_hat);
-    figures(cfg, &an, rho, &p0, q_end, minimum)
+    rows.finish(cfg, q_end, rho_g_hat)
+}
+
+/// The summary of a run outside this process (the HIL plant's rows) computed online, row by
+/// row as they come ([`RowSink`], O(1) memory), with the figures [`summarize`] gives.
+pub struct RrpRows {
+    an: RrpAnalyzer,
+    p0: Vector2<f64>,
+    minimum: Option<(Chain<3>, ConstrainedMin)>,
+}
+
+impl RrpRows {
+    /// The analysis of a run of `cfg` (its start point p0 and, for the self-motion, the exact
+    /// constrained minimum the run should reach).
+    pub fn new(cfg: &RrpConfig) -> Result<Self> {
+        let (_, p0) = initial_plant(cfg)?;
+        let mut an = RrpAnalyzer::new(cfg);
+        let minimum = self_motion_minimum(cfg, &p0)?;
+        if let Some((_, m)) = &minimum {
+            an.target = Some(m.q);
+        }
+        Ok(Self { an, p0, minimum })
+    }
+
+    /// The figures of the rows seen, for a run that ended at `q_end` with the node's
+    /// `rho_g_hat` (gravity-hold).
+    pub fn finish(
+        self,
+        cfg: &RrpConfig,
+        q_end: &Vector3<f64>,
+        rho_g_hat: Vector3<f64>,
+    ) -> Result<RrpSummary> {
+        let rho = (cfg.scenario == Scenario::GravityHold).then_some(rho_g_hat);
+        figures(cfg, &self.an, rho, &self.p0, q_end, self.minimum)
+    }
+}
+
+impl RowSink for RrpRows {
+    fn push(&mut self, row: &[f64]) -> Result<()> {
+        self.an.push(row)
+    }
 }
 
 /// The exact constrained minimum of U with p fixed at `p0` for a self-motion run, on the plant
