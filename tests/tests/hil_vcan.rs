@@ -356,12 +356,24 @@ fn rrp_hold_and_self_motion_over_vcan_match_in_process_and_cantools_decodes_them
             "{} RrpProgress frames",
             u_node.len()
         );
+        let rows = hil.table.as_ref().expect("rows kept");
+        let taus: Vec<&[f64]> = ["tau1", "tau2", "tau3"]
+            .iter()
+            .map(|c| rows.require(c).unwrap())
+            .collect();
         for (k, u) in u_node.iter().enumerate() {
-            // the node's k-th report follows step 10 (k + 1): the plant's row 10 k + 9
-            let p = u_plant[10 * k + 9];
+            // the node's k-th report follows step 10 (k + 1): the plant's row 10 k + 9. The node
+            // evaluates U at the wire's q (28-bit signals, 1e-6 rad or m: an error of up to
+            // 0.5e-6 per joint), so U differs from the plant's by up to |dU/dq| 0.5e-6 =
+            // |g(q)| 0.5e-6, g ~ tau in this slow motion (twice that as the bound), plus f32's
+            // rounding
+            let r = 10 * k + 9;
+            let p = u_plant[r];
+            let g_sum: f64 = taus.iter().map(|t| t[r].abs()).sum();
+            let tol = 1e-4 * p.abs().max(1.0) + 2.0 * 0.5e-6 * g_sum;
             assert!(
-                (u - p).abs() <= 1e-4 * p.abs().max(1.0),
-                "report {k}: node U {u} vs plant {p}"
+                (u - p).abs() <= tol,
+                "report {k}: node U {u} vs plant {p} (bound {tol:.3e})"
             );
         }
         std::fs::remove_dir_all(&dir).ok();
