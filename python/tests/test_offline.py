@@ -34,7 +34,7 @@ class Contract(unittest.TestCase):
         for robot, sections in {
             "rp": ("node", "select", "rp.control", "rp.model"),
             "rrp": ("node", "select", "rrp.control", "rrp.model"),
-            "link": ("node", "link.model", "link.payload"),
+            "link": ("node", "select", "link.control", "link.model", "link.payload"),
         }.items():
             c = robotnode.load(robot)
             want = {(n, i, s) for n, i, s in docs if s in sections}
