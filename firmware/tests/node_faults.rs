@@ -701,6 +701,7 @@ fn a_second_controller_on_the_bus_is_a_fault() {
         seq: 7,
         arm_token: 1,
         warnings: 0,
+        ident_state: firmware::protocol::LinkIdentState::Idle,
     }));
     let (q, qd) = on_guide(0.8, 0.05);
     inject(&mut n, &[other]);

@@ -487,6 +487,7 @@ fn hundred_thousand_random_frames_against_the_state_machine() {
                     seq: 0,
                     arm_token: rng.next() as u16,
                     warnings: 0,
+                    ident_state: firmware::protocol::LinkIdentState::Idle,
                 })),
                 false,
             ));

@@ -46,7 +46,9 @@ fn message() -> impl Strategy<Value = (Node, Message)> {
                         },
                         seq,
                         arm_token,
-                        warnings
+                        warnings,
+                        ident_state: firmware::protocol::LinkIdentState::ALL
+                            [usize::from(seq) % firmware::protocol::LinkIdentState::ALL.len()],
                     })
                 )
             ),
@@ -355,7 +357,7 @@ proptest! {
         prop_assume!(version != firmware::protocol::PROTOCOL_VERSION);
         let node = Node::Controller;
         let msg = if hb {
-            Message::Heartbeat(Heartbeat { state, fault: FaultCode::None, errors: ErrorCounters::default(), seq: 0, arm_token: 0, warnings: 0 })
+            Message::Heartbeat(Heartbeat { state, fault: FaultCode::None, errors: ErrorCounters::default(), seq: 0, arm_token: 0, warnings: 0, ident_state: firmware::protocol::LinkIdentState::Idle })
         } else {
             Message::Mode(ModeCommand { request })
         };

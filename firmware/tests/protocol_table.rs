@@ -263,6 +263,7 @@ fn heartbeat_and_mode_known_answer() {
             seq: 200,
             arm_token: 0xBEEF,
             warnings: 5,
+            ident_state: firmware::protocol::LinkIdentState::Idle,
         }),
     );
     assert_eq!(raw_id(&f), 0x20);

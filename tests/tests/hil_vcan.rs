@@ -6,7 +6,9 @@
 //!   it with docs/robot.dbc: every message kind of the run is there, and the torques it decodes
 //!   are the ones the plant applied;
 //! - the RRP arm's gravity hold and self-motion (5) over the bus reproduce the in-process runs
-//!   within 0.1 % and cantools decodes their traffic with docs/robot-rrp.dbc.
+//!   within 0.1 % and cantools decodes their traffic with docs/robot-rrp.dbc;
+//! - the payload link identifies its payload on the node, then applies it, over the bus: the
+//!   identified payload matches the in-process run within 0.1 % (docs/robot-link.dbc).
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -841,4 +843,107 @@ fn after_cangen_floods_the_node_answers_a_param_get_within_100_ms() {
             o.stats.rx_frames
         );
     }
+}
+
+// ---- the payload link (seed Ex. 2) over the bus: identify on the node, then apply ----
+
+/// The payload link on the node over vcan (issue 15 items 2 and 4): the node is switched to
+/// it with its `robot` row, configured with the in-process run's rows, sent into `Identify`
+/// (its exciting trajectory, causal qdd, f32 RLS every tick) and, after `identify_s`, `Apply`
+/// (the identified payload into its rows and feedforward), against the independent f64 link
+/// plant with the in-process run's noise sequence. The identified payload from the wire (the
+/// last `LinkIdent`, and the rows m_p, I_p read back) matches the in-process run's within
+/// 0.1 %; cantools decodes the traffic with docs/robot-link.dbc: every message kind, the
+/// torques the plant applied, the `LinkIdent` estimates, and the heartbeat's `ident_state`
+/// going from Identifying to Converged.
+#[test]
+fn link_identify_then_apply_over_vcan_matches_in_process_and_cantools_decodes_it() {
+    use host_sim::hil::link::LinkHil;
+    use host_sim::ident::node_run::{self, NodeRunSetup};
+    let setup = NodeRunSetup {
+        identify_s: 6.0,
+        apply_s: 1.0,
+        ..NodeRunSetup::default()
+    };
+    let local = node_run::run(&setup).expect("in-process run");
+    let local = local.summary(&setup);
+    let cfg = LinkHil::new(setup).expect("the link's HIL run");
+    let dir = scratch("link");
+    let hil = with_candump(&dir, || session::run(&cfg, &lockstep()));
+    let hil = hil.expect("link HIL run over vcan");
+    println!("link in-process: {}", local.to_json());
+    println!("link HIL:        {}", hil.summary.to_json());
+    assert_eq!(get(&hil.summary, "node_steps"), get(&hil.summary, "ticks"));
+    assert_eq!(get(&hil.summary, "node_refused_frames"), 0.0);
+    for k in ["theta_1", "theta_2", "m_p_in_force", "I_p_in_force"] {
+        within_0_1_percent(k, get(&local, k), get(&hil.summary, k), 0.0);
+    }
+    // both converged and applied: the payload in force is the estimate, on the wire too
+    for s in [&local, &hil.summary] {
+        assert_eq!(s.get_text("state"), Some("Converged"), "{}", s.to_json());
+        assert_eq!(get(s, "m_p_in_force"), get(s, "theta_1"));
+        assert_eq!(get(s, "I_p_in_force"), get(s, "theta_2"));
+        // within the issue's accuracy of the plant's truth
+        assert!(get(s, "rel_err_1").abs() < 0.01 && get(s, "rel_err_2").abs() < 0.03);
+    }
+
+    let (decoded, names) = cantools_decode(&dir, "docs/robot-link.dbc");
+    for want in [
+        "Heartbeat",
+        "ModeCommand",
+        "LinkCommand",
+        "ParamSet",
+        "ParamAck",
+        "TorqueCommand",
+        "LinkIdent",
+        "JointState_1",
+    ] {
+        assert!(names.contains(want), "{want} missing: {names:?}");
+    }
+    torques_match(
+        &decoded,
+        hil.table.as_ref().expect("rows kept"),
+        &[("tau", "tau_1")],
+    );
+    // the last LinkIdent cantools decodes is the one the host kept
+    let last = decoded
+        .iter()
+        .rev()
+        .find(|d| d["name"] == "LinkIdent")
+        .expect("a LinkIdent");
+    for (sig, key) in [("theta_1", "theta_1"), ("theta_2", "theta_2")] {
+        let w = last["signals"][sig].as_f64().unwrap();
+        let h = get(&hil.summary, key);
+        assert!(
+            (w - h).abs() <= 1e-6 * h.abs(),
+            "cantools {sig} {w} vs the host's {h}"
+        );
+    }
+    assert_eq!(last["labels"]["state"], "Converged");
+    assert_eq!(last["signals"]["applied"].as_f64(), Some(1.0), "{last}");
+    // the heartbeat's identification state: Identifying, then Converged (none after Converged
+    // says otherwise while the run lasts)
+    let states: Vec<String> = decoded
+        .iter()
+        .filter(|d| d["name"] == "Heartbeat" && d["labels"]["state"] == "Run")
+        .map(|d| {
+            d["labels"]["ident_state"]
+                .as_str()
+                .unwrap_or("?")
+                .to_string()
+        })
+        .collect();
+    let first_converged = states
+        .iter()
+        .position(|s| s == "Converged")
+        .unwrap_or_else(|| panic!("no heartbeat with ident_state Converged: {states:?}"));
+    assert!(
+        states[..first_converged].iter().any(|s| s == "Identifying"),
+        "{states:?}"
+    );
+    assert!(
+        states[first_converged..].iter().all(|s| s == "Converged"),
+        "{states:?}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -144,6 +144,7 @@ fn random_case(r: &mut Rng) -> Case {
                 seq,
                 arm_token: r.next() as u16,
                 warnings: r.next() as u8 & 0x0F,
+                ident_state: r.pick(LinkIdentState::ALL),
             };
             let v = vec![
                 ("version", f(PROTOCOL_VERSION)),
@@ -156,6 +157,7 @@ fn random_case(r: &mut Rng) -> Case {
                 ("seq", f(seq)),
                 ("arm_token", f(hb.arm_token)),
                 ("warnings", f(hb.warnings)),
+                ("ident_state", f(hb.ident_state as u8)),
             ];
             (c, Message::Heartbeat(hb), v)
         }

@@ -171,7 +171,7 @@ const PRELOAD_FRAMES_3: usize = crate::board::START_FRAMES + 3 * 1100;
 
 /// The node tick of each robot behind the run-time choice (`AnyRobot`, the board image's): the
 /// RP arm (against the row above: the cost of the choice), the RRP arm holding (gravity hold
-/// (4)) and in the self-motion (5).
+/// (4)) and in the self-motion (5), the payload link identifying (Ex. 2).
 fn robot_node_ticks(b: &mut Bench<'_>) {
     use firmware::protocol::RrpMotionCode;
     node_tick_of::<PRELOAD_FRAMES>(b, "node tick, robot choice: RP", crate::robots::any_rp());
@@ -185,7 +185,15 @@ fn robot_node_ticks(b: &mut Bench<'_>) {
         "node tick, robot choice: RRP self-motion (5)",
         crate::robots::rrp(RrpMotionCode::SelfMotion),
     );
+    node_tick_of::<PRELOAD_FRAMES_1>(
+        b,
+        "node tick, robot choice: link identifying (Ex. 2)",
+        crate::robots::link_identify(),
+    );
 }
+
+/// Frames of a one-joint preloaded schedule (the payload link): start frames and 1100 periods.
+const PRELOAD_FRAMES_1: usize = crate::board::START_FRAMES + 1100;
 
 /// One `node tick` row of `preset` on its own schedule (out of line: the schedule lives on this
 /// function's stack only).

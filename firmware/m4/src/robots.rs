@@ -1,7 +1,7 @@
 //! The node of the board image with the run-time robot choice ([`AnyRobot`], as
 //! `firmware/board-g4` runs it) on a [`Schedule`] for each robot: the RP arm (as the `RpRobot`
 //! rows, to show the cost of the choice), the RRP arm in gravity hold and in the self-motion
-//! (5) (seed Ex. 1). Each preset is every documented default; the RRP sample state is the
+//! (5) (seed Ex. 1), the payload link identifying (seed Ex. 2). Each preset is every documented default; the RRP sample state is the
 //! default hold pose q_hold at rest.
 use firmware::node::rrp::{RrpControl, RrpRobot};
 use firmware::node::AnyRobot;
@@ -44,27 +44,139 @@ pub fn rrp(motion: RrpMotionCode) -> Result<Preset<AnyRobot>, RigError> {
             *slot = encode(BusNode::Joint(i), Message::JointState(js))?;
         }
     }
+    let (start, start_len) = start_frames(&topo, Message::RrpMotion(RrpMotion { motion }))?;
+    Ok(Preset {
+        robot: AnyRobot::Rrp(robot),
+        topo,
+        start,
+        start_len,
+        frames,
+        joints: 3,
+    })
+}
+
+/// The payload link identifying (seed Ex. 2), the heaviest of its states: every RLS update,
+/// the `LinkIdent` report (estimates, standard errors, verdict) at the telemetry rate. Every
+/// default but the trajectory: one with the schedule's period (16 control periods, w_f =
+/// 2 pi / (16 T_c)) about q0 = 1 rad, the default coefficients scaled by 0.03 (|tau| within the
+/// wire's range), so
+/// the joint frames (16 periods of it, repeated) are the node's own reference and it stays on
+/// its nominal path for as long as the schedule runs. The cost of a step does not depend on
+/// the coefficients' values.
+pub fn link_identify() -> Result<Preset<AnyRobot>, RigError> {
+    use firmware::config::Described;
+    use firmware::model::link::{LinkParams, Payload};
+    use firmware::node::link::{LinkControl, LinkRobot};
+    use firmware::protocol::{LinkCommand, LinkCommandCode};
+    let mut cfg = LinkControl::default();
+    let w_f = core::f32::consts::TAU / (16.0 * cfg.t_c);
+    let row = |cfg: &mut LinkControl, name: &'static str, value: f32| {
+        cfg.set_named(name, value).map_err(|_| {
+            RigError::Model(firmware::error::ModelError::InvalidParameter {
+                name,
+                value,
+                expected: "a row value",
+            })
+        })
+    };
+    row(&mut cfg, "w_f", w_f)?;
+    // about q0 = 1 rad: sin q and qdd apart, the two columns of (8) independent
+    row(&mut cfg, "q0", 1.0)?;
+    for name in ["a_1", "b_1", "a_2", "b_2", "a_3", "b_3"] {
+        let v = cfg.get_named(name).unwrap_or(0.0);
+        row(&mut cfg, name, 0.03 * v)?;
+    }
+    let robot =
+        LinkRobot::new(LinkParams::default(), Payload::default(), cfg).map_err(RigError::Model)?;
+    let topo = Topology::DEFAULT;
+    let encode = |from: BusNode, msg: Message| {
+        topo.encode::<CanFrame>(from, &msg)
+            .map_err(RigError::Encode)
+    };
+    let mut frames = [[CanFrame::EMPTY; MAX_JOINTS]; 16];
+    for (seq, set) in (0_u8..).zip(frames.iter_mut()) {
+        let (q, qdot, _) = cfg.trajectory(f32::from(seq) * cfg.t_c);
+        if let Some(slot) = set.first_mut() {
+            *slot = encode(
+                BusNode::Joint(0),
+                Message::JointState(JointState { q, qdot, seq }),
+            )?;
+        }
+    }
+    let command = LinkCommandCode::Identify;
+    let (start, start_len) = start_frames(&topo, Message::LinkCommand(LinkCommand { command }))?;
+    Ok(Preset {
+        robot: AnyRobot::Link(robot),
+        topo,
+        start,
+        start_len,
+        frames,
+        joints: 1,
+    })
+}
+
+/// The start frames of a preset whose set-point is `setpoint`: Config, the set-point, the host
+/// heartbeat that arms the node, Run (and how many there are).
+fn start_frames(
+    topo: &Topology,
+    setpoint: Message,
+) -> Result<([CanFrame; MAX_START], usize), RigError> {
+    let encode = |from: BusNode, msg: Message| {
+        topo.encode::<CanFrame>(from, &msg)
+            .map_err(RigError::Encode)
+    };
     let mode = |request| encode(BusNode::Controller, Message::Mode(ModeCommand { request }));
     let mut start = [CanFrame::EMPTY; MAX_START];
     let first = [
         mode(ModeRequest::Config)?,
-        encode(
-            BusNode::Controller,
-            Message::RrpMotion(RrpMotion { motion }),
-        )?,
+        encode(BusNode::Controller, setpoint)?,
         // the preloaded node's clock first reads one period (the start tick)
-        crate::board::arm_frame(&topo, crate::board::T_US)?,
+        crate::board::arm_frame(topo, crate::board::T_US)?,
         mode(ModeRequest::Run)?,
     ];
     for (slot, f) in start.iter_mut().zip(first) {
         *slot = f;
     }
-    Ok(Preset {
-        robot: AnyRobot::Rrp(robot),
-        topo,
-        start,
-        start_len: first.len(),
-        frames,
-        joints: 3,
-    })
+    Ok((start, first.len()))
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::board::{Preloaded, Schedule, START_FRAMES};
+    use firmware::protocol::LinkIdentState;
+
+    /// The link's bench preset stays on its nominal path for the bench's whole schedule (1100
+    /// periods: past the filter's settling, the RLS updating every tick, no fault, no
+    /// saturation, every torque within the limit), identifying.
+    #[test]
+    fn the_link_preset_identifies_on_its_nominal_path_for_the_whole_schedule() {
+        let preset = super::link_identify().unwrap();
+        let mut schedule = Schedule::<{ START_FRAMES + 1100 }>::of(&preset);
+        let ticks = schedule.ticks();
+        assert_eq!(ticks, 1100);
+        let mut p = Preloaded::with(&mut schedule, preset).unwrap();
+        for k in 0..ticks {
+            let r = p.tick();
+            assert!(
+                r.received == 1 && r.torque.is_some() && r.tripped.is_none(),
+                "tick {k}: {r:?}, fault {:?}",
+                p.node().fault()
+            );
+        }
+        let s = p.node().stats();
+        assert_eq!((s.steps, s.errors.total(), s.tx_dropped), (1100, 0, 0));
+        let firmware::node::AnyRobot::Link(link) = p.node().robot() else {
+            panic!("not the link");
+        };
+        // excited (identifying or converged), no row refused by the RLS
+        let m = link.ident_message();
+        assert_eq!(link.ident().rejected(), 0);
+        assert!(
+            matches!(
+                m.state,
+                LinkIdentState::Identifying | LinkIdentState::Converged
+            ),
+            "{m:?}"
+        );
+    }
 }

@@ -68,6 +68,9 @@ pub struct Heartbeat {
     /// Warning bits (`HEARTBEAT` row `warnings`: torque saturated, receive errors, transmit
     /// failures, a joint in its limit's hysteresis band).
     pub warnings: u8,
+    /// The robot's on-node identification state (the payload link's `LinkIdent` state; Idle
+    /// for a robot that identifies nothing). Appended in bits that earlier decoders ignore.
+    pub ident_state: LinkIdentState,
 }
 
 impl Heartbeat {
@@ -96,10 +99,11 @@ impl Payload for Heartbeat {
             f32::from(self.seq),
             f32::from(self.arm_token),
             f32::from(self.warnings),
+            f32::from(self.ident_state.code()),
         ])
     }
     fn from_values(v: &Values) -> Result<Self, ValueError> {
-        let [_, state, fault, length, unknown_id, version, value, seq, token, warnings] = *v;
+        let [_, state, fault, length, unknown_id, version, value, seq, token, warnings, ident] = *v;
         Ok(Self {
             state: pick(Self::SPEC, 1, state, NodeState::from_code)?,
             fault: pick(Self::SPEC, 2, fault, FaultCode::from_code)?,
@@ -112,6 +116,7 @@ impl Payload for Heartbeat {
             seq: small(seq),
             arm_token: word(token),
             warnings: small(warnings),
+            ident_state: pick(Self::SPEC, 10, ident, LinkIdentState::from_code)?,
         })
     }
 }

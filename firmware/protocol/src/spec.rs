@@ -4,8 +4,8 @@ use super::error::{DecodeError, ValueError};
 use super::frame::MAX_DLC;
 use super::PROTOCOL_VERSION;
 
-/// Most signals in one message (one per byte at most in this set).
-pub const MAX_SIGNALS: usize = 10;
+/// Most signals in one message (the heartbeat's 11).
+pub const MAX_SIGNALS: usize = 11;
 
 /// Physical values of one message's signals, in table order (unused slots 0).
 pub type Values = [f32; MAX_SIGNALS];

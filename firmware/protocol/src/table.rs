@@ -213,7 +213,7 @@ pub static HEARTBEAT: MessageSpec = MessageSpec {
     sender: Endpoint::Controller,
     receivers: &[Endpoint::Host, Endpoint::Joints],
     period_s: 0.1,
-    comment: "Controller state, latched fault, refused-frame counters by kind, protocol version, arm token, warnings",
+    comment: "Controller state, latched fault, refused-frame counters by kind, protocol version, arm token, warnings, identification state",
     signals: &[
         version(0),
         choice("state", 8, 8, NodeState::CHOICES, "Node state"),
@@ -254,6 +254,15 @@ pub static HEARTBEAT: MessageSpec = MessageSpec {
             80,
             8,
             "Bit 0: torque saturated at the last step; bit 1: CAN receive errors (error frames, error-passive) since the last heartbeat; bit 2: transmit failures since the last heartbeat; bit 3: a joint position or velocity inside its hysteresis band",
+        ),
+        // appended in bits the earlier table left zero (same DLC): a decoder of that table
+        // ignores it, a frame of that table reads as Idle
+        choice(
+            "ident_state",
+            88,
+            3,
+            LinkIdentState::CHOICES,
+            "The robot's on-node identification (payload link, Ex. 2): Idle (none, or another robot), Identifying, Converged, NotExciting; the LinkIdent state",
         ),
     ],
 };

@@ -6,7 +6,7 @@
 //!
 //! ```text
 //! qdd_(k-1/2) = (qd_k - qd_(k-1)) / h          (the mean acceleration over the period)
-//! s_(k-1/2)   = sin((q_k + q_(k-1)) / 2)        (sin q at the period's midpoint)
+//! s_(k-1/2)   = (sin q_k + sin q_(k-1)) / 2     (sin q at the period's midpoint, trapezoid)
 //! tau_(k-1/2) = tau_(k-1)                       (zero-order hold: the torque of that period)
 //! ```
 //!
@@ -19,7 +19,9 @@
 //! Bias of the estimate (what is not exact):
 //! - the period mean of qdd is paired with sin q at the midpoint: an error of
 //!   O(h^2 d^2/dt^2 (g sin q)) / 8 on the gravity column, ~1e-7 relative at h = 1 ms and the
-//!   trajectory's 0.2..0.6 Hz;
+//!   trajectory's 0.2..0.6 Hz; the trapezoid mean of the two sines (the law's own sin q_k,
+//!   no third sine per step) differs from sin at the midpoint by (h qd)^2 / 8 |sin q|, ~5e-7
+//!   relative at |qd| = 2 rad/s;
 //! - the filter starts at rest on the first sample (DC steady state): its transient (a few
 //!   1 / (2 pi f_c) s, 0.1 s at 5 Hz) enters the first rows; [`SETTLE_PERIODS`] rows are
 //!   skipped;
@@ -117,6 +119,7 @@ pub struct FilteredSample {
 pub struct CausalSampler {
     filter: Biquad,
     h: f32,
+    /// The previous call's (sin q, qd, tau).
     prev: Option<(f32, f32, f32)>,
     sin_q: BiquadState,
     qdd: BiquadState,
@@ -144,28 +147,30 @@ impl CausalSampler {
         self.rows = 0;
     }
 
-    /// Takes `(q_k, qd_k)` and the torque `tau_k` applied from now on, `periods` control
+    /// Takes `(sin q_k, qd_k)` and the torque `tau_k` applied from now on, `periods` control
     /// periods after the previous call (1 normally); returns the filtered sample of the
     /// previous period once the filter has settled ([`SETTLE_PERIODS`]), else `None`.
     pub fn push(
         &mut self,
-        q: f32,
+        sin_q: f32,
         qd: f32,
         tau: f32,
         periods: u32,
     ) -> Result<Option<FilteredSample>, ModelError> {
-        finite_state("q", q)?;
-        finite_state("qd", qd)?;
-        finite_state("tau", tau)?;
-        let prev = self.prev.replace((q, qd, tau));
-        let Some((q0, qd0, tau0)) = prev else {
+        if !crate::model::all_finite(&[sin_q, qd, tau]) {
+            finite_state("sin q", sin_q)?;
+            finite_state("qd", qd)?;
+            finite_state("tau", tau)?;
+        }
+        let prev = self.prev.replace((sin_q, qd, tau));
+        let Some((s0, qd0, tau0)) = prev else {
             return Ok(None);
         };
         // a lost sample: the difference spans several periods (the torque of the last one held)
         #[allow(clippy::cast_precision_loss)]
         let dt = self.h * periods.max(1) as f32;
         let qdd = (qd - qd0) / dt;
-        let s = crate::math::sin_cos(0.5 * (q + q0)).0;
+        let s = 0.5 * (sin_q + s0);
         if self.rows == 0 {
             self.sin_q = self.filter.at_rest(s);
             self.qdd = self.filter.at_rest(qdd);
@@ -223,7 +228,8 @@ mod tests {
         let mut last = None;
         for k in 0..400u32 {
             let t = k as f32 * 1e-3;
-            last = s.push(0.5 * a * t * t, a * t, 1.0, 1).unwrap().or(last);
+            let q = 0.5 * a * t * t;
+            last = s.push(libm::sinf(q), a * t, 1.0, 1).unwrap().or(last);
         }
         let out = last.unwrap();
         assert!((out.qdd - a).abs() < 1e-2 * a, "{out:?}");

@@ -135,10 +135,9 @@ impl PayloadIdent {
         }
     }
 
-    fn se<const N: usize>(&self, rls: &Rls<N>) -> SVector<f32, N> {
-        let p = rls.covariance();
-        let d = p.diagonal();
-        d.map(|pii| libm::sqrtf(self.s2 * self.n_c * pii))
+    /// `sqrt(s2 n_c P_ii)` of the diagonal `p_ii` of P.
+    fn se<const N: usize>(&self, p_ii: SVector<f32, N>) -> SVector<f32, N> {
+        p_ii.map(|pii| libm::sqrtf(self.s2 * self.n_c * pii))
     }
 
     fn verdict<const N: usize>(
@@ -166,12 +165,16 @@ impl PayloadIdent {
         }
     }
 
-    /// Estimates, standard errors and the verdict (runs a small eigen solve: not every tick).
+    /// Estimates, standard errors and the verdict (closed forms from the RLS factors: a few
+    /// dozen operations and three square roots).
     pub fn report(&self) -> IdentReport {
         match &self.est {
             Estimator::Gravity(rls) => {
-                let ex = rls.excitation();
-                let (theta, se) = (*rls.theta(), self.se(rls));
+                // P = U D U^T from its factors: diagonal (d0 + u^2 d1, d1), closed-form figures
+                let (u, d) = (rls.u().m12, rls.d());
+                let ex = Excitation::of_ud2(u, d.x, d.y);
+                let p_ii = Vector2::new(d.x + u * (u * d.y), d.y);
+                let (theta, se) = (*rls.theta(), self.se(p_ii));
                 IdentReport {
                     theta_1: theta.x,
                     theta_2: theta.y,
@@ -184,12 +187,12 @@ impl PayloadIdent {
             }
             Estimator::Horizontal(rls) => {
                 // N = 1: the information is 1 / P, the condition number 1.
-                let p = rls.covariance().x;
+                let p = rls.d().x;
                 let ex = Excitation {
                     cond: 1.0,
                     info_min: if p > 0.0 { 1.0 / p } else { 0.0 },
                 };
-                let (theta, se) = (*rls.theta(), self.se(rls));
+                let (theta, se) = (*rls.theta(), self.se(Vector1::new(p)));
                 IdentReport {
                     theta_1: theta.x,
                     theta_2: 0.0,

@@ -76,14 +76,17 @@ crate::described! {
 impl LinkControl {
     /// `(q_d, qd_d, qdd_d)` of the Fourier trajectory at time `t` (module doc).
     pub fn trajectory(&self, t: f32) -> (f32, f32, f32) {
+        self.at_phase(wrap_phase(self.w_f * t))
+    }
+
+    /// `(q_d, qd_d, qdd_d)` of the Fourier trajectory at the fundamental's phase `x = w_f t`
+    /// (rad, wrapped to [0, 2 pi)): one sine/cosine of `x`, the harmonics by recurrence.
+    pub fn at_phase(&self, x: f32) -> (f32, f32, f32) {
         let ab = [
             (self.a_1, self.b_1),
             (self.a_2, self.b_2),
             (self.a_3, self.b_3),
         ];
-        // one sine/cosine of the fundamental's phase (wrapped), the harmonics by recurrence
-        let x = self.w_f * t;
-        let x = x - core::f32::consts::TAU * libm::floorf(x * (1.0 / core::f32::consts::TAU));
         let (s1, c1) = crate::math::sin_cos(x);
         let (mut s, mut c) = (s1, c1);
         let mut out = (self.q0, 0.0, 0.0);
@@ -107,13 +110,19 @@ impl LinkControl {
     }
 }
 
+/// `x` wrapped to [0, 2 pi) (for `x >= 0`; a negative `x` is wrapped the same way).
+fn wrap_phase(x: f32) -> f32 {
+    x - core::f32::consts::TAU * libm::floorf(x * (1.0 / core::f32::consts::TAU))
+}
+
 /// What the link does.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Phase {
     /// Hold q_d (PD plus feedforward).
     Hold { q_d: f32 },
-    /// Follow the trajectory, `t` s into it, identifying or not.
-    Trajectory { t: f32, identify: bool },
+    /// Follow the trajectory at the fundamental's phase `x = w_f t` (wrapped to [0, 2 pi),
+    /// advanced by `w_f dt` each step: no floor or product of a growing t), identifying or not.
+    Trajectory { x: f32, identify: bool },
 }
 
 /// The link's identification report of the last telemetry step, as `LinkIdent` sends it.
@@ -287,21 +296,21 @@ impl LinkRobot {
             LinkCommandCode::Identify => {
                 self.restart_ident()?;
                 self.phase = Phase::Trajectory {
-                    t: 0.0,
+                    x: 0.0,
                     identify: true,
                 };
             }
             LinkCommandCode::Stop => {
-                if let Phase::Trajectory { t, .. } = self.phase {
+                if let Phase::Trajectory { x, .. } = self.phase {
                     self.phase = Phase::Hold {
-                        q_d: self.cfg.trajectory(t).0,
+                        q_d: self.cfg.at_phase(x).0,
                     };
                 }
             }
             LinkCommandCode::Apply => {
                 self.apply()?;
-                if let Phase::Trajectory { t, .. } = self.phase {
-                    self.phase = Phase::Trajectory { t, identify: false };
+                if let Phase::Trajectory { x, .. } = self.phase {
+                    self.phase = Phase::Trajectory { x, identify: false };
                 }
             }
         }
@@ -312,11 +321,14 @@ impl LinkRobot {
     fn law(&mut self, q: f32, qd: f32, periods: u32) -> Result<f32, ModelError> {
         let (q_d, qd_d, qdd_d, identify) = match &mut self.phase {
             Phase::Hold { q_d } => (*q_d, 0.0, 0.0, false),
-            Phase::Trajectory { t, identify } => {
+            Phase::Trajectory { x, identify } => {
                 #[allow(clippy::cast_precision_loss)]
-                let dt = self.cfg.t_c * periods.max(1) as f32;
-                *t += dt;
-                let (a, b, c) = self.cfg.trajectory(*t);
+                let dx = self.cfg.w_f * self.cfg.t_c * periods.max(1) as f32;
+                *x += dx;
+                if *x >= core::f32::consts::TAU {
+                    *x = wrap_phase(*x);
+                }
+                let (a, b, c) = self.cfg.at_phase(*x);
                 (a, b, c, *identify)
             }
         };
@@ -326,7 +338,7 @@ impl LinkRobot {
         let tau = crate::error::finite_state("tau", tau)?;
         if identify {
             // the sample of the period that just ended (the torque held over it: self.tau)
-            if let Some(sample) = self.sampler.push(q, qd, self.tau, periods)? {
+            if let Some(sample) = self.sampler.push(s, qd, self.tau, periods)? {
                 // a refused row is counted by the RLS and leaves it as it was
                 let _ = self.ident.update(&sample);
             }
@@ -427,5 +439,10 @@ impl Robot for LinkRobot {
 
     fn tau_max(&self) -> [f32; MAX_JOINTS] {
         [self.cfg.tau_max, 0.0, 0.0]
+    }
+
+    /// The `LinkIdent` state, for the heartbeat (issue 15 item 2).
+    fn ident_state(&self) -> LinkIdentState {
+        self.ident_message().state
     }
 }

@@ -563,6 +563,7 @@ where
             seq: self.heartbeat_seq,
             arm_token: self.arm_token,
             warnings: self.warnings(),
+            ident_state: self.robot.ident_state(),
         };
         self.heartbeat_seq = self.heartbeat_seq.wrapping_add(1);
         self.send(&Message::Heartbeat(hb));

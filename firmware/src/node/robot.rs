@@ -6,7 +6,9 @@
 use embedded_can::Frame;
 
 use crate::config::{self, Described, Field};
-use crate::protocol::{EncodeError, FaultCode, Message, ParamResult, Topology, MAX_JOINTS};
+use crate::protocol::{
+    EncodeError, FaultCode, LinkIdentState, Message, ParamResult, Topology, MAX_JOINTS,
+};
 
 /// One joint sample set, as the node assembled it from the joint-state frames of one tick,
 /// with the set-point in force (of the robot's type `S`) and the latest force-sensor sample.
@@ -134,6 +136,12 @@ pub trait Robot {
 
     /// Per-joint torque limits (N m, N) in force; entries past `JOINTS` are 0.
     fn tau_max(&self) -> [f32; MAX_JOINTS];
+
+    /// The robot's on-node identification state, for the heartbeat's `ident_state` (the
+    /// payload link's, seed Ex. 2). Default: Idle (nothing identified).
+    fn ident_state(&self) -> LinkIdentState {
+        LinkIdentState::Idle
+    }
 
     /// The set-point in force one step after `current` towards the commanded `target`, within
     /// the robot's slew limit, `periods` sample periods later, and whether it reached `target`.

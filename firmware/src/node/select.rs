@@ -277,6 +277,14 @@ impl Robot for AnyRobot {
         }
     }
 
+    /// The payload link's identification state (the others: Idle).
+    fn ident_state(&self) -> crate::protocol::LinkIdentState {
+        match self {
+            Self::Link(r) => r.ident_state(),
+            _ => crate::protocol::LinkIdentState::Idle,
+        }
+    }
+
     /// The chosen robot's slew limit (the RP arm's rates; the RRP arm's motion is a choice, at
     /// once).
     fn slew(

@@ -1,5 +1,5 @@
-//! `host-sim hil [--robot rp|rrp] --can IFACE [--mode lockstep|realtime] [the options of
-//! run rp-guide | run rrp] [--json] [--out DIR] [--bench]`: the one-command
+//! `host-sim hil [--robot rp|rrp|link] --can IFACE [--mode lockstep|realtime] [the options of
+//! run rp-guide | run rrp | the link's identification run] [--json] [--out DIR] [--bench]`: the one-command
 //! hardware-in-the-loop run. The controller node runs in a thread on its own socket, the plant
 //! device on another, both on IFACE; the host sets the node's `robot` row, the robot's rows
 //! and the set-point over the bus; the summary is the in-process run's plus the bus figures.
@@ -22,6 +22,8 @@ pub enum RobotArg {
     Rp,
     /// RRP arm: gravity hold, self-motion (5) (seed Ex. 1; scenarios of `run rrp`).
     Rrp,
+    /// Single link with a payload: identify on the node, then apply (seed Ex. 2).
+    Link,
 }
 
 /// Bus and pacing options shared by `hil` and `plant`.
@@ -77,13 +79,68 @@ pub struct RrpSession {
     pub scenario: RrpArgs,
 }
 
+/// The payload link's session: bus options and the identification run (the in-process run
+/// of `host_sim::ident::node_run`, `host-sim/tests/link_node_ident.rs`).
+#[derive(Debug, clap::Parser)]
+pub struct LinkSession {
+    /// Bus and pacing.
+    #[command(flatten)]
+    pub bus: BusArgs,
+    /// The identification run.
+    #[command(flatten)]
+    pub scenario: LinkArgs,
+}
+
+/// Options of the payload link's run: `Identify` for `--identify-s`, then `Apply` for
+/// `--apply-s`, against the f64 link plant with the `ident` scenario's link, payload and noise.
+#[derive(Debug, clap::Args)]
+pub struct LinkArgs {
+    /// Gravity (seed (8): m_p and I_p) or horizontal (seed (10): I_p + m_p l^2 only).
+    #[arg(long, value_enum, default_value = "gravity")]
+    pub case: crate::ident::regressor::Case,
+    /// Seed of the torque noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Torque noise sigma, relative to the RMS torque of the noiseless run.
+    #[arg(long, default_value_t = 0.01)]
+    pub noise: f64,
+    /// Seconds of `Identify` before `Apply`.
+    #[arg(long, default_value_t = 20.0)]
+    pub identify_s: f64,
+    /// Seconds after `Apply` (on the trajectory, with the identified feedforward).
+    #[arg(long, default_value_t = 5.0)]
+    pub apply_s: f64,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl LinkArgs {
+    /// The run these options describe.
+    pub fn config(&self) -> Result<crate::hil::link::LinkHil> {
+        if self.case == crate::ident::regressor::Case::AllUnknown {
+            return Err(usage(anyhow::anyhow!(
+                "--case all-unknown: the node identifies the payload (gravity or horizontal)"
+            )));
+        }
+        crate::hil::link::LinkHil::new(crate::ident::node_run::NodeRunSetup {
+            case: self.case,
+            seed: self.seed,
+            noise: self.noise,
+            identify_s: self.identify_s,
+            apply_s: self.apply_s,
+            ..Default::default()
+        })
+    }
+}
+
 /// Arguments of `host-sim hil` and `host-sim plant`: every flag goes to the chosen robot's
 /// session ([`RpSession`], [`RrpSession`]), so each robot keeps the flags of its `run`
 /// subcommand.
 #[derive(Debug, clap::Args)]
 #[command(disable_help_flag = true)]
 pub struct Args {
-    /// [--robot rp|rrp] then the session's flags (bus, pacing, scenario); `--robot rrp --help`
+    /// [--robot rp|rrp|link] then the session's flags (bus, pacing, scenario); `--robot rrp --help`
     /// lists them.
     #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
     pub flags: Vec<String>,
@@ -96,6 +153,8 @@ pub enum Session {
     Rp(RpSession),
     /// The RRP arm.
     Rrp(RrpSession),
+    /// The payload link.
+    Link(LinkSession),
 }
 
 impl Args {
@@ -114,6 +173,7 @@ impl Args {
             .chain(self.flags.iter().map(OsString::from));
         Ok(match robot {
             "rrp" => Session::Rrp(RrpSession::try_parse_from(argv).unwrap_or_else(|e| e.exit())),
+            "link" => Session::Link(LinkSession::try_parse_from(argv).unwrap_or_else(|e| e.exit())),
             _ => Session::Rp(RpSession::try_parse_from(argv).unwrap_or_else(|e| e.exit())),
         })
     }
@@ -125,6 +185,7 @@ pub fn run(a: &Args) -> Result<()> {
     let device_only = match &session {
         Session::Rp(s) => s.bus.device_only,
         Session::Rrp(s) => s.bus.device_only,
+        Session::Link(s) => s.bus.device_only,
     };
     if device_only {
         return Err(usage(anyhow::anyhow!(
@@ -174,6 +235,11 @@ pub fn run_session(session: &Session, spawn_controller: bool) -> Result<()> {
                 &options(&s.bus, spawn_controller, s.scenario.out.as_deref())?,
             )?;
             report(&s.bus, &cfg, &r, s.scenario.json, s.scenario.out.as_deref())
+        }
+        Session::Link(s) => {
+            let cfg = s.scenario.config()?;
+            let r = session::run(&cfg, &options(&s.bus, spawn_controller, None)?)?;
+            report(&s.bus, &cfg, &r, s.scenario.json, None)
         }
     }
 }

@@ -1,4 +1,4 @@
-//! `host-sim plant [--robot rp|rrp] --can IFACE [--mode lockstep|realtime] [scenario options]`:
+//! `host-sim plant [--robot rp|rrp|link] --can IFACE [--mode lockstep|realtime] [scenario options]`:
 //! the robot's independent `f64` plant as a CAN device against a controller node already on
 //! the bus (`host-sim controller --can IFACE`). It also plays the host: sets the node's robot
 //! and configures it for the scenario over the bus, starts it, runs, stops it, and prints the
@@ -22,6 +22,9 @@ pub fn run(a: &Args) -> Result<()> {
             crate::hil::device::run_device_only(&s.scenario.config()?, &s.bus.iface, s.bus.node_id)
         }
         Session::Rrp(s) if s.bus.device_only => {
+            crate::hil::device::run_device_only(&s.scenario.config()?, &s.bus.iface, s.bus.node_id)
+        }
+        Session::Link(s) if s.bus.device_only => {
             crate::hil::device::run_device_only(&s.scenario.config()?, &s.bus.iface, s.bus.node_id)
         }
         _ => run_session(&session, false),

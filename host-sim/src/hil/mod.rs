@@ -12,6 +12,7 @@
 //!   joint states and the force reading, applies the torque it receives; `lockstep` advances one
 //!   control period per torque command answering the current sample (deterministic),
 //!   `realtime` runs at wall-clock rate and counts missed deadlines;
+//! - [`link`]: the payload link's identification run (seed Ex. 2) as a HIL scenario;
 //! - [`session`]: the one-command run (`host-sim hil`): both sides on their own sockets on one
 //!   interface, configured over the bus, the scenario's summary at the end.
 use std::time::{Duration, Instant};
@@ -23,6 +24,7 @@ use hal_socketcan::CanBus;
 
 pub mod controller;
 pub mod device;
+pub mod link;
 pub mod session;
 
 /// How the plant paces itself.

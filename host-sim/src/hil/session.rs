@@ -3,7 +3,7 @@
 //! plant's rows as in the in-process run, plus the bus figures (round-trip latency, frames per
 //! tick, worst-case bus load of the schedule).
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
@@ -54,6 +54,38 @@ pub trait HilScenario {
         rows: Self::Analysis,
         plant: &Self::Plant,
     ) -> Result<(Summary, Vec<PlotSpec>)>;
+    /// Set-points sent during the run: `(k, message)` is sent before the plant publishes
+    /// sample k (the payload link's `Apply` after its `Identify`). Default: none.
+    fn commands(&self) -> Vec<(usize, Message)> {
+        Vec::new()
+    }
+    /// Whether the host keeps `msg` (from the node) as the run's last watched message
+    /// ([`Wire::last`]; the payload link's `LinkIdent`). Default: none kept.
+    fn watch(_msg: &Message) -> bool
+    where
+        Self: Sized,
+    {
+        false
+    }
+    /// Parameters the host reads back (`ParamGet`) after the run, before it stops the node
+    /// ([`Wire::read`]). Default: none.
+    fn read_back(&self) -> Vec<u16> {
+        Vec::new()
+    }
+    /// Adds what the host heard over the bus ([`Wire`]) to the summary. Default: nothing.
+    fn wire_summary(&self, _s: &mut Summary, _wire: &Wire) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// What the host heard from the node over the bus (a scenario's figures that only the node
+/// has: [`HilScenario::watch`], [`HilScenario::read_back`]).
+#[derive(Debug, Clone, Default)]
+pub struct Wire {
+    /// The node's last message that [`HilScenario::watch`] kept.
+    pub last: Option<Message>,
+    /// The parameters read back after the run: (id, value).
+    pub read: Vec<(u16, f32)>,
 }
 
 impl HilScenario for RpGuideConfig {
@@ -259,6 +291,37 @@ impl Host {
         self.send(Message::Mode(ModeCommand { request }))
     }
 
+    /// Forgets what the socket queued (the run's traffic; an overrun of its queue is
+    /// expected), so that the next answer is read at once.
+    fn drain(&mut self) -> Result<()> {
+        loop {
+            match self.bus.try_receive() {
+                Ok(Some(_)) | Err(hal_socketcan::Error::RxOverrun { .. }) => {}
+                Ok(None) => return Ok(()),
+                Err(e) => return Err(e.into()),
+            }
+        }
+    }
+
+    /// Reads a parameter (`ParamGet`, answered `Ok` by `ParamAck`).
+    fn get(&mut self, id: u16) -> Result<f32> {
+        self.send(Message::ParamGet(firmware::protocol::ParamGet {
+            param_id: id,
+        }))?;
+        let ack = self.expect(Duration::from_secs(5), |m| match m {
+            Message::ParamAck(a) if a.param_id == id => Some(*a),
+            _ => None,
+        })?;
+        match ack {
+            Some(a) if a.result == ParamResult::Ok => Ok(a.value),
+            Some(a) => bail!(
+                "the node refused to read parameter {id:#06x}: {:?}",
+                a.result
+            ),
+            None => bail!("no ParamAck for parameter {id:#06x} within 5 s"),
+        }
+    }
+
     /// Writes a parameter and checks the node's answer.
     fn set(&mut self, id: u16, value: f32) -> Result<()> {
         self.send(Message::ParamSet(ParamSet {
@@ -333,9 +396,11 @@ pub fn run<S: HilScenario>(cfg: &S, opt: &HilOptions) -> Result<HilRun> {
     };
     // the host heartbeat (the node's command timeout) on a socket of its own, echoing the
     // token of every node heartbeat, until the run ends
+    let watched = Arc::new(Mutex::new(None));
     let keep_alive = {
-        let (mut bus, stop) = (open(&opt.iface)?, Arc::clone(&stop));
-        std::thread::spawn(move || keep_alive(&mut bus, topology, &stop))
+        let (mut bus, stop, last) = (open(&opt.iface)?, Arc::clone(&stop), Arc::clone(&watched));
+        let watch: fn(&Message) -> bool = S::watch;
+        std::thread::spawn(move || keep_alive(&mut bus, topology, &stop, watch, &last))
     };
     let result = drive(cfg, opt, &mut host, topology, n, plant, rows);
     // leave the node stopped, then end it
@@ -349,13 +414,29 @@ pub fn run<S: HilScenario>(cfg: &S, opt: &HilOptions) -> Result<HilRun> {
         ),
         None => None,
     };
-    let (rows, plant, device, wall) = result?;
+    let (rows, plant, device, wall, read) = result?;
     let HilRows {
         analysis,
         kept,
         files,
     } = rows;
-    let (summary, plots) = summarize(cfg, opt, analysis, &plant, &device, node.as_ref(), wall, n)?;
+    let wire = Wire {
+        last: *watched
+            .lock()
+            .map_err(|_| anyhow::anyhow!("the keep-alive thread panicked"))?,
+        read,
+    };
+    let (summary, plots) = summarize(
+        cfg,
+        opt,
+        analysis,
+        &plant,
+        &wire,
+        &device,
+        node.as_ref(),
+        wall,
+        n,
+    )?;
     let written = match files {
         Some(f) => f.finish(&plots)?,
         None => Vec::new(),
@@ -375,6 +456,7 @@ type Driven<S> = (
     <S as HilScenario>::Plant,
     DeviceStats,
     f64,
+    Vec<(u16, f32)>,
 );
 
 /// Where the plant's rows go: the online analysis, the rows kept (tests), `--out`'s files.
@@ -399,19 +481,33 @@ impl<A: RowSink> RowSink for HilRows<A> {
 }
 
 /// Answers every heartbeat of the controller node with a host heartbeat echoing its arm token,
-/// until `stop`.
-fn keep_alive(bus: &mut CanBus<CanFrame>, topology: Topology, stop: &AtomicBool) {
+/// until `stop`; keeps the node's last message that `watch` accepts in `last`.
+fn keep_alive(
+    bus: &mut CanBus<CanFrame>,
+    topology: Topology,
+    stop: &AtomicBool,
+    watch: fn(&Message) -> bool,
+    last: &Mutex<Option<Message>>,
+) {
     while !stop.load(Ordering::Relaxed) {
         let Ok(Some(r)) = bus.receive_timeout(Duration::from_millis(50)) else {
             continue;
         };
-        if let Ok((BusNode::Controller, Message::Heartbeat(h))) = topology.decode(&r.frame) {
-            let echo = Message::HostHeartbeat(HostHeartbeat {
-                arm_token: h.arm_token,
-            });
-            if let Ok(f) = topology.encode::<CanFrame>(BusNode::Controller, &echo) {
-                let _ = bus.transmit(&f);
+        match topology.decode(&r.frame) {
+            Ok((BusNode::Controller, Message::Heartbeat(h))) => {
+                let echo = Message::HostHeartbeat(HostHeartbeat {
+                    arm_token: h.arm_token,
+                });
+                if let Ok(f) = topology.encode::<CanFrame>(BusNode::Controller, &echo) {
+                    let _ = bus.transmit(&f);
+                }
             }
+            Ok((BusNode::Controller, m)) if watch(&m) => {
+                if let Ok(mut l) = last.lock() {
+                    *l = Some(m);
+                }
+            }
+            _ => {}
         }
     }
 }
@@ -448,25 +544,48 @@ fn drive<S: HilScenario>(
     host.arm()?;
     host.mode(ModeRequest::Run)?;
     let t0 = Instant::now();
-    device.run(opt.mode, n, opt.timeout)?;
+    let mut commands = cfg.commands();
+    commands.sort_by_key(|c| c.0);
+    let mut done = 0;
+    for (k, msg) in commands {
+        let k = k.min(n);
+        device.run(opt.mode, k - done, opt.timeout)?;
+        done = k;
+        host.send(msg)?;
+        if opt.mode == Mode::Lockstep {
+            // the node takes it before the next sample (another socket: no order across them)
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+    device.run(opt.mode, n - done, opt.timeout)?;
     let wall = t0.elapsed().as_secs_f64();
-    Ok(device.finish()).map(|(rows, plant, stats)| (rows, plant, stats, wall))
+    let ids = cfg.read_back();
+    if !ids.is_empty() {
+        host.drain()?;
+    }
+    let read = ids
+        .into_iter()
+        .map(|id| Ok((id, host.get(id)?)))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(device.finish()).map(|(rows, plant, stats)| (rows, plant, stats, wall, read))
 }
 
 /// The in-process run's summary ([`rp_guide::summarize`], same keys and fit floors) of the
-/// plant's rows, then the HIL figures.
+/// plant's rows and what the host heard ([`HilScenario::wire_summary`]), then the HIL figures.
 #[allow(clippy::too_many_arguments, clippy::cast_precision_loss)]
 fn summarize<S: HilScenario>(
     cfg: &S,
     opt: &HilOptions,
     rows: S::Analysis,
     plant: &S::Plant,
+    wire: &Wire,
     dev: &DeviceStats,
     node: Option<&NodeStats>,
     wall: f64,
     n: usize,
 ) -> Result<(Summary, Vec<PlotSpec>)> {
     let (mut s, plots) = cfg.summarize(rows, plant)?;
+    cfg.wire_summary(&mut s, wire)?;
     s.text("transport", "socketcan")
         .text("iface", &opt.iface)
         .text("mode", opt.mode.name())

@@ -177,6 +177,7 @@ mod tests {
             fault: FaultCode::None,
             arm_token: 7,
             warnings: 0,
+            ident_state: firmware::protocol::LinkIdentState::Idle,
             errors: ErrorCounters {
                 length: 1,
                 unknown_id: 2,

@@ -214,6 +214,7 @@ mod tests {
                 fault: FaultCode::None,
                 arm_token: 7,
                 warnings: 0,
+                ident_state: firmware::protocol::LinkIdentState::Idle,
                 errors: ErrorCounters {
                     length: 0,
                     unknown_id: 3,
