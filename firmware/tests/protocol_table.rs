@@ -281,6 +281,48 @@ fn heartbeat_and_mode_known_answer() {
     assert_eq!(m.data(), &[PROTOCOL_VERSION, 3]);
 }
 
+/// The heartbeat's `ident_state` (appended in protocol 2 without a version change) sits in the
+/// low bits of byte 11, which the earlier table left zero (the frame above: byte 11 is 0 for
+/// Idle, every other byte as before): a frame of the earlier table (byte 11 zero) decodes as
+/// Idle with every other field, and a decoder of the earlier table, which reads only the
+/// other signals' bits, sees the same fields in a frame with any `ident_state`.
+#[test]
+fn the_heartbeat_ident_state_is_additive() {
+    use firmware::protocol::LinkIdentState;
+    for ident_state in LinkIdentState::ALL.iter().copied() {
+        let hb = Heartbeat {
+            state: NodeState::Run,
+            fault: FaultCode::None,
+            errors: ErrorCounters {
+                length: 9,
+                unknown_id: 8,
+                version: 7,
+                value: 6,
+            },
+            seq: 17,
+            arm_token: 0x1234,
+            warnings: 3,
+            ident_state,
+        };
+        let f = encode(Node::Controller, Message::Heartbeat(hb));
+        // byte 11, bits 0..=2 (signal start 88, 3 bits): the state's code, nothing else
+        assert_eq!(f.data()[11], ident_state as u8);
+        let old = Heartbeat {
+            ident_state: LinkIdentState::Idle,
+            ..hb
+        };
+        let mut data = f.data().to_vec();
+        assert_eq!(
+            &data[..11],
+            &encode(Node::Controller, Message::Heartbeat(old)).data()[..11]
+        );
+        // the earlier table's frame of the same heartbeat: byte 11 zero, read as Idle
+        data[11] = 0;
+        let (_, back) = Topology::DEFAULT.decode(&frame(0x20, &data)).unwrap();
+        assert_eq!(back, Message::Heartbeat(old));
+    }
+}
+
 #[test]
 fn hand_built_frames_decode_to_the_documented_values() {
     let t = Topology::DEFAULT;
