@@ -8,6 +8,7 @@ use firmware::protocol::{CanFrame, JointState, Message, Node, Topology, TorqueCo
 use nalgebra::{Vector2, Vector3};
 
 use crate::check::{Check, Ctx, Outcome, Tol};
+use crate::link_parity::link_parity;
 use crate::parity::hybrid_parity;
 use crate::reference;
 
@@ -21,6 +22,7 @@ pub const ALL: &[Check] = crate::checks![
     protocol_round_trip,
     protocol_fast_path,
     hybrid_parity,
+    link_parity,
 ];
 
 /// Tolerance of the f32 models against the f64 references: 1e-5 of the largest entry of each

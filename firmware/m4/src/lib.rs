@@ -19,6 +19,7 @@ extern crate std;
 pub mod board;
 pub mod check;
 pub mod checks;
+pub mod link_parity;
 pub mod parity;
 pub mod reference;
 pub mod robots;

@@ -19,6 +19,7 @@ use core::fmt::{self, Write};
 
 use crate::check::{Ctx, Outcome};
 
+pub mod link;
 pub mod trace;
 
 use trace::{Signature, Trace, TraceError};
