@@ -192,8 +192,12 @@ fn robot_node_ticks(b: &mut Bench<'_>) {
     );
 }
 
-/// Frames of a one-joint preloaded schedule (the payload link): start frames and 1100 periods.
-const PRELOAD_FRAMES_1: usize = crate::board::START_FRAMES + 1100;
+/// Frames of a one-joint preloaded schedule (the payload link): start frames and 2 x 1100
+/// (the schedule's N sizes both directions: the node sends 1.11 frames per period, the torque,
+/// `LinkIdent` every 10th and the heartbeat every 100th, more than its one joint state in; with
+/// N = 1100 + 4 its send room ran out after 995 periods, the "left the nominal path" of the
+/// withdrawn row).
+const PRELOAD_FRAMES_1: usize = crate::board::START_FRAMES + 2 * 1100;
 
 /// One `node tick` row of `preset` on its own schedule (out of line: the schedule lives on this
 /// function's stack only).

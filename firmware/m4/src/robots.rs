@@ -56,7 +56,8 @@ pub fn rrp(motion: RrpMotionCode) -> Result<Preset<AnyRobot>, RigError> {
 }
 
 /// The payload link identifying (seed Ex. 2), the heaviest of its states: every RLS update,
-/// the `LinkIdent` report (estimates, standard errors, verdict) at the telemetry rate. Every
+/// the `LinkIdent` report (estimates, standard errors, verdict: past its condition test with
+/// `cond_max` at its top, then NotExciting/LowInformation) at the telemetry rate. Every
 /// default but the trajectory: one with the schedule's period (16 control periods, w_f =
 /// 2 pi / (16 T_c)) about q0 = 1 rad, the default coefficients scaled by 0.03 (|tau| within the
 /// wire's range), so
@@ -80,8 +81,11 @@ pub fn link_identify() -> Result<Preset<AnyRobot>, RigError> {
         })
     };
     row(&mut cfg, "w_f", w_f)?;
-    // about q0 = 1 rad: sin q and qdd apart, the two columns of (8) independent
+    // about q0 = 1 rad: sin q and qdd apart, the two columns of (8) independent; the 16-period
+    // motion moves sin q little against qdd (cond ~1e4), so the widest accepted condition
+    // number: the verdict runs all its tests (the heaviest report)
     row(&mut cfg, "q0", 1.0)?;
+    row(&mut cfg, "cond_max", 1.0e7)?;
     for name in ["a_1", "b_1", "a_2", "b_2", "a_3", "b_3"] {
         let v = cfg.get_named(name).unwrap_or(0.0);
         row(&mut cfg, name, 0.03 * v)?;
@@ -143,7 +147,7 @@ fn start_frames(
 #[cfg(test)]
 mod tests {
     use crate::board::{Preloaded, Schedule, START_FRAMES};
-    use firmware::protocol::LinkIdentState;
+    use firmware::protocol::{LinkIdentReason, LinkIdentState};
 
     /// The link's bench preset stays on its nominal path for the bench's whole schedule (1100
     /// periods: past the filter's settling, the RLS updating every tick, no fault, no
@@ -151,16 +155,19 @@ mod tests {
     #[test]
     fn the_link_preset_identifies_on_its_nominal_path_for_the_whole_schedule() {
         let preset = super::link_identify().unwrap();
-        let mut schedule = Schedule::<{ START_FRAMES + 1100 }>::of(&preset);
-        let ticks = schedule.ticks();
-        assert_eq!(ticks, 1100);
+        // the bench's schedule (benches.rs PRELOAD_FRAMES_1), its first 1100 periods
+        let mut schedule = Schedule::<{ START_FRAMES + 2 * 1100 }>::of(&preset);
+        assert_eq!(schedule.ticks(), 2200);
+        let ticks = 1100;
         let mut p = Preloaded::with(&mut schedule, preset).unwrap();
         for k in 0..ticks {
             let r = p.tick();
             assert!(
                 r.received == 1 && r.torque.is_some() && r.tripped.is_none(),
-                "tick {k}: {r:?}, fault {:?}",
-                p.node().fault()
+                "tick {k}: {r:?}, fault {:?}, state {:?}, {:?}",
+                p.node().fault(),
+                p.node().state(),
+                p.node().stats()
             );
         }
         let s = p.node().stats();
@@ -168,15 +175,11 @@ mod tests {
         let firmware::node::AnyRobot::Link(link) = p.node().robot() else {
             panic!("not the link");
         };
-        // excited (identifying or converged), no row refused by the RLS
+        // identifying (the RLS updated, no row refused), the verdict past its condition test
+        // (the small motion gives little information in its weakest direction: LowInformation)
         let m = link.ident_message();
         assert_eq!(link.ident().rejected(), 0);
-        assert!(
-            matches!(
-                m.state,
-                LinkIdentState::Identifying | LinkIdentState::Converged
-            ),
-            "{m:?}"
-        );
+        assert_ne!(m.state, LinkIdentState::Idle, "{m:?}");
+        assert_ne!(m.reason, LinkIdentReason::IllConditioned, "{m:?}");
     }
 }
