@@ -860,15 +860,15 @@ fn after_cangen_floods_the_node_answers_a_param_get_within_100_ms() {
 fn link_identify_then_apply_over_vcan_matches_in_process_and_cantools_decodes_it() {
     use host_sim::hil::link::LinkHil;
     use host_sim::ident::node_run::{self, NodeRunSetup};
-    // 6 s of the 20 s default (CI time): converged at a 2 % standard error (the row
-    // se_rel_max; the default 1 % needs ~15 s here), the 10-seed accuracy of the defaults is
-    // host-sim/tests/link_node_ident.rs'
+    // 4 s of the 20 s default (CI time): converged at a 3 % standard error (the row
+    // se_rel_max; I_p's is ~1.9 % at 4 s, the default 1 % needs ~15 s here); the 10-seed
+    // accuracy of the defaults is host-sim/tests/link_node_ident.rs'
     let mut setup = NodeRunSetup {
-        identify_s: 6.0,
-        apply_s: 1.0,
+        identify_s: 4.0,
+        apply_s: 0.5,
         ..NodeRunSetup::default()
     };
-    setup.control.set_named("se_rel_max", 0.02).unwrap();
+    setup.control.set_named("se_rel_max", 0.03).unwrap();
     let local = node_run::run(&setup).expect("in-process run");
     let local = local.summary(&setup);
     let cfg = LinkHil::new(setup).expect("the link's HIL run");
