@@ -155,6 +155,7 @@ pub fn run_all(b: &mut Bench<'_>) {
 
     node_tick(b);
     robot_node_ticks(b);
+    link_parts(b);
     // The same with the rig's own work around it: queue the two joint frames, advance the
     // clock, drop the sent frames, check the state (board::Rig::tick).
     b.run(
@@ -190,6 +191,58 @@ fn robot_node_ticks(b: &mut Bench<'_>) {
         "node tick, robot choice: link identifying (Ex. 2)",
         crate::robots::link_identify(),
     );
+}
+
+/// The payload link's parts of its node tick: the robot's step (identifying, on the bench
+/// preset's trajectory), the `LinkIdent` report and its frame (both every
+/// `IDENT_DIVIDER` x `telemetry_divider` steps in the tick).
+#[inline(never)]
+fn link_parts(b: &mut Bench<'_>) {
+    use firmware::node::{Robot, RobotInput};
+    use firmware::protocol::{LinkCommandCode, Message, Node as BusNode, MAX_JOINTS};
+    let Ok(preset) = crate::robots::link_identify() else {
+        return b.missing("robots::link_identify");
+    };
+    let firmware::node::AnyRobot::Link(mut robot) = preset.robot else {
+        return b.missing("the link preset's robot");
+    };
+    let cfg = *robot.config();
+    let inputs: [(f32, f32); 16] = core::array::from_fn(|k| {
+        #[allow(clippy::cast_precision_loss)]
+        let (q, qd, _) = cfg.trajectory(k as f32 * cfg.t_c);
+        (q, qd)
+    });
+    robot.start();
+    let mut k = 0_u32;
+    b.run("link step, identifying (LinkRobot)", (), |()| {
+        let (q, qd) = inputs.get((k % 16) as usize).copied().unwrap_or_default();
+        let mut qa = [0.0_f32; MAX_JOINTS];
+        let mut qda = [0.0_f32; MAX_JOINTS];
+        qa[0] = q;
+        qda[0] = qd;
+        k += 1;
+        robot.step(&RobotInput {
+            q: qa,
+            qd: qda,
+            sample: k,
+            setpoint: LinkCommandCode::Identify,
+            force: None,
+        })
+    });
+    b.expect_ok(
+        "link step, identifying (LinkRobot)",
+        robot.ident().rejected() == 0,
+    );
+    b.run(
+        "link report (LinkIdent: estimates, se, verdict)",
+        (),
+        |()| robot.ident_message(),
+    );
+    let m = robot.ident_message();
+    let topo = preset.topo;
+    b.run("LinkIdent frame encode", m, |m| {
+        topo.encode::<firmware::protocol::CanFrame>(BusNode::Controller, &Message::LinkIdent(m))
+    });
 }
 
 /// Frames of a one-joint preloaded schedule (the payload link): start frames and 2 x 1100

@@ -676,8 +676,8 @@ pub static LINK_COMMAND: MessageSpec = MessageSpec {
     )],
 };
 
-/// The payload identification on the node (seed Ex. 2 a), b)), at the telemetry rate (100 Hz):
-/// the RLS estimates, their standard errors and the excitation verdict.
+/// The payload identification on the node (seed Ex. 2 a), b)), at a tenth of the telemetry
+/// rate (10 Hz): the RLS estimates, their standard errors and the excitation verdict.
 pub static LINK_IDENT: MessageSpec = MessageSpec {
     name: "LinkIdent",
     cmd: cmd::LINK_IDENT,
@@ -685,7 +685,7 @@ pub static LINK_IDENT: MessageSpec = MessageSpec {
     role: Role::Controller,
     sender: Endpoint::Controller,
     receivers: TO_HOST,
-    period_s: 0.01,
+    period_s: 0.1,
     comment: "Payload link (Ex. 2): estimates of (8) (m_p, I_p) or of (10) (I_p + m_p l^2, 0), standard errors, identification state and verdict",
     signals: &[
         float(

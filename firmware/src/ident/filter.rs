@@ -41,9 +41,8 @@ pub const NOISE_BANDWIDTH_RATIO: f32 = 1.110_720_7;
 /// A 2nd-order Butterworth low-pass biquad in f32 (direct form II transposed).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Biquad {
+    /// b0 = b2, b1 = 2 b0 (the bilinear low-pass's numerator (1 + z^-1)^2 scaled).
     b0: f32,
-    b1: f32,
-    b2: f32,
     a1: f32,
     a2: f32,
 }
@@ -71,8 +70,6 @@ impl Biquad {
         let b0 = k * k * norm;
         Ok(Self {
             b0,
-            b1: 2.0 * b0,
-            b2: b0,
             a1: 2.0 * (k * k - 1.0) * norm,
             a2: (1.0 - r2 * k + k * k) * norm,
         })
@@ -80,19 +77,22 @@ impl Biquad {
 
     /// The state of a channel at rest on the constant input `x` (unit DC gain: output `x`).
     pub fn at_rest(&self, x: f32) -> BiquadState {
-        // y = x at steady state: z1 = y - b0 x, z2 = b2 x - a2 y
+        // y = x at steady state: z1 = y - b0 x, z2 = b2 x - a2 y (b2 = b0)
         BiquadState {
             z1: x - self.b0 * x,
-            z2: self.b2 * x - self.a2 * x,
+            z2: self.b0 * x - self.a2 * x,
         }
     }
 
-    /// One output sample of the channel `st` for the input `x`.
+    /// One output sample of the channel `st` for the input `x`. The low-pass has b1 = 2 b0
+    /// and b2 = b0 exactly, so `b0 x` is formed once (b1 x = 2 (b0 x) and b2 x = b0 x bit for
+    /// bit).
     #[inline]
     pub fn step(&self, st: &mut BiquadState, x: f32) -> f32 {
-        let y = self.b0 * x + st.z1;
-        st.z1 = self.b1 * x - self.a1 * y + st.z2;
-        st.z2 = self.b2 * x - self.a2 * y;
+        let bx = self.b0 * x;
+        let y = bx + st.z1;
+        st.z1 = 2.0 * bx - self.a1 * y + st.z2;
+        st.z2 = bx - self.a2 * y;
         y
     }
 
@@ -119,6 +119,8 @@ pub struct FilteredSample {
 pub struct CausalSampler {
     filter: Biquad,
     h: f32,
+    /// 1 / h.
+    inv_h: f32,
     /// The previous call's (sin q, qd, tau).
     prev: Option<(f32, f32, f32)>,
     sin_q: BiquadState,
@@ -133,6 +135,7 @@ impl CausalSampler {
         Ok(Self {
             filter: Biquad::butterworth(fc, h)?,
             h,
+            inv_h: 1.0 / h,
             prev: None,
             sin_q: BiquadState::default(),
             qdd: BiquadState::default(),
@@ -168,8 +171,11 @@ impl CausalSampler {
         };
         // a lost sample: the difference spans several periods (the torque of the last one held)
         #[allow(clippy::cast_precision_loss)]
-        let dt = self.h * periods.max(1) as f32;
-        let qdd = (qd - qd0) / dt;
+        let qdd = if periods <= 1 {
+            (qd - qd0) * self.inv_h
+        } else {
+            (qd - qd0) / (self.h * periods as f32)
+        };
         let s = 0.5 * (sin_q + s0);
         if self.rows == 0 {
             self.sin_q = self.filter.at_rest(s);

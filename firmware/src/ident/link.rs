@@ -52,12 +52,21 @@ pub fn all_unknown_sample(
 /// Gravity case, seed eq. (8), on the node's filtered channels ([`super::filter`]): the row is
 /// linear in (sin q, qdd, tau), so `phi = Y_p(sin q_f, qdd_f)^T`, `y = tau_p(tau_f, ...)` with
 /// every channel filtered alike; theta = (m_p, I_p).
+///
+/// The channels are finite ([`super::filter::CausalSampler::push`] returns no other), and
+/// the RLS refuses a non-finite row (an overflow), so the row is formed here without the
+/// per-value checks of [`Link::y_p_of_sin`] and [`Link::tau_p_of_sin`] (the same expressions,
+/// the same bits: `ident::link::tests::the_filtered_row_is_the_model_s`), which guard arbitrary
+/// inputs. Infallible; the `Result` keeps the signature of the other rows.
+#[inline]
 pub fn payload_sample_filtered(
     link: &Link,
     s: &FilteredSample,
 ) -> Result<(SVector<f32, 2>, f32), ModelError> {
-    let row = link.y_p_of_sin(s.sin_q, s.qdd)?;
-    Ok((row.transpose(), link.tau_p_of_sin(s.tau, s.sin_q, s.qdd)?))
+    let p = link.params();
+    let (sin_q, qdd) = (s.sin_q, s.qdd);
+    let phi = SVector::<f32, 2>::new(p.l * p.l * qdd + p.l * p.g0 * sin_q, qdd);
+    Ok((phi, s.tau - p.i * qdd - p.m_dc * p.g0 * sin_q))
 }
 
 /// Horizontal case, seed eq. (10), on the filtered channels: `phi = qdd_f`,
@@ -67,4 +76,29 @@ pub fn horizontal_sample_filtered(
     s: &FilteredSample,
 ) -> Result<(SVector<f32, 1>, f32), ModelError> {
     horizontal_sample(link, s.qdd, s.tau)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::link::LinkParams;
+
+    /// The unchecked filtered row has the model's bits.
+    #[test]
+    fn the_filtered_row_is_the_model_s() {
+        let link = Link::new(LinkParams::default()).unwrap();
+        for (sin_q, qdd, tau) in [
+            (0.3f32, -2.5f32, 4.1f32),
+            (-0.99, 17.0, -30.0),
+            (0.0, 0.0, 0.0),
+        ] {
+            let s = FilteredSample { sin_q, qdd, tau };
+            let (phi, y) = payload_sample_filtered(&link, &s).unwrap();
+            let row = link.y_p_of_sin(sin_q, qdd).unwrap();
+            assert_eq!(phi[0].to_bits(), row[0].to_bits());
+            assert_eq!(phi[1].to_bits(), row[1].to_bits());
+            let want = link.tau_p_of_sin(tau, sin_q, qdd).unwrap();
+            assert_eq!(y.to_bits(), want.to_bits());
+        }
+    }
 }

@@ -11,8 +11,9 @@
 //!   on the MCU, its bias in [`crate::ident::filter`]) update the f32 RLS of
 //!   [`PayloadIdent`] every tick: (m_p, I_p) of seed (8) under gravity; in the horizontal plane
 //!   (g0 = 0) only I_p + m_p l^2 of seed (10) is identifiable, and that is what is identified.
-//! - Reported at the telemetry rate as `LinkIdent`: estimates, standard errors, state
-//!   (identifying, converged, not exciting), the verdict's reason.
+//! - Reported at a tenth of the telemetry rate ([`IDENT_DIVIDER`], 10 Hz) as `LinkIdent`:
+//!   estimates, standard errors, state (identifying, converged, not exciting), the verdict's
+//!   reason; the state also in the heartbeat.
 //!
 //! Commands (`LinkCommand`, the set-point): `Hold` holds q_d(0); `Identify` restarts the RLS
 //! and the trajectory from t = 0; `Stop` freezes the estimate and holds the reference reached;
@@ -80,25 +81,9 @@ impl LinkControl {
     }
 
     /// `(q_d, qd_d, qdd_d)` of the Fourier trajectory at the fundamental's phase `x = w_f t`
-    /// (rad, wrapped to [0, 2 pi)): one sine/cosine of `x`, the harmonics by recurrence.
+    /// (rad, wrapped to [0, 2 pi)); [`Harmonics::at_phase`].
     pub fn at_phase(&self, x: f32) -> (f32, f32, f32) {
-        let ab = [
-            (self.a_1, self.b_1),
-            (self.a_2, self.b_2),
-            (self.a_3, self.b_3),
-        ];
-        let (s1, c1) = crate::math::sin_cos(x);
-        let (mut s, mut c) = (s1, c1);
-        let mut out = (self.q0, 0.0, 0.0);
-        for (k, &(a, b)) in ab.iter().enumerate() {
-            #[allow(clippy::cast_precision_loss)]
-            let w = self.w_f * (k + 1) as f32;
-            out.0 += (a * s - b * c) / w;
-            out.1 += a * c + b * s;
-            out.2 += w * (b * c - a * s);
-            (s, c) = (s * c1 + c * s1, c * c1 - s * s1);
-        }
-        out
+        Harmonics::of(self).at_phase(x)
     }
 
     fn rls(&self) -> RlsConfig {
@@ -109,6 +94,54 @@ impl LinkControl {
         }
     }
 }
+
+/// The trajectory's harmonics k = 1..3 as a step evaluates them: `w_k = k w_f`, `a_k`, `b_k`
+/// and the position coefficients `a_k / w_k`, `b_k / w_k` (computed once, at construction).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Harmonics {
+    q0: f32,
+    /// Per harmonic: w_k, a_k, b_k, a_k / w_k, b_k / w_k.
+    k: [[f32; 5]; 3],
+}
+
+impl Harmonics {
+    /// The harmonics of `c`'s coefficients.
+    pub fn of(c: &LinkControl) -> Self {
+        let ab = [(c.a_1, c.b_1), (c.a_2, c.b_2), (c.a_3, c.b_3)];
+        let mut k = [[0.0; 5]; 3];
+        for (n, (row, &(a, b))) in (1_u8..).zip(k.iter_mut().zip(ab.iter())) {
+            let w = c.w_f * f32::from(n);
+            *row = [w, a, b, a / w, b / w];
+        }
+        Self { q0: c.q0, k }
+    }
+
+    /// `(q_d, qd_d, qdd_d)` at the fundamental's phase `x` (module doc): one sine/cosine of `x`,
+    /// the harmonics by recurrence.
+    pub fn at_phase(&self, x: f32) -> (f32, f32, f32) {
+        let (s1, c1) = crate::math::sin_cos(x);
+        self.at(s1, c1)
+    }
+
+    /// `(q_d, qd_d, qdd_d)` at the fundamental's phase whose sine and cosine are `s1`, `c1`.
+    pub fn at(&self, s1: f32, c1: f32) -> (f32, f32, f32) {
+        let (mut s, mut c) = (s1, c1);
+        let mut out = (self.q0, 0.0, 0.0);
+        for &[w, a, b, a_w, b_w] in &self.k {
+            out.0 += a_w * s - b_w * c;
+            out.1 += a * c + b * s;
+            out.2 += w * (b * c - a * s);
+            (s, c) = (s * c1 + c * s1, c * c1 - s * s1);
+        }
+        out
+    }
+}
+
+/// Control periods between two evaluations of sin/cos of the trajectory's phase: in between
+/// the phasor (sin x, cos x) is rotated by (sin, cos) of one period's w_f T_c (four products;
+/// f32 rounding adds at most ~1e-7 per rotation: < 1e-5 at the next anchor), the exact
+/// `sin_cos` every this many periods, after a lost sample and when a trajectory starts.
+pub const ANCHOR_PERIODS: u8 = 64;
 
 /// `x` wrapped to [0, 2 pi) (for `x >= 0`; a negative `x` is wrapped the same way).
 fn wrap_phase(x: f32) -> f32 {
@@ -124,6 +157,11 @@ enum Phase {
     /// advanced by `w_f dt` each step: no floor or product of a growing t), identifying or not.
     Trajectory { x: f32, identify: bool },
 }
+
+/// `LinkIdent` goes out on every this many telemetry steps (10 Hz at the default 100 Hz
+/// telemetry): the estimate moves on the RLS's time scale (seconds), and the report and its
+/// frame (~1200 M4 instructions together) at 100 Hz were an eighth of the link's node tick.
+pub const IDENT_DIVIDER: u8 = 10;
 
 /// The link's identification report of the last telemetry step, as `LinkIdent` sends it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -141,6 +179,15 @@ pub struct LinkRobot {
     params: LinkParams,
     payload: Payload,
     cfg: LinkControl,
+    /// The trajectory of `cfg`, evaluated each step.
+    harmonics: Harmonics,
+    /// Phase advance per control period, w_f T_c, and its (sin, cos).
+    dx: f32,
+    rot: (f32, f32),
+    /// (sin x, cos x) of the trajectory's phase at the last step, and the periods until the
+    /// next exact evaluation ([`ANCHOR_PERIODS`]; 0: at the next step).
+    phasor: (f32, f32),
+    anchor_in: u8,
     link: Link,
     /// Feedforward: inertia I + I_p + m_p l^2 and gravity coefficient (m d_c + m_p l) g.
     m_ff: f32,
@@ -156,6 +203,9 @@ pub struct LinkRobot {
     tau: f32,
     /// Sample number of the last step (`None` at the start of a run).
     last_sample: Option<u32>,
+    /// Telemetry steps since the last `LinkIdent` ([`IDENT_DIVIDER`]; `telemetry` takes
+    /// `&self`).
+    telemetry_steps: core::cell::Cell<u8>,
 }
 
 fn fault_code(e: ModelError) -> FaultCode {
@@ -187,6 +237,11 @@ impl LinkRobot {
             params,
             payload,
             cfg,
+            harmonics: Harmonics::of(&cfg),
+            dx: cfg.w_f * cfg.t_c,
+            rot: crate::math::sin_cos(wrap_phase(cfg.w_f * cfg.t_c)),
+            phasor: (0.0, 1.0),
+            anchor_in: 0,
             link,
             m_ff,
             g_ff,
@@ -200,6 +255,7 @@ impl LinkRobot {
             command: None,
             tau: 0.0,
             last_sample: None,
+            telemetry_steps: core::cell::Cell::new(0),
         })
     }
 
@@ -295,6 +351,7 @@ impl LinkRobot {
             }
             LinkCommandCode::Identify => {
                 self.restart_ident()?;
+                self.anchor_in = 0;
                 self.phase = Phase::Trajectory {
                     x: 0.0,
                     identify: true,
@@ -303,7 +360,7 @@ impl LinkRobot {
             LinkCommandCode::Stop => {
                 if let Phase::Trajectory { x, .. } = self.phase {
                     self.phase = Phase::Hold {
-                        q_d: self.cfg.at_phase(x).0,
+                        q_d: self.harmonics.at_phase(x).0,
                     };
                 }
             }
@@ -323,12 +380,26 @@ impl LinkRobot {
             Phase::Hold { q_d } => (*q_d, 0.0, 0.0, false),
             Phase::Trajectory { x, identify } => {
                 #[allow(clippy::cast_precision_loss)]
-                let dx = self.cfg.w_f * self.cfg.t_c * periods.max(1) as f32;
+                let dx = if periods <= 1 {
+                    self.dx
+                } else {
+                    self.anchor_in = 0;
+                    self.dx * periods as f32
+                };
                 *x += dx;
                 if *x >= core::f32::consts::TAU {
                     *x = wrap_phase(*x);
                 }
-                let (a, b, c) = self.cfg.at_phase(*x);
+                let (s1, c1) = if self.anchor_in > 0 {
+                    self.anchor_in -= 1;
+                    let ((s, c), (sr, cr)) = (self.phasor, self.rot);
+                    (s * cr + c * sr, c * cr - s * sr)
+                } else {
+                    self.anchor_in = ANCHOR_PERIODS - 1;
+                    crate::math::sin_cos(*x)
+                };
+                self.phasor = (s1, c1);
+                let (a, b, c) = self.harmonics.at(s1, c1);
                 (a, b, c, *identify)
             }
         };
@@ -427,14 +498,19 @@ impl Robot for LinkRobot {
         self.command = None;
         self.last_sample = None;
         self.tau = 0.0;
+        self.telemetry_steps.set(0);
     }
 
     fn step(&mut self, input: &RobotInput<LinkCommandCode>) -> RobotOutput {
         self.step_on(input, input.setpoint)
     }
 
+    /// `LinkIdent` on the first telemetry step of a run and on every [`IDENT_DIVIDER`]-th after.
     fn telemetry(&self) -> Option<LinkTelemetry> {
-        Some(LinkTelemetry(self.ident_message()))
+        let n = self.telemetry_steps.get();
+        self.telemetry_steps
+            .set(if n + 1 >= IDENT_DIVIDER { 0 } else { n + 1 });
+        (n == 0).then(|| LinkTelemetry(self.ident_message()))
     }
 
     fn tau_max(&self) -> [f32; MAX_JOINTS] {
