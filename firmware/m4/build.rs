@@ -88,31 +88,8 @@ fn link_parity_refs(out: &Path, manifest: &Path) {
         "/// The link trace replayed on the build machine, one per tick (or why not)."
     )
     .unwrap();
-    match host {
-        Ok(sigs) => {
-            writeln!(
-                src,
-                "pub static LINK_HOST: Result<&[Signature], &str> = Ok(&["
-            )
-            .unwrap();
-            for s in sigs {
-                let v: Vec<String> = s.values.iter().map(|b| format!("{b:#010x}")).collect();
-                writeln!(
-                    src,
-                    "    Signature {{ values: [{}], flags: {:#x} }},",
-                    v.join(", "),
-                    s.flags
-                )
-                .unwrap();
-            }
-            writeln!(src, "]);").unwrap();
-        }
-        Err(e) => writeln!(
-            src,
-            "pub static LINK_HOST: Result<&[Signature], &str> = Err({e:?});"
-        )
-        .unwrap(),
-    }
+    let host = host.map(|sigs| sigs.iter().map(|s| (s.values.to_vec(), s.flags)).collect());
+    write_signatures(&mut src, "LINK_HOST", host);
     fs::write(out.join("link_parity.rs"), src).expect("write link_parity.rs");
 }
 
@@ -142,16 +119,23 @@ fn parity_refs(out: &Path, manifest: &Path) {
         "/// The outputs of the trace replayed on the build machine, one per tick (or why not)."
     )
     .unwrap();
-    match host {
+    let host = host.map(|sigs| sigs.iter().map(|s| (s.values.to_vec(), s.flags)).collect());
+    write_signatures(&mut src, "HOST", host);
+    fs::write(out.join("parity.rs"), src).expect("write parity.rs");
+}
+
+/// Writes `pub static {name}: Result<&[Signature], &str>`: the signatures (value bits, flags)
+/// of every tick, or why there are none.
+fn write_signatures(src: &mut String, name: &str, sigs: Result<Vec<(Vec<u32>, u32)>, String>) {
+    match sigs {
         Ok(sigs) => {
-            writeln!(src, "pub static HOST: Result<&[Signature], &str> = Ok(&[").unwrap();
-            for s in sigs {
-                let v: Vec<String> = s.values.iter().map(|b| format!("{b:#010x}")).collect();
+            writeln!(src, "pub static {name}: Result<&[Signature], &str> = Ok(&[").unwrap();
+            for (values, flags) in sigs {
+                let v: Vec<String> = values.iter().map(|b| format!("{b:#010x}")).collect();
                 writeln!(
                     src,
-                    "    Signature {{ values: [{}], flags: {:#x} }},",
-                    v.join(", "),
-                    s.flags
+                    "    Signature {{ values: [{}], flags: {flags:#x} }},",
+                    v.join(", ")
                 )
                 .unwrap();
             }
@@ -159,11 +143,10 @@ fn parity_refs(out: &Path, manifest: &Path) {
         }
         Err(e) => writeln!(
             src,
-            "pub static HOST: Result<&[Signature], &str> = Err({e:?});"
+            "pub static {name}: Result<&[Signature], &str> = Err({e:?});"
         )
         .unwrap(),
     }
-    fs::write(out.join("parity.rs"), src).expect("write parity.rs");
 }
 
 /// Replays the whole trace through the firmware compiled for the build machine.

@@ -17,7 +17,7 @@ use firmware::protocol::profile::{Profile, LINK};
 use firmware::protocol::{LinkCommand, LinkCommandCode, Message, MAX_JOINTS};
 
 use super::device::{WirePlant, WireSample};
-use super::session::{HilScenario, Wire};
+use super::session::{rows, HilScenario, Wire};
 use crate::ident::node_run::{self, LinkPlantSim, NodeRunFigures, NodeRunSetup};
 use crate::output::{PlotSpec, RowSink};
 use crate::scenario::Summary;
@@ -132,12 +132,6 @@ fn payload_ids() -> Result<(u16, u16)> {
             .with_context(|| format!("no payload row {n}"))
     };
     Ok((id("m_p")?, id("I_p")?))
-}
-
-fn rows<T: Described>(t: &T) -> impl Iterator<Item = (u16, f32)> + '_ {
-    T::FIELDS
-        .iter()
-        .filter_map(move |f| t.get(f.id).map(|v| (f.id, v)))
 }
 
 fn command(c: LinkCommandCode) -> Message {

@@ -14,7 +14,7 @@ use firmware::protocol::bus_load::{bus_load, schedule};
 use firmware::protocol::profile::{Profile, RP, RRP};
 use firmware::protocol::{
     CanFrame, HostHeartbeat, Message, ModeCommand, ModeRequest, Node as BusNode, NodeState,
-    ParamResult, ParamSet, RrpMotion, RrpMotionCode, Setpoint, Topology,
+    ParamAck, ParamResult, ParamSet, RrpMotion, RrpMotionCode, Setpoint, Topology,
 };
 use hal_socketcan::CanBus;
 
@@ -303,23 +303,28 @@ impl Host {
         }
     }
 
+    /// The node's `ParamAck` for `id` within 5 s.
+    fn ack(&mut self, id: u16) -> Result<ParamAck> {
+        self.expect(Duration::from_secs(5), |m| match m {
+            Message::ParamAck(a) if a.param_id == id => Some(*a),
+            _ => None,
+        })?
+        .with_context(|| format!("no ParamAck for parameter {id:#06x} within 5 s"))
+    }
+
     /// Reads a parameter (`ParamGet`, answered `Ok` by `ParamAck`).
     fn get(&mut self, id: u16) -> Result<f32> {
         self.send(Message::ParamGet(firmware::protocol::ParamGet {
             param_id: id,
         }))?;
-        let ack = self.expect(Duration::from_secs(5), |m| match m {
-            Message::ParamAck(a) if a.param_id == id => Some(*a),
-            _ => None,
-        })?;
-        match ack {
-            Some(a) if a.result == ParamResult::Ok => Ok(a.value),
-            Some(a) => bail!(
+        let a = self.ack(id)?;
+        if a.result != ParamResult::Ok {
+            bail!(
                 "the node refused to read parameter {id:#06x}: {:?}",
                 a.result
-            ),
-            None => bail!("no ParamAck for parameter {id:#06x} within 5 s"),
+            );
         }
+        Ok(a.value)
     }
 
     /// Writes a parameter and checks the node's answer.
@@ -328,23 +333,19 @@ impl Host {
             param_id: id,
             value,
         }))?;
-        let ack = self.expect(Duration::from_secs(5), |m| match m {
-            Message::ParamAck(a) if a.param_id == id => Some(*a),
-            _ => None,
-        })?;
-        match ack {
-            Some(a) if a.result == ParamResult::Ok => Ok(()),
-            Some(a) => bail!(
+        let a = self.ack(id)?;
+        if a.result != ParamResult::Ok {
+            bail!(
                 "the node refused parameter {id:#06x} = {value}: {:?}",
                 a.result
-            ),
-            None => bail!("no ParamAck for parameter {id:#06x} within 5 s"),
+            );
         }
+        Ok(())
     }
 }
 
 /// The rows of a described configuration as parameter writes (id, wire value).
-fn rows<T: Described>(t: &T) -> impl Iterator<Item = (u16, f32)> + '_ {
+pub(crate) fn rows<T: Described>(t: &T) -> impl Iterator<Item = (u16, f32)> + '_ {
     T::FIELDS
         .iter()
         .filter_map(move |f| t.get(f.id).map(|v| (f.id, v)))
