@@ -16,8 +16,24 @@ const PIO2_2: f32 = 4.837513e-4;
 const PIO2_3: f32 = 7.5495336e-8;
 const PIO2_4: f32 = 2.563344e-12;
 
-/// 1.5 * 2^23: adding and subtracting it rounds an `f32` of magnitude < 2^22 to the nearest integer.
-const ROUND_MAGIC: f32 = 12_582_912.0;
+/// 2^23 + [`K_OFFSET`]: adding it to an `f32` y with -K_OFFSET - 1/2 <= y < 2^23 - K_OFFSET
+/// rounds y to the nearest integer k (ties to even, the spacing of the floats in [2^23, 2^24)
+/// is 1), as the float 2^23 + K_OFFSET + k, whose bits are [`TWO_23_BITS`] + K_OFFSET + k:
+/// the quadrant and the range check read k from those bits (no float-to-integer conversion);
+/// subtracting it again gives k as a float. For every k the kernels accept, the same rounding
+/// as adding and subtracting 1.5 * 2^23 (the same binade).
+const ROUND_MAGIC: f32 = 8_392_704.0;
+
+/// The bits of 2^23 (`f32`).
+const TWO_23_BITS: u32 = 0x4B00_0000;
+
+/// The k = round(2x/pi) that the kernels accept: -K_OFFSET <= k < K_SPAN - K_OFFSET (-4096 to
+/// 4095), i.e. K_OFFSET + k < K_SPAN, a test of the bits of t = k + [`ROUND_MAGIC`] above the
+/// low 13 (the compiler's mask, compare and branch). K_OFFSET is a multiple of 4: the low bits
+/// of K_OFFSET + k are those of k, the quadrant. Within the range the reduction's products
+/// h PIO2_1..3 are exact (checked for every h = k and k - 1/2 with |h| <= 4096.5).
+const K_OFFSET: u32 = 4096;
+const K_SPAN: u32 = 8192;
 
 /// Minimax coefficients of sin r = r + r^3 (S1 + r^2 (S2 + r^2 S3)) on [-pi/4, pi/4]
 /// (Cephes `sinf`, relative error < 1 ulp in single precision).
@@ -34,13 +50,14 @@ const C3: f32 = 2.4433157e-5;
 /// Largest |x| (rad) that [`sin_cos`] and [`sigma_delta`] accept: within it the reduction is
 /// exact (see the constants) and the results are accurate to a few ulp.
 ///
-/// Beyond it (at the latest 2.5 rad beyond it) both return `(NaN, NaN)` rather than a silently
+/// Beyond it (at the latest 6 rad beyond it: k = round(2x/pi) beyond -4096..=4095) both return
+/// `(NaN, NaN)` rather than a silently
 /// wrong value (a 3-part reduction
 /// would lose k * 1.7e-15 rad, e.g. 3e-9 at 1e6 rad, and the f32 input itself is then only known
 /// to 0.06 rad): the models refuse such an angle with [`crate::error::ModelError::AngleOutOfRange`]
-/// and the controllers fault. A joint that turned more than 950 revolutions is unwound by the
+/// and the controllers fault. A joint that turned more than 1 023 revolutions is unwound by the
 /// caller, not by the kernel.
-pub const ANGLE_MAX: f32 = 6.0e3;
+pub const ANGLE_MAX: f32 = 6.43e3;
 
 /// Sine and cosine of one angle `x` (rad), single precision, as `(sin x, cos x)`.
 ///
@@ -48,14 +65,15 @@ pub const ANGLE_MAX: f32 = 6.0e3;
 /// and minimax polynomials on [-pi/4, pi/4]; the quadrant `k mod 4` swaps and negates the two
 /// polynomials without branches. Accuracy (measured against `f64` sin/cos in the host test
 /// `math::tests`): a few ulp of the result for |x| <= [`ANGLE_MAX`], including the floats
-/// closest to multiples of pi/2. A non-finite `x`, or |x| > [`ANGLE_MAX`] + 2.5, gives
+/// closest to multiples of pi/2. A non-finite `x`, or |x| > [`ANGLE_MAX`] + 6, gives
 /// `(NaN, NaN)`.
 #[inline]
 pub fn sin_cos(x: f32) -> (f32, f32) {
-    // k = nearest integer to x * 2/pi (exact for |x * 2/pi| < 2^22; NaN/inf propagate into r).
-    let kf = (x * core::f32::consts::FRAC_2_PI + ROUND_MAGIC) - ROUND_MAGIC;
+    // k = nearest integer to x * 2/pi (NaN/inf propagate into r, and fail the range check).
+    let t = x * core::f32::consts::FRAC_2_PI + ROUND_MAGIC;
+    let kf = t - ROUND_MAGIC;
     let r = (((x - kf * PIO2_1) - kf * PIO2_2) - kf * PIO2_3) - kf * PIO2_4;
-    kernel(r, kf, 1.0)
+    kernel(r, t.to_bits(), 1.0)
 }
 
 /// `(sin x + cos x, cos x - sin x)` for `x` in rad, computed as
@@ -71,41 +89,42 @@ pub fn sin_cos(x: f32) -> (f32, f32) {
 #[inline]
 pub fn sigma_delta(x: f32) -> (f32, f32) {
     // x + pi/4 = r + k pi/2, k = round(2x/pi + 1/2)
-    let kf = ((x * core::f32::consts::FRAC_2_PI + 0.5) + ROUND_MAGIC) - ROUND_MAGIC;
+    let t = (x * core::f32::consts::FRAC_2_PI + 0.5) + ROUND_MAGIC;
+    let kf = t - ROUND_MAGIC;
     // h = k - 1/2 (exact): h PIO2_i = (2k - 1) (PIO2_i / 2), the same exact products as with the
     // halves of the parts, one subtraction.
     let h = kf - 0.5;
     let r = (((x - h * PIO2_1) - h * PIO2_2) - h * PIO2_3) - h * PIO2_4;
-    kernel(r, kf, core::f32::consts::SQRT_2)
+    kernel(r, t.to_bits(), core::f32::consts::SQRT_2)
 }
 
 /// `scale` (sin(r + k pi/2), cos(r + k pi/2)) for a reduced |r| <= pi/4 (the kernel of
 /// [`sin_cos`], scale 1, and [`sigma_delta`], scale sqrt(2): the scale enters the polynomials'
-/// constants, one multiply); `(NaN, NaN)` when |k| > [`K_MAX`] (or `x` is NaN).
+/// constants, one multiply); `t_bits` are the bits of k + [`ROUND_MAGIC`]; `(NaN, NaN)` when k
+/// is outside the range of [`K_OFFSET`] (or `x` is not finite).
 #[inline(always)]
-fn kernel(r: f32, kf: f32, scale: f32) -> (f32, f32) {
+fn kernel(r: f32, t_bits: u32, scale: f32) -> (f32, f32) {
     let z = r * r;
     let rs = scale * r;
     let sin_r = rs + rs * z * (S1 + z * (S2 + z * S3));
     let cos_r =
         scale - (0.5 * scale) * z + z * z * (scale * C1 + z * (scale * C2 + z * (scale * C3)));
-    // Quadrant: sin(r + k pi/2), cos(r + k pi/2). `as` saturates (and maps NaN to 0; a NaN x
-    // makes r, and so both results, NaN).
-    let quadrant = (kf as i32) as u32;
-    // |k| beyond K_MAX (|x| beyond ANGLE_MAX + pi/2 at the latest, +-inf included): NaN, out of
-    // line. One integer compare on the quadrant the kernel needs anyway.
-    if quadrant.wrapping_add(K_MAX) > 2 * K_MAX {
+    // Quadrant: sin(r + k pi/2), cos(r + k pi/2), from K_OFFSET + k (the same low bits as k).
+    // k outside the kernels' range (a NaN or infinite x included: its bits are far from
+    // 2^23's): NaN, out of line. One integer compare on the quadrant the kernel needs anyway.
+    let quadrant = t_bits.wrapping_sub(TWO_23_BITS);
+    if quadrant >= K_SPAN {
         return out_of_range();
     }
     // sin(r + k pi/2), cos(r + k pi/2): both negated for quadrants 2, 3, then (cos, -sin) for
     // odd quadrants (a negation is exact: the same bits as flipping the sign bit).
-    let (a, b) = if quadrant & 2 != 0 {
-        (-sin_r, -cos_r)
+    let (a, b) = if quadrant & 1 != 0 {
+        (cos_r, -sin_r)
     } else {
         (sin_r, cos_r)
     };
-    if quadrant & 1 != 0 {
-        (b, -a)
+    if quadrant & 2 != 0 {
+        (-a, -b)
     } else {
         (a, b)
     }
@@ -117,11 +136,6 @@ fn kernel(r: f32, kf: f32, scale: f32) -> (f32, f32) {
 fn out_of_range() -> (f32, f32) {
     (f32::NAN, f32::NAN)
 }
-
-/// Largest |k| = |round(2x/pi)| the kernels accept: ANGLE_MAX 2/pi = 3819.7, rounded up, so
-/// every |x| <= [`ANGLE_MAX`] is accepted (and, up to 2.5 rad beyond it, also exact: the
-/// reduction's products are exact for |k| < 4096).
-const K_MAX: u32 = 3820;
 
 /// `x` clamped into [-max, max] for a `max` >= 0; NaN stays NaN (as `f32::clamp`).
 ///
@@ -311,8 +325,8 @@ mod tests {
     #[test]
     fn beyond_the_range_gives_nan_never_a_wrong_value() {
         for x in [
-            ANGLE_MAX + 2.5,
-            -ANGLE_MAX - 2.5,
+            ANGLE_MAX + 6.0,
+            -ANGLE_MAX - 6.0,
             -7.0e3,
             1e6,
             -3e7,

@@ -24,7 +24,7 @@ fn large_angles() -> Vec<f32> {
 }
 
 fn beyond() -> [f32; 5] {
-    [ANGLE_MAX + 2.5, -7.0e3, 1.0e6, -3.0e7, f32::MAX]
+    [ANGLE_MAX + 6.0, -7.0e3, 1.0e6, -3.0e7, f32::MAX]
 }
 
 #[test]

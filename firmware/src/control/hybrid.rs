@@ -305,7 +305,27 @@ pub struct HybridOutput {
     pub fault: Option<Fault>,
 }
 
+/// [`HybridState::phase`]: a previous step exists and no fault is latched (the nominal step).
+const RUNNING: u8 = 0;
+/// [`HybridState::phase`]: the next step is a first step (no previous sample or torque).
+const FIRST: u8 = 1;
+/// [`HybridState::phase`]: a fault is latched ([`HybridState::fault`]).
+const FAULTED: u8 = 2;
+
 impl HybridOutput {
+    /// All zero, no fault (the initial value of [`HybridState::cold_out`]).
+    const NONE: Self = Self {
+        tau: Vector2::new(0.0, 0.0),
+        u: 0.0,
+        e_u: 0.0,
+        e_lambda: 0.0,
+        lambda_fb: 0.0,
+        z: 0.0,
+        saturated: [false; 2],
+        windup_hold: false,
+        fault: None,
+    };
+
     #[inline(always)]
     fn zero(fault: Fault) -> Self {
         Self {
@@ -385,10 +405,9 @@ struct Lambda {
     ec: f32,
 }
 
-/// What the previous step left for this one (meaningful once `valid`).
+/// What the previous step left for this one (meaningful in [`RUNNING`]).
 #[derive(Debug, Clone, Copy)]
 struct Previous {
-    valid: bool,
     joint_seq: u32,
     qd: Vector2<f32>,
     /// Torque applied over the last period (after saturation).
@@ -400,7 +419,6 @@ struct Previous {
 
 impl Previous {
     const NONE: Self = Self {
-        valid: false,
         joint_seq: 0,
         qd: Vector2::new(0.0, 0.0),
         tau: Vector2::new(0.0, 0.0),
@@ -497,6 +515,9 @@ impl super::Controller for Hybrid {
 /// torque, the force-sample tracking and the latched fault.
 #[derive(Debug, Clone)]
 pub struct HybridState {
+    /// [`RUNNING`], [`FIRST`] or [`FAULTED`]: the nominal step tests this one byte; a first
+    /// step and a latched fault take [`HybridState::step_cold`].
+    phase: u8,
     /// lambda(0^-) for the first step with the model source (default: lambda_d).
     lambda_init: Option<f32>,
     prev: Previous,
@@ -505,12 +526,15 @@ pub struct HybridState {
     force_lambda: f32,
     force_age: u32,
     fault: Option<Fault>,
+    /// The output of the last [`HybridState::step_cold`] (read once, right after it).
+    cold_out: HybridOutput,
 }
 
 impl Default for HybridState {
     /// A first step next, no fault, z = 0.
     fn default() -> Self {
         Self {
+            phase: FIRST,
             lambda_init: None,
             prev: Previous::NONE,
             z: 0.0,
@@ -518,6 +542,7 @@ impl Default for HybridState {
             force_lambda: 0.0,
             force_age: 0,
             fault: None,
+            cold_out: HybridOutput::NONE,
         }
     }
 }
@@ -589,7 +614,7 @@ impl HybridController {
     /// One control step at t_k: returns the saturated torque to hold over [t_k, t_k + T_c)
     /// ([`HybridState::step`]).
     pub fn step(&mut self, input: &HybridInput) -> HybridOutput {
-        self.state.step(&self.law, input)
+        self.state.step_returning(&self.law, input)
     }
 
     /// [`HybridController::step`], always inlined into the caller: the node's robot
@@ -608,6 +633,7 @@ impl HybridState {
     #[inline(never)]
     fn trip(&mut self, fault: Fault) -> Fault {
         self.fault = Some(fault);
+        self.phase = FAULTED;
         fault
     }
 
@@ -669,14 +695,59 @@ impl HybridState {
     }
 
     /// [`HybridState::step`] on the input by value: the node's robot builds it in registers
-    /// ([`HybridController::step_inlined`]), and no reference keeps it in memory.
+    /// ([`HybridController::step_inlined`]), and no reference keeps it in memory. The nominal
+    /// step (a previous step, no fault: one byte tested) is inlined; a first step or a latched
+    /// fault goes out of line ([`HybridState::step_cold`]), so the nominal one carries no test
+    /// of its own for either.
     #[inline(always)]
     fn step_on(&mut self, c: &Hybrid, input: HybridInput) -> HybridOutput {
-        if let Some(f) = self.fault {
-            return HybridOutput::zero(f);
+        if self.phase != RUNNING {
+            self.step_cold(c, input);
+            return self.cold_out;
         }
+        self.step_body::<false>(c, input)
+    }
+
+    /// A step in [`FIRST`] or [`FAULTED`]: the zero output of the latched fault, or the first
+    /// step; the output in `cold_out` (a returned one would share the nominal step's return
+    /// slot and keep its output in memory).
+    #[cold]
+    #[inline(never)]
+    fn step_cold(&mut self, c: &Hybrid, input: HybridInput) {
+        self.cold_out = self.step_first_or_faulted(c, &input);
+    }
+
+    /// [`HybridState::step_on`] for a caller that returns the output at once (the non-inlined
+    /// [`HybridController::step`]): the out-of-line step is a tail call that writes the
+    /// caller's return slot.
+    #[inline(always)]
+    fn step_returning(&mut self, c: &Hybrid, input: &HybridInput) -> HybridOutput {
+        if self.phase != RUNNING {
+            return self.step_first_or_faulted(c, input);
+        }
+        self.step_body::<false>(c, *input)
+    }
+
+    /// The step in [`FIRST`] or [`FAULTED`] (see [`HybridState::step_cold`]).
+    #[cold]
+    #[inline(never)]
+    fn step_first_or_faulted(&mut self, c: &Hybrid, input: &HybridInput) -> HybridOutput {
+        match self.fault {
+            Some(f) => HybridOutput::zero(f),
+            None => self.step_body::<true>(c, *input),
+        }
+    }
+
+    /// The step without a latched fault; `FIRST_STEP`: no previous sample or torque (lambda(0^-)
+    /// and z(0) below), and the phase becomes [`RUNNING`] unless the step faults.
+    #[inline(always)]
+    fn step_body<const FIRST_STEP: bool>(
+        &mut self,
+        c: &Hybrid,
+        input: HybridInput,
+    ) -> HybridOutput {
         let (q, qd) = (input.q, input.qd);
-        let first = !self.prev.valid;
+        let first = FIRST_STEP;
         let gap = input.joint_seq.wrapping_sub(self.prev.joint_seq);
         if !first && gap == 0 {
             return HybridOutput::zero(self.trip(Fault::StaleJoints));
@@ -737,6 +808,9 @@ impl HybridState {
         if tau_new.x.abs() <= k.tau_max.x && tau_new.y.abs() <= k.tau_max.y {
             // inside both limits: finite, nothing to clamp, nothing to hold
             self.commit(&input, tau_new, z_new, kk, e, ec);
+            if FIRST_STEP {
+                self.phase = RUNNING;
+            }
             return HybridOutput {
                 tau: tau_new,
                 u,
@@ -762,17 +836,22 @@ impl HybridState {
         );
         match self.fault {
             Some(f) => HybridOutput::zero(f),
-            None => HybridOutput {
-                tau: self.prev.tau,
-                u,
-                e_u,
-                e_lambda,
-                lambda_fb,
-                z: self.z,
-                saturated: [flags & SAT_1 != 0, flags & SAT_2 != 0],
-                windup_hold: flags & HOLD != 0,
-                fault: None,
-            },
+            None => {
+                if FIRST_STEP {
+                    self.phase = RUNNING;
+                }
+                HybridOutput {
+                    tau: self.prev.tau,
+                    u,
+                    e_u,
+                    e_lambda,
+                    lambda_fb,
+                    z: self.z,
+                    saturated: [flags & SAT_1 != 0, flags & SAT_2 != 0],
+                    windup_hold: flags & HOLD != 0,
+                    fault: None,
+                }
+            }
         }
     }
 
@@ -836,7 +915,6 @@ impl HybridState {
         ec: f32,
     ) {
         self.z = z;
-        self.prev.valid = true;
         self.prev.joint_seq = input.joint_seq;
         self.prev.qd = input.qd;
         self.prev.tau = tau;
