@@ -753,7 +753,7 @@ impl HybridState {
             return HybridOutput::zero(self.trip(Fault::StaleJoints));
         }
 
-        let k = c.k;
+        let k = &c.k;
         let t = RpTerms::new_unchecked(&c.arm, &q, &qd);
         // |h(q)| <= h_max <= L / 2 also keeps q2 away from the singularity (a NaN passes here
         // and is refused off the nominal path)
