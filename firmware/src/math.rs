@@ -22,7 +22,8 @@ const PIO2_4: f32 = 2.563344e-12;
 /// the quadrant and the range check read k from those bits (no float-to-integer conversion);
 /// subtracting it again gives k as a float. For every k the kernels accept, the same rounding
 /// as adding and subtracting 1.5 * 2^23 (the same binade).
-const ROUND_MAGIC: f32 = 8_392_704.0;
+#[allow(clippy::cast_precision_loss)] // 4096: exact
+const ROUND_MAGIC: f32 = 8_388_608.0 + K_OFFSET as f32;
 
 /// The bits of 2^23 (`f32`).
 const TWO_23_BITS: u32 = 0x4B00_0000;
@@ -34,6 +35,7 @@ const TWO_23_BITS: u32 = 0x4B00_0000;
 /// h PIO2_1..3 are exact (checked for every h = k and k - 1/2 with |h| <= 4096.5).
 const K_OFFSET: u32 = 4096;
 const K_SPAN: u32 = 8192;
+const _: () = assert!(K_OFFSET.is_multiple_of(4) && K_OFFSET < K_SPAN);
 
 /// Minimax coefficients of sin r = r + r^3 (S1 + r^2 (S2 + r^2 S3)) on [-pi/4, pi/4]
 /// (Cephes `sinf`, relative error < 1 ulp in single precision).
