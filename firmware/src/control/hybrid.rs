@@ -329,15 +329,8 @@ impl HybridOutput {
     #[inline(always)]
     fn zero(fault: Fault) -> Self {
         Self {
-            tau: Vector2::zeros(),
-            u: 0.0,
-            e_u: 0.0,
-            e_lambda: 0.0,
-            lambda_fb: 0.0,
-            z: 0.0,
-            saturated: [false; 2],
-            windup_hold: false,
             fault: Some(fault),
+            ..Self::NONE
         }
     }
 }
