@@ -128,11 +128,8 @@ impl SelfMotion {
             // mu^2 = 0: det(J J^T) >= det_min > 0
             (a11, a22, det)
         };
-        if !(det_a > 0.0 && det_a < f32::INFINITY) {
-            return Err(ModelError::Singular {
-                what: "J J^T + mu^2 I",
-                value: det_a,
-            });
+        if !positive_finite(det_a) {
+            return Err(singular(det_a));
         }
         // Closed-form 2x2 inverse: no pivoting needed for a symmetric positive definite matrix.
         // With J+ = J^T inv: -alpha (I - J+ J) g + J+ k_p (p0 - p)
@@ -145,6 +142,25 @@ impl SelfMotion {
             det_jjt: det,
             damped,
         })
+    }
+}
+
+/// 0 < x < inf (NaN excluded), from the bits: positive finite floats other than +0 are the
+/// patterns 0x0000_0001..=0x7f7f_ffff, so x's bits minus one (wrapping: +0 becomes u32::MAX)
+/// fall below 0x7f7f_ffff exactly then (one integer comparison; LLVM turns the two float
+/// comparisons into a five-way class test, 24 instructions on the M4's tick).
+#[inline(always)]
+fn positive_finite(x: f32) -> bool {
+    x.to_bits().wrapping_sub(1) < 0x7f7f_ffff
+}
+
+/// The error of a damped J J^T that is not positive definite (off the nominal path).
+#[cold]
+#[inline(never)]
+fn singular(det_a: f32) -> ModelError {
+    ModelError::Singular {
+        what: "J J^T + mu^2 I",
+        value: det_a,
     }
 }
 
@@ -312,10 +328,10 @@ impl TrackerConfig {
         let y = qd_ref * self.t_c + state.lo;
         let q_ref = state.q_ref + y;
         let lo = y - (q_ref - state.q_ref);
-        // The first command has no predecessor: no acceleration feedforward (no jump).
-        let qdd_ref = state
-            .qd_ref_prev
-            .map_or_else(Vector3::zeros, |prev| (qd_ref - prev) / self.t_c);
+        // The first command has no predecessor: no acceleration feedforward (no jump; its own
+        // difference, 0 for a finite command, a select instead of a branch on the tick).
+        let prev = state.qd_ref_prev.unwrap_or(*qd_ref);
+        let qdd_ref = (qd_ref - prev) / self.t_c;
         let e = (q_ref - q) + lo;
         let v =
             qdd_ref + self.gains.kp.component_mul(&e) + self.gains.kd.component_mul(&(qd_ref - qd));
@@ -408,5 +424,40 @@ impl super::Controller for SelfMotionLoop {
     fn step(&self, state: &mut TrackerState, i: &JointSample) -> Self::Output {
         let qd_ref = self.command.command(&self.arm, &i.q)?.qdot;
         self.tracker.track(state, &self.arm, &i.q, &i.qd, &qd_ref)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::positive_finite;
+
+    /// The bit test against the two float comparisons, on the special values and on a sweep of
+    /// bit patterns across every exponent and both signs.
+    #[test]
+    fn positive_finite_is_the_float_comparison() {
+        let specials = [
+            0.0,
+            -0.0,
+            f32::MIN_POSITIVE,
+            f32::from_bits(1),
+            -f32::from_bits(1),
+            f32::MAX,
+            f32::MIN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            -f32::NAN,
+            1.0,
+            -1.0,
+        ];
+        let sweep = (0..=u32::MAX / 65_521).map(|k| f32::from_bits(k.wrapping_mul(65_521)));
+        for x in specials.into_iter().chain(sweep) {
+            assert_eq!(
+                positive_finite(x),
+                x > 0.0 && x < f32::INFINITY,
+                "{x:e} ({:#010x})",
+                x.to_bits()
+            );
+        }
     }
 }

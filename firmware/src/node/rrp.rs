@@ -191,15 +191,15 @@ impl RrpRobot {
     }
 
     /// Enters `motion` at the measured `q` (module doc).
-    fn enter(&mut self, motion: RrpMotionCode, q: &Vector3<f32>) -> Result<(), ModelError> {
+    fn enter(&mut self, motion: RrpMotionCode, q: Vector3<f32>) -> Result<(), ModelError> {
         let arm = &self.laws.arm;
         let q_d = match (motion, &self.phase) {
             (RrpMotionCode::Hold, _) => self.cfg.q_hold(),
             (RrpMotionCode::SelfMotion, _) => {
-                let p0 = arm.k(q)?;
+                let p0 = arm.k(&q)?;
                 self.phase = Phase::Moving {
                     command: self.cfg.self_motion(p0)?,
-                    state: TrackerState::at(q)?,
+                    state: TrackerState::at(&q)?,
                 };
                 self.p0 = p0;
                 self.q_m = arm.q_m(p0.x)?;
@@ -229,7 +229,7 @@ impl RrpRobot {
             Phase::Hold { q_d } => {
                 let tau = hold.torque_unchecked(&t, qd, q_d, &Vector3::zeros());
                 if !crate::model::all_finite(tau.as_slice()) {
-                    return Err(self.refusal(q, qd));
+                    return Err(self.refusal(*q, *qd));
                 }
                 tau
             }
@@ -239,7 +239,7 @@ impl RrpRobot {
                 let qd_ref = command.command_unchecked(&t, &g_hat)?.qdot;
                 let (tau, next) = tracker.torque_unchecked(state, &t, qd, &qd_ref, &g_hat);
                 if !crate::model::all_finite(tau.as_slice()) {
-                    return Err(self.refusal(q, qd));
+                    return Err(self.refusal(*q, *qd));
                 }
                 *state = next;
                 tau
@@ -255,7 +255,8 @@ impl RrpRobot {
     /// input, nothing advanced (off the nominal path).
     #[cold]
     #[inline(never)]
-    fn refusal(&self, q: &Vector3<f32>, qd: &Vector3<f32>) -> ModelError {
+    fn refusal(&self, q: Vector3<f32>, qd: Vector3<f32>) -> ModelError {
+        let (q, qd) = (&q, &qd);
         let Laws { arm, hold, tracker } = &self.laws;
         let result = match &self.phase {
             Phase::Hold { q_d } => hold.step(arm, q, qd, q_d, &Vector3::zeros()).map(|_| ()),
@@ -397,7 +398,7 @@ impl RrpRobot {
         let result = if self.motion == Some(motion) {
             Ok(())
         } else {
-            self.enter(motion, &q)
+            self.enter(motion, q)
         }
         .and_then(|()| self.law(&q, &qd));
         match result {

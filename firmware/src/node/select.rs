@@ -84,7 +84,12 @@ impl TelemetryFrame for AnyTelemetry {
 }
 
 /// One of the robots, chosen by the `robot` row (module doc).
+///
+/// An explicit tag byte (`repr(u8)`): with the niche layout the variant was decoded from a tag
+/// word inside the RRP arm's state at every `match` of the tick (four instructions each, ~40
+/// per RRP tick).
 #[derive(Debug, Clone)]
+#[repr(u8)]
 pub enum AnyRobot {
     /// The RP arm (seed Ex. 3).
     Rp(RpRobot),
