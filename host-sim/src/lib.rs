@@ -11,3 +11,4 @@ pub mod scenario;
 pub mod sensors;
 pub mod tool;
 pub mod trace;
+pub mod trace_rrp;

@@ -48,3 +48,33 @@ fn committed_trace_has_the_feedback_configuration() {
     let (h, f) = (trace.header(), &fresh.header);
     assert_eq!((h.ticks, h.arm, h.cfg), (f.ticks, f.arm, f.cfg));
 }
+
+/// The RRP recorder (`host_sim::trace_rrp`): `record` fails unless the replay gives the run's
+/// torques bit for bit; the encoding round-trips; one ulp of a gain no longer reproduces it.
+#[test]
+fn an_rrp_recording_round_trips_and_a_perturbed_gain_is_seen() {
+    use host_sim::trace_rrp::{self, format};
+    let mut rec = trace_rrp::record(300).expect("record");
+    let bytes = rec.encode();
+    let t = format::Trace::parse(&bytes).expect("parse");
+    assert_eq!(*t.header(), rec.header);
+    let ticks: Vec<_> = t.ticks().collect::<Result<_, _>>().expect("ticks");
+    assert!(ticks == rec.ticks);
+    rec.header.cfg.kp_track = f32::from_bits(rec.header.cfg.kp_track.to_bits() + 1);
+    assert!(rec.first_torque_mismatch().expect("replay").is_some());
+}
+
+/// The committed RRP trace holds the rows the recorder uses now.
+#[test]
+fn committed_rrp_trace_has_the_recorders_rows() {
+    use host_sim::trace_rrp::{self, format};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(trace_rrp::DEFAULT_PATH);
+    let bytes = std::fs::read(&path).expect("committed RRP trace");
+    let t = format::Trace::parse(&bytes).expect("parse");
+    let fresh = trace_rrp::record(10).expect("record");
+    let (h, f) = (t.header(), &fresh.header);
+    assert_eq!(h.ticks, trace_rrp::DEFAULT_TICKS);
+    assert_eq!((h.cfg, h.params), (f.cfg, f.params));
+}

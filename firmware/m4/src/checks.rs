@@ -9,6 +9,7 @@ use nalgebra::{Vector2, Vector3};
 
 use crate::check::{Check, Ctx, Outcome, Tol};
 use crate::parity::hybrid_parity;
+use crate::parity::rrp::rrp_parity;
 use crate::reference;
 
 /// Every check, in the order the test image runs them.
@@ -21,6 +22,7 @@ pub const ALL: &[Check] = crate::checks![
     protocol_round_trip,
     protocol_fast_path,
     hybrid_parity,
+    rrp_parity,
 ];
 
 /// Tolerance of the f32 models against the f64 references: 1e-5 of the largest entry of each

@@ -19,6 +19,8 @@ use core::fmt::{self, Write};
 
 use crate::check::{Ctx, Outcome};
 
+pub mod rrp;
+pub mod rrp_trace;
 pub mod trace;
 
 use trace::{Signature, Trace, TraceError};
