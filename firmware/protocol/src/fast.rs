@@ -13,7 +13,7 @@
 //! of this module check; [`super::Topology::decode_joint_state`] and
 //! [`super::Topology::encode_torque`] are the entry points.
 use super::frame::MAX_DLC;
-use super::messages::{JointState, Telemetry, TorqueCommand};
+use super::messages::{JointState, RrpProgress, Telemetry, TorqueCommand};
 use super::spec::{raw_to_phys, round_half_away, Encoding, MessageSpec, Payload, Role};
 use super::spec::{SignalSpec, MAX_SIGNALS};
 #[cfg(doc)]
@@ -515,6 +515,146 @@ pub fn encode_torque_in_range(cmd: &TorqueCommand) -> [u8; MAX_DLC] {
     bytes(&words)
 }
 
+/// One IEEE-754 binary32 signal of a row on a 32-bit word of the payload (derived in const
+/// context from a [`SignalSpec`] by [`Float::of`]): carried bit for bit, finite and in
+/// `[min, max]` as [`SignalSpec::to_raw`] accepts it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Float {
+    /// Index of the payload word ([`Words`]) that holds it.
+    pub word: usize,
+    /// Lowest accepted value.
+    pub min: f32,
+    /// Highest accepted value.
+    pub max: f32,
+    /// The fast path can handle this signal (F32, finite bounds, on a word boundary).
+    pub usable: bool,
+}
+
+/// The empty descriptor (what [`Float::of`] returns for a signal it cannot handle).
+const UNUSABLE_FLOAT: Float = Float {
+    word: 0,
+    min: 0.0,
+    max: 0.0,
+    usable: false,
+};
+
+impl Float {
+    /// The descriptor of `sig` in a payload of `dlc` bytes ([`Float::usable`] false if the
+    /// fast path cannot handle it).
+    pub const fn of(sig: &SignalSpec, dlc: u8) -> Float {
+        let Encoding::F32 { min, max } = sig.encoding else {
+            return UNUSABLE_FLOAT;
+        };
+        let start = sig.start as u32;
+        Float {
+            word: (start / 32) as usize,
+            min,
+            max,
+            usable: start % 32 == 0
+                && sig.len == 32
+                && start + 32 <= 8 * dlc as u32
+                && min.is_finite()
+                && max.is_finite(),
+        }
+    }
+
+    /// The bits of `value` when finite and in range (NaN fails both comparisons; the bounds are
+    /// finite), else `None`.
+    #[inline(always)]
+    fn encode(&self, value: f32) -> Option<u32> {
+        (value >= self.min && value <= self.max).then(|| value.to_bits())
+    }
+
+    #[inline(always)]
+    fn place(&self, bits: u32, words: &mut Words) {
+        if let Some(w) = words.get_mut(self.word) {
+            *w |= bits;
+        }
+    }
+}
+
+/// The `RrpProgress` row (`table::RRP_PROGRESS`) as its fast encode reads it: U and p_err
+/// binary32, dist_q_m a scaled integer, the motion's code as an integer field (the choice's
+/// encoding without its value table).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RrpProgressLayout {
+    /// Command number of the row.
+    pub cmd: u8,
+    /// Payload length.
+    pub dlc: u8,
+    /// U.
+    pub u: Float,
+    /// |p - p0|.
+    pub p_err: Float,
+    /// Distance to q_m.
+    pub dist_q_m: Field,
+    /// The motion code.
+    pub motion: Field,
+    /// Every field usable and the row has these four signals.
+    pub usable: bool,
+}
+
+impl RrpProgressLayout {
+    /// The layout of `spec` (the `RrpProgress` row; `usable` false for any other shape).
+    pub const fn of(spec: &MessageSpec) -> Self {
+        let (u, p_err, dist_q_m, motion, shape) = match spec.signals {
+            [u, p, d, m] => {
+                let m = SignalSpec { choices: &[], ..*m };
+                (
+                    Float::of(u, spec.dlc),
+                    Float::of(p, spec.dlc),
+                    Field::of(d, spec.dlc),
+                    Field::of(&m, spec.dlc),
+                    true,
+                )
+            }
+            _ => (UNUSABLE_FLOAT, UNUSABLE_FLOAT, UNUSABLE, UNUSABLE, false),
+        };
+        Self {
+            cmd: spec.cmd,
+            dlc: spec.dlc,
+            usable: shape
+                && u.usable
+                && p_err.usable
+                && dist_q_m.usable
+                && motion.usable
+                && motion.is_count(),
+            u,
+            p_err,
+            dist_q_m,
+            motion,
+        }
+    }
+}
+
+/// The layout of `RrpProgress`, from its table row.
+pub const RRP_PROGRESS: RrpProgressLayout = RrpProgressLayout::of(<RrpProgress as Payload>::SPEC);
+
+const _: () = assert!(
+    RRP_PROGRESS.usable
+        && matches!(<RrpProgress as Payload>::SPEC.role, Role::Controller)
+        && named(
+            <RrpProgress as Payload>::SPEC,
+            &["U", "p_err", "dist_q_m", "motion"]
+        ),
+    "RrpProgress row: the fast encode maps U, p_err, dist_q_m, motion"
+);
+
+/// Encodes an `RrpProgress` payload ([`RRP_PROGRESS`]): `Some` exactly where
+/// [`super::spec::encode_payload`] gives `Ok`, with the same bytes (the RRP arm's telemetry
+/// frame, every 10th tick of its node).
+#[inline(always)]
+pub fn encode_rrp_progress(p: &RrpProgress) -> Option<[u8; MAX_DLC]> {
+    let l = &RRP_PROGRESS;
+    let mut words: Words = [0; MAX_DLC / 4];
+    l.u.place(l.u.encode(p.u)?, &mut words);
+    l.p_err.place(l.p_err.encode(p.p_err)?, &mut words);
+    l.dist_q_m.place(l.dist_q_m.encode(p.dist_q_m)?, &mut words);
+    l.motion
+        .place(l.motion.encode_count(p.motion.code())?, &mut words);
+    Some(bytes(&words))
+}
+
 #[cfg(test)]
 mod tests {
     extern crate std;
@@ -999,6 +1139,53 @@ mod tests {
         // The torque fields need no clamp and have a symmetric range (the cheap checks).
         for f in &TORQUE_COMMAND.fields[..3] {
             assert!(f.symmetric && f.clamp_free);
+        }
+    }
+
+    /// The fast RrpProgress encode against the generic one: the same frame or the same error
+    /// (text compared, so -0.0 and 0.0 differ), over values in, at and beyond every range.
+    fn assert_rrp_progress_agrees(t: &Topology, p: &crate::RrpProgress) {
+        let fast = t.encode_rrp_progress::<CanFrame>(p);
+        let generic = t.encode::<CanFrame>(Node::Controller, &Message::RrpProgress(*p));
+        assert_eq!(fast, generic, "{p:?}");
+        assert_eq!(format!("{fast:?}"), format!("{generic:?}"), "{p:?}");
+    }
+
+    fn edge_f32() -> impl Strategy<Value = f32> {
+        prop_oneof![
+            any::<f32>(),
+            -2.0e6_f32..2.0e6,
+            -100.0_f32..100.0,
+            prop::sample::select(vec![
+                0.0,
+                -0.0,
+                1.0e6,
+                -1.0e6,
+                1.000_000_1e6,
+                83.886_07,
+                83.886_08,
+                -83.886_08,
+                f32::NAN,
+                f32::INFINITY,
+                f32::NEG_INFINITY,
+                f32::MIN_POSITIVE,
+            ]),
+        ]
+    }
+
+    proptest! {
+        #[test]
+        fn rrp_progress_fast_encode_is_the_generic_one(
+            u in edge_f32(),
+            p_err in edge_f32(),
+            dist in edge_f32(),
+            motion in 0_u8..3,
+        ) {
+            let motion = crate::RrpMotionCode::from_code(motion).unwrap();
+            let p = crate::RrpProgress { u, p_err, dist_q_m: dist, motion };
+            for t in topologies() {
+                assert_rrp_progress_agrees(&t, &p);
+            }
         }
     }
 }

@@ -6,7 +6,7 @@ use super::enums::ParamResult;
 use super::error::{DecodeError, EncodeError, ValueError};
 use super::fast;
 use super::frame::{compose_id, extended_raw, split_id, NodeId, MAX_DLC};
-use super::messages::{JointState, Message, Telemetry, TorqueCommand, MAX_JOINTS};
+use super::messages::{JointState, Message, RrpProgress, Telemetry, TorqueCommand, MAX_JOINTS};
 use super::spec::{MessageSpec, Role};
 use super::table::{spec_of, MESSAGES, PARAM_SET};
 
@@ -317,6 +317,19 @@ impl Topology {
     pub fn encode_telemetry_saturating<F: Frame>(&self, v: [f32; 4]) -> Result<F, EncodeError> {
         let data = fast::encode_telemetry_saturating(v);
         self.controller_frame(fast::TELEMETRY.cmd, fast::TELEMETRY.dlc, &data)
+    }
+
+    /// The hot path of [`Topology::encode`] for the RRP arm's progress (`table::RRP_PROGRESS`,
+    /// layout [`fast::RRP_PROGRESS`]): the same result as `self.encode(Node::Controller,
+    /// &Message::RrpProgress(*p))` for every input, frame or error.
+    #[inline]
+    pub fn encode_rrp_progress<F: Frame>(&self, p: &RrpProgress) -> Result<F, EncodeError> {
+        match fast::encode_rrp_progress(p) {
+            Some(data) => {
+                self.controller_frame(fast::RRP_PROGRESS.cmd, fast::RRP_PROGRESS.dlc, &data)
+            }
+            None => self.encode_refused(&Message::RrpProgress(*p)),
+        }
     }
 
     /// The frame `cmd` under the controller's id with the first `dlc` bytes of `data`.

@@ -143,7 +143,7 @@ pub struct RrpTelemetry(pub RrpProgress);
 
 impl TelemetryFrame for RrpTelemetry {
     fn frame<F: embedded_can::Frame>(&self, topology: &Topology) -> Result<F, EncodeError> {
-        topology.encode(BusNode::Controller, &Message::RrpProgress(self.0))
+        topology.encode_rrp_progress(&self.0)
     }
 }
 
