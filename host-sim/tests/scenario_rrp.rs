@@ -210,3 +210,72 @@ fn equilibria_are_saddles_of_the_plants_potential() {
         assert_eq!(json[format!("eq{k}_kind")], "saddle");
     }
 }
+
+/// The node's static-pose identification (`firmware::control::gravity::RhoGPoses`, the normal
+/// equations of (4) in f32) against the f64 plant's gravity torques at rest: rho_g of the
+/// description from random poses; pose sets blind to a combination are refused and name it.
+#[test]
+fn static_pose_normal_equations_identify_rho_g_or_name_what_they_miss() {
+    use firmware::control::gravity::{RhoGPoses, RHO_G_NAMES};
+    use host_sim::plant::robots;
+    use nalgebra::Vector3;
+    let cfg = RrpConfig::new(Scenario::GravityHold);
+    let chain = robots::rrp(&cfg.params).unwrap();
+    let arm = rrp::firmware_arm(&cfg.params).unwrap();
+    let truth = rrp::rho_g_of(&cfg.params);
+    let f32v = |v: &Vector3<f64>| v.map(|x| x as f32);
+    let sum = |qs: &[Vector3<f64>]| {
+        let mut id = RhoGPoses::new();
+        for q in qs {
+            let tau = chain.at(q).unwrap().gravity_torque();
+            id.add(&arm, &f32v(q), &f32v(&tau)).unwrap();
+        }
+        id
+    };
+    let poses = rrp::random_poses(&cfg.params, 12, 7);
+    let rho = sum(&poses)
+        .solve()
+        .expect("12 random poses determine rho_g");
+    for i in 0..3 {
+        let rel = (f64::from(rho[i]) - truth[i]).abs() / truth[i].abs();
+        assert!(
+            rel < 1e-4,
+            "{}: {} vs {} ({rel:e})",
+            RHO_G_NAMES[i],
+            rho[i],
+            truth[i]
+        );
+    }
+    // q1 = pi/2 only (c1 = 0): rho_3 unseen
+    let up: Vec<_> = poses
+        .iter()
+        .map(|q| Vector3::new(std::f64::consts::FRAC_PI_2, q.y, q.z))
+        .collect();
+    // q2 = -q1 (s12 = 0): rho_2 unseen
+    let flat: Vec<_> = poses.iter().map(|q| Vector3::new(q.x, -q.x, q.z)).collect();
+    // c12 = 0 at one q3: only q3 rho_1 - rho_2 of (rho_1, rho_2) seen
+    let across: Vec<_> = poses
+        .iter()
+        .map(|q| Vector3::new(q.x, std::f64::consts::FRAC_PI_2 - q.x, 1.1))
+        .collect();
+    for (set, want) in [
+        (&up, [false, false, true]),
+        (&flat, [false, true, false]),
+        (&across, [true, true, false]),
+    ] {
+        let d = sum(set).solve().expect_err("a deficient set");
+        assert_eq!(d.rank, 2, "{d}");
+        assert_eq!(d.undetermined, want, "{d}");
+        let text = d.to_string();
+        let listed: Vec<&str> = text
+            .split_once("not identifiable: ")
+            .map_or(vec![], |(_, l)| l.split(", ").collect());
+        let named: Vec<&str> = RHO_G_NAMES
+            .iter()
+            .zip(want)
+            .filter_map(|(n, u)| u.then_some(*n))
+            .collect();
+        assert_eq!(listed, named, "{text}");
+    }
+    assert!(RhoGPoses::new().solve().is_err(), "no poses");
+}

@@ -314,3 +314,183 @@ impl core::fmt::Display for RhoGError {
 }
 
 impl core::error::Error for RhoGError {}
+
+/// Names of the coefficients rho_g of seed (4), in order.
+pub const RHO_G_NAMES: [&str; 3] = ["m3", "m2 dc2 + m3 dc3", "m1 dc1 + (m2 + m3) L"];
+
+/// The static-pose identification of rho_g (seed (4)) as the node runs it: the normal
+/// equations Y_g^T Y_g and Y_g^T tau summed over the poses (f32, fixed storage, no prior), then
+/// solved when the poses determine all three coefficients, or refused with the combinations of
+/// rho_g they leave undetermined ([`RhoGPoses::solve`]).
+///
+/// At rest tau = g(q) = Y_g(q) rho_g, so each pose adds Y_g(q)^T Y_g(q) and Y_g(q)^T tau. From
+/// the structure of Y_g (rows g0 (q3 s12, -s12, c1), g0 (q3 s12, -s12, 0), g0 (-c12, 0, 0)):
+/// poses with c1 = 0 only (q1 = +-pi/2) leave rho_3 undetermined; s12 = 0 only leaves rho_2;
+/// c12 = 0 at one q3 only leaves the combination q3 rho_1 - rho_2 free.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RhoGPoses {
+    /// Y_g^T Y_g, upper triangle (11, 12, 13, 22, 23, 33).
+    ata: [f32; 6],
+    /// Y_g^T tau.
+    atb: [f32; 3],
+    poses: u32,
+}
+
+/// Why [`RhoGPoses::solve`] refused: the poses do not determine rho_g.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RhoGDeficient {
+    /// Numerical rank of the poses' information (0..=2).
+    pub rank: usize,
+    /// Per coefficient of rho_g ([`RHO_G_NAMES`]): whether it takes part in an undetermined
+    /// combination (a direction of rho_g the poses do not see).
+    pub undetermined: [bool; 3],
+    /// The least-determined direction of rho_g (unit vector in the scaled coefficients).
+    pub direction: Vector3<f32>,
+    /// Poses summed.
+    pub poses: u32,
+}
+
+impl core::fmt::Display for RhoGDeficient {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "the {} static poses determine {} of the 3 coefficients of rho_g; not identifiable:",
+            self.poses, self.rank
+        )?;
+        let mut sep = " ";
+        for (name, _) in RHO_G_NAMES
+            .iter()
+            .zip(self.undetermined)
+            .filter(|(_, u)| *u)
+        {
+            write!(f, "{sep}{name}")?;
+            sep = ", ";
+        }
+        Ok(())
+    }
+}
+
+impl RhoGPoses {
+    /// Relative threshold of the rank test: an eigenvalue of the Jacobi-scaled information
+    /// matrix (unit diagonal) below this counts as zero. f32 sums of a few hundred poses carry
+    /// ~1e-6 relative error; a pose set only near a deficient one (a spread of ~1e-2 rad) stays
+    /// far above the line.
+    pub const RANK_TOL: f32 = 1.0e-5;
+
+    /// A coefficient takes part in an undetermined combination when its share of a null
+    /// direction (scaled coefficients, unit vector) exceeds this.
+    pub const SHARE: f32 = 0.1;
+
+    /// No poses yet.
+    pub fn new() -> Self {
+        Self {
+            ata: [0.0; 6],
+            atb: [0.0; 3],
+            poses: 0,
+        }
+    }
+
+    /// Poses summed so far.
+    pub fn poses(&self) -> u32 {
+        self.poses
+    }
+
+    /// Adds one static pose (q, tau measured at rest): Y_g(q)^T Y_g(q) and Y_g(q)^T tau (4).
+    /// Non-finite data or sums are refused as a whole (nothing changes).
+    pub fn add(
+        &mut self,
+        arm: &RrpArm,
+        q: &Vector3<f32>,
+        tau: &Vector3<f32>,
+    ) -> Result<(), ModelError> {
+        crate::model::check("tau", tau)?;
+        let y = arm.y_g(q)?;
+        let yty = y.tr_mul(&y);
+        let ytt = y.tr_mul(tau);
+        let [a11, a12, a13, a22, a23, a33] = self.ata;
+        let ata = [
+            a11 + yty.m11,
+            a12 + yty.m12,
+            a13 + yty.m13,
+            a22 + yty.m22,
+            a23 + yty.m23,
+            a33 + yty.m33,
+        ];
+        let [b1, b2, b3] = self.atb;
+        let atb = [b1 + ytt.x, b2 + ytt.y, b3 + ytt.z];
+        if !(crate::model::all_finite(&ata) && crate::model::all_finite(&atb)) {
+            return Err(ModelError::NonFiniteState {
+                name: "Y_g^T Y_g",
+                value: f32::INFINITY,
+            });
+        }
+        self.ata = ata;
+        self.atb = atb;
+        self.poses = self.poses.saturating_add(1);
+        Ok(())
+    }
+
+    /// rho_g from the normal equations when the poses determine it, else why not: the rank and
+    /// the coefficients of the undetermined combinations (rank test on the Jacobi-scaled
+    /// matrix D^-1/2 (Y^T Y) D^-1/2, D its diagonal, so the units of the coefficients do not
+    /// matter; a zero diagonal entry is a coefficient no pose sees).
+    pub fn solve(&self) -> Result<Vector3<f32>, RhoGDeficient> {
+        let [a11, a12, a13, a22, a23, a33] = self.ata;
+        let a = nalgebra::Matrix3::new(a11, a12, a13, a12, a22, a23, a13, a23, a33);
+        let d = a.diagonal();
+        let max_d = d.max();
+        // a coefficient whose column is zero (to the f32 rounding of the others) is unseen
+        let s = d.map(|x| {
+            if max_d > 0.0 && x > Self::RANK_TOL * Self::RANK_TOL * max_d {
+                1.0 / libm::sqrtf(x)
+            } else {
+                0.0
+            }
+        });
+        let scaled = a.component_mul(&(s * s.transpose()));
+        let (values, vectors) = match SymmetricEigen::try_new(scaled, f32::EPSILON, 256) {
+            Some(e) => (e.eigenvalues, e.eigenvectors),
+            None => (Vector3::zeros(), nalgebra::Matrix3::identity()),
+        };
+        let mut undetermined = [false; 3];
+        let mut rank = 0;
+        let mut weakest = (f32::INFINITY, Vector3::zeros());
+        for (k, &ev) in values.iter().enumerate() {
+            let v = vectors.column(k).into_owned();
+            // an unseen coefficient has a zero row and column: its eigenvalue is 0 (counted
+            // below as undetermined through its own share)
+            if ev > Self::RANK_TOL {
+                rank += 1;
+            } else {
+                for (u, x) in undetermined.iter_mut().zip(v.iter()) {
+                    *u |= x.abs() > Self::SHARE;
+                }
+            }
+            if ev < weakest.0 {
+                weakest = (ev, v);
+            }
+        }
+        if rank == 3 {
+            // Cholesky of the (well-conditioned) scaled matrix; rho = S x with (S A S) x = S b
+            let b = Vector3::from(self.atb).component_mul(&s);
+            if let Some(x) = scaled.cholesky().map(|c| c.solve(&b)) {
+                let rho = x.component_mul(&s);
+                if crate::model::all_finite(rho.as_slice()) {
+                    return Ok(rho);
+                }
+            }
+        }
+        Err(RhoGDeficient {
+            rank: rank.min(2),
+            undetermined,
+            direction: weakest.1,
+            poses: self.poses,
+        })
+    }
+}
+
+impl Default for RhoGPoses {
+    fn default() -> Self {
+        Self::new()
+    }
+}

@@ -23,8 +23,7 @@ use crate::error::ModelError;
 use crate::math::clamp_abs;
 use crate::model::rrp::{RrpArm, RrpParams};
 use crate::protocol::{
-    EncodeError, FaultCode, Message, Node as BusNode, ParamResult, RrpMotionCode, RrpProgress,
-    Topology, MAX_JOINTS,
+    EncodeError, FaultCode, Message, ParamResult, RrpMotionCode, RrpProgress, Topology, MAX_JOINTS,
 };
 
 crate::described! {
