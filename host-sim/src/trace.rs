@@ -42,13 +42,14 @@ pub fn feedback_config(ticks: u32) -> RpGuideConfig {
     }
 }
 
-/// A recorded trace in memory.
+/// A recorded trace in memory (of the RP arm's controller by default; the RRP node robot's:
+/// [`crate::trace_rrp::Recording`]).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Recording {
-    /// The controller's model, configuration and lambda(0^-).
-    pub header: Header,
+pub struct Recording<H = Header, T = Tick> {
+    /// What the controller was built with (model, configuration, initial state).
+    pub header: H,
     /// Every tick's input and torque.
-    pub ticks: Vec<Tick>,
+    pub ticks: Vec<T>,
 }
 
 impl Recording {
@@ -78,11 +79,16 @@ impl Recording {
 
     /// Writes the trace file (creating its directory).
     pub fn write(&self, path: &Path) -> Result<()> {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
-        }
-        std::fs::write(path, self.encode()).with_context(|| format!("{}", path.display()))
+        write_file(path, &self.encode())
     }
+}
+
+/// Writes a trace file's `bytes` to `path` (creating its directory).
+pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
+    }
+    std::fs::write(path, bytes).with_context(|| format!("{}", path.display()))
 }
 
 /// The controller's model and configuration for `cfg`, as `rp_guide` builds them.

@@ -11,7 +11,7 @@
 //! compile (`firmware/m4/src/parity/rrp_trace.rs`).
 use std::path::Path;
 
-use anyhow::{bail, ensure, Context, Result};
+use anyhow::{bail, ensure, Result};
 use firmware::node::robot::Robot;
 use firmware::protocol::RrpMotionCode;
 
@@ -45,23 +45,15 @@ pub fn motion_at(k: u32, n: u32) -> RrpMotionCode {
     }
 }
 
-/// A recorded RRP trace in memory.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Recording {
-    /// The robot's rows.
-    pub header: Header,
-    /// Every tick's input and torque.
-    pub ticks: Vec<Tick>,
-}
+/// A recorded RRP trace in memory: the robot's rows and every tick's input and torque.
+pub type Recording = crate::trace::Recording<Header, Tick>;
 
 impl Recording {
     /// The trace file's bytes.
     pub fn encode(&self) -> Vec<u8> {
         let mut out = vec![0; Header::bytes()];
         self.header.encode_into(&mut out);
-        for t in &self.ticks {
-            out.extend_from_slice(&t.encode());
-        }
+        out.extend(self.ticks.iter().flat_map(Tick::encode));
         out
     }
 
@@ -85,10 +77,7 @@ impl Recording {
 
     /// Writes the trace file (creating its directory).
     pub fn write(&self, path: &Path) -> Result<()> {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
-        }
-        std::fs::write(path, self.encode()).with_context(|| format!("{}", path.display()))
+        crate::trace::write_file(path, &self.encode())
     }
 }
 

@@ -71,6 +71,8 @@ pub struct Report {
     pub differences: usize,
     /// Of those, torque values.
     pub tau_differences: usize,
+    /// Torque values per tick (2 for the RP arm, 3 for the RRP arm).
+    pub taus: usize,
     /// The first difference.
     pub first: Option<Difference>,
     /// Ticks whose torque differs from the recorded run's (a stale trace, not a parity failure).
@@ -95,7 +97,7 @@ impl fmt::Display for Report {
             self.values,
             self.differences,
             self.tau_differences,
-            2 * self.ticks
+            self.taus * self.ticks
         )?;
         if let Some(d) = &self.first {
             write!(f, "; first: {d}")?;
@@ -114,31 +116,50 @@ impl fmt::Display for Report {
 pub fn compare(
     trace: &[u8],
     host: &[Signature],
-    mut each: impl FnMut(usize, &'static str, bool),
+    each: impl FnMut(usize, &'static str, bool),
 ) -> Result<Report, TraceError> {
     let trace = Trace::parse(trace)?;
+    let steps = trace.replay()?.map(|step| {
+        step.map(|(tick, sig)| {
+            let recorded = [tick.tau.x.to_bits(), tick.tau.y.to_bits()];
+            (recorded[..] == sig.values[..2], sig)
+        })
+    });
+    compare_steps(steps, host, &Signature::NAMES, 2, each)
+}
+
+/// Compares replayed `steps` (whether the tick's recorded torques came back, and the step's
+/// [`Signature`]) with `host`, the values named by `names`, the first `taus` of them torques.
+pub fn compare_steps(
+    steps: impl Iterator<Item = Result<(bool, Signature), TraceError>>,
+    host: &[Signature],
+    names: &[&'static str; 6],
+    taus: usize,
+    mut each: impl FnMut(usize, &'static str, bool),
+) -> Result<Report, TraceError> {
     let mut r = Report {
         host_ticks: host.len(),
+        taus,
         ..Report::default()
     };
-    for (k, step) in trace.replay()?.enumerate() {
-        let (tick, here) = step?;
+    for (k, step) in steps.enumerate() {
+        let (recorded, here) = step?;
         r.ticks += 1;
-        if tick.tau.x.to_bits() != here.values[0] || tick.tau.y.to_bits() != here.values[1] {
+        if !recorded {
             r.recorded_tau_differences += 1;
         }
         let Some(want) = host.get(k) else { continue };
-        let fields = Signature::NAMES
+        let fields = names
             .iter()
             .zip(want.values.iter().zip(&here.values))
             .map(|(&n, (&h, &g))| (n, h, g))
             .chain([("flags", want.flags, here.flags)]);
-        for (field, h, g) in fields {
+        for (i, (field, h, g)) in fields.enumerate() {
             r.values += 1;
             each(k, field, h == g);
             if h != g {
                 r.differences += 1;
-                if field.starts_with("tau") {
+                if i < taus {
                     r.tau_differences += 1;
                 }
                 r.first.get_or_insert(Difference {
@@ -180,6 +201,10 @@ fn claim(field: &str) -> &'static str {
         "z" => "z bit-equal to the host build",
         "e_u" => "e_u bit-equal to the host build",
         "e_lambda" => "e_lambda bit-equal to the host build",
+        "tau3" => "tau3 bit-equal to the host build",
+        "U" => "U bit-equal to the host build",
+        "p_err" => "p_err bit-equal to the host build",
+        "dist_q_m" => "dist_q_m bit-equal to the host build",
         _ => "flags bit-equal to the host build",
     }
 }
@@ -188,9 +213,23 @@ fn claim(field: &str) -> &'static str {
 /// recorded trace (see the module docs). Each value is one comparison; the first difference
 /// fails the check, the report line gives the counts and the first differing bits.
 pub fn hybrid_parity(ctx: &mut Ctx<'_>) -> Outcome {
-    let host = ctx.ok(0, "the host's replay of the trace (build.rs)", HOST)?;
+    check(ctx, HOST, |host, each| compare(TRACE, host, each))
+}
+
+/// The parity check of a trace: `replay(host, each)` compares this build's replay with the
+/// host's outputs `host` (from `build.rs`); each value is one comparison, the first difference
+/// fails the check, the report line gives the counts and the first differing bits.
+pub fn check(
+    ctx: &mut Ctx<'_>,
+    host: Result<&'static [Signature], &'static str>,
+    replay: impl FnOnce(
+        &[Signature],
+        &mut dyn FnMut(usize, &'static str, bool),
+    ) -> Result<Report, TraceError>,
+) -> Outcome {
+    let host = ctx.ok(0, "the host's replay of the trace (build.rs)", host)?;
     let mut failed = None;
-    let report = compare(TRACE, host, |tick, field, equal| {
+    let report = replay(host, &mut |tick, field, equal| {
         if failed.is_none() {
             failed = ctx.ensure(tick, claim(field), equal).err();
         }

@@ -17,15 +17,13 @@
 //! | 0..3, 3..6 | `q1, q2, q3`, `qd1, qd2, qd3` as the robot saw them (f32) |
 //! | 6 | the motion set-point (`RrpMotionCode` wire code) |
 //! | 7..10 | the torque `tau1..3` the robot returned in the recorded run (f32) |
-use core::slice::ChunksExact;
-
 use firmware::config::Described;
 use firmware::model::rrp::RrpParams;
 use firmware::node::robot::{Robot, RobotInput};
 use firmware::node::rrp::{RrpControl, RrpRobot};
 use firmware::protocol::RrpMotionCode;
 
-use super::trace::TraceError;
+use super::trace::{checked_body, get_words as words, put_words, Signature, TraceError};
 
 /// First eight bytes of an RRP trace file.
 pub const MAGIC: [u8; 8] = *b"RRPTRACE";
@@ -64,19 +62,10 @@ pub struct Tick {
     pub tau: [f32; 3],
 }
 
-/// Every output of one step and of its telemetry as bits: what the parity check compares.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Signature {
-    /// Bit patterns of the f32 outputs, named by [`Signature::NAMES`] (0 when no telemetry).
-    pub values: [u32; 6],
-    /// bits 0..8: fault code (0: none); bit 8: telemetry given; bits 16..24: its motion code.
-    pub flags: u32,
-}
-
-impl Signature {
-    /// Names of [`Signature::values`].
-    pub const NAMES: [&'static str; 6] = ["tau1", "tau2", "tau3", "U", "p_err", "dist_q_m"];
-}
+/// Names of the [`Signature`] values of an RRP step: the torques, then the telemetry's U,
+/// |p - p0| and distance to q_m (0 when no telemetry). Its flags: bits 0..8 the fault code (0:
+/// none), bit 8 telemetry given, bits 16..24 its motion code.
+pub const NAMES: [&str; 6] = ["tau1", "tau2", "tau3", "U", "p_err", "dist_q_m"];
 
 fn f(w: u32) -> f32 {
     f32::from_bits(w)
@@ -111,9 +100,11 @@ impl Header {
             let v = self.cfg.get(id).or_else(|| self.params.get(id));
             [u32::from(id), v.map_or(u32::MAX, f32::to_bits)]
         });
-        for (dst, w) in rest.chunks_exact_mut(4).zip(head.into_iter().chain(values)) {
-            dst.copy_from_slice(&w.to_le_bytes());
+        let mut all = [0; HEAD_WORDS + 2 * MAX_ROWS];
+        for (dst, w) in all.iter_mut().zip(head.into_iter().chain(values)) {
+            *dst = w;
         }
+        put_words(rest, &all);
     }
 
     /// Parses the header at the front of `bytes`: the header and the rest.
@@ -201,9 +192,7 @@ impl Tick {
     /// The tick as bytes.
     pub fn encode(&self) -> [u8; TICK_BYTES] {
         let mut out = [0; TICK_BYTES];
-        for (dst, w) in out.chunks_exact_mut(4).zip(self.words()) {
-            dst.copy_from_slice(&w.to_le_bytes());
-        }
+        put_words(&mut out, &self.words());
         out
     }
 
@@ -219,86 +208,56 @@ impl Tick {
     }
 }
 
-/// Reads `N` little-endian words from the front of `bytes` (zeros past its end).
-fn words<const N: usize>(bytes: &[u8]) -> [u32; N] {
-    let mut w = [0; N];
-    for (dst, src) in w.iter_mut().zip(bytes.chunks_exact(4)) {
-        *dst = <[u8; 4]>::try_from(src).map_or(0, u32::from_le_bytes);
-    }
-    w
-}
-
-/// A parsed RRP trace: the header and the ticks' bytes.
+/// A parsed RRP trace: its header and the ticks' bytes.
 #[derive(Debug, Clone, Copy)]
-pub struct Trace<'a> {
-    header: Header,
-    body: &'a [u8],
-}
+pub struct Trace<'a>(Header, &'a [u8]);
 
 impl<'a> Trace<'a> {
     /// Checks the magic, the version, the rows (each accepted by its description) and the length.
     pub fn parse(bytes: &'a [u8]) -> Result<Self, TraceError> {
-        let (header, body) = Header::parse(bytes)?;
-        let expected = usize::try_from(header.ticks)
-            .ok()
-            .and_then(|n| n.checked_mul(TICK_BYTES))
-            .unwrap_or(usize::MAX);
-        if expected != body.len() {
-            return Err(TraceError::Length {
-                expected: expected.saturating_add(bytes.len() - body.len()),
-                got: bytes.len(),
-            });
-        }
-        Ok(Self { header, body })
-    }
-
-    /// The header.
-    pub fn header(&self) -> &Header {
-        &self.header
+        let (header, rest) = Header::parse(bytes)?;
+        Ok(Self(
+            header,
+            checked_body(bytes, rest, header.ticks, TICK_BYTES)?,
+        ))
     }
 
     /// The ticks, in order.
     pub fn ticks(&self) -> impl Iterator<Item = Result<Tick, TraceError>> + 'a {
-        self.body
-            .chunks_exact(TICK_BYTES)
-            .map(|c| Tick::from_words(&words(c)))
+        let parse = |c: &[u8]| Tick::from_words(&words(c));
+        self.1.chunks_exact(TICK_BYTES).map(parse)
     }
 
-    /// Replays the trace through a fresh robot ([`Header::robot`]).
-    pub fn replay(&self) -> Result<Replay<'a>, TraceError> {
-        Ok(Replay {
-            robot: self.header.robot()?,
-            ticks: self.body.chunks_exact(TICK_BYTES),
-        })
+    /// Replays the trace through a fresh robot ([`Header::robot`]): each tick and the
+    /// [`Signature`] of the robot's step on it.
+    pub fn replay(
+        &self,
+    ) -> Result<impl Iterator<Item = Result<(Tick, Signature), TraceError>> + 'a, TraceError> {
+        let mut robot = self.0.robot()?;
+        Ok(self
+            .ticks()
+            .map(move |t| t.map(|t| (t, step(&mut robot, &t)))))
+    }
+
+    /// The header.
+    pub fn header(&self) -> &Header {
+        &self.0
     }
 }
 
-/// The replay: one robot step (and its telemetry) per tick.
-#[derive(Debug, Clone)]
-pub struct Replay<'a> {
-    robot: RrpRobot,
-    ticks: ChunksExact<'a, u8>,
-}
-
-impl Iterator for Replay<'_> {
-    type Item = Result<(Tick, Signature), TraceError>;
-
-    fn next(&mut self) -> Option<Self::Item> {
-        let bytes = self.ticks.next()?;
-        Some(Tick::from_words(&words(bytes)).map(|t| {
-            let out = self.robot.step(&t.input());
-            let [t1, t2, t3] = out.tau;
-            let fault = u32::from(out.fault.map_or(0, |c| c.code()));
-            let (tel, flags) = match self.robot.telemetry() {
-                Some(p) => (
-                    [p.0.u, p.0.p_err, p.0.dist_q_m],
-                    fault | 1 << 8 | u32::from(p.0.motion.code()) << 16,
-                ),
-                None => ([0.0; 3], fault),
-            };
-            let [u, p_err, dist] = tel;
-            let values = [t1, t2, t3, u, p_err, dist].map(f32::to_bits);
-            (t, Signature { values, flags })
-        }))
-    }
+/// The [`Signature`] of one robot step on tick `t` and of the telemetry after it.
+fn step(robot: &mut RrpRobot, t: &Tick) -> Signature {
+    let out = robot.step(&t.input());
+    let [t1, t2, t3] = out.tau;
+    let fault = u32::from(out.fault.map_or(0, |c| c.code()));
+    let (tel, flags) = match robot.telemetry() {
+        Some(p) => (
+            [p.0.u, p.0.p_err, p.0.dist_q_m],
+            fault | 1 << 8 | u32::from(p.0.motion.code()) << 16,
+        ),
+        None => ([0.0; 3], fault),
+    };
+    let [u, p_err, dist] = tel;
+    let values = [t1, t2, t3, u, p_err, dist].map(f32::to_bits);
+    Signature { values, flags }
 }

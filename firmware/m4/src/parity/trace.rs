@@ -278,7 +278,8 @@ impl Tick {
     }
 }
 
-fn put_words(out: &mut [u8], words: &[u32]) {
+/// Writes `words` little-endian into `out` (as far as both go).
+pub fn put_words(out: &mut [u8], words: &[u32]) {
     for (dst, w) in out.chunks_exact_mut(4).zip(words) {
         dst.copy_from_slice(&w.to_le_bytes());
     }
@@ -286,12 +287,36 @@ fn put_words(out: &mut [u8], words: &[u32]) {
 
 /// Reads `N` little-endian words from the front of `bytes` (zeros past its end; callers check
 /// the length first).
-fn get_words<const N: usize>(bytes: &[u8]) -> [u32; N] {
+pub fn get_words<const N: usize>(bytes: &[u8]) -> [u32; N] {
     let mut w = [0; N];
     for (dst, src) in w.iter_mut().zip(bytes.chunks_exact(4)) {
         *dst = <[u8; 4]>::try_from(src).map_or(0, u32::from_le_bytes);
     }
     w
+}
+
+/// `body`, the tail of the trace file `bytes` after its header, when it holds exactly `ticks`
+/// ticks of `tick_bytes`; else the length error (in bytes of the whole file).
+pub fn checked_body<'a>(
+    bytes: &[u8],
+    body: &'a [u8],
+    ticks: u32,
+    tick_bytes: usize,
+) -> Result<&'a [u8], TraceError> {
+    let head = bytes.len().saturating_sub(body.len());
+    let expected = usize::try_from(ticks)
+        .ok()
+        .and_then(|n| n.checked_mul(tick_bytes))
+        .and_then(|n| n.checked_add(head))
+        .unwrap_or(usize::MAX);
+    if expected == bytes.len() {
+        Ok(body)
+    } else {
+        Err(TraceError::Length {
+            expected,
+            got: bytes.len(),
+        })
+    }
 }
 
 /// A parsed trace: the header and the ticks' bytes (decoded one by one by [`Trace::ticks`]).
@@ -317,17 +342,7 @@ impl<'a> Trace<'a> {
                 got: bytes.len(),
             })?;
         let header = Header::from_words(&get_words(head))?;
-        let expected = usize::try_from(header.ticks)
-            .ok()
-            .and_then(|n| n.checked_mul(TICK_BYTES))
-            .and_then(|n| n.checked_add(HEADER_BYTES))
-            .unwrap_or(usize::MAX);
-        if expected != bytes.len() {
-            return Err(TraceError::Length {
-                expected,
-                got: bytes.len(),
-            });
-        }
+        checked_body(bytes, body, header.ticks, TICK_BYTES)?;
         Ok(Self { header, body })
     }
 
