@@ -550,7 +550,7 @@ impl Float {
             word: (start / 32) as usize,
             min,
             max,
-            usable: start % 32 == 0
+            usable: start.is_multiple_of(32)
                 && sig.len == 32
                 && start + 32 <= 8 * dlc as u32
                 && min.is_finite()
