@@ -36,5 +36,8 @@ fn main() {
     );
     fs::write(out.join("store.rs"), consts).expect("write store.rs");
     println!("cargo:rustc-link-search={}", out.display());
+    // Identical code folding: functions with the same machine code (generic instances that
+    // compile alike) are linked once (issue 15's flash budget, docs/board.md).
+    println!("cargo:rustc-link-arg-bins=--icf=all");
     println!("cargo:rerun-if-changed=build.rs");
 }

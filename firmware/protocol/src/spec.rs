@@ -239,8 +239,8 @@ impl SignalSpec {
     /// Physical value -> raw bits (right-aligned, masked to `len`). Refuses non-finite and
     /// out-of-range values; rounds to the nearest quantum.
     ///
-    /// Always inlined: every caller passes a row of the constant table, so each signal's
-    /// checks and scaling fold into a few instructions.
+    /// Always inlined: a caller of the control schedule passes a row of the constant table, so
+    /// each signal's checks and scaling fold into a few instructions ([`encode_payload`]).
     #[inline(always)]
     pub fn to_raw(&self, message: &'static str, value: f32) -> Result<u64, ValueError> {
         if !value.is_finite() {
@@ -396,12 +396,57 @@ pub(crate) const fn round_half_away(x: f32) -> i32 {
     r
 }
 
+/// Whether the controller's codec of a row is unrolled at each use: the rows of the control
+/// schedule (a nominal period, `period_s > 0`) that the controller sends (encode: torque,
+/// telemetry, heartbeat, progress) or receives (decode: joint states, force readings, host
+/// heartbeats) fold every signal's checks and scaling into a few instructions from the
+/// constant table; every other row (commands, parameters, answers: `period_s == 0`, and what
+/// only the host reads) shares one table-walking codec ([`encode_values`], [`decode_values`]),
+/// which keeps the flash small (issue 15, docs/board.md). Same bits and errors either way.
+const fn unrolled(spec: &MessageSpec, encode: bool) -> bool {
+    if spec.period_s <= 0.0 {
+        return false;
+    }
+    if encode {
+        return matches!(spec.sender, Endpoint::Controller);
+    }
+    let mut rest = spec.receivers;
+    while let [first, tail @ ..] = rest {
+        if matches!(first, Endpoint::Controller) {
+            return true;
+        }
+        rest = tail;
+    }
+    false
+}
+
 /// Packs a typed message into `(data, dlc)` using its table row (the payload as one
-/// little-endian 128-bit word, so a signal may sit anywhere in the 12 bytes).
+/// little-endian 128-bit word, so a signal may sit anywhere in the 12 bytes); unrolled for a
+/// row of the control schedule ([`unrolled`]).
 #[inline(always)]
 pub fn encode_payload<P: Payload>(p: &P) -> Result<([u8; MAX_DLC], u8), ValueError> {
-    let spec = P::SPEC;
-    let values = p.to_values();
+    if const { unrolled(P::SPEC, true) } {
+        encode_with(P::SPEC, &p.to_values())
+    } else {
+        encode_values(P::SPEC, &p.to_values())
+    }
+}
+
+/// [`encode_payload`] of the values `values` of row `spec`, not unrolled (one copy for every
+/// event row).
+#[inline(never)]
+pub fn encode_values(
+    spec: &'static MessageSpec,
+    values: &Values,
+) -> Result<([u8; MAX_DLC], u8), ValueError> {
+    encode_with(spec, values)
+}
+
+#[inline(always)]
+fn encode_with(
+    spec: &'static MessageSpec,
+    values: &Values,
+) -> Result<([u8; MAX_DLC], u8), ValueError> {
     let mut word = 0u128;
     for (sig, &v) in spec.signals.iter().zip(values.iter()) {
         let bits = sig.to_raw(spec.name, v)?;
@@ -416,10 +461,27 @@ pub fn encode_payload<P: Payload>(p: &P) -> Result<([u8; MAX_DLC], u8), ValueErr
     Ok((data, spec.dlc))
 }
 
-/// Unpacks a typed message from a frame's data using its table row (length checked first).
+/// Unpacks a typed message from a frame's data using its table row (length checked first);
+/// unrolled for a row of the control schedule ([`unrolled`]).
 #[inline(always)]
 pub fn decode_payload<P: Payload>(data: &[u8]) -> Result<P, DecodeError> {
-    let spec = P::SPEC;
+    let values = if const { unrolled(P::SPEC, false) } {
+        decode_with(P::SPEC, data)?
+    } else {
+        decode_values(P::SPEC, data)?
+    };
+    Ok(P::from_values(&values)?)
+}
+
+/// The values of row `spec` in `data` ([`decode_payload`] before the typed message), not
+/// unrolled (one copy for every event row).
+#[inline(never)]
+pub fn decode_values(spec: &'static MessageSpec, data: &[u8]) -> Result<Values, DecodeError> {
+    decode_with(spec, data)
+}
+
+#[inline(always)]
+fn decode_with(spec: &'static MessageSpec, data: &[u8]) -> Result<Values, DecodeError> {
     if data.len() != usize::from(spec.dlc) {
         return Err(DecodeError::WrongLength {
             message: spec.name,
@@ -443,7 +505,7 @@ pub fn decode_payload<P: Payload>(data: &[u8]) -> Result<P, DecodeError> {
         let bits = word.checked_shr(u32::from(sig.start)).unwrap_or(0) as u64;
         *slot = sig.from_raw(spec.name, bits)?;
     }
-    Ok(P::from_values(&values)?)
+    Ok(values)
 }
 
 #[cfg(test)]
