@@ -38,6 +38,16 @@ pub enum Encoding {
     },
 }
 
+/// Text only the host reads (the DBC's comments, the docs): `text` on the host, empty on the
+/// MCU (`target_os = "none"`), where nothing reads it and it would take flash (issue 15).
+pub const fn host_text(text: &'static str) -> &'static str {
+    if cfg!(target_os = "none") {
+        ""
+    } else {
+        text
+    }
+}
+
 /// One signal of a message (a row of the table).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SignalSpec {
@@ -55,7 +65,7 @@ pub struct SignalSpec {
     pub choices: &'static [(u8, &'static str)],
     /// This signal carries the protocol version and must equal [`PROTOCOL_VERSION`].
     pub is_version: bool,
-    /// One-line description (DBC comment).
+    /// One-line description (DBC comment; empty on the MCU, [`host_text`]).
     pub comment: &'static str,
 }
 
@@ -170,7 +180,7 @@ pub struct MessageSpec {
     pub receivers: &'static [Endpoint],
     /// Nominal transmit period in the control schedule, s (0 = on event only).
     pub period_s: f32,
-    /// One-line description (DBC comment).
+    /// One-line description (DBC comment; empty on the MCU, [`host_text`]).
     pub comment: &'static str,
     /// The signals, in the order of the typed struct's fields.
     pub signals: &'static [SignalSpec],

@@ -15,7 +15,7 @@ use super::enums::{
     ModeRequest, NodeState, ParamResult, RrpMotionCode,
 };
 use super::frame::{is_fd_length, MAX_DLC};
-use super::spec::Unit;
+use super::spec::{host_text, Unit};
 use super::spec::{Encoding, Endpoint, JointQuantity, JointRef, MessageSpec, Role, SignalSpec};
 
 /// No unit (counts, codes, ids).
@@ -94,7 +94,7 @@ const fn uint(
         unit: NO_UNIT,
         choices: &[],
         is_version: false,
-        comment,
+        comment: host_text(comment),
     }
 }
 
@@ -196,7 +196,7 @@ const fn float(
         unit,
         choices: &[],
         is_version: false,
-        comment,
+        comment: host_text(comment),
     }
 }
 
@@ -213,7 +213,7 @@ pub static HEARTBEAT: MessageSpec = MessageSpec {
     sender: Endpoint::Controller,
     receivers: &[Endpoint::Host, Endpoint::Joints],
     period_s: 0.1,
-    comment: "Controller state, latched fault, refused-frame counters by kind, protocol version, arm token, warnings",
+    comment: host_text("Controller state, latched fault, refused-frame counters by kind, protocol version, arm token, warnings"),
     signals: &[
         version(0),
         choice("state", 8, 8, NodeState::CHOICES, "Node state"),
@@ -267,7 +267,7 @@ pub static MODE_COMMAND: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "State transition request; carries the sender's protocol version",
+    comment: host_text("State transition request; carries the sender's protocol version"),
     signals: &[
         version(0),
         choice(
@@ -289,7 +289,7 @@ pub static SETPOINT: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "Desired tangent velocity u_d and normal force lambda_d, seed (19)/(24)",
+    comment: host_text("Desired tangent velocity u_d and normal force lambda_d, seed (19)/(24)"),
     signals: &[
         float(
             "u_d",
@@ -319,7 +319,7 @@ pub static GAINS: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "Feedback gains of seed (24); 0 disables that feedback term",
+    comment: host_text("Feedback gains of seed (24); 0 disables that feedback term"),
     signals: &[
         float(
             "k_u",
@@ -349,7 +349,7 @@ pub static LAMBDA_SOURCE: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "Lambda for (24): model (18) with one-step delay, or the F/T sensor",
+    comment: host_text("Lambda for (24): model (18) with one-step delay, or the F/T sensor"),
     signals: &[choice(
         "source",
         0,
@@ -376,7 +376,7 @@ pub static TORQUE_COMMAND: MessageSpec = MessageSpec {
     sender: Endpoint::Controller,
     receivers: &[Endpoint::Joints, Endpoint::Host],
     period_s: 0.001,
-    comment: "Joint torques (N for a prismatic joint) of all joints, one frame per tick",
+    comment: host_text("Joint torques (N for a prismatic joint) of all joints, one frame per tick"),
     signals: &[
         sint("tau_1", 8, 24, 0.001, effort(0), "Joint 1 torque"),
         sint("tau_2", 40, 24, 0.001, effort(1), "Joint 2 torque"),
@@ -406,7 +406,7 @@ pub static TELEMETRY: MessageSpec = MessageSpec {
     sender: Endpoint::Controller,
     receivers: TO_HOST,
     period_s: 0.01,
-    comment: "Reduced velocity u (14), lambda, the errors e_u, e_lambda of (24), saturation flags",
+    comment: host_text("Reduced velocity u (14), lambda, the errors e_u, e_lambda of (24), saturation flags"),
     signals: &[
         sint("u", 0, 22, 1e-5, Unit::Si("m/s"), "Reduced velocity u, (14)"),
         sint("e_u", 22, 22, 1e-5, Unit::Si("m/s"), "e_u = u_d - u"),
@@ -437,7 +437,7 @@ pub static PARAM_SET: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "Write a parameter by id (ids are defined by the node)",
+    comment: host_text("Write a parameter by id (ids are defined by the node)"),
     signals: &[
         count("param_id", 0, 16, "Parameter id"),
         float("value", 16, -1.0e6, 1.0e6, Unit::Si(""), "New value (SI)"),
@@ -453,7 +453,7 @@ pub static PARAM_GET: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "Read a parameter by id",
+    comment: host_text("Read a parameter by id"),
     signals: &[count("param_id", 0, 16, "Parameter id")],
 };
 
@@ -466,7 +466,7 @@ pub static PARAM_ACK: MessageSpec = MessageSpec {
     sender: Endpoint::Controller,
     receivers: TO_HOST,
     period_s: 0.0,
-    comment: "Parameter value after a get or set, and the result code",
+    comment: host_text("Parameter value after a get or set, and the result code"),
     signals: &[
         count("param_id", 0, 16, "Parameter id"),
         float(
@@ -490,7 +490,9 @@ pub static JOINT_STATE: MessageSpec = MessageSpec {
     sender: Endpoint::Joints,
     receivers: CONTROLLER_AND_HOST,
     period_s: 0.001,
-    comment: "Position and velocity of one joint (rad or m), one frame per joint per tick",
+    comment: host_text(
+        "Position and velocity of one joint (rad or m), one frame per joint per tick",
+    ),
     signals: &[
         sint(
             "q",
@@ -526,7 +528,9 @@ pub static FORCE_READING: MessageSpec = MessageSpec {
     sender: Endpoint::ForceSensor,
     receivers: CONTROLLER_AND_HOST,
     period_s: 0.001,
-    comment: "Measured constraint force lambda_meas (sign of seed (12)), status, sequence",
+    comment: host_text(
+        "Measured constraint force lambda_meas (sign of seed (12)), status, sequence",
+    ),
     signals: &[
         sint("lambda_meas", 0, 24, 1e-3, Unit::Si("N"), "Measured lambda"),
         choice("status", 24, 4, ForceStatus::CHOICES, "Reading status"),
@@ -549,7 +553,7 @@ pub static RRP_MOTION: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "RRP arm: gravity hold (4) at q_hold, self-motion (5) with p held, or stop",
+    comment: host_text("RRP arm: gravity hold (4) at q_hold, self-motion (5) with p held, or stop"),
     signals: &[choice(
         "motion",
         0,
@@ -568,7 +572,7 @@ pub static RRP_PROGRESS: MessageSpec = MessageSpec {
     sender: Endpoint::Controller,
     receivers: TO_HOST,
     period_s: 0.01,
-    comment: "RRP arm: potential energy U, |p - p0|, distance to the seed's q_m, motion",
+    comment: host_text("RRP arm: potential energy U, |p - p0|, distance to the seed's q_m, motion"),
     signals: &[
         float(
             "U",
@@ -608,7 +612,7 @@ pub static CONFIG_SAVE: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "Store the configuration in force in flash (Config only; loaded at boot); answered by ParamAck 0xFF17",
+    comment: host_text("Store the configuration in force in flash (Config only; loaded at boot); answered by ParamAck 0xFF17"),
     signals: &[version(0)],
 };
 
@@ -622,7 +626,7 @@ pub static CONFIG_ERASE: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "Forget the stored configuration: defaults at the next boot (Config only); answered by ParamAck 0xFF18",
+    comment: host_text("Forget the stored configuration: defaults at the next boot (Config only); answered by ParamAck 0xFF18"),
     signals: &[version(0)],
 };
 
@@ -636,7 +640,7 @@ pub static HOST_HEARTBEAT: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.1,
-    comment: "The host is alive; echoes the arm token of the node's latest Heartbeat",
+    comment: host_text("The host is alive; echoes the arm token of the node's latest Heartbeat"),
     signals: &[
         version(0),
         count(
@@ -657,7 +661,7 @@ pub static LINK_COMMAND: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "Payload link (Ex. 2): hold, identify the payload on the exciting trajectory, stop, apply the identified payload to the feedforward",
+    comment: host_text("Payload link (Ex. 2): hold, identify the payload on the exciting trajectory, stop, apply the identified payload to the feedforward"),
     signals: &[choice(
         "command",
         0,
@@ -677,7 +681,7 @@ pub static LINK_IDENT: MessageSpec = MessageSpec {
     sender: Endpoint::Controller,
     receivers: TO_HOST,
     period_s: 0.01,
-    comment: "Payload link (Ex. 2): estimates of (8) (m_p, I_p) or of (10) (I_p + m_p l^2, 0), standard errors, identification state and verdict",
+    comment: host_text("Payload link (Ex. 2): estimates of (8) (m_p, I_p) or of (10) (I_p + m_p l^2, 0), standard errors, identification state and verdict"),
     signals: &[
         float(
             "theta_1",
