@@ -2,6 +2,7 @@
 //! unpacks any row of it (little-endian / Intel bit numbering, as DBC `@1`).
 use super::error::{DecodeError, ValueError};
 use super::frame::MAX_DLC;
+use super::table::cmd;
 use super::PROTOCOL_VERSION;
 
 /// Most signals in one message (one per byte at most in this set).
@@ -407,17 +408,22 @@ pub(crate) const fn round_half_away(x: f32) -> i32 {
 }
 
 /// Whether the controller's codec of a row is unrolled at each use: the rows of the control
-/// schedule (a nominal period, `period_s > 0`) that the controller sends (encode: torque,
-/// telemetry, heartbeat, progress) or receives (decode: joint states, force readings, host
-/// heartbeats) fold every signal's checks and scaling into a few instructions from the
-/// constant table; every other row (commands, parameters, answers: `period_s == 0`, and what
-/// only the host reads) shares one table-walking codec ([`encode_values`], [`decode_values`]),
-/// which keeps the flash small (issue 15, docs/board.md). Same bits and errors either way.
+/// schedule (a nominal period, `period_s > 0`) that the controller sends (encode: heartbeat,
+/// progress, identification) or receives (decode: force readings, host heartbeats) fold every
+/// signal's checks and scaling into a few instructions from the constant table; every other
+/// row shares one table-walking codec ([`encode_values`], [`decode_values`]), which keeps the
+/// flash small (issue 15, docs/board.md): commands, parameters, answers (`period_s == 0`),
+/// what only the host reads, and the rows whose per-tick codec is [`super::fast`]'s
+/// (`JointState` decode, `TorqueCommand` and `Telemetry` encode). Same bits and errors either
+/// way.
 const fn unrolled(spec: &MessageSpec, encode: bool) -> bool {
-    if spec.period_s <= 0.0 {
+    if spec.period_s <= 0.0 || spec.cmd == cmd::JOINT_STATE {
         return false;
     }
     if encode {
+        if spec.cmd == cmd::TORQUE || spec.cmd == cmd::TELEMETRY {
+            return false;
+        }
         return matches!(spec.sender, Endpoint::Controller);
     }
     let mut rest = spec.receivers;
