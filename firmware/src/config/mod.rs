@@ -61,7 +61,9 @@ pub struct Field {
 
 impl Field {
     /// Accepts `value` when it is finite, inside the range, and whole for an integer or a
-    /// choice; otherwise [`Error::OutOfRange`] naming this field and the value.
+    /// choice; otherwise [`Error::OutOfRange`] naming this field and the value. Out of line:
+    /// one copy for every row's set (issue 15's flash budget; no control step sets a row).
+    #[inline(never)]
     pub fn check(&'static self, value: f32) -> Result<f32, Error> {
         let above_min = if self.min_open {
             value > self.min
@@ -155,8 +157,14 @@ impl From<Error> for ParamResult {
 pub trait Value: Copy {
     /// The wire form.
     fn to_wire(self) -> f32;
-    /// From the wire form, after [`Field::check`] against `field`.
-    fn from_wire(value: f32, field: &'static Field) -> Result<Self, Error>;
+    /// The value of a wire form that passed [`Field::check`] against its row; `None` where
+    /// the type holds no such value (an integer beyond 2^24, a code that names no choice).
+    fn from_checked(value: f32) -> Option<Self>;
+    /// From the wire form, after [`Field::check`] against `field` (then [`Value::from_checked`];
+    /// [`Error::OutOfRange`] with `value` for either refusal).
+    fn from_wire(value: f32, field: &'static Field) -> Result<Self, Error> {
+        Self::from_checked(field.check(value)?).ok_or(Error::OutOfRange { field, value })
+    }
 }
 
 impl Value for f32 {
@@ -165,8 +173,9 @@ impl Value for f32 {
         self
     }
 
-    fn from_wire(value: f32, field: &'static Field) -> Result<Self, Error> {
-        field.check(value)
+    #[inline]
+    fn from_checked(value: f32) -> Option<Self> {
+        Some(value)
     }
 }
 
@@ -177,14 +186,10 @@ impl Value for u32 {
         self as f32
     }
 
-    fn from_wire(value: f32, field: &'static Field) -> Result<Self, Error> {
-        let v = field.check(value)?;
-        if !(0.0..=16_777_216.0).contains(&v) {
-            return Err(Error::OutOfRange { field, value });
-        }
+    fn from_checked(v: f32) -> Option<Self> {
         // whole and in [0, 2^24] after the checks: exact
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-        Ok(v as u32)
+        (0.0..=16_777_216.0).contains(&v).then_some(v as u32)
     }
 }
 
@@ -205,17 +210,16 @@ pub fn choice_to_wire<T: Choice>(c: T) -> f32 {
     f32::from(c.code())
 }
 
-/// A choice from its wire form; for the [`Value`] impls of [`described_enum!`].
-pub fn choice_from_wire<T: Choice>(value: f32, field: &'static Field) -> Result<T, Error> {
-    let v = field.check(value)?;
+/// A choice from its checked wire form ([`Value::from_checked`]); for the [`Value`] impls of
+/// [`described_enum!`].
+pub fn choice_from_checked<T: Choice>(v: f32) -> Option<T> {
     // whole and within the codes after the check
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    let code = if (0.0..=255.0).contains(&v) {
+    if (0.0..=255.0).contains(&v) {
         T::from_code(v as u8)
     } else {
         None
-    };
-    code.ok_or(Error::OutOfRange { field, value })
+    }
 }
 
 /// A configuration described row by row ([`described!`]).
@@ -487,11 +491,8 @@ macro_rules! described_enum {
             fn to_wire(self) -> f32 {
                 $crate::config::choice_to_wire(self)
             }
-            fn from_wire(
-                value: f32,
-                field: &'static $crate::config::Field,
-            ) -> Result<Self, $crate::config::Error> {
-                $crate::config::choice_from_wire(value, field)
+            fn from_checked(value: f32) -> Option<Self> {
+                $crate::config::choice_from_checked(value)
             }
         }
     };
@@ -578,11 +579,20 @@ macro_rules! described {
             fn set(&mut self, id: u16, value: f32) -> Result<(), $crate::config::Error> {
                 let field = <Self as $crate::config::Described>::field(id)
                     .ok_or($crate::config::Error::UnknownId(id))?;
-                match id {
-                    $($id => self.$field = <$ty as $crate::config::Value>::from_wire(value, field)?,)+
-                    _ => {}
+                // One check for every row (`Value::from_wire` in one place), then the row's
+                // conversion and store.
+                let checked = field.check(value)?;
+                let stored = match id {
+                    $($id => <$ty as $crate::config::Value>::from_checked(checked)
+                        .map(|v| self.$field = v)
+                        .is_some(),)+
+                    _ => true,
+                };
+                if stored {
+                    Ok(())
+                } else {
+                    Err($crate::config::Error::OutOfRange { field, value })
                 }
-                Ok(())
             }
         }
     };
