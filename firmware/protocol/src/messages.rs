@@ -15,9 +15,11 @@ use super::PROTOCOL_VERSION;
 /// Number of joints a torque command carries (the RRP arm has three, the RP arm two).
 pub const MAX_JOINTS: usize = 3;
 
-/// A value already checked to be an integer in `0..=255` by the codec.
+/// A value already checked to be an integer in `0..=255` by the codec. Out of line: one copy
+/// of the saturating cast for every field (issue 15's flash budget).
 // Values reaching here passed the row's raw-range check, so the cast is exact.
 #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+#[inline(never)]
 fn small(v: f32) -> u8 {
     v as u8
 }
