@@ -60,13 +60,16 @@ pub struct SignalSpec {
     pub len: u8,
     /// Integer or float encoding, with its range.
     pub encoding: Encoding,
-    /// SI unit (fixed, or the joint's: rad or m, rad/s or m/s, N m or N).
+    /// SI unit (fixed, or the joint's: rad or m, rad/s or m/s, N m or N). Host only (the DBC,
+    /// the docs): not on the MCU (`target_os = "none"`, issue 15's flash budget).
+    #[cfg(not(target_os = "none"))]
     pub unit: Unit,
     /// For enumerated signals, the valid codes and their names (DBC `VAL_`); empty otherwise.
     pub choices: &'static [(u8, &'static str)],
     /// This signal carries the protocol version and must equal [`PROTOCOL_VERSION`].
     pub is_version: bool,
-    /// One-line description (DBC comment; empty on the MCU, [`host_text`]).
+    /// One-line description (DBC comment). Host only, as `unit`.
+    #[cfg(not(target_os = "none"))]
     pub comment: &'static str,
 }
 

@@ -73,6 +73,8 @@ pub mod ack_id {
 }
 
 /// Unsigned integer, scale 1, raw `0..=raw_max`.
+// the unit and comment are host text (not on the MCU: `SignalSpec`)
+#[cfg_attr(target_os = "none", allow(unused_variables))]
 const fn uint(
     name: &'static str,
     start: u8,
@@ -91,15 +93,19 @@ const fn uint(
             raw_min: 0,
             raw_max,
         },
+        #[cfg(not(target_os = "none"))]
         unit: NO_UNIT,
         choices: &[],
         is_version: false,
-        comment: host_text(comment),
+        #[cfg(not(target_os = "none"))]
+        comment,
     }
 }
 
 /// Signed scaled integer with the symmetric range `-(2^(len-1) - 1)..=2^(len-1) - 1` (the most
 /// negative code is refused, so the range is symmetric about 0).
+// the unit and comment are host text (not on the MCU: `SignalSpec`)
+#[cfg_attr(target_os = "none", allow(unused_variables))]
 const fn sint(
     name: &'static str,
     start: u8,
@@ -117,12 +123,15 @@ const fn sint(
             raw_min: -raw_max,
             raw_max,
         },
+        #[cfg(not(target_os = "none"))]
         unit,
         ..uint(name, start, len, raw_max, comment)
     }
 }
 
 /// Unsigned scaled integer `0..=2^len - 1` times `scale` (a magnitude, e.g. a standard error).
+// the unit and comment are host text (not on the MCU: `SignalSpec`)
+#[cfg_attr(target_os = "none", allow(unused_variables))]
 const fn ufix(
     name: &'static str,
     start: u8,
@@ -140,6 +149,7 @@ const fn ufix(
             raw_min: 0,
             raw_max,
         },
+        #[cfg(not(target_os = "none"))]
         unit,
         ..uint(name, start, len, raw_max, comment)
     }
@@ -180,6 +190,8 @@ const fn version(start: u8) -> SignalSpec {
     }
 }
 
+// the unit and comment are host text (not on the MCU: `SignalSpec`)
+#[cfg_attr(target_os = "none", allow(unused_variables))]
 const fn float(
     name: &'static str,
     start: u8,
@@ -193,10 +205,12 @@ const fn float(
         start,
         len: 32,
         encoding: Encoding::F32 { min, max },
+        #[cfg(not(target_os = "none"))]
         unit,
         choices: &[],
         is_version: false,
-        comment: host_text(comment),
+        #[cfg(not(target_os = "none"))]
+        comment,
     }
 }
 

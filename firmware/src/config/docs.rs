@@ -1,8 +1,12 @@
 //! The Markdown table of every described parameter (docs/parameters.md is this text; a test
 //! compares them), written through `core::fmt::Write` (no heap).
-use core::fmt::{self, Write};
+use core::fmt;
+#[cfg(not(target_os = "none"))]
+use core::fmt::Write;
 
-use super::{all_sections, Field, Kind, Section, ROBOTS};
+#[cfg(not(target_os = "none"))]
+use super::{all_sections, Section, ROBOTS};
+use super::{Field, Kind};
 
 /// A field's range as the docs show it: `(0, 1]`, `[2, 10000], whole`, `model (0), sensor (1)`.
 #[derive(Debug, Clone, Copy)]
@@ -49,7 +53,9 @@ impl fmt::Display for Default<'_> {
     }
 }
 
-/// One section's table: name (TOML key), wire id, unit, range, default, description.
+/// One section's table: name (TOML key), wire id, unit, range, default, description (host
+/// only: the rows' units and docs are not on the MCU).
+#[cfg(not(target_os = "none"))]
 pub fn write_section(w: &mut impl Write, s: &Section) -> fmt::Result {
     writeln!(w, "## {} (`{}`)\n", s.title, s.name)?;
     writeln!(w, "| name | id | unit | range | default | description |")?;
@@ -70,7 +76,8 @@ pub fn write_section(w: &mut impl Write, s: &Section) -> fmt::Result {
 }
 
 /// The whole parameter reference: a preamble, which sections each robot's TOML file holds,
-/// then every section's table ([`all_sections`]).
+/// then every section's table ([`all_sections`]); host only.
+#[cfg(not(target_os = "none"))]
 pub fn write_markdown(w: &mut impl Write) -> fmt::Result {
     writeln!(w, "# Parameters\n")?;
     writeln!(

@@ -43,7 +43,9 @@ pub struct Field {
     pub name: &'static str,
     /// Wire id of `ParamSet`/`ParamGet`/`ParamAck`.
     pub id: u16,
-    /// SI unit ("" for pure numbers and choices).
+    /// SI unit ("" for pure numbers and choices). Host only: not on the MCU
+    /// (`target_os = "none"`), where nothing reads it (issue 15's flash budget).
+    #[cfg(not(target_os = "none"))]
     pub unit: &'static str,
     /// Lower bound (the first code for a choice).
     pub min: f32,
@@ -55,7 +57,8 @@ pub struct Field {
     pub default: f32,
     /// Real, integer or choice.
     pub kind: Kind,
-    /// The field's doc comment, line by line (the user documentation).
+    /// The field's doc comment, line by line (the user documentation). Host only, as `unit`.
+    #[cfg(not(target_os = "none"))]
     pub doc: &'static [&'static str],
 }
 
@@ -91,6 +94,7 @@ impl Field {
     }
 
     /// The doc comment as one line (the lines joined by spaces).
+    #[cfg(not(target_os = "none"))]
     pub fn doc_line(&self) -> DocLine {
         DocLine(self.doc)
     }
@@ -598,21 +602,6 @@ macro_rules! described {
     };
 }
 
-/// A row's doc lines (internal to [`described!`]): none on the MCU (`target_os = "none"`),
-/// where nothing reads them (the docs table is written on the host) and they would take
-/// about 8 KB of the board's flash.
-#[doc(hidden)]
-#[macro_export]
-macro_rules! __described_doc {
-    ($($doc:literal),*) => {
-        if cfg!(target_os = "none") {
-            &[]
-        } else {
-            &[$($doc),*]
-        }
-    };
-}
-
 /// The `Field` of a row (internal to [`described!`]).
 #[doc(hidden)]
 #[macro_export]
@@ -622,13 +611,15 @@ macro_rules! __described_field {
         $crate::config::Field {
             name: $name,
             id: $id,
+            #[cfg(not(target_os = "none"))]
             unit: $unit,
             min: $lo,
             min_open: $crate::__described_open!($op),
             max: $hi,
             default: $default,
             kind: $crate::config::Kind::Real,
-            doc: $crate::__described_doc!($($doc),*),
+            #[cfg(not(target_os = "none"))]
+            doc: &[$($doc),*],
         }
     };
     ($ty:ty, $default:expr, [$($doc:literal),*],
@@ -636,26 +627,30 @@ macro_rules! __described_field {
         $crate::config::Field {
             name: $name,
             id: $id,
+            #[cfg(not(target_os = "none"))]
             unit: $unit,
             min: $lo as f32,
             min_open: false,
             max: $hi as f32,
             default: $default as f32,
             kind: $crate::config::Kind::Integer,
-            doc: $crate::__described_doc!($($doc),*),
+            #[cfg(not(target_os = "none"))]
+            doc: &[$($doc),*],
         }
     };
     ($ty:ty, $default:expr, [$($doc:literal),*], choice($name:literal, $id:literal)) => {
         $crate::config::Field {
             name: $name,
             id: $id,
+            #[cfg(not(target_os = "none"))]
             unit: "",
             min: 0.0,
             min_open: false,
             max: (<$ty as $crate::config::Choice>::CHOICES.len() - 1) as f32,
             default: $default as u8 as f32,
             kind: $crate::config::Kind::Choice(<$ty as $crate::config::Choice>::CHOICES),
-            doc: $crate::__described_doc!($($doc),*),
+            #[cfg(not(target_os = "none"))]
+            doc: &[$($doc),*],
         }
     };
 }
