@@ -410,16 +410,21 @@ pub(crate) const fn round_half_away(x: f32) -> i32 {
     r
 }
 
-/// Whether the controller's codec of a row is unrolled at each use: the rows of the control
+/// Whether the codec of a row is unrolled at each use. Always, unless the feature
+/// `compact-codec` is on (the board image, firmware/board-g4, for issue 15's flash budget; the
+/// emulated-M4 benchmarks and the host build without it): then only the rows of the control
 /// schedule (a nominal period, `period_s > 0`) that the controller sends (encode: heartbeat,
 /// progress, identification) or receives (decode: force readings, host heartbeats) fold every
-/// signal's checks and scaling into a few instructions from the constant table; every other
-/// row shares one table-walking codec ([`encode_values`], [`decode_values`]), which keeps the
-/// flash small (issue 15, docs/board.md): commands, parameters, answers (`period_s == 0`),
-/// what only the host reads, and the rows whose per-tick codec is [`super::fast`]'s
-/// (`JointState` decode, `TorqueCommand` and `Telemetry` encode). Same bits and errors either
-/// way.
+/// signal's checks and scaling into a few instructions from the constant table, and every
+/// other row shares one table-walking codec ([`encode_values`], [`decode_values`]):
+/// commands, parameters, answers (`period_s == 0`), what only the host reads, and the rows
+/// whose per-tick codec is [`super::fast`]'s (`JointState` decode, `TorqueCommand` and
+/// `Telemetry` encode). The same function body either way (`encode_with`, `decode_with`),
+/// so the same bits and errors; only where it is inlined differs.
 const fn unrolled(spec: &MessageSpec, encode: bool) -> bool {
+    if !cfg!(feature = "compact-codec") {
+        return true;
+    }
     if spec.period_s <= 0.0 || spec.cmd == cmd::JOINT_STATE {
         return false;
     }
