@@ -77,24 +77,16 @@ impl fmt::Display for ModelError {
 
 impl core::error::Error for ModelError {}
 
-/// The refusal of parameter `name` = `value` (out of line: off the nominal path, and one copy
-/// of the error's construction for every check, issue 15's flash budget).
-#[cold]
-#[inline(never)]
-fn invalid(name: &'static str, value: f32, expected: &'static str) -> ModelError {
-    ModelError::InvalidParameter {
-        name,
-        value,
-        expected,
-    }
-}
-
 /// Accepts a finite parameter.
 pub fn finite(name: &'static str, value: f32) -> Result<f32, ModelError> {
     if value.is_finite() {
         Ok(value)
     } else {
-        Err(invalid(name, value, "a finite number"))
+        Err(ModelError::InvalidParameter {
+            name,
+            value,
+            expected: "a finite number",
+        })
     }
 }
 
@@ -103,7 +95,11 @@ pub fn positive(name: &'static str, value: f32) -> Result<f32, ModelError> {
     if value.is_finite() && value > 0.0 {
         Ok(value)
     } else {
-        Err(invalid(name, value, "a finite number > 0"))
+        Err(ModelError::InvalidParameter {
+            name,
+            value,
+            expected: "a finite number > 0",
+        })
     }
 }
 
@@ -112,7 +108,11 @@ pub fn non_negative(name: &'static str, value: f32) -> Result<f32, ModelError> {
     if value.is_finite() && value >= 0.0 {
         Ok(value)
     } else {
-        Err(invalid(name, value, "a finite number >= 0"))
+        Err(ModelError::InvalidParameter {
+            name,
+            value,
+            expected: "a finite number >= 0",
+        })
     }
 }
 
@@ -181,7 +181,11 @@ fn within_bound(name: &'static str, value: f32, expected: &'static str) -> Resul
     if value.abs() <= crate::model::MAX_PARAM {
         Ok(value)
     } else {
-        Err(invalid(name, value, expected))
+        Err(ModelError::InvalidParameter {
+            name,
+            value,
+            expected,
+        })
     }
 }
 

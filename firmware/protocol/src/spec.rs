@@ -2,6 +2,7 @@
 //! unpacks any row of it (little-endian / Intel bit numbering, as DBC `@1`).
 use super::error::{DecodeError, ValueError};
 use super::frame::MAX_DLC;
+#[cfg(feature = "compact-codec")]
 use super::table::cmd;
 use super::PROTOCOL_VERSION;
 
@@ -410,21 +411,19 @@ pub(crate) const fn round_half_away(x: f32) -> i32 {
     r
 }
 
-/// Whether the codec of a row is unrolled at each use. Always, unless the feature
-/// `compact-codec` is on (the board image, firmware/board-g4, for issue 15's flash budget; the
-/// emulated-M4 benchmarks and the host build without it): then only the rows of the control
+/// With the feature `compact-codec` (the board image, firmware/board-g4, for issue 15's flash
+/// budget; the emulated-M4 benchmarks and the host build without it, and then every row's codec
+/// is unrolled at each use): whether a row's codec is unrolled. Only the rows of the control
 /// schedule (a nominal period, `period_s > 0`) that the controller sends (encode: heartbeat,
 /// progress, identification) or receives (decode: force readings, host heartbeats) fold every
 /// signal's checks and scaling into a few instructions from the constant table, and every
 /// other row shares one table-walking codec ([`encode_values`], [`decode_values`]):
 /// commands, parameters, answers (`period_s == 0`), what only the host reads, and the rows
 /// whose per-tick codec is [`super::fast`]'s (`JointState` decode, `TorqueCommand` and
-/// `Telemetry` encode). The same function body either way (`encode_with`, `decode_with`),
-/// so the same bits and errors; only where it is inlined differs.
+/// `Telemetry` encode). The same text either way (the macros `pack` and `unpack`), so the
+/// same bits and errors; only where it is inlined differs.
+#[cfg(feature = "compact-codec")]
 const fn unrolled(spec: &MessageSpec, encode: bool) -> bool {
-    if !cfg!(feature = "compact-codec") {
-        return true;
-    }
     if spec.period_s <= 0.0 || spec.cmd == cmd::JOINT_STATE {
         return false;
     }
@@ -444,91 +443,106 @@ const fn unrolled(spec: &MessageSpec, encode: bool) -> bool {
     false
 }
 
+/// The packing loop of the codec (one text for [`encode_payload`] and [`encode_values`]):
+/// `$values` (the row's values) of row `$spec` into the payload bytes `$data`, `?` on the
+/// first refused value. A macro, not a function: [`encode_payload`] without `compact-codec` is
+/// then the same code as before that feature existed (a helper function, even always inlined,
+/// reshaped the emulated-M4 node tick by about one instruction).
+macro_rules! pack {
+    ($spec:ident, $values:ident, $data:ident) => {
+        let mut word = 0u128;
+        for (sig, &v) in $spec.signals.iter().zip($values.iter()) {
+            let bits = sig.to_raw($spec.name, v)?;
+            word |= u128::from(bits)
+                .checked_shl(u32::from(sig.start))
+                .unwrap_or(0);
+        }
+        let mut $data = [0u8; MAX_DLC];
+        for (d, b) in $data.iter_mut().zip(word.to_le_bytes()) {
+            *d = b;
+        }
+    };
+}
+
+/// The unpacking loop of the codec (one text for [`decode_payload`] and [`decode_values`], as
+/// `pack`): the length check, then `$values` of row `$spec` from `$data`.
+macro_rules! unpack {
+    ($spec:ident, $data:ident, $values:ident) => {
+        if $data.len() != usize::from($spec.dlc) {
+            return Err(DecodeError::WrongLength {
+                message: $spec.name,
+                expected: $spec.dlc,
+                seen: $data.len(),
+            });
+        }
+        let mut buf = [0u8; 16];
+        buf.get_mut(..$data.len())
+            .ok_or(DecodeError::WrongLength {
+                message: $spec.name,
+                expected: $spec.dlc,
+                seen: $data.len(),
+            })?
+            .copy_from_slice($data);
+        let word = u128::from_le_bytes(buf);
+        let mut $values: Values = [0.0; MAX_SIGNALS];
+        for (sig, slot) in $spec.signals.iter().zip($values.iter_mut()) {
+            // at most 32 bits wide (`mask`): the truncation keeps the field and what lies above
+            #[allow(clippy::cast_possible_truncation)]
+            let bits = word.checked_shr(u32::from(sig.start)).unwrap_or(0) as u64;
+            *slot = sig.from_raw($spec.name, bits)?;
+        }
+    };
+}
+
 /// Packs a typed message into `(data, dlc)` using its table row (the payload as one
-/// little-endian 128-bit word, so a signal may sit anywhere in the 12 bytes); unrolled for a
-/// row of the control schedule ([`unrolled`]).
+/// little-endian 128-bit word, so a signal may sit anywhere in the 12 bytes); with
+/// `compact-codec`, a row off the control schedule through [`encode_values`] (`unrolled`).
 #[inline(always)]
 pub fn encode_payload<P: Payload>(p: &P) -> Result<([u8; MAX_DLC], u8), ValueError> {
-    if const { unrolled(P::SPEC, true) } {
-        encode_with(P::SPEC, &p.to_values())
-    } else {
-        encode_values(P::SPEC, &p.to_values())
+    #[cfg(feature = "compact-codec")]
+    {
+        if const { !unrolled(P::SPEC, true) } {
+            return encode_values(P::SPEC, &p.to_values());
+        }
     }
+    let spec = P::SPEC;
+    let values = p.to_values();
+    pack!(spec, values, data);
+    Ok((data, spec.dlc))
 }
 
 /// [`encode_payload`] of the values `values` of row `spec`, not unrolled (one copy for every
-/// event row).
+/// row it serves, `unrolled`).
 #[inline(never)]
 pub fn encode_values(
     spec: &'static MessageSpec,
     values: &Values,
 ) -> Result<([u8; MAX_DLC], u8), ValueError> {
-    encode_with(spec, values)
-}
-
-#[inline(always)]
-fn encode_with(
-    spec: &'static MessageSpec,
-    values: &Values,
-) -> Result<([u8; MAX_DLC], u8), ValueError> {
-    let mut word = 0u128;
-    for (sig, &v) in spec.signals.iter().zip(values.iter()) {
-        let bits = sig.to_raw(spec.name, v)?;
-        word |= u128::from(bits)
-            .checked_shl(u32::from(sig.start))
-            .unwrap_or(0);
-    }
-    let mut data = [0u8; MAX_DLC];
-    for (d, b) in data.iter_mut().zip(word.to_le_bytes()) {
-        *d = b;
-    }
+    pack!(spec, values, data);
     Ok((data, spec.dlc))
 }
 
 /// Unpacks a typed message from a frame's data using its table row (length checked first);
-/// unrolled for a row of the control schedule ([`unrolled`]).
+/// with `compact-codec`, a row off the control schedule through [`decode_values`]
+/// (`unrolled`).
 #[inline(always)]
 pub fn decode_payload<P: Payload>(data: &[u8]) -> Result<P, DecodeError> {
-    let values = if const { unrolled(P::SPEC, false) } {
-        decode_with(P::SPEC, data)?
-    } else {
-        decode_values(P::SPEC, data)?
-    };
+    #[cfg(feature = "compact-codec")]
+    {
+        if const { !unrolled(P::SPEC, false) } {
+            return Ok(P::from_values(&decode_values(P::SPEC, data)?)?);
+        }
+    }
+    let spec = P::SPEC;
+    unpack!(spec, data, values);
     Ok(P::from_values(&values)?)
 }
 
 /// The values of row `spec` in `data` ([`decode_payload`] before the typed message), not
-/// unrolled (one copy for every event row).
+/// unrolled (one copy for every row it serves, `unrolled`).
 #[inline(never)]
 pub fn decode_values(spec: &'static MessageSpec, data: &[u8]) -> Result<Values, DecodeError> {
-    decode_with(spec, data)
-}
-
-#[inline(always)]
-fn decode_with(spec: &'static MessageSpec, data: &[u8]) -> Result<Values, DecodeError> {
-    if data.len() != usize::from(spec.dlc) {
-        return Err(DecodeError::WrongLength {
-            message: spec.name,
-            expected: spec.dlc,
-            seen: data.len(),
-        });
-    }
-    let mut buf = [0u8; 16];
-    buf.get_mut(..data.len())
-        .ok_or(DecodeError::WrongLength {
-            message: spec.name,
-            expected: spec.dlc,
-            seen: data.len(),
-        })?
-        .copy_from_slice(data);
-    let word = u128::from_le_bytes(buf);
-    let mut values: Values = [0.0; MAX_SIGNALS];
-    for (sig, slot) in spec.signals.iter().zip(values.iter_mut()) {
-        // at most 32 bits wide (`mask`): the truncation keeps the field and what lies above
-        #[allow(clippy::cast_possible_truncation)]
-        let bits = word.checked_shr(u32::from(sig.start)).unwrap_or(0) as u64;
-        *slot = sig.from_raw(spec.name, bits)?;
-    }
+    unpack!(spec, data, values);
     Ok(values)
 }
 
