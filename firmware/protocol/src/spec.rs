@@ -2,6 +2,8 @@
 //! unpacks any row of it (little-endian / Intel bit numbering, as DBC `@1`).
 use super::error::{DecodeError, ValueError};
 use super::frame::MAX_DLC;
+#[cfg(feature = "compact-codec")]
+use super::table::cmd;
 use super::PROTOCOL_VERSION;
 
 /// Most signals in one message (the heartbeat's 11).
@@ -38,6 +40,16 @@ pub enum Encoding {
     },
 }
 
+/// Text only the host reads (the DBC's comments, the docs): `text` on the host, empty on the
+/// MCU (`target_os = "none"`), where nothing reads it and it would take flash (issue 15).
+pub const fn host_text(text: &'static str) -> &'static str {
+    if cfg!(target_os = "none") {
+        ""
+    } else {
+        text
+    }
+}
+
 /// One signal of a message (a row of the table).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SignalSpec {
@@ -49,13 +61,16 @@ pub struct SignalSpec {
     pub len: u8,
     /// Integer or float encoding, with its range.
     pub encoding: Encoding,
-    /// SI unit (fixed, or the joint's: rad or m, rad/s or m/s, N m or N).
+    /// SI unit (fixed, or the joint's: rad or m, rad/s or m/s, N m or N). Host only (the DBC,
+    /// the docs): not on the MCU (`target_os = "none"`, issue 15's flash budget).
+    #[cfg(not(target_os = "none"))]
     pub unit: Unit,
     /// For enumerated signals, the valid codes and their names (DBC `VAL_`); empty otherwise.
     pub choices: &'static [(u8, &'static str)],
     /// This signal carries the protocol version and must equal [`PROTOCOL_VERSION`].
     pub is_version: bool,
-    /// One-line description (DBC comment).
+    /// One-line description (DBC comment). Host only, as `unit`.
+    #[cfg(not(target_os = "none"))]
     pub comment: &'static str,
 }
 
@@ -170,7 +185,7 @@ pub struct MessageSpec {
     pub receivers: &'static [Endpoint],
     /// Nominal transmit period in the control schedule, s (0 = on event only).
     pub period_s: f32,
-    /// One-line description (DBC comment).
+    /// One-line description (DBC comment; empty on the MCU, [`host_text`]).
     pub comment: &'static str,
     /// The signals, in the order of the typed struct's fields.
     pub signals: &'static [SignalSpec],
@@ -239,8 +254,8 @@ impl SignalSpec {
     /// Physical value -> raw bits (right-aligned, masked to `len`). Refuses non-finite and
     /// out-of-range values; rounds to the nearest quantum.
     ///
-    /// Always inlined: every caller passes a row of the constant table, so each signal's
-    /// checks and scaling fold into a few instructions.
+    /// Always inlined: a caller of the control schedule passes a row of the constant table, so
+    /// each signal's checks and scaling fold into a few instructions ([`encode_payload`]).
     #[inline(always)]
     pub fn to_raw(&self, message: &'static str, value: f32) -> Result<u64, ValueError> {
         if !value.is_finite() {
@@ -396,54 +411,139 @@ pub(crate) const fn round_half_away(x: f32) -> i32 {
     r
 }
 
+/// With the feature `compact-codec` (the board image, firmware/board-g4, for issue 15's flash
+/// budget; the emulated-M4 benchmarks and the host build without it, and then every row's codec
+/// is unrolled at each use): whether a row's codec is unrolled. Only the rows of the control
+/// schedule (a nominal period, `period_s > 0`) that the controller sends (encode: heartbeat,
+/// progress, identification) or receives (decode: force readings, host heartbeats) fold every
+/// signal's checks and scaling into a few instructions from the constant table, and every
+/// other row shares one table-walking codec ([`encode_values`], [`decode_values`]):
+/// commands, parameters, answers (`period_s == 0`), what only the host reads, and the rows
+/// whose per-tick codec is [`super::fast`]'s (`JointState` decode, `TorqueCommand` and
+/// `Telemetry` encode). The same text either way (the macros `pack` and `unpack`), so the
+/// same bits and errors; only where it is inlined differs.
+#[cfg(feature = "compact-codec")]
+const fn unrolled(spec: &MessageSpec, encode: bool) -> bool {
+    if spec.period_s <= 0.0 || spec.cmd == cmd::JOINT_STATE {
+        return false;
+    }
+    if encode {
+        if spec.cmd == cmd::TORQUE || spec.cmd == cmd::TELEMETRY {
+            return false;
+        }
+        return matches!(spec.sender, Endpoint::Controller);
+    }
+    let mut rest = spec.receivers;
+    while let [first, tail @ ..] = rest {
+        if matches!(first, Endpoint::Controller) {
+            return true;
+        }
+        rest = tail;
+    }
+    false
+}
+
+/// The packing loop of the codec (one text for [`encode_payload`] and [`encode_values`]):
+/// `$values` (the row's values) of row `$spec` into the payload bytes `$data`, `?` on the
+/// first refused value. A macro, not a function: [`encode_payload`] without `compact-codec` is
+/// then the same code as before that feature existed (a helper function, even always inlined,
+/// reshaped the emulated-M4 node tick by about one instruction).
+macro_rules! pack {
+    ($spec:ident, $values:ident, $data:ident) => {
+        let mut word = 0u128;
+        for (sig, &v) in $spec.signals.iter().zip($values.iter()) {
+            let bits = sig.to_raw($spec.name, v)?;
+            word |= u128::from(bits)
+                .checked_shl(u32::from(sig.start))
+                .unwrap_or(0);
+        }
+        let mut $data = [0u8; MAX_DLC];
+        for (d, b) in $data.iter_mut().zip(word.to_le_bytes()) {
+            *d = b;
+        }
+    };
+}
+
+/// The unpacking loop of the codec (one text for [`decode_payload`] and [`decode_values`], as
+/// `pack`): the length check, then `$values` of row `$spec` from `$data`.
+macro_rules! unpack {
+    ($spec:ident, $data:ident, $values:ident) => {
+        if $data.len() != usize::from($spec.dlc) {
+            return Err(DecodeError::WrongLength {
+                message: $spec.name,
+                expected: $spec.dlc,
+                seen: $data.len(),
+            });
+        }
+        let mut buf = [0u8; 16];
+        buf.get_mut(..$data.len())
+            .ok_or(DecodeError::WrongLength {
+                message: $spec.name,
+                expected: $spec.dlc,
+                seen: $data.len(),
+            })?
+            .copy_from_slice($data);
+        let word = u128::from_le_bytes(buf);
+        let mut $values: Values = [0.0; MAX_SIGNALS];
+        for (sig, slot) in $spec.signals.iter().zip($values.iter_mut()) {
+            // at most 32 bits wide (`mask`): the truncation keeps the field and what lies above
+            #[allow(clippy::cast_possible_truncation)]
+            let bits = word.checked_shr(u32::from(sig.start)).unwrap_or(0) as u64;
+            *slot = sig.from_raw($spec.name, bits)?;
+        }
+    };
+}
+
 /// Packs a typed message into `(data, dlc)` using its table row (the payload as one
-/// little-endian 128-bit word, so a signal may sit anywhere in the 12 bytes).
+/// little-endian 128-bit word, so a signal may sit anywhere in the 12 bytes); with
+/// `compact-codec`, a row off the control schedule through [`encode_values`] (`unrolled`).
 #[inline(always)]
 pub fn encode_payload<P: Payload>(p: &P) -> Result<([u8; MAX_DLC], u8), ValueError> {
+    #[cfg(feature = "compact-codec")]
+    {
+        if const { !unrolled(P::SPEC, true) } {
+            return encode_values(P::SPEC, &p.to_values());
+        }
+    }
     let spec = P::SPEC;
     let values = p.to_values();
-    let mut word = 0u128;
-    for (sig, &v) in spec.signals.iter().zip(values.iter()) {
-        let bits = sig.to_raw(spec.name, v)?;
-        word |= u128::from(bits)
-            .checked_shl(u32::from(sig.start))
-            .unwrap_or(0);
-    }
-    let mut data = [0u8; MAX_DLC];
-    for (d, b) in data.iter_mut().zip(word.to_le_bytes()) {
-        *d = b;
-    }
+    pack!(spec, values, data);
     Ok((data, spec.dlc))
 }
 
-/// Unpacks a typed message from a frame's data using its table row (length checked first).
+/// [`encode_payload`] of the values `values` of row `spec`, not unrolled (one copy for every
+/// row it serves, `unrolled`).
+#[inline(never)]
+pub fn encode_values(
+    spec: &'static MessageSpec,
+    values: &Values,
+) -> Result<([u8; MAX_DLC], u8), ValueError> {
+    pack!(spec, values, data);
+    Ok((data, spec.dlc))
+}
+
+/// Unpacks a typed message from a frame's data using its table row (length checked first);
+/// with `compact-codec`, a row off the control schedule through [`decode_values`]
+/// (`unrolled`).
 #[inline(always)]
 pub fn decode_payload<P: Payload>(data: &[u8]) -> Result<P, DecodeError> {
+    #[cfg(feature = "compact-codec")]
+    {
+        if const { !unrolled(P::SPEC, false) } {
+            return Ok(P::from_values(&decode_values(P::SPEC, data)?)?);
+        }
+    }
     let spec = P::SPEC;
-    if data.len() != usize::from(spec.dlc) {
-        return Err(DecodeError::WrongLength {
-            message: spec.name,
-            expected: spec.dlc,
-            seen: data.len(),
-        });
-    }
-    let mut buf = [0u8; 16];
-    buf.get_mut(..data.len())
-        .ok_or(DecodeError::WrongLength {
-            message: spec.name,
-            expected: spec.dlc,
-            seen: data.len(),
-        })?
-        .copy_from_slice(data);
-    let word = u128::from_le_bytes(buf);
-    let mut values: Values = [0.0; MAX_SIGNALS];
-    for (sig, slot) in spec.signals.iter().zip(values.iter_mut()) {
-        // at most 32 bits wide (`mask`): the truncation keeps the field and what lies above
-        #[allow(clippy::cast_possible_truncation)]
-        let bits = word.checked_shr(u32::from(sig.start)).unwrap_or(0) as u64;
-        *slot = sig.from_raw(spec.name, bits)?;
-    }
+    unpack!(spec, data, values);
     Ok(P::from_values(&values)?)
+}
+
+/// The values of row `spec` in `data` ([`decode_payload`] before the typed message), not
+/// unrolled (one copy for every row it serves, `unrolled`).
+#[inline(never)]
+pub fn decode_values(spec: &'static MessageSpec, data: &[u8]) -> Result<Values, DecodeError> {
+    unpack!(spec, data, values);
+    Ok(values)
 }
 
 #[cfg(test)]

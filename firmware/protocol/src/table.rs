@@ -15,7 +15,7 @@ use super::enums::{
     ModeRequest, NodeState, ParamResult, RrpMotionCode,
 };
 use super::frame::{is_fd_length, MAX_DLC};
-use super::spec::Unit;
+use super::spec::{host_text, Unit};
 use super::spec::{Encoding, Endpoint, JointQuantity, JointRef, MessageSpec, Role, SignalSpec};
 
 /// No unit (counts, codes, ids).
@@ -73,6 +73,8 @@ pub mod ack_id {
 }
 
 /// Unsigned integer, scale 1, raw `0..=raw_max`.
+// the unit and comment are host text (not on the MCU: `SignalSpec`)
+#[cfg_attr(target_os = "none", allow(unused_variables))]
 const fn uint(
     name: &'static str,
     start: u8,
@@ -91,15 +93,19 @@ const fn uint(
             raw_min: 0,
             raw_max,
         },
+        #[cfg(not(target_os = "none"))]
         unit: NO_UNIT,
         choices: &[],
         is_version: false,
+        #[cfg(not(target_os = "none"))]
         comment,
     }
 }
 
 /// Signed scaled integer with the symmetric range `-(2^(len-1) - 1)..=2^(len-1) - 1` (the most
 /// negative code is refused, so the range is symmetric about 0).
+// the unit and comment are host text (not on the MCU: `SignalSpec`)
+#[cfg_attr(target_os = "none", allow(unused_variables))]
 const fn sint(
     name: &'static str,
     start: u8,
@@ -117,12 +123,15 @@ const fn sint(
             raw_min: -raw_max,
             raw_max,
         },
+        #[cfg(not(target_os = "none"))]
         unit,
         ..uint(name, start, len, raw_max, comment)
     }
 }
 
 /// Unsigned scaled integer `0..=2^len - 1` times `scale` (a magnitude, e.g. a standard error).
+// the unit and comment are host text (not on the MCU: `SignalSpec`)
+#[cfg_attr(target_os = "none", allow(unused_variables))]
 const fn ufix(
     name: &'static str,
     start: u8,
@@ -140,6 +149,7 @@ const fn ufix(
             raw_min: 0,
             raw_max,
         },
+        #[cfg(not(target_os = "none"))]
         unit,
         ..uint(name, start, len, raw_max, comment)
     }
@@ -180,6 +190,8 @@ const fn version(start: u8) -> SignalSpec {
     }
 }
 
+// the unit and comment are host text (not on the MCU: `SignalSpec`)
+#[cfg_attr(target_os = "none", allow(unused_variables))]
 const fn float(
     name: &'static str,
     start: u8,
@@ -193,9 +205,11 @@ const fn float(
         start,
         len: 32,
         encoding: Encoding::F32 { min, max },
+        #[cfg(not(target_os = "none"))]
         unit,
         choices: &[],
         is_version: false,
+        #[cfg(not(target_os = "none"))]
         comment,
     }
 }
@@ -213,7 +227,7 @@ pub static HEARTBEAT: MessageSpec = MessageSpec {
     sender: Endpoint::Controller,
     receivers: &[Endpoint::Host, Endpoint::Joints],
     period_s: 0.1,
-    comment: "Controller state, latched fault, refused-frame counters by kind, protocol version, arm token, warnings, identification state",
+    comment: host_text("Controller state, latched fault, refused-frame counters by kind, protocol version, arm token, warnings, identification state"),
     signals: &[
         version(0),
         choice("state", 8, 8, NodeState::CHOICES, "Node state"),
@@ -276,7 +290,7 @@ pub static MODE_COMMAND: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "State transition request; carries the sender's protocol version",
+    comment: host_text("State transition request; carries the sender's protocol version"),
     signals: &[
         version(0),
         choice(
@@ -298,7 +312,7 @@ pub static SETPOINT: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "Desired tangent velocity u_d and normal force lambda_d, seed (19)/(24)",
+    comment: host_text("Desired tangent velocity u_d and normal force lambda_d, seed (19)/(24)"),
     signals: &[
         float(
             "u_d",
@@ -328,7 +342,7 @@ pub static GAINS: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "Feedback gains of seed (24); 0 disables that feedback term",
+    comment: host_text("Feedback gains of seed (24); 0 disables that feedback term"),
     signals: &[
         float(
             "k_u",
@@ -358,7 +372,7 @@ pub static LAMBDA_SOURCE: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "Lambda for (24): model (18) with one-step delay, or the F/T sensor",
+    comment: host_text("Lambda for (24): model (18) with one-step delay, or the F/T sensor"),
     signals: &[choice(
         "source",
         0,
@@ -385,7 +399,7 @@ pub static TORQUE_COMMAND: MessageSpec = MessageSpec {
     sender: Endpoint::Controller,
     receivers: &[Endpoint::Joints, Endpoint::Host],
     period_s: 0.001,
-    comment: "Joint torques (N for a prismatic joint) of all joints, one frame per tick",
+    comment: host_text("Joint torques (N for a prismatic joint) of all joints, one frame per tick"),
     signals: &[
         sint("tau_1", 8, 24, 0.001, effort(0), "Joint 1 torque"),
         sint("tau_2", 40, 24, 0.001, effort(1), "Joint 2 torque"),
@@ -415,7 +429,7 @@ pub static TELEMETRY: MessageSpec = MessageSpec {
     sender: Endpoint::Controller,
     receivers: TO_HOST,
     period_s: 0.01,
-    comment: "Reduced velocity u (14), lambda, the errors e_u, e_lambda of (24), saturation flags",
+    comment: host_text("Reduced velocity u (14), lambda, the errors e_u, e_lambda of (24), saturation flags"),
     signals: &[
         sint("u", 0, 22, 1e-5, Unit::Si("m/s"), "Reduced velocity u, (14)"),
         sint("e_u", 22, 22, 1e-5, Unit::Si("m/s"), "e_u = u_d - u"),
@@ -446,7 +460,7 @@ pub static PARAM_SET: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "Write a parameter by id (ids are defined by the node)",
+    comment: host_text("Write a parameter by id (ids are defined by the node)"),
     signals: &[
         count("param_id", 0, 16, "Parameter id"),
         float("value", 16, -1.0e6, 1.0e6, Unit::Si(""), "New value (SI)"),
@@ -462,7 +476,7 @@ pub static PARAM_GET: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "Read a parameter by id",
+    comment: host_text("Read a parameter by id"),
     signals: &[count("param_id", 0, 16, "Parameter id")],
 };
 
@@ -475,7 +489,7 @@ pub static PARAM_ACK: MessageSpec = MessageSpec {
     sender: Endpoint::Controller,
     receivers: TO_HOST,
     period_s: 0.0,
-    comment: "Parameter value after a get or set, and the result code",
+    comment: host_text("Parameter value after a get or set, and the result code"),
     signals: &[
         count("param_id", 0, 16, "Parameter id"),
         float(
@@ -499,7 +513,9 @@ pub static JOINT_STATE: MessageSpec = MessageSpec {
     sender: Endpoint::Joints,
     receivers: CONTROLLER_AND_HOST,
     period_s: 0.001,
-    comment: "Position and velocity of one joint (rad or m), one frame per joint per tick",
+    comment: host_text(
+        "Position and velocity of one joint (rad or m), one frame per joint per tick",
+    ),
     signals: &[
         sint(
             "q",
@@ -535,7 +551,9 @@ pub static FORCE_READING: MessageSpec = MessageSpec {
     sender: Endpoint::ForceSensor,
     receivers: CONTROLLER_AND_HOST,
     period_s: 0.001,
-    comment: "Measured constraint force lambda_meas (sign of seed (12)), status, sequence",
+    comment: host_text(
+        "Measured constraint force lambda_meas (sign of seed (12)), status, sequence",
+    ),
     signals: &[
         sint("lambda_meas", 0, 24, 1e-3, Unit::Si("N"), "Measured lambda"),
         choice("status", 24, 4, ForceStatus::CHOICES, "Reading status"),
@@ -558,7 +576,7 @@ pub static RRP_MOTION: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "RRP arm: gravity hold (4) at q_hold, self-motion (5) with p held, or stop",
+    comment: host_text("RRP arm: gravity hold (4) at q_hold, self-motion (5) with p held, or stop"),
     signals: &[choice(
         "motion",
         0,
@@ -577,7 +595,7 @@ pub static RRP_PROGRESS: MessageSpec = MessageSpec {
     sender: Endpoint::Controller,
     receivers: TO_HOST,
     period_s: 0.01,
-    comment: "RRP arm: potential energy U, |p - p0|, distance to the seed's q_m, motion",
+    comment: host_text("RRP arm: potential energy U, |p - p0|, distance to the seed's q_m, motion"),
     signals: &[
         float(
             "U",
@@ -617,7 +635,7 @@ pub static CONFIG_SAVE: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "Store the configuration in force in flash (Config only; loaded at boot); answered by ParamAck 0xFF17",
+    comment: host_text("Store the configuration in force in flash (Config only; loaded at boot); answered by ParamAck 0xFF17"),
     signals: &[version(0)],
 };
 
@@ -631,7 +649,7 @@ pub static CONFIG_ERASE: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "Forget the stored configuration: defaults at the next boot (Config only); answered by ParamAck 0xFF18",
+    comment: host_text("Forget the stored configuration: defaults at the next boot (Config only); answered by ParamAck 0xFF18"),
     signals: &[version(0)],
 };
 
@@ -645,7 +663,7 @@ pub static HOST_HEARTBEAT: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.1,
-    comment: "The host is alive; echoes the arm token of the node's latest Heartbeat",
+    comment: host_text("The host is alive; echoes the arm token of the node's latest Heartbeat"),
     signals: &[
         version(0),
         count(
@@ -666,7 +684,7 @@ pub static LINK_COMMAND: MessageSpec = MessageSpec {
     sender: Endpoint::Host,
     receivers: TO_CONTROLLER,
     period_s: 0.0,
-    comment: "Payload link (Ex. 2): hold, identify the payload on the exciting trajectory, stop, apply the identified payload to the feedforward",
+    comment: host_text("Payload link (Ex. 2): hold, identify the payload on the exciting trajectory, stop, apply the identified payload to the feedforward"),
     signals: &[choice(
         "command",
         0,
@@ -686,7 +704,7 @@ pub static LINK_IDENT: MessageSpec = MessageSpec {
     sender: Endpoint::Controller,
     receivers: TO_HOST,
     period_s: 0.1,
-    comment: "Payload link (Ex. 2): estimates of (8) (m_p, I_p) or of (10) (I_p + m_p l^2, 0), standard errors, identification state and verdict",
+    comment: host_text("Payload link (Ex. 2): estimates of (8) (m_p, I_p) or of (10) (I_p + m_p l^2, 0), standard errors, identification state and verdict"),
     signals: &[
         float(
             "theta_1",
