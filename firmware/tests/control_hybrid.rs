@@ -289,6 +289,29 @@ fn first_step_has_no_jump() {
     );
 }
 
+/// `reset` starts the history again but keeps lambda(0^-): after steps far from it and a fault's
+/// reset, the first step continues lambda(0^-) again (the RP model's (18) with the torque sent,
+/// not the controller's own terms), as a fresh controller's first step does.
+#[test]
+fn reset_keeps_the_initial_lambda() {
+    let (q, qd) = on_guide(0.6, 0.25);
+    let mut c = HybridController::new(arm(), HybridConfig::default()).unwrap();
+    c.set_initial_lambda(-1.5).unwrap();
+    for k in 0..50 {
+        let out = c.step(&input(q, qd, k));
+        assert!(out.fault.is_none());
+    }
+    c.reset();
+    assert_eq!(c.z(), 0.0);
+    let out = c.step(&input(q, qd, 0));
+    assert!(out.fault.is_none());
+    let lambda = arm().lambda(&q, &qd, &out.tau).unwrap();
+    assert!(
+        (lambda + 1.5).abs() < 1e-4,
+        "lambda after the first step after reset {lambda} (lambda(0^-) = -1.5 N, lambda_d = 5 N)"
+    );
+}
+
 #[test]
 fn anti_windup_keeps_z_bounded_under_saturation() {
     // The sensor keeps reading 0 N while lambda_d = 5 N and joint 2 is limited to 1 N:

@@ -24,6 +24,8 @@ mod node_fuzz;
 mod node_param_ack;
 #[path = "node_sample.rs"]
 mod node_sample;
+#[path = "node_rrp.rs"]
+mod node_rrp;
 #[path = "node_select.rs"]
 mod node_select;
 #[path = "node_state.rs"]
