@@ -22,10 +22,10 @@ mod node_faults;
 mod node_fuzz;
 #[path = "node_param_ack.rs"]
 mod node_param_ack;
-#[path = "node_sample.rs"]
-mod node_sample;
 #[path = "node_rrp.rs"]
 mod node_rrp;
+#[path = "node_sample.rs"]
+mod node_sample;
 #[path = "node_select.rs"]
 mod node_select;
 #[path = "node_state.rs"]
