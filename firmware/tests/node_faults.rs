@@ -884,6 +884,44 @@ fn position_and_velocity_limits_fault_and_rearm_with_hysteresis() {
     );
 }
 
+/// The near-limit band lies inside every edge, the lower position limit and the speed limit as
+/// the upper one: a joint within `limit_hysteresis` of q_min or of qd_max is warned of in the
+/// heartbeat (no fault: it is inside its limits), one outside the band is not.
+#[test]
+fn the_near_limit_band_lies_inside_the_lower_and_the_speed_limits_too() {
+    let warned = |q1: f32, qd1: f32| {
+        let clock = ManualClock::new(0);
+        let mut n = node(&clock);
+        let rows = [
+            (node_id("q_min_1"), 0.5),
+            (node_id("qd_max_1"), 0.5),
+            (node_id("limit_hysteresis"), 0.02),
+        ];
+        run_with(&mut n, &rows, (0.0, 5.0));
+        // on the guide, moving so that qdot_1 = qd1
+        let u = qd1 / on_guide(q1, 1.0).1[0];
+        let (q, qd) = on_guide(q1, u);
+        assert!((qd[0] - qd1).abs() < 1e-6);
+        let mut warned = false;
+        for k in 0..300u32 {
+            if k % 100 == 0 {
+                let hb = arm(&n);
+                inject(&mut n, &[hb]);
+            }
+            let r = step(&mut n, &clock, q, qd, k as u8, 5.0);
+            assert!(r.tripped.is_none(), "q1 {q1}, qd1 {qd1}: {:?}", r.tripped);
+            warned |= heartbeats(&sent(&mut n))
+                .iter()
+                .any(|h| h.warnings & Heartbeat::WARN_NEAR_LIMIT != 0);
+        }
+        warned
+    };
+    assert!(!warned(0.55, 0.45), "outside the band");
+    assert!(warned(0.51, 0.0), "within 0.02 above q_min");
+    assert!(warned(0.55, 0.49), "within 0.02 below qd_max");
+    assert!(warned(0.55, -0.49), "within 0.02 above -qd_max");
+}
+
 #[test]
 fn arm_tokens_are_new_every_session_and_the_first_is_the_rigs() {
     let clock = ManualClock::new(12_345);
