@@ -16,8 +16,9 @@ use firmware::node::{
     ControllerNode, ForceInput, ManualClock, MemBus, NodeConfig, RpRobot, MAX_WATCHDOG_MS,
 };
 use firmware::protocol::{
-    CanFrame, FaultCode, ForceReading, ForceStatus, Heartbeat, Message, ModeRequest,
-    Node as BusNode, NodeState, ParamAck, ParamResult, ParamSet, Topology,
+    CanFrame, FaultCode, ForceReading, ForceStatus, Heartbeat, LinkIdent, LinkIdentReason,
+    LinkIdentState, Message, ModeRequest, Node as BusNode, NodeState, ParamAck, ParamResult,
+    ParamSet, RrpMotionCode, RrpProgress, Topology,
 };
 use nalgebra::Vector2;
 use node_support::*;
@@ -690,24 +691,46 @@ fn the_host_timeout_trips_with_zero_torque_or_holds_damped() {
 
 #[test]
 fn a_second_controller_on_the_bus_is_a_fault() {
-    let clock = ManualClock::new(0);
-    let mut n = node(&clock);
-    let steps = running(&mut n, &clock, false, 3);
-    // a heartbeat under the controller's id that this node did not send
-    let other = host(Message::Heartbeat(Heartbeat {
-        state: NodeState::Run,
-        fault: FaultCode::None,
-        errors: Default::default(),
-        seq: 7,
-        arm_token: 1,
-        warnings: 0,
-    }));
-    let (q, qd) = on_guide(0.8, 0.05);
-    inject(&mut n, &[other]);
-    let r = step(&mut n, &clock, q, qd, steps, 5.0);
-    assert_eq!(r.tripped, Some(FaultCode::SecondController));
-    assert_eq!(n.stats().foreign_frames, 1);
-    assert_tripped(&mut n, FaultCode::SecondController, steps - 1);
+    // every message the table has a controller send, under the controller's id, that this
+    // node did not send: a heartbeat, and the other robots' outputs (an RP node seeing an RRP
+    // controller's progress or a link controller's report has a second controller beside it)
+    let others = [
+        Message::Heartbeat(Heartbeat {
+            state: NodeState::Run,
+            fault: FaultCode::None,
+            errors: Default::default(),
+            seq: 7,
+            arm_token: 1,
+            warnings: 0,
+        }),
+        Message::RrpProgress(RrpProgress {
+            u: 1.0,
+            p_err: 0.0,
+            dist_q_m: 0.0,
+            motion: RrpMotionCode::Hold,
+        }),
+        Message::LinkIdent(LinkIdent {
+            theta_1: 1.0,
+            theta_2: 0.0,
+            se_1: 0.0,
+            se_2: 0.0,
+            state: LinkIdentState::Idle,
+            reason: LinkIdentReason::None,
+            horizontal: false,
+            applied: false,
+        }),
+    ];
+    for other in others {
+        let clock = ManualClock::new(0);
+        let mut n = node(&clock);
+        let steps = running(&mut n, &clock, false, 3);
+        let (q, qd) = on_guide(0.8, 0.05);
+        inject(&mut n, &[host(other)]);
+        let r = step(&mut n, &clock, q, qd, steps, 5.0);
+        assert_eq!(r.tripped, Some(FaultCode::SecondController), "{other:?}");
+        assert_eq!(n.stats().foreign_frames, 1);
+        assert_tripped(&mut n, FaultCode::SecondController, steps - 1);
+    }
 }
 
 /// The rig's bus, with transmit failures and receive errors on demand.

@@ -606,6 +606,10 @@ where
             }
         };
         let ours = match (node, msg) {
+            // mutant: this arm and the JointState arm of the dispatch below are equivalent when
+            // deleted or changed: `on_frame` takes every frame that decodes to a JointState
+            // (`Topology::decode_joint_state`: the same result as `decode`, checked bit for bit
+            // in firmware/protocol/src/fast.rs' tests), so none reaches this function
             (BusNode::Joint(i), Message::JointState(_)) => usize::from(i) < self.robot.joints(),
             (BusNode::ForceSensor, Message::Force(_)) => true,
             (
@@ -628,6 +632,9 @@ where
             // Valid, but not a message this node receives (its own outputs under its id from
             // someone else, a joint the robot lacks): never acted on.
             self.stats.errors.record(ErrorKind::UnknownId);
+            // every message the table has a controller send (the other robots' too)
+            // mutant: `&&` -> `||` is equivalent: `decode` gives these messages (role
+            // Controller) under the controller's id only, so the match implies the id test
             if node == BusNode::Controller
                 && matches!(
                     msg,
@@ -635,6 +642,8 @@ where
                         | Message::Torque(_)
                         | Message::Telemetry(_)
                         | Message::ParamAck(_)
+                        | Message::RrpProgress(_)
+                        | Message::LinkIdent(_)
                 )
             {
                 self.second_controller();
@@ -642,6 +651,7 @@ where
             return false;
         }
         match (node, msg) {
+            // mutant: deleting this arm is equivalent (no JointState reaches here: see `ours`)
             (BusNode::Joint(i), Message::JointState(js)) => {
                 self.sampler
                     .joint(usize::from(i), &js, self.robot.joints(), now);
