@@ -17,8 +17,8 @@ use firmware::node::{
 };
 use firmware::protocol::{
     CanFrame, FaultCode, ForceReading, ForceStatus, Heartbeat, LinkIdent, LinkIdentReason,
-    LinkIdentState, Message, ModeRequest, Node as BusNode, NodeState, ParamAck, ParamResult,
-    ParamSet, RrpMotionCode, RrpProgress, Topology,
+    LinkIdentState, Message, ModeRequest, Node as BusNode, NodeState, ParamAck, ParamGet,
+    ParamResult, ParamSet, RrpMotionCode, RrpProgress, Topology,
 };
 use nalgebra::Vector2;
 use node_support::*;
@@ -687,6 +687,83 @@ fn the_host_timeout_trips_with_zero_torque_or_holds_damped() {
         n.tick();
         assert_eq!(step(&mut n, &clock, q, qd, k + 1, 5.0).torque, None);
     }
+}
+
+/// `host_timeout_s` = 0 is "no command timeout": Run is entered and kept with the host silent
+/// for 2 s (four times the default timeout); with a timeout, a host heartbeat older than it
+/// does not arm Run (entered with a fresh one).
+#[test]
+fn no_host_timeout_means_none_and_a_stale_host_heartbeat_does_not_arm() {
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    run_with(&mut n, &[(node_id("host_timeout_s"), 0.0)], (0.05, 5.0));
+    let (q, qd) = on_guide(0.8, 0.05);
+    for k in 0..2000u32 {
+        let r = step(&mut n, &clock, q, qd, k as u8, 5.0);
+        assert!(
+            r.tripped.is_none() && r.torque.is_some(),
+            "period {k}: {r:?}"
+        );
+        sent(&mut n);
+    }
+    assert_eq!(n.state(), NodeState::Run);
+
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    inject(&mut n, &[mode(ModeRequest::Config)]);
+    n.tick();
+    let hb = arm(&n);
+    inject(
+        &mut n,
+        &[
+            set(node_id("host_timeout_s"), 0.01),
+            setpoint(0.05, 5.0),
+            hb,
+        ],
+    );
+    n.tick();
+    // 20 ms later (twice the timeout) the heartbeat is stale: Run refused
+    clock.advance(20_000);
+    inject(&mut n, &[mode(ModeRequest::Run)]);
+    n.tick();
+    assert_eq!(n.state(), NodeState::Config);
+    // a fresh one arms it
+    let hb = arm(&n);
+    inject(&mut n, &[hb, mode(ModeRequest::Run)]);
+    n.tick();
+    assert_eq!(n.state(), NodeState::Run);
+}
+
+/// A parameter whose value the wire cannot carry (|v| > 1e6, e.g. a slew limit of 5e6 N/s,
+/// valid by its description up to 1e9) is still answered: `Ok` with the value 0, never a
+/// dropped answer.
+#[test]
+fn a_value_beyond_the_wire_is_answered_with_zero() {
+    let clock = ManualClock::new(0);
+    let cfg = HybridConfig {
+        lambda_d_rate_max: 5.0e6,
+        ..HybridConfig::default()
+    };
+    let robot = RpRobot::new(RpParams::default(), cfg).unwrap();
+    let mut n = ControllerNode::new(
+        MemBus::<DEPTH>::new(),
+        &clock,
+        robot,
+        Topology::DEFAULT,
+        NodeConfig::default(),
+    );
+    let id = id_of(HybridConfig::FIELDS, "lambda_d_rate_max");
+    inject(
+        &mut n,
+        &[host(Message::ParamGet(ParamGet { param_id: id }))],
+    );
+    n.tick();
+    let a = acks(&sent(&mut n));
+    assert_eq!(a.len(), 1, "{a:?}");
+    assert_eq!(
+        (a[0].param_id, a[0].value, a[0].result),
+        (id, 0.0, ParamResult::Ok)
+    );
 }
 
 #[test]
