@@ -4,7 +4,8 @@
 //! (~1.2 s each on the 2-core dev VM). `test = false` in firmware/Cargo.toml: a plain `cargo
 //! test` runs each file once as its own binary and skips this one; `cargo test --test mutants`
 //! (what scripts/mutants passes) runs it. A file added here is a file the mutants must also face.
-#![allow(dead_code, unused_imports)]
+// Each file's `mod node_support;` loads the shared rig again, as in its own binary.
+#![allow(dead_code, unused_imports, clippy::duplicate_mod)]
 
 #[path = "control_hybrid.rs"]
 mod control_hybrid;
