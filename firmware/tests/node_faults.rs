@@ -766,6 +766,26 @@ fn a_value_beyond_the_wire_is_answered_with_zero() {
     );
 }
 
+/// A write that puts a lower position limit above its upper one is refused, and the limit
+/// keeps its value.
+#[test]
+fn a_lower_limit_above_the_upper_one_is_refused() {
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    inject(&mut n, &[mode(ModeRequest::Config)]);
+    n.tick();
+    inject(
+        &mut n,
+        &[set(node_id("q_max_1"), 0.5), set(node_id("q_min_1"), 0.8)],
+    );
+    n.tick();
+    let a = acks(&sent(&mut n));
+    assert_eq!(a.len(), 2, "{a:?}");
+    assert_eq!(a[0].result, ParamResult::Ok);
+    assert_ne!(a[1].result, ParamResult::Ok, "{a:?}");
+    assert_eq!(n.config().q_min_1, -100.0);
+}
+
 #[test]
 fn a_second_controller_on_the_bus_is_a_fault() {
     // every message the table has a controller send, under the controller's id, that this
