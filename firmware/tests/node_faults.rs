@@ -16,8 +16,9 @@ use firmware::node::{
     ControllerNode, ForceInput, ManualClock, MemBus, NodeConfig, RpRobot, MAX_WATCHDOG_MS,
 };
 use firmware::protocol::{
-    CanFrame, FaultCode, ForceReading, ForceStatus, Heartbeat, Message, ModeRequest,
-    Node as BusNode, NodeState, ParamAck, ParamResult, ParamSet, Topology,
+    CanFrame, FaultCode, ForceReading, ForceStatus, Heartbeat, LinkIdent, LinkIdentReason,
+    LinkIdentState, Message, ModeRequest, Node as BusNode, NodeState, ParamAck, ParamGet,
+    ParamResult, ParamSet, RrpMotionCode, RrpProgress, Topology,
 };
 use nalgebra::Vector2;
 use node_support::*;
@@ -688,27 +689,146 @@ fn the_host_timeout_trips_with_zero_torque_or_holds_damped() {
     }
 }
 
+/// `host_timeout_s` = 0 is "no command timeout": Run is entered and kept with the host silent
+/// for 2 s (four times the default timeout); with a timeout, a host heartbeat older than it
+/// does not arm Run (entered with a fresh one).
 #[test]
-fn a_second_controller_on_the_bus_is_a_fault() {
+fn no_host_timeout_means_none_and_a_stale_host_heartbeat_does_not_arm() {
     let clock = ManualClock::new(0);
     let mut n = node(&clock);
-    let steps = running(&mut n, &clock, false, 3);
-    // a heartbeat under the controller's id that this node did not send
-    let other = host(Message::Heartbeat(Heartbeat {
-        state: NodeState::Run,
-        fault: FaultCode::None,
-        errors: Default::default(),
-        seq: 7,
-        arm_token: 1,
-        warnings: 0,
-        ident_state: firmware::protocol::LinkIdentState::Idle,
-    }));
+    run_with(&mut n, &[(node_id("host_timeout_s"), 0.0)], (0.05, 5.0));
     let (q, qd) = on_guide(0.8, 0.05);
-    inject(&mut n, &[other]);
-    let r = step(&mut n, &clock, q, qd, steps, 5.0);
-    assert_eq!(r.tripped, Some(FaultCode::SecondController));
-    assert_eq!(n.stats().foreign_frames, 1);
-    assert_tripped(&mut n, FaultCode::SecondController, steps - 1);
+    for k in 0..2000u32 {
+        let r = step(&mut n, &clock, q, qd, k as u8, 5.0);
+        assert!(
+            r.tripped.is_none() && r.torque.is_some(),
+            "period {k}: {r:?}"
+        );
+        sent(&mut n);
+    }
+    assert_eq!(n.state(), NodeState::Run);
+
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    inject(&mut n, &[mode(ModeRequest::Config)]);
+    n.tick();
+    let hb = arm(&n);
+    inject(
+        &mut n,
+        &[
+            set(node_id("host_timeout_s"), 0.01),
+            setpoint(0.05, 5.0),
+            hb,
+        ],
+    );
+    n.tick();
+    // 20 ms later (twice the timeout) the heartbeat is stale: Run refused
+    clock.advance(20_000);
+    inject(&mut n, &[mode(ModeRequest::Run)]);
+    n.tick();
+    assert_eq!(n.state(), NodeState::Config);
+    // a fresh one arms it
+    let hb = arm(&n);
+    inject(&mut n, &[hb, mode(ModeRequest::Run)]);
+    n.tick();
+    assert_eq!(n.state(), NodeState::Run);
+}
+
+/// A parameter whose value the wire cannot carry (|v| > 1e6, e.g. a slew limit of 5e6 N/s,
+/// valid by its description up to 1e9) is still answered: `Ok` with the value 0, never a
+/// dropped answer.
+#[test]
+fn a_value_beyond_the_wire_is_answered_with_zero() {
+    let clock = ManualClock::new(0);
+    let cfg = HybridConfig {
+        lambda_d_rate_max: 5.0e6,
+        ..HybridConfig::default()
+    };
+    let robot = RpRobot::new(RpParams::default(), cfg).unwrap();
+    let mut n = ControllerNode::new(
+        MemBus::<DEPTH>::new(),
+        &clock,
+        robot,
+        Topology::DEFAULT,
+        NodeConfig::default(),
+    );
+    let id = id_of(HybridConfig::FIELDS, "lambda_d_rate_max");
+    inject(
+        &mut n,
+        &[host(Message::ParamGet(ParamGet { param_id: id }))],
+    );
+    n.tick();
+    let a = acks(&sent(&mut n));
+    assert_eq!(a.len(), 1, "{a:?}");
+    assert_eq!(
+        (a[0].param_id, a[0].value, a[0].result),
+        (id, 0.0, ParamResult::Ok)
+    );
+}
+
+/// A write that puts a lower position limit above its upper one is refused, and the limit
+/// keeps its value.
+#[test]
+fn a_lower_limit_above_the_upper_one_is_refused() {
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    inject(&mut n, &[mode(ModeRequest::Config)]);
+    n.tick();
+    inject(
+        &mut n,
+        &[set(node_id("q_max_1"), 0.5), set(node_id("q_min_1"), 0.8)],
+    );
+    n.tick();
+    let a = acks(&sent(&mut n));
+    assert_eq!(a.len(), 2, "{a:?}");
+    assert_eq!(a[0].result, ParamResult::Ok);
+    assert_ne!(a[1].result, ParamResult::Ok, "{a:?}");
+    assert_eq!(n.config().q_min_1, -100.0);
+}
+
+#[test]
+fn a_second_controller_on_the_bus_is_a_fault() {
+    // every message the table has a controller send, under the controller's id, that this
+    // node did not send: a heartbeat, and the other robots' outputs (an RP node seeing an RRP
+    // controller's progress or a link controller's report has a second controller beside it)
+    let others = [
+        Message::Heartbeat(Heartbeat {
+            state: NodeState::Run,
+            fault: FaultCode::None,
+            errors: Default::default(),
+            seq: 7,
+            arm_token: 1,
+            warnings: 0,
+            ident_state: firmware::protocol::LinkIdentState::Idle,
+        }),
+        Message::RrpProgress(RrpProgress {
+            u: 1.0,
+            p_err: 0.0,
+            dist_q_m: 0.0,
+            motion: RrpMotionCode::Hold,
+        }),
+        Message::LinkIdent(LinkIdent {
+            theta_1: 1.0,
+            theta_2: 0.0,
+            se_1: 0.0,
+            se_2: 0.0,
+            state: LinkIdentState::Idle,
+            reason: LinkIdentReason::None,
+            horizontal: false,
+            applied: false,
+        }),
+    ];
+    for other in others {
+        let clock = ManualClock::new(0);
+        let mut n = node(&clock);
+        let steps = running(&mut n, &clock, false, 3);
+        let (q, qd) = on_guide(0.8, 0.05);
+        inject(&mut n, &[host(other)]);
+        let r = step(&mut n, &clock, q, qd, steps, 5.0);
+        assert_eq!(r.tripped, Some(FaultCode::SecondController), "{other:?}");
+        assert_eq!(n.stats().foreign_frames, 1);
+        assert_tripped(&mut n, FaultCode::SecondController, steps - 1);
+    }
 }
 
 /// The rig's bus, with transmit failures and receive errors on demand.
@@ -883,6 +1003,44 @@ fn position_and_velocity_limits_fault_and_rearm_with_hysteresis() {
         step(&mut n, &clock, q, qd, 1, 5.0).tripped,
         Some(FaultCode::VelocityLimit)
     );
+}
+
+/// The near-limit band lies inside every edge, the lower position limit and the speed limit as
+/// the upper one: a joint within `limit_hysteresis` of q_min or of qd_max is warned of in the
+/// heartbeat (no fault: it is inside its limits), one outside the band is not.
+#[test]
+fn the_near_limit_band_lies_inside_the_lower_and_the_speed_limits_too() {
+    let warned = |q1: f32, qd1: f32| {
+        let clock = ManualClock::new(0);
+        let mut n = node(&clock);
+        let rows = [
+            (node_id("q_min_1"), 0.5),
+            (node_id("qd_max_1"), 0.5),
+            (node_id("limit_hysteresis"), 0.02),
+        ];
+        run_with(&mut n, &rows, (0.0, 5.0));
+        // on the guide, moving so that qdot_1 = qd1
+        let u = qd1 / on_guide(q1, 1.0).1[0];
+        let (q, qd) = on_guide(q1, u);
+        assert!((qd[0] - qd1).abs() < 1e-6);
+        let mut warned = false;
+        for k in 0..300u32 {
+            if k % 100 == 0 {
+                let hb = arm(&n);
+                inject(&mut n, &[hb]);
+            }
+            let r = step(&mut n, &clock, q, qd, k as u8, 5.0);
+            assert!(r.tripped.is_none(), "q1 {q1}, qd1 {qd1}: {:?}", r.tripped);
+            warned |= heartbeats(&sent(&mut n))
+                .iter()
+                .any(|h| h.warnings & Heartbeat::WARN_NEAR_LIMIT != 0);
+        }
+        warned
+    };
+    assert!(!warned(0.55, 0.45), "outside the band");
+    assert!(warned(0.51, 0.0), "within 0.02 above q_min");
+    assert!(warned(0.55, 0.49), "within 0.02 below qd_max");
+    assert!(warned(0.55, -0.49), "within 0.02 above -qd_max");
 }
 
 #[test]
