@@ -193,6 +193,7 @@ impl Session<'_> {
                 "Heartbeat" => {
                     let e = self.node.stats().errors.counters();
                     let (state, fault) = (self.node.state(), self.node.fault());
+                    let ident = self.node.robot().ident_state();
                     let seq = self.heartbeats;
                     self.heartbeats = self.heartbeats.wrapping_add(1);
                     (
@@ -209,9 +210,15 @@ impl Session<'_> {
                             // the warning bits as the node's own decoder reads its frame
                             // (they cover the time since the last heartbeat: no getter)
                             ("warnings", f(warnings_of(&fr))),
+                            // the robot's identification state (the RP arm's: Idle)
+                            ("ident_state", f(ident.code())),
                         ],
                         vec![
                             ("state", name_of(NodeState::CHOICES, state.code())),
+                            (
+                                "ident_state",
+                                name_of(firmware::protocol::LinkIdentState::CHOICES, ident.code()),
+                            ),
                             (
                                 "fault",
                                 name_of(firmware::protocol::FaultCode::CHOICES, fault.code()),
