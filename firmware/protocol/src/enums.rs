@@ -226,3 +226,64 @@ wire_enum! {
         Rejected = 4,
     }
 }
+
+wire_enum! {
+    /// What `RrpPoseCommand` asks of the RRP arm's static-pose identification of rho_g (seed
+    /// (4)) on the node; every command is answered by one `RrpPoseReport`.
+    RrpPoseCommandCode {
+        /// Report only: nothing changes.
+        Report = 0,
+        /// Move the hold set-point to the command's pose (a ramp at `v_pose`) and hold it
+        /// there (Run, holding, no capture under way).
+        Goto = 1,
+        /// Capture the static pose held: q and the node's own torque averaged over
+        /// `capture_periods` at rest (tau = g(q)), then Y_g(q)^T Y_g(q) and Y_g(q)^T tau added to
+        /// the least squares (Run, holding, the set-point reached).
+        Capture = 2,
+        /// The estimate of the poses taken, or the rank they reach (refused when short).
+        Solve = 3,
+        /// Solve, then switch the hold's feedforward to the identified rho_g (the rows
+        /// rho_g_1..3, rho_g_source = identified); refused, nothing changed, when the poses do
+        /// not determine rho_g.
+        Apply = 4,
+        /// Forget the poses; the feedforward back to the model's rho_g (rho_g_source = model).
+        Reset = 5,
+    }
+}
+
+wire_enum! {
+    /// What the RRP arm's static-pose identification is doing, in `RrpPoseReport`.
+    RrpPoseState {
+        /// Holding; no ramp or capture under way.
+        Idle = 0,
+        /// The hold set-point ramps to a `Goto` pose.
+        Ramping = 1,
+        /// A capture averages q and tau.
+        Capturing = 2,
+    }
+}
+
+wire_enum! {
+    /// Why the last pose command (or the capture it started) ended as it did, in
+    /// `RrpPoseReport`.
+    RrpPoseReason {
+        /// Done (or accepted and under way).
+        None = 0,
+        /// `Goto` and `Capture` need Run (the node steps the hold only there).
+        NotRunning = 1,
+        /// The self-motion (5) is in force, not the hold.
+        NotHolding = 2,
+        /// A capture (or, for `Capture`, the ramp to the pose) is still under way.
+        Busy = 3,
+        /// A joint velocity above `qd_static` during the capture: the pose was not static.
+        NotStatic = 4,
+        /// A torque at its limit during the capture: tau was not the static g(q).
+        Saturated = 5,
+        /// The least squares refused the pose (non-finite, an angle beyond the model's range).
+        Rejected = 6,
+        /// The poses determine only `rank` of the three coefficients of rho_g.
+        RankDeficient = 7,
+        /// The `Goto` pose is not finite or beyond the model's angle range.
+        BadPose = 8,
+    }
+}

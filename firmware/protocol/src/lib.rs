@@ -54,7 +54,8 @@ pub mod topology;
 pub use embedded_can;
 pub use enums::{
     FaultCode, ForceStatus, LambdaSourceCode, LinkCommandCode, LinkIdentReason, LinkIdentState,
-    ModeRequest, NodeState, ParamResult, RrpMotionCode,
+    ModeRequest, NodeState, ParamResult, RrpMotionCode, RrpPoseCommandCode, RrpPoseReason,
+    RrpPoseState,
 };
 pub use error::{
     Count, DecodeError, EncodeError, ErrorCounters, ErrorCounts, ErrorKind, ValueError,
@@ -63,7 +64,8 @@ pub use frame::{compose_id, is_fd_length, split_id, CanFrame, NodeId, MAX_DLC};
 pub use messages::{
     ConfigErase, ConfigSave, ForceReading, Gains, Heartbeat, HostHeartbeat, JointState,
     LambdaSourceSelect, LinkCommand, LinkIdent, Message, ModeCommand, ParamAck, ParamGet, ParamSet,
-    RrpMotion, RrpProgress, Setpoint, Telemetry, TorqueCommand, MAX_JOINTS,
+    RrpMotion, RrpPoseCommand, RrpPoseReport, RrpProgress, Setpoint, Telemetry, TorqueCommand,
+    MAX_JOINTS,
 };
 pub use profile::{Profile, PROFILES};
 pub use spec::{

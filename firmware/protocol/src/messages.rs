@@ -4,7 +4,8 @@
 //! [`super::spec`] does all bit work, range and version checks.
 use super::enums::{
     FaultCode, ForceStatus, LambdaSourceCode, LinkCommandCode, LinkIdentReason, LinkIdentState,
-    ModeRequest, NodeState, ParamResult, RrpMotionCode,
+    ModeRequest, NodeState, ParamResult, RrpMotionCode, RrpPoseCommandCode, RrpPoseReason,
+    RrpPoseState,
 };
 use super::error::{DecodeError, ErrorCounters, ValueError};
 use super::frame::MAX_DLC;
@@ -585,6 +586,79 @@ impl Payload for LinkIdent {
     }
 }
 
+/// The RRP arm's static-pose identification of rho_g (seed (4)): the command and, for `Goto`,
+/// the pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RrpPoseCommand {
+    /// What the identification does.
+    pub command: RrpPoseCommandCode,
+    /// `Goto`: the pose (rad, rad, m; quantum 1e-6, range +-134.217727); else 0.
+    pub q: [f32; 3],
+}
+
+impl Payload for RrpPoseCommand {
+    const SPEC: &'static MessageSpec = &table::RRP_POSE_COMMAND;
+    fn to_values(&self) -> Values {
+        let [q1, q2, q3] = self.q;
+        values([f32::from(self.command.code()), q1, q2, q3])
+    }
+    fn from_values(v: &Values) -> Result<Self, ValueError> {
+        Ok(Self {
+            command: pick(Self::SPEC, 0, v[0], RrpPoseCommandCode::from_code)?,
+            q: [v[1], v[2], v[3]],
+        })
+    }
+}
+
+/// The answer to an [`RrpPoseCommand`]: the estimate of rho_g (seed (4)), the rank of the
+/// poses taken, the verdict.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RrpPoseReport {
+    /// The estimate (kg, kg m, kg m; quantum 1e-5, range +-335.54431) when `rank` is 3, else 0.
+    pub rho_g: [f32; 3],
+    /// The command answered.
+    pub command: RrpPoseCommandCode,
+    /// Why it (or the capture it started) ended as it did.
+    pub reason: RrpPoseReason,
+    /// Ramp or capture under way.
+    pub state: RrpPoseState,
+    /// Numerical rank of the poses' stacked Y_g (0..=3).
+    pub rank: u8,
+    /// The hold's feedforward uses the identified rho_g.
+    pub applied: bool,
+    /// Static poses taken (0..=63, saturated).
+    pub poses: u8,
+}
+
+impl Payload for RrpPoseReport {
+    const SPEC: &'static MessageSpec = &table::RRP_POSE_REPORT;
+    fn to_values(&self) -> Values {
+        let [r1, r2, r3] = self.rho_g;
+        values([
+            r1,
+            r2,
+            r3,
+            f32::from(self.command.code()),
+            f32::from(self.reason.code()),
+            f32::from(self.state.code()),
+            f32::from(self.rank),
+            f32::from(u8::from(self.applied)),
+            f32::from(self.poses),
+        ])
+    }
+    fn from_values(v: &Values) -> Result<Self, ValueError> {
+        Ok(Self {
+            rho_g: [v[0], v[1], v[2]],
+            command: pick(Self::SPEC, 3, v[3], RrpPoseCommandCode::from_code)?,
+            reason: pick(Self::SPEC, 4, v[4], RrpPoseReason::from_code)?,
+            state: pick(Self::SPEC, 5, v[5], RrpPoseState::from_code)?,
+            rank: small(v[6]),
+            applied: v[7] != 0.0,
+            poses: small(v[8]),
+        })
+    }
+}
+
 /// Declares [`Message`] over the payload types, with table lookup and dispatch.
 macro_rules! message_set {
     ($($(#[$m:meta])* $var:ident($ty:ty)),+ $(,)?) => {
@@ -664,4 +738,8 @@ message_set! {
     LinkCommand(LinkCommand),
     /// Payload link: identification estimates and verdict.
     LinkIdent(LinkIdent),
+    /// RRP arm: static-pose identification of rho_g.
+    RrpPoseCommand(RrpPoseCommand),
+    /// RRP arm: the answer to a pose command.
+    RrpPoseReport(RrpPoseReport),
 }

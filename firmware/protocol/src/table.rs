@@ -12,7 +12,8 @@
 //! a wide range.
 use super::enums::{
     FaultCode, ForceStatus, LambdaSourceCode, LinkCommandCode, LinkIdentReason, LinkIdentState,
-    ModeRequest, NodeState, ParamResult, RrpMotionCode,
+    ModeRequest, NodeState, ParamResult, RrpMotionCode, RrpPoseCommandCode, RrpPoseReason,
+    RrpPoseState,
 };
 use super::frame::{is_fd_length, MAX_DLC};
 use super::spec::{host_text, Unit};
@@ -61,6 +62,11 @@ pub mod cmd {
     pub const LINK_COMMAND: u8 = 0x0C;
     /// Payload link: identification estimates, standard errors, verdict.
     pub const LINK_IDENT: u8 = 0x0D;
+    /// RRP arm: static-pose identification of rho_g (go to a pose, capture, solve, apply,
+    /// reset, report).
+    pub const RRP_POSE_COMMAND: u8 = 0x13;
+    /// RRP arm: the answer to `RrpPoseCommand` (poses taken, rank, verdict, rho_g).
+    pub const RRP_POSE_REPORT: u8 = 0x14;
 }
 
 /// `ParamAck.param_id` of the answers to commands that are no parameter: `0xFF00 | cmd`
@@ -767,9 +773,108 @@ pub static LINK_IDENT: MessageSpec = MessageSpec {
     ],
 };
 
+/// The position of joint `i` (0-based) of a controller message: rad or m by the joint's kind.
+const fn position(i: u8) -> Unit {
+    Unit::Joint(JointQuantity::Position, JointRef::Index(i))
+}
+
+/// The RRP arm's static-pose identification of rho_g (seed (4)) on the node, on event: the
+/// host moves the hold set-point from pose to pose (`Goto`), captures each once settled, then
+/// solves and applies; answered by `RrpPoseReport`.
+pub static RRP_POSE_COMMAND: MessageSpec = MessageSpec {
+    name: "RrpPoseCommand",
+    cmd: cmd::RRP_POSE_COMMAND,
+    dlc: 12,
+    role: Role::Controller,
+    sender: Endpoint::Host,
+    receivers: TO_CONTROLLER,
+    period_s: 0.0,
+    comment: host_text("RRP arm: static-pose identification of rho_g (4): go to a pose, capture it, solve, apply, reset, report; answered by RrpPoseReport"),
+    signals: &[
+        choice(
+            "command",
+            0,
+            8,
+            RrpPoseCommandCode::CHOICES,
+            "What the identification does",
+        ),
+        sint("q_1", 8, 28, 1e-6, position(0), "Goto: pose q1 (else 0)"),
+        sint("q_2", 36, 28, 1e-6, position(1), "Goto: pose q2 (else 0)"),
+        sint("q_3", 64, 28, 1e-6, position(2), "Goto: pose q3 (else 0)"),
+    ],
+};
+
+/// The answer to `RrpPoseCommand` (seed (4)): the poses taken, the rank they reach, the
+/// verdict of the command with its reason, the estimate of rho_g.
+pub static RRP_POSE_REPORT: MessageSpec = MessageSpec {
+    name: "RrpPoseReport",
+    cmd: cmd::RRP_POSE_REPORT,
+    dlc: 12,
+    role: Role::Controller,
+    sender: Endpoint::Controller,
+    receivers: TO_HOST,
+    period_s: 0.0,
+    comment: host_text("RRP arm: answer to RrpPoseCommand: rho_g estimate (4), rank, poses taken, state, reason, applied"),
+    signals: &[
+        sint(
+            "rho_g_1",
+            0,
+            26,
+            1e-5,
+            Unit::Si("kg"),
+            "Estimate of rho_g1 = m3 when rank = 3 (else 0); saturates at +-335.54431",
+        ),
+        sint(
+            "rho_g_2",
+            26,
+            26,
+            1e-5,
+            Unit::Si("kg m"),
+            "Estimate of rho_g2 = m2 dc2 + m3 dc3 when rank = 3 (else 0)",
+        ),
+        sint(
+            "rho_g_3",
+            52,
+            26,
+            1e-5,
+            Unit::Si("kg m"),
+            "Estimate of rho_g3 = m1 dc1 + (m2 + m3) L when rank = 3 (else 0)",
+        ),
+        choice(
+            "command",
+            78,
+            3,
+            RrpPoseCommandCode::CHOICES,
+            "The command answered",
+        ),
+        choice(
+            "reason",
+            81,
+            4,
+            RrpPoseReason::CHOICES,
+            "Why the command (or the capture it started) ended as it did; None: done or under way",
+        ),
+        choice("state", 85, 2, RrpPoseState::CHOICES, "Ramp or capture under way"),
+        uint(
+            "rank",
+            87,
+            2,
+            3,
+            "Numerical rank of the stacked Y_g of the poses taken (3: rho_g determined)",
+        ),
+        count(
+            "applied",
+            89,
+            1,
+            "1: the hold's feedforward uses the identified rho_g (rho_g_source = identified)",
+        ),
+        count("poses", 90, 6, "Static poses taken (saturates at 63)"),
+    ],
+};
+
 /// Every message of the protocol: the first twelve in command order, later ones in the order
 /// they were added (new messages at the end).
-pub static MESSAGES: [&MessageSpec; 19] = [
+pub static MESSAGES: [&MessageSpec; 21] = [
     &HEARTBEAT,
     &MODE_COMMAND,
     &SETPOINT,
@@ -789,6 +894,8 @@ pub static MESSAGES: [&MessageSpec; 19] = [
     &HOST_HEARTBEAT,
     &LINK_COMMAND,
     &LINK_IDENT,
+    &RRP_POSE_COMMAND,
+    &RRP_POSE_REPORT,
 ];
 
 /// The largest payload of the table: the frame type's capacity ([`MAX_DLC`]).

@@ -20,7 +20,7 @@ use crate::model::link::{LinkParams, Payload};
 use crate::model::rp::RpParams;
 use crate::model::rrp::RrpParams;
 use crate::node::link::LinkControl;
-use crate::node::rrp::RrpControl;
+use crate::node::rrp::{RrpControl, RrpPoseRows};
 use crate::node::select::Selection;
 use crate::node::NodeConfig;
 use crate::protocol::ParamResult;
@@ -358,6 +358,13 @@ pub const RRP_CONTROL: Section = Section::new(
     RrpControl::FIELDS,
 );
 
+/// The RRP arm's static-pose identification of rho_g and the rho_g in force (seed (4)).
+pub const RRP_POSE: Section = Section::new(
+    "rrp.pose",
+    "RRP arm: rho_g (4) identified on the node from static poses, and the rho_g in force",
+    RrpPoseRows::FIELDS,
+);
+
 /// The RRP arm's model parameters (seed Ex. 1).
 pub const RRP_MODEL: Section = Section::new(
     "rrp.model",
@@ -402,7 +409,11 @@ const fn robot_of(
 /// Every robot's description (the node's section, [`NODE`], applies to each on a node).
 pub const ROBOTS: &[RobotDescription] = &[
     robot_of("rp", &[SELECT, RP_CONTROL, RP_MODEL], &["rp.model"]),
-    robot_of("rrp", &[SELECT, RRP_CONTROL, RRP_MODEL], &["rrp.model"]),
+    robot_of(
+        "rrp",
+        &[SELECT, RRP_CONTROL, RRP_MODEL, RRP_POSE],
+        &["rrp.model"],
+    ),
     robot_of(
         "link",
         &[SELECT, LINK_CONTROL, LINK_MODEL, LINK_PAYLOAD],

@@ -64,7 +64,7 @@ pub use membus::MemBus;
 pub use params::{NodeConfig, TimeoutAction};
 pub use robot::{ParamWrites, Robot, RobotInput, RobotOutput, TelemetryFrame};
 pub use rp::RpRobot;
-pub use rrp::{RrpControl, RrpRobot};
+pub use rrp::{RhoGSource, RrpControl, RrpPoseRows, RrpRobot};
 pub use select::{AnyRobot, RobotKind};
 pub use stats::{ErrorTotals, NodeStats};
 pub use store::StoreRequest;
@@ -625,7 +625,8 @@ where
                 | Message::ParamGet(_)
                 | Message::ConfigSave(_)
                 | Message::ConfigErase(_)
-                | Message::HostHeartbeat(_),
+                | Message::HostHeartbeat(_)
+                | Message::RrpPoseCommand(_),
             ) => true,
             _ => false,
         };
@@ -645,6 +646,7 @@ where
                         | Message::ParamAck(_)
                         | Message::RrpProgress(_)
                         | Message::LinkIdent(_)
+                        | Message::RrpPoseReport(_)
                 )
             {
                 self.second_controller();
@@ -690,9 +692,21 @@ where
                 self.on_store_message(&msg);
             }
             (BusNode::Controller, Message::HostHeartbeat(h)) => self.on_host_heartbeat(h, now),
+            (BusNode::Controller, Message::RrpPoseCommand(_)) => self.on_robot_command(&msg),
             _ => {}
         }
         true
+    }
+
+    /// A robot's own command ([`Robot::command`]): its answer sent, or counted as ignored.
+    #[inline(never)]
+    fn on_robot_command(&mut self, msg: &Message) {
+        match self.robot.command(msg, self.state) {
+            Some(answer) => {
+                self.send(&answer);
+            }
+            None => bump(&mut self.stats.ignored),
+        }
     }
 
     /// A host heartbeat: with this session's token it arms Run and feeds the command timeout;

@@ -7,7 +7,7 @@ use embedded_can::Frame;
 
 use crate::config::{self, Described, Field};
 use crate::protocol::{
-    EncodeError, FaultCode, LinkIdentState, Message, ParamResult, Topology, MAX_JOINTS,
+    EncodeError, FaultCode, LinkIdentState, Message, NodeState, ParamResult, Topology, MAX_JOINTS,
 };
 
 /// One joint sample set, as the node assembled it from the joint-state frames of one tick,
@@ -141,6 +141,14 @@ pub trait Robot {
     /// payload link's, seed Ex. 2). Default: Idle (nothing identified).
     fn ident_state(&self) -> LinkIdentState {
         LinkIdentState::Idle
+    }
+
+    /// The answer to a robot's own command that is no set-point (the RRP arm's
+    /// `RrpPoseCommand`, its static-pose identification of rho_g), taken with the node in
+    /// `state`, off the per-tick path; the node sends it. `None`: not this robot's command
+    /// (counted as ignored). Default: none.
+    fn command(&mut self, _msg: &Message, _state: NodeState) -> Option<Message> {
+        None
     }
 
     /// The set-point in force one step after `current` towards the commanded `target`, within

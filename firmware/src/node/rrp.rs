@@ -12,18 +12,31 @@
 //! Motions (`RrpMotionCode`): `Hold` holds q_hold; `SelfMotion` starts (5) from the pose
 //! where the set-point finds the arm, p0 = k(q) there; `Stop` ends it and holds the joint
 //! reference reached (a `Stop` while holding keeps the pose held).
+//!
+//! rho_g identified on the node from static poses (`RrpPoseCommand`, answered by
+//! `RrpPoseReport`; [`RrpRobot::pose_command`]): while holding in Run, `Goto` ramps the hold
+//! set-point to a pose (at `v_pose`), `Capture` averages q and the node's own torque over
+//! `capture_periods` of the settled pose (at rest tau = g(q) = Y_g(q) rho_g, seed (4); refused
+//! when a |qdot_i| exceeds `qd_static` or a torque is at its limit) and adds the pose to
+//! [`RhoGIdentifier`]; `Solve` gives the estimate or refuses a rank-deficient set with its
+//! rank; `Apply` writes the estimate into the rows rho_g_1..3 with rho_g_source = identified
+//! (the hold's feedforward from then on; `ParamGet` reads them, `ConfigSave` stores them);
+//! `Reset` forgets the poses and goes back to the model's rho_g. Writing any row forgets the
+//! poses (the model they were taken with may have changed).
 use nalgebra::{Vector2, Vector3};
 
 use super::robot::{write_rows, Robot, RobotInput, RobotOutput, TelemetryFrame};
 use crate::config::{Described, Field};
-use crate::control::gravity::{GravityHold, PdGains};
+use crate::control::gravity::{GravityHold, PdGains, RhoGEstimate, RhoGIdentifier};
 use crate::control::limits::TorqueLimit;
 use crate::control::self_motion::{SelfMotion, SelfMotionConfig, TrackerConfig, TrackerState};
 use crate::error::ModelError;
 use crate::math::clamp_abs;
 use crate::model::rrp::{RrpArm, RrpParams};
 use crate::protocol::{
-    EncodeError, FaultCode, Message, ParamResult, RrpMotionCode, RrpProgress, Topology, MAX_JOINTS,
+    EncodeError, FaultCode, Message, NodeState, ParamResult, RrpMotionCode, RrpPoseCommand,
+    RrpPoseCommandCode, RrpPoseReason, RrpPoseReport, RrpPoseState, RrpProgress, Topology,
+    MAX_JOINTS,
 };
 
 crate::described! {
@@ -58,6 +71,56 @@ crate::described! {
         q_hold_2: f32 = -0.9, real("q_hold_2", 0x005b, "rad", -100.0 <= x <= 100.0),
         /// Hold pose q3.
         q_hold_3: f32 = 1.2, real("q_hold_3", 0x005c, "m", -100.0 <= x <= 100.0),
+    }
+}
+
+crate::described_enum! {
+    /// Where the RRP arm's gravity feedforward takes rho_g (seed (4)) from.
+    pub enum RhoGSource (default Model) {
+        /// The model's rho_g, from the rows of [`RrpParams`] ([`RrpArm::rho_g`]).
+        Model = 0 => "model",
+        /// The rows rho_g_1..3 (written by the node's `Apply` of the rho_g it identified).
+        Identified = 1 => "identified",
+    }
+}
+
+crate::described! {
+    /// The RRP arm's static-pose identification of rho_g (seed (4)) on the node and the rho_g
+    /// its feedforward uses: the ramp of a `Goto`, the length and rest test of a capture, the
+    /// source of rho_g and the identified coefficients (`RrpPoseCommand`, docs/hil.md).
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct RrpPoseRows {
+        /// Rate of the hold set-point's ramp to a `Goto` pose, every joint (m/s for q3).
+        v_pose: f32 = 1.0, real("v_pose", 0x005d, "rad/s", 0.0 < x <= 100.0),
+        /// Control periods a capture averages q and tau over (the integer part).
+        capture_periods: f32 = 100.0, real("capture_periods", 0x005e, "", 1.0 <= x <= 10000.0),
+        /// Largest |qdot_i| during a capture (m/s for q3): above it the pose is not static.
+        qd_static: f32 = 2.0e-3, real("qd_static", 0x005f, "rad/s", 0.0 < x <= 1.0e3),
+        /// Where the feedforward Y_g rho_g of the hold and the self-motion takes rho_g from.
+        rho_g_source: RhoGSource = RhoGSource::Model, choice("rho_g_source", 0x0090),
+        /// Identified rho_g1 = m3 (in force with rho_g_source = identified).
+        rho_g_1: f32 = 0.0, real("rho_g_1", 0x0091, "kg", -1.0e6 <= x <= 1.0e6),
+        /// Identified rho_g2 = m2 dc2 + m3 dc3.
+        rho_g_2: f32 = 0.0, real("rho_g_2", 0x0092, "kg m", -1.0e6 <= x <= 1.0e6),
+        /// Identified rho_g3 = m1 dc1 + (m2 + m3) L.
+        rho_g_3: f32 = 0.0, real("rho_g_3", 0x0093, "kg m", -1.0e6 <= x <= 1.0e6),
+    }
+}
+
+impl RrpPoseRows {
+    /// The rho_g in force for the model `arm` (seed (4)): the model's or the rows'.
+    pub fn rho_g(&self, arm: &RrpArm) -> Vector3<f32> {
+        match self.rho_g_source {
+            RhoGSource::Model => arm.rho_g(),
+            RhoGSource::Identified => Vector3::new(self.rho_g_1, self.rho_g_2, self.rho_g_3),
+        }
+    }
+
+    /// Periods of one capture (at least 1).
+    // a validated row: 1 <= x <= 10000
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    fn periods(&self) -> u32 {
+        (self.capture_periods as u32).max(1)
     }
 }
 
@@ -113,9 +176,9 @@ struct Laws {
 }
 
 impl Laws {
-    fn new(params: RrpParams, cfg: &RrpControl) -> Result<Self, ModelError> {
+    fn new(params: RrpParams, cfg: &RrpControl, rows: &RrpPoseRows) -> Result<Self, ModelError> {
         let arm = RrpArm::new(params)?;
-        let rho_g = arm.rho_g();
+        let rho_g = rows.rho_g(&arm);
         Ok(Self {
             arm,
             hold: cfg.hold(rho_g)?,
@@ -134,6 +197,74 @@ enum Phase {
         command: SelfMotion,
         state: TrackerState,
     },
+    /// Gravity hold during the static-pose identification (module doc).
+    Pose(PoseHold),
+}
+
+/// The hold of the static-pose identification: at q_d, ramping to `target`, a capture under
+/// way when `capture.left > 0`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PoseHold {
+    q_d: Vector3<f32>,
+    target: Vector3<f32>,
+    capture: Capture,
+}
+
+/// Sums of one capture: periods left and taken, sum of q and of tau.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Capture {
+    left: u32,
+    n: u32,
+    q_sum: Vector3<f32>,
+    tau_sum: Vector3<f32>,
+}
+
+impl Capture {
+    const NONE: Self = Self::start(0);
+
+    const fn start(periods: u32) -> Self {
+        Self {
+            left: periods,
+            n: 0,
+            q_sum: Vector3::new(0.0, 0.0, 0.0),
+            tau_sum: Vector3::new(0.0, 0.0, 0.0),
+        }
+    }
+}
+
+impl PoseHold {
+    /// Holding `q_d`, nothing under way.
+    fn at(q_d: Vector3<f32>) -> Self {
+        Self {
+            q_d,
+            target: q_d,
+            capture: Capture::NONE,
+        }
+    }
+
+    /// q_d one period further towards the target: each joint by at most `step`.
+    fn ramp(&mut self, step: f32) {
+        for (d, &t) in self.q_d.iter_mut().zip(self.target.iter()) {
+            let e = t - *d;
+            *d = if e.abs() <= step {
+                t
+            } else if e > 0.0 {
+                *d + step
+            } else {
+                *d - step
+            };
+        }
+    }
+
+    fn state(&self) -> RrpPoseState {
+        if self.capture.left > 0 {
+            RrpPoseState::Capturing
+        } else if self.q_d != self.target {
+            RrpPoseState::Ramping
+        } else {
+            RrpPoseState::Idle
+        }
+    }
 }
 
 /// Progress of the last step ([`RrpRobot::telemetry`]), as `RrpProgress` sends it.
@@ -147,10 +278,16 @@ impl TelemetryFrame for RrpTelemetry {
 }
 
 /// The RRP arm's controllers behind the node's parameter interface.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct RrpRobot {
     params: RrpParams,
     cfg: RrpControl,
+    /// The identification's rows and the rho_g in force.
+    rows: RrpPoseRows,
+    /// The static poses taken ([`RrpRobot::pose_command`]).
+    ident: RhoGIdentifier,
+    /// The last pose command and why it (or its capture) ended as it did.
+    last: (RrpPoseCommandCode, RrpPoseReason),
     laws: Laws,
     phase: Phase,
     /// The motion in force (`None` before the first step of a run).
@@ -163,13 +300,27 @@ pub struct RrpRobot {
 }
 
 impl RrpRobot {
-    /// A robot with model `params` and controller settings `cfg` (both validated).
+    /// A robot with model `params` and controller settings `cfg` (both validated), the model's
+    /// rho_g in force.
     pub fn new(params: RrpParams, cfg: RrpControl) -> Result<Self, ModelError> {
-        let laws = Laws::new(params, &cfg)?;
+        Self::with_rows(params, cfg, RrpPoseRows::default())
+    }
+
+    /// [`RrpRobot::new`] with the identification's rows `rows` (the rho_g in force), no poses
+    /// taken.
+    pub fn with_rows(
+        params: RrpParams,
+        cfg: RrpControl,
+        rows: RrpPoseRows,
+    ) -> Result<Self, ModelError> {
+        let laws = Laws::new(params, &cfg, &rows)?;
         let q = cfg.q_hold();
         Ok(Self {
             params,
             cfg,
+            rows,
+            ident: fresh_identifier()?,
+            last: (RrpPoseCommandCode::Report, RrpPoseReason::None),
             laws,
             phase: Phase::Hold { q_d: q },
             motion: None,
@@ -187,6 +338,16 @@ impl RrpRobot {
     /// The model parameters in force.
     pub fn params(&self) -> &RrpParams {
         &self.params
+    }
+
+    /// The identification's rows (the rho_g in force: [`RrpPoseRows::rho_g`]).
+    pub fn pose_rows(&self) -> &RrpPoseRows {
+        &self.rows
+    }
+
+    /// The static poses taken.
+    pub fn identifier(&self) -> &RhoGIdentifier {
+        &self.ident
     }
 
     /// Enters `motion` at the measured `q` (module doc).
@@ -207,6 +368,7 @@ impl RrpRobot {
             }
             (RrpMotionCode::Stop, Phase::Moving { state, .. }) => *state.q_ref(),
             (RrpMotionCode::Stop, Phase::Hold { q_d }) => *q_d,
+            (RrpMotionCode::Stop, Phase::Pose(p)) => p.q_d,
         };
         self.p0 = arm.k(&q_d)?;
         self.q_m = arm.q_m(self.p0.x)?;
@@ -243,6 +405,7 @@ impl RrpRobot {
                 *state = next;
                 tau
             }
+            Phase::Pose(_) => return self.pose_law(q, qd),
         };
         // not clamped here: the node clamps into the least of `tau_max` and the wire's range
         // and counts the saturation (`RobotOutput`), one test on the nominal path
@@ -259,6 +422,7 @@ impl RrpRobot {
         let Laws { arm, hold, tracker } = &self.laws;
         let result = match &self.phase {
             Phase::Hold { q_d } => hold.step(arm, q, qd, q_d, &Vector3::zeros()).map(|_| ()),
+            Phase::Pose(p) => hold.step(arm, q, qd, &p.q_d, &Vector3::zeros()).map(|_| ()),
             Phase::Moving { command, state } => {
                 let mut state = *state;
                 command
@@ -275,6 +439,207 @@ impl RrpRobot {
                 name: "tau",
                 value: f32::NAN,
             },
+        }
+    }
+}
+
+/// A fresh identifier of rho_g (its fixed RLS settings are valid: an error here is a bug,
+/// reported as a model error, never a panic).
+fn fresh_identifier() -> Result<RhoGIdentifier, ModelError> {
+    RhoGIdentifier::new().map_err(|_| ModelError::InvalidParameter {
+        name: "rho_g identifier",
+        value: 0.0,
+        expected: "valid RLS settings",
+    })
+}
+
+/// `x` within the `RrpPoseReport` rho_g signals' range (+-335.54431), a non-finite one 0.
+fn wire_rho(x: f32) -> f32 {
+    if x.is_finite() {
+        clamp_abs(x, 335.5)
+    } else {
+        0.0
+    }
+}
+
+impl RrpRobot {
+    /// The hold of the static-pose identification, one step at the measured (q, qdot): the
+    /// set-point ramped, the hold's torque (not limited), a capture's sums (off the nominal
+    /// path: only while identifying).
+    #[inline(never)]
+    fn pose_law(
+        &mut self,
+        q: &Vector3<f32>,
+        qd: &Vector3<f32>,
+    ) -> Result<Vector3<f32>, ModelError> {
+        let mut pose = match self.phase {
+            Phase::Pose(p) => p,
+            _ => PoseHold::at(self.cfg.q_hold()),
+        };
+        pose.ramp(self.rows.v_pose * self.cfg.t_c);
+        let t = self.laws.arm.terms_unchecked(q);
+        let tau = self
+            .laws
+            .hold
+            .torque_unchecked(&t, qd, &pose.q_d, &Vector3::zeros());
+        if !crate::model::all_finite(tau.as_slice()) {
+            return Err(self.refusal(*q, *qd));
+        }
+        if pose.capture.left > 0 {
+            self.capture(&mut pose.capture, q, qd, &tau);
+        }
+        self.phase = Phase::Pose(pose);
+        Ok(tau)
+    }
+
+    /// One period of a capture: q and tau summed while the arm is at rest (every |qdot_i| <=
+    /// `qd_static`) and no torque is at its limit, else the capture ends refused; after
+    /// `capture_periods` the means go to the identifier as one static pose (tau = g(q), seed
+    /// (4)).
+    fn capture(
+        &mut self,
+        c: &mut Capture,
+        q: &Vector3<f32>,
+        qd: &Vector3<f32>,
+        tau: &Vector3<f32>,
+    ) {
+        let still = qd.iter().all(|v| v.abs() <= self.rows.qd_static);
+        let inside = tau.iter().zip(self.tau_max()).all(|(t, l)| t.abs() < l);
+        if !(still && inside) {
+            *c = Capture::NONE;
+            self.last.1 = if still {
+                RrpPoseReason::Saturated
+            } else {
+                RrpPoseReason::NotStatic
+            };
+            return;
+        }
+        c.q_sum += q;
+        c.tau_sum += tau;
+        c.n = c.n.saturating_add(1);
+        c.left -= 1;
+        if c.left == 0 {
+            #[allow(clippy::cast_precision_loss)] // n <= 10000
+            let n = c.n as f32;
+            let added = self
+                .ident
+                .add_pose(&self.laws.arm, &(c.q_sum / n), &(c.tau_sum / n));
+            self.last.1 = match added {
+                Ok(()) => RrpPoseReason::None,
+                Err(_) => RrpPoseReason::Rejected,
+            };
+            *c = Capture::NONE;
+        }
+    }
+
+    /// Answers a pose command (module doc) taken with the node in Run (`running`) or not:
+    /// what it did, or why not, in the report; nothing changes on a refusal.
+    pub fn pose_command(&mut self, c: &RrpPoseCommand, running: bool) -> RrpPoseReport {
+        let reason = self.pose_action(c, running);
+        self.last = (c.command, reason);
+        self.pose_report()
+    }
+
+    fn pose_action(&mut self, c: &RrpPoseCommand, running: bool) -> RrpPoseReason {
+        use RrpPoseCommandCode as C;
+        use RrpPoseReason as R;
+        let pose = match self.phase {
+            Phase::Pose(p) => Some(p),
+            Phase::Hold { q_d } => Some(PoseHold::at(q_d)),
+            Phase::Moving { .. } => None,
+        };
+        let capturing = pose.is_some_and(|p| p.capture.left > 0);
+        match (c.command, pose) {
+            // the previous outcome (a capture's) stays the reason
+            (C::Report, _) => self.last.1,
+            (C::Goto | C::Capture, _) if !running || self.motion.is_none() => R::NotRunning,
+            (C::Goto | C::Capture, None) => R::NotHolding,
+            (C::Goto | C::Capture | C::Apply, _) if capturing => R::Busy,
+            (C::Goto, Some(p)) => {
+                let target = Vector3::from(c.q);
+                if self.laws.arm.y_g(&target).is_err() {
+                    return R::BadPose;
+                }
+                self.phase = Phase::Pose(PoseHold { target, ..p });
+                R::None
+            }
+            (C::Capture, Some(p)) if p.q_d != p.target => R::Busy,
+            (C::Capture, Some(p)) => {
+                self.phase = Phase::Pose(PoseHold {
+                    capture: Capture::start(self.rows.periods()),
+                    ..p
+                });
+                R::None
+            }
+            (C::Solve, _) => match self.ident.estimate() {
+                RhoGEstimate::Ready(_) => R::None,
+                RhoGEstimate::RankDeficient { .. } => R::RankDeficient,
+            },
+            (C::Apply, _) => match self.ident.estimate() {
+                RhoGEstimate::Ready(r) => self.apply_rho_g(RhoGSource::Identified, r),
+                RhoGEstimate::RankDeficient { .. } => R::RankDeficient,
+            },
+            (C::Reset, _) => {
+                let Ok(fresh) = fresh_identifier() else {
+                    return R::Rejected;
+                };
+                self.ident = fresh;
+                if let Phase::Pose(p) = &mut self.phase {
+                    p.capture = Capture::NONE;
+                }
+                self.apply_rho_g(RhoGSource::Model, Vector3::zeros())
+            }
+        }
+    }
+
+    /// The feedforward's rho_g from `source` (the rows rho_g_1..3 = `rho_g` for
+    /// `Identified`), the laws rebuilt with it; a value the rows refuse changes nothing.
+    fn apply_rho_g(&mut self, source: RhoGSource, rho_g: Vector3<f32>) -> RrpPoseReason {
+        let mut rows = self.rows;
+        rows.rho_g_source = source;
+        if source == RhoGSource::Identified {
+            let ids = RrpPoseRows::FIELDS
+                .iter()
+                .filter(|f| f.name.starts_with("rho_g_"));
+            for (f, &v) in ids.zip(rho_g.iter()) {
+                if rows.set(f.id, v).is_err() {
+                    return RrpPoseReason::Rejected;
+                }
+            }
+        }
+        match Laws::new(self.params, &self.cfg, &rows) {
+            Ok(laws) => {
+                self.laws = laws;
+                self.rows = rows;
+                RrpPoseReason::None
+            }
+            Err(_) => RrpPoseReason::Rejected,
+        }
+    }
+
+    /// The identification as `RrpPoseReport` carries it: the estimate when the poses
+    /// determine rho_g (else 0) with their rank, the last command and its reason, the state.
+    pub fn pose_report(&self) -> RrpPoseReport {
+        let (rank, rho) = match self.ident.estimate() {
+            RhoGEstimate::Ready(r) => (3, r),
+            // rank <= 2
+            #[allow(clippy::cast_possible_truncation)]
+            RhoGEstimate::RankDeficient { rank, .. } => (rank.min(2) as u8, Vector3::zeros()),
+        };
+        let state = match &self.phase {
+            Phase::Pose(p) => p.state(),
+            _ => RrpPoseState::Idle,
+        };
+        RrpPoseReport {
+            rho_g: [wire_rho(rho.x), wire_rho(rho.y), wire_rho(rho.z)],
+            command: self.last.0,
+            reason: self.last.1,
+            state,
+            rank,
+            applied: self.rows.rho_g_source == RhoGSource::Identified,
+            // at most 63
+            #[allow(clippy::cast_possible_truncation)]
+            poses: self.ident.poses().min(63) as u8,
         }
     }
 }
@@ -325,7 +690,8 @@ fn distance(a: &Vector3<f32>, b: &Vector3<f32>) -> f32 {
 
 impl Robot for RrpRobot {
     const JOINTS: usize = 3;
-    const FIELDS: &'static [&'static [Field]] = &[RrpControl::FIELDS, RrpParams::FIELDS];
+    const FIELDS: &'static [&'static [Field]] =
+        &[RrpControl::FIELDS, RrpParams::FIELDS, RrpPoseRows::FIELDS];
     type Setpoint = RrpMotionCode;
     const NO_SETPOINT: RrpMotionCode = RrpMotionCode::Hold;
     type Telemetry = RrpTelemetry;
@@ -342,15 +708,34 @@ impl Robot for RrpRobot {
     }
 
     fn param(&self, id: u16) -> Option<f32> {
-        self.cfg.get(id).or_else(|| self.params.get(id))
+        self.cfg
+            .get(id)
+            .or_else(|| self.params.get(id))
+            .or_else(|| self.rows.get(id))
     }
 
+    /// All or none; the poses taken are forgotten (module doc).
     fn set_params(&mut self, items: &[(u16, f32)]) -> Result<(), (u16, ParamResult)> {
-        let (mut p, mut c) = (self.params, self.cfg);
-        write_rows(&mut c, &mut p, items)?;
+        let (mut p, mut c, mut r) = (self.params, self.cfg, self.rows);
+        for &(id, v) in items {
+            if RrpPoseRows::field(id).is_some() {
+                r.set(id, v).map_err(|e| (id, e.into()))?;
+            } else {
+                write_rows(&mut c, &mut p, &[(id, v)])?;
+            }
+        }
         let first = items.first().map_or(0, |i| i.0);
-        *self = Self::new(p, c).map_err(|_| (first, ParamResult::OutOfRange))?;
+        *self = Self::with_rows(p, c, r).map_err(|_| (first, ParamResult::OutOfRange))?;
         Ok(())
+    }
+
+    fn command(&mut self, msg: &Message, state: NodeState) -> Option<Message> {
+        match msg {
+            Message::RrpPoseCommand(c) => Some(Message::RrpPoseReport(
+                self.pose_command(c, state == NodeState::Run),
+            )),
+            _ => None,
+        }
     }
 
     fn start(&mut self) {

@@ -9,7 +9,7 @@
 use super::link::{LinkControl, LinkRobot, LinkTelemetry};
 use super::robot::{ParamWrites, Robot, RobotInput, RobotOutput, TaskTelemetry, TelemetryFrame};
 use super::rp::RpRobot;
-use super::rrp::{RrpControl, RrpRobot, RrpTelemetry};
+use super::rrp::{RrpControl, RrpPoseRows, RrpRobot, RrpTelemetry};
 use crate::config::{Choice, Described, Field};
 use crate::control::hybrid::HybridConfig;
 use crate::error::ModelError;
@@ -152,6 +152,7 @@ impl Robot for AnyRobot {
         RpParams::FIELDS,
         RrpControl::FIELDS,
         RrpParams::FIELDS,
+        RrpPoseRows::FIELDS,
         LinkControl::FIELDS,
         LinkParams::FIELDS,
         Payload::FIELDS,
@@ -279,6 +280,14 @@ impl Robot for AnyRobot {
             Self::Rp(r) => r.tau_max(),
             Self::Rrp(r) => r.tau_max(),
             Self::Link(r) => r.tau_max(),
+        }
+    }
+
+    /// The RRP arm's pose commands (the others have none).
+    fn command(&mut self, msg: &Message, state: crate::protocol::NodeState) -> Option<Message> {
+        match self {
+            Self::Rrp(r) => r.command(msg, state),
+            _ => None,
         }
     }
 
