@@ -3,7 +3,9 @@
 //! the node serves, keeps another robot's set-point out; the RRP gravity hold at rest gives
 //! the gravity torque of an independently written potential energy (central differences of
 //! U from the DH geometry, f64), and `RrpMotion` starts and stops the self-motion (5) with
-//! its progress in `RrpProgress`.
+//! its progress in `RrpProgress`; the RRP node identifies rho_g from static poses it captures
+//! itself (`RrpPoseCommand`/`RrpPoseReport`): a rank-deficient set refused with its rank, a
+//! good one reproducing the gravity torque of a mismatched model's true arm.
 use firmware::config::{id_of, Described};
 use firmware::control::hybrid::HybridConfig;
 use firmware::model::rrp::RrpParams;
@@ -11,8 +13,10 @@ use firmware::node::rrp::RrpControl;
 use firmware::node::select::{AnyRobot, RobotKind, ROBOT};
 use firmware::node::{ControllerNode, ManualClock, MemBus, NodeConfig, Robot};
 use firmware::protocol::{
-    CanFrame, JointState, Message, ModeCommand, ModeRequest, Node as BusNode, NodeState,
-    ParamResult, ParamSet, RrpMotion, RrpMotionCode, Setpoint, Topology,
+    CanFrame, JointState, Message, ModeCommand, ModeRequest, Node as BusNode, NodeState, ParamGet,
+    ParamResult, ParamSet, RrpMotion, RrpMotionCode, RrpPoseCommand,
+    RrpPoseCommandCode::{self, Apply, Capture, Goto, Report, Reset, Solve},
+    RrpPoseReason, RrpPoseReport, RrpPoseState, Setpoint, Topology,
 };
 
 type Node<'c> = ControllerNode<MemBus<256>, &'c ManualClock, AnyRobot>;
@@ -70,6 +74,10 @@ fn acks(msgs: &[Message]) -> Vec<(u16, f32, ParamResult)> {
 }
 
 fn joints(q: [f32; 3], seq: u8) -> Vec<CanFrame> {
+    joints_moving(q, [0.0; 3], seq)
+}
+
+fn joints_moving(q: [f32; 3], qd: [f32; 3], seq: u8) -> Vec<CanFrame> {
     (0..3u8)
         .map(|i| {
             Topology::DEFAULT
@@ -77,7 +85,7 @@ fn joints(q: [f32; 3], seq: u8) -> Vec<CanFrame> {
                     BusNode::Joint(i),
                     &Message::JointState(JointState {
                         q: q[usize::from(i)],
-                        qdot: 0.0,
+                        qdot: qd[usize::from(i)],
                         seq,
                     }),
                 )
@@ -276,5 +284,221 @@ fn the_rrp_hold_at_rest_balances_gravity_and_the_self_motion_starts_and_stops_ov
         }
     }
     assert_eq!(stopped, Some(RrpMotionCode::Stop));
+    assert_eq!(n.state(), NodeState::Run);
+}
+
+fn pose(command: RrpPoseCommandCode, q: [f32; 3]) -> CanFrame {
+    host(Message::RrpPoseCommand(RrpPoseCommand { command, q }))
+}
+
+fn report(msgs: &[Message]) -> RrpPoseReport {
+    let r: Vec<_> = msgs
+        .iter()
+        .filter_map(|m| match m {
+            Message::RrpPoseReport(r) => Some(*r),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(r.len(), 1, "one RrpPoseReport per command: {msgs:?}");
+    r[0]
+}
+
+/// The static pose where the node's hold toward `q_d` (model `model`, gain kp) balances the
+/// true arm `truth`: q = q_d + (g_model(q) - g_true(q)) / kp, by fixed-point iteration (a
+/// contraction: |dg/dq| ~ 50 N m/rad < kp), both g from the independent f64 potential.
+fn equilibrium(model: &RrpParams, truth: &RrpParams, kp: f64, q_d: [f64; 3]) -> [f64; 3] {
+    let mut q = q_d;
+    for _ in 0..200 {
+        let (gm, gt) = (gravity(model, q), gravity(truth, q));
+        for i in 0..3 {
+            q[i] = q_d[i] + (gm[i] - gt[i]) / kp;
+        }
+    }
+    q
+}
+
+/// The RRP node captures static poses itself and identifies rho_g (seed (4)) with
+/// `RhoGIdentifier`: the node's model has a 30 % heavier m3 and a lighter m2 than the arm the
+/// joint samples come from (each sample set is the static pose where the node's own hold
+/// balances the true arm's gravity, from an independent f64 potential), so the torque it
+/// captures is the true g(q), not its model's. Refusals are typed: Goto outside Run, a
+/// capture of a moving arm, a rank-deficient set (every pose with q1 + q2 = 0: s12 = 0 leaves
+/// rho_g2 undetermined) refused by Solve and Apply with rank 2 and nothing applied; after
+/// three general poses Apply switches the hold to the estimate (rows rho_g_1..3 readable by
+/// ParamGet), whose torque at an unseen pose is the true arm's gravity there.
+#[test]
+fn the_rrp_node_identifies_rho_g_from_poses_it_captures_and_refuses_a_rank_deficient_set() {
+    use firmware::node::rrp::RrpPoseRows;
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    select_rrp(&mut n, &clock);
+    let truth = RrpParams::default();
+    let model = RrpParams {
+        m2: truth.m2 * 0.8,
+        m3: truth.m3 * 1.3,
+        ..truth
+    };
+    let row = |name: &str| id_of(RrpPoseRows::FIELDS, name);
+    for (id, v) in [
+        (id_of(RrpParams::FIELDS, "m2"), model.m2),
+        (id_of(RrpParams::FIELDS, "m3"), model.m3),
+        (row("capture_periods"), 20.0),
+        (row("v_pose"), 50.0),
+        // the commands below between sample sets take a few periods each
+        (id_of(NodeConfig::FIELDS, "watchdog_periods"), 1000.0),
+    ] {
+        assert_eq!(
+            acks(&exchange(&mut n, &clock, &[set(id, v)]))[0].2,
+            ParamResult::Ok
+        );
+    }
+    // Goto outside Run: refused, typed
+    let r = report(&exchange(&mut n, &clock, &[pose(Goto, [0.1, 0.2, 1.0])]));
+    assert_eq!(
+        (r.reason, r.poses, r.rank),
+        (RrpPoseReason::NotRunning, 0, 0)
+    );
+    exchange(&mut n, &clock, &[motion(RrpMotionCode::Hold)]);
+    let armed = arm(&n);
+    exchange(&mut n, &clock, &[armed, mode(ModeRequest::Run)]);
+    assert_eq!(n.state(), NodeState::Run);
+    let kp = f64::from(RrpControl::default().kp_hold);
+    let mut seq = 0u8;
+    let mut step = |n: &mut Node<'_>, extra: &[CanFrame], q: [f64; 3], qd: [f32; 3]| {
+        let mut frames = extra.to_vec();
+        frames.push(arm(n));
+        frames.extend(joints_moving(q.map(|x| x as f32), qd, seq));
+        seq = (seq + 1) & 15;
+        exchange(n, &clock, &frames)
+    };
+    // (a pose command before the run's first step is refused: the hold starts at that step)
+    let r = report(&step(
+        &mut n,
+        &[pose(Capture, [0.0; 3])],
+        [0.4, -0.9, 1.2],
+        [0.0; 3],
+    ));
+    assert_eq!(r.reason, RrpPoseReason::NotRunning);
+    // one pose: Goto, settle (the ramp), capture over 20 periods; the report of the command
+    // (the samples move to the new pose in 40 steps: within the node's joint-jump bound)
+    let mut at = [0.4, -0.9, 1.2];
+    let mut take = |n: &mut Node<'_>, q_d: [f64; 3], qd: [f32; 3]| -> RrpPoseReport {
+        let q = equilibrium(&model, &truth, kp, q_d);
+        let target = q_d.map(|x| x as f32);
+        let from = at;
+        at = q;
+        let r = report(&step(n, &[pose(Goto, target)], from, [0.0; 3]));
+        assert_eq!(
+            r.reason,
+            RrpPoseReason::None,
+            "{:?} {:?}",
+            n.state(),
+            n.fault()
+        );
+        for k in 1..=40 {
+            let f = f64::from(k) / 40.0;
+            let between = [0, 1, 2].map(|i| from[i] + f * (q[i] - from[i]));
+            step(n, &[], between, [0.0; 3]);
+        }
+        let r = report(&step(n, &[pose(Capture, [0.0; 3])], q, qd));
+        assert_eq!(
+            (r.reason, r.state),
+            (RrpPoseReason::None, RrpPoseState::Capturing)
+        );
+        for _ in 0..25 {
+            step(n, &[], q, qd);
+        }
+        report(&step(n, &[pose(Report, [0.0; 3])], q, [0.0; 3]))
+    };
+    // a moving arm is not a static pose
+    let r = take(&mut n, [0.3, -0.3, 1.0], [0.0, 0.05, 0.0]);
+    assert_eq!((r.reason, r.poses), (RrpPoseReason::NotStatic, 0));
+    // rank-deficient: q1 + q2 = 0 at every pose
+    for q in [[0.3, -0.3, 1.0], [-0.5, 0.5, 1.4]] {
+        let r = take(&mut n, q, [0.0; 3]);
+        assert_eq!(
+            (r.reason, r.state),
+            (RrpPoseReason::None, RrpPoseState::Idle)
+        );
+    }
+    for c in [Solve, Apply] {
+        let r = report(&exchange(&mut n, &clock, &[pose(c, [0.0; 3])]));
+        assert_eq!(
+            (r.reason, r.rank, r.poses),
+            (RrpPoseReason::RankDeficient, 2, 2)
+        );
+        assert!(!r.applied && r.rho_g == [0.0; 3], "{r:?}");
+    }
+    let source = row("rho_g_source");
+    let get = |n: &mut Node<'_>, id: u16| {
+        let a = acks(&exchange(
+            n,
+            &clock,
+            &[host(Message::ParamGet(ParamGet { param_id: id }))],
+        ));
+        assert_eq!(a[0].2, ParamResult::Ok);
+        a[0].1
+    };
+    assert_eq!(get(&mut n, source), 0.0, "the model's rho_g stays in force");
+    for q in [[0.4, -0.9, 1.2], [1.1, 0.3, 0.8], [-0.7, 1.6, 1.5]] {
+        assert_eq!(take(&mut n, q, [0.0; 3]).reason, RrpPoseReason::None);
+    }
+    let solved = report(&exchange(&mut n, &clock, &[pose(Solve, [0.0; 3])]));
+    assert_eq!(
+        (solved.reason, solved.rank, solved.poses),
+        (RrpPoseReason::None, 3, 5)
+    );
+    // m3 is rho_g1 itself: the truth, not the model's 1.3 m3
+    assert!(
+        (solved.rho_g[0] - truth.m3).abs() < 1e-3 * truth.m3,
+        "{solved:?}"
+    );
+    let applied = report(&exchange(&mut n, &clock, &[pose(Apply, [0.0; 3])]));
+    assert!(
+        applied.applied && applied.reason == RrpPoseReason::None,
+        "{applied:?}"
+    );
+    assert_eq!(get(&mut n, source), 1.0);
+    for (i, name) in ["rho_g_1", "rho_g_2", "rho_g_3"].iter().enumerate() {
+        let v = get(&mut n, row(name));
+        assert!(
+            (v - applied.rho_g[i]).abs() <= 1e-5,
+            "{name} {v} vs {applied:?}"
+        );
+    }
+    // at an unseen pose held exactly (no PD term) the torque is the true arm's gravity
+    let unseen = [-0.2, 2.1, 0.9];
+    let g = gravity(&truth, unseen);
+    step(
+        &mut n,
+        &[pose(Goto, unseen.map(|x| x as f32))],
+        at,
+        [0.0; 3],
+    );
+    let mut tau = [0.0; 3];
+    for k in 1..=60 {
+        let f = (f64::from(k) / 40.0).min(1.0);
+        let between = [0, 1, 2].map(|i| at[i] + f * (unseen[i] - at[i]));
+        if let Some(t) = step(&mut n, &[], between, [0.0; 3])
+            .iter()
+            .find_map(|m| match m {
+                Message::Torque(t) => Some(t.tau),
+                _ => None,
+            })
+        {
+            tau = t;
+        }
+    }
+    for (t, g) in tau.iter().zip(g) {
+        // the wire's quantum (1 mN m), f32, and q quantised to 1e-6 in the captures
+        assert!(
+            (f64::from(*t) - g).abs() <= 5e-3 + 1e-3 * g.abs(),
+            "tau {tau:?} vs g {g:?}"
+        );
+    }
+    // Reset: the poses forgotten, the model's rho_g back
+    let r = report(&exchange(&mut n, &clock, &[pose(Reset, [0.0; 3])]));
+    assert_eq!((r.poses, r.rank, r.applied), (0, 0, false));
+    assert_eq!(get(&mut n, source), 0.0);
     assert_eq!(n.state(), NodeState::Run);
 }

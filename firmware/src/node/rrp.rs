@@ -107,6 +107,13 @@ crate::described! {
     }
 }
 
+/// Wire ids of the rows rho_g_1..3.
+const RHO_G_ROWS: [u16; 3] = [
+    crate::config::id_of(RrpPoseRows::FIELDS, "rho_g_1"),
+    crate::config::id_of(RrpPoseRows::FIELDS, "rho_g_2"),
+    crate::config::id_of(RrpPoseRows::FIELDS, "rho_g_3"),
+];
+
 impl RrpPoseRows {
     /// The rho_g in force for the model `arm` (seed (4)): the model's or the rows'.
     pub fn rho_g(&self, arm: &RrpArm) -> Vector3<f32> {
@@ -598,11 +605,8 @@ impl RrpRobot {
         let mut rows = self.rows;
         rows.rho_g_source = source;
         if source == RhoGSource::Identified {
-            let ids = RrpPoseRows::FIELDS
-                .iter()
-                .filter(|f| f.name.starts_with("rho_g_"));
-            for (f, &v) in ids.zip(rho_g.iter()) {
-                if rows.set(f.id, v).is_err() {
+            for (&id, &v) in RHO_G_ROWS.iter().zip(rho_g.iter()) {
+                if rows.set(id, v).is_err() {
                     return RrpPoseReason::Rejected;
                 }
             }
