@@ -951,3 +951,66 @@ fn link_identify_then_apply_over_vcan_matches_in_process_and_cantools_decodes_it
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The RRP arm's rho_g (seed (4)) identified on the node from static poses it captures
+/// itself (`RrpPoseCommand` Goto / Capture / Apply, answered by `RrpPoseReport`): the node's
+/// model m2, m3 off by 20 %, four poses, then the hold with the identified rho_g. The rho_g
+/// rows read back over the bus match the in-process run of the same schedule within 0.1 %
+/// and the plant's truth within 0.5 %; the hold's drift shrinks; cantools decodes both new
+/// messages with docs/robot-rrp.dbc.
+#[test]
+fn rrp_rho_g_identified_on_the_node_over_vcan_matches_in_process_and_the_plant() {
+    use host_sim::hil::rrp_pose::{max_rel_difference, RrpPoseHil};
+    let run = RrpPoseHil::default();
+    let local = run.in_process().expect("in-process run");
+    let dir = scratch("rrp-rho-g");
+    let t0 = Instant::now();
+    let hil = with_candump(&dir, || session::run(&run, &lockstep()));
+    let hil = hil.expect("RRP rho_g HIL run over vcan");
+    println!("rrp rho_g in-process: {}", local.to_json());
+    println!(
+        "rrp rho_g HIL ({:.1} s): {}",
+        t0.elapsed().as_secs_f64(),
+        hil.summary.to_json()
+    );
+    assert_eq!(get(&hil.summary, "node_steps"), get(&hil.summary, "ticks"));
+    assert_eq!(get(&hil.summary, "node_refused_frames"), 0.0);
+    let diff = max_rel_difference(&local, &hil.summary, "rho_g_hat");
+    assert!(diff <= 1e-3, "rho_g_hat HIL vs in-process: {diff:.3e}");
+    for s in [&local, &hil.summary] {
+        assert_eq!(get(s, "applied"), 1.0, "{}", s.to_json());
+        assert_eq!((get(s, "poses"), get(s, "rank")), (4.0, 3.0));
+        assert!(get(s, "max_rel_rho_error") < 5e-3, "{}", s.to_json());
+        let before = s.get_vector("drift_model_q").unwrap();
+        let after = s.get_vector("drift_identified_q").unwrap();
+        let worst = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+        assert!(
+            worst(after) < 0.1 * worst(before),
+            "drift {after:?} after vs {before:?} before"
+        );
+    }
+    let (decoded, names) = cantools_decode(&dir, "docs/robot-rrp.dbc");
+    for want in ["RrpPoseCommand", "RrpPoseReport"] {
+        assert!(names.contains(want), "{want} missing: {names:?}");
+    }
+    let applied = decoded
+        .iter()
+        .filter(|d| d["name"] == "RrpPoseReport")
+        .find(|d| d["labels"]["command"] == "Apply")
+        .expect("the answer to Apply");
+    assert_eq!(applied["labels"]["reason"], "None", "{applied}");
+    assert_eq!(applied["signals"]["applied"].as_f64(), Some(1.0));
+    let hat = hil.summary.get_vector("rho_g_hat").unwrap();
+    for (i, v) in hat.iter().enumerate() {
+        let w = applied["signals"][format!("rho_g_{}", i + 1)]
+            .as_f64()
+            .unwrap();
+        // the report's quantum 1e-5
+        assert!(
+            (w - v).abs() <= 1e-5,
+            "report rho_g_{} {w} vs row {v}",
+            i + 1
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -94,9 +94,10 @@ fn protocol_doc_tables_are_the_generated_ones() {
 
 #[test]
 fn generated_dbc_has_every_frame_once() {
-    // 16 controller messages (ConfigSave, ConfigErase, the RRP arm's RrpMotion, RrpProgress,
-    // HostHeartbeat, the link's LinkCommand, LinkIdent included) + telemetry (if sent) + one joint state per joint + force reading
-    for (robot, expected) in PROFILES.iter().zip([20, 19, 17]) {
+    // 18 controller messages (ConfigSave, ConfigErase, the RRP arm's RrpMotion, RrpProgress,
+    // RrpPoseCommand, RrpPoseReport, HostHeartbeat, the link's LinkCommand, LinkIdent
+    // included) + telemetry (if sent) + one joint state per joint + force reading
+    for (robot, expected) in PROFILES.iter().zip([22, 21, 19]) {
         let dbc = generated_dbc(robot);
         let ids: Vec<&str> = dbc
             .lines()

@@ -77,6 +77,14 @@ pub struct RrpSession {
     /// The scenario (as `run rrp`: gravity-hold or self-motion).
     #[command(flatten)]
     pub scenario: RrpArgs,
+    /// Identify rho_g (4) on the node from static poses it captures (the node's model m2,
+    /// m3 off by --model-error), apply it, and compare with the in-process run and the
+    /// plant's truth (host_sim::hil::rrp_pose).
+    #[arg(long)]
+    pub identify_rho_g: bool,
+    /// --identify-rho-g: the node's model error, m2 (1 - e) and m3 (1 + e).
+    #[arg(long, default_value_t = 0.2)]
+    pub model_error: f64,
 }
 
 /// The payload link's session: bus options and the identification run (the in-process run
@@ -228,6 +236,7 @@ pub fn run_session(session: &Session, spawn_controller: bool) -> Result<()> {
             )?;
             report(&s.bus, &cfg, &r, s.scenario.json, s.scenario.out.as_deref())
         }
+        Session::Rrp(s) if s.identify_rho_g => identify_rho_g(s, spawn_controller),
         Session::Rrp(s) => {
             let cfg = s.scenario.config()?;
             let r = session::run(
@@ -290,5 +299,36 @@ fn bench<S: HilScenario>(s: &BusArgs, cfg: &S, r: &HilRun) -> Result<()> {
         100.0 * g("bus_load_canfd_1khz")
     );
     println!("missed deadlines: {}", g("missed_deadlines"));
+    Ok(())
+}
+
+/// `--identify-rho-g`: the HIL run of [`crate::hil::rrp_pose`], the in-process run of the same
+/// schedule, both summaries and their largest relative difference of the identified rho_g.
+fn identify_rho_g(s: &RrpSession, spawn_controller: bool) -> Result<()> {
+    let cfg = s.scenario.config()?;
+    let run = crate::hil::rrp_pose::RrpPoseHil {
+        model_error: s.model_error,
+        ..crate::hil::rrp_pose::RrpPoseHil::default()
+    };
+    let run = crate::hil::rrp_pose::RrpPoseHil {
+        cfg: crate::scenario::rrp::RrpConfig {
+            params: cfg.params,
+            ..run.cfg
+        },
+        ..run
+    };
+    let local = run.in_process()?;
+    let hil = session::run(&run, &options(&s.bus, spawn_controller, None)?)?;
+    let diff = crate::hil::rrp_pose::max_rel_difference(&local, &hil.summary, "rho_g_hat");
+    if s.scenario.json {
+        println!("{}", local.to_json());
+        println!("{}", hil.summary.to_json());
+    } else {
+        println!("in-process (the same schedule on the firmware's robot, no CAN):");
+        print!("{}", local.to_table());
+        println!("over {} ({}):", s.bus.iface, s.bus.mode.name());
+        print!("{}", hil.summary.to_table());
+    }
+    println!("rho_g_hat HIL vs in-process: largest relative difference {diff:.3e}");
     Ok(())
 }

@@ -13,6 +13,7 @@
 //!   control period per torque command answering the current sample (deterministic),
 //!   `realtime` runs at wall-clock rate and counts missed deadlines;
 //! - [`link`]: the payload link's identification run (seed Ex. 2) as a HIL scenario;
+//! - [`rrp_pose`]: the RRP arm's rho_g identified on the node from static poses (seed (4));
 //! - [`session`]: the one-command run (`host-sim hil`): both sides on their own sockets on one
 //!   interface, configured over the bus, the scenario's summary at the end.
 use std::time::{Duration, Instant};
@@ -25,6 +26,7 @@ use hal_socketcan::CanBus;
 pub mod controller;
 pub mod device;
 pub mod link;
+pub mod rrp_pose;
 pub mod session;
 
 /// How the plant paces itself.
