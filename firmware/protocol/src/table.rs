@@ -773,11 +773,6 @@ pub static LINK_IDENT: MessageSpec = MessageSpec {
     ],
 };
 
-/// The position of joint `i` (0-based) of a controller message: rad or m by the joint's kind.
-const fn position(i: u8) -> Unit {
-    Unit::Joint(JointQuantity::Position, JointRef::Index(i))
-}
-
 /// The RRP arm's static-pose identification of rho_g (seed (4)) on the node, on event: the
 /// host moves the hold set-point from pose to pose (`Goto`), captures each once settled, then
 /// solves and applies; answered by `RrpPoseReport`.
@@ -798,9 +793,9 @@ pub static RRP_POSE_COMMAND: MessageSpec = MessageSpec {
             RrpPoseCommandCode::CHOICES,
             "What the identification does",
         ),
-        sint("q_1", 8, 28, 1e-6, position(0), "Goto: pose q1 (else 0)"),
-        sint("q_2", 36, 28, 1e-6, position(1), "Goto: pose q2 (else 0)"),
-        sint("q_3", 64, 28, 1e-6, position(2), "Goto: pose q3 (else 0)"),
+        sint("q_1", 8, 28, 1e-6, Unit::Joint(JointQuantity::Position, JointRef::Index(0)), "Goto: pose q1 (else 0)"),
+        sint("q_2", 36, 28, 1e-6, Unit::Joint(JointQuantity::Position, JointRef::Index(1)), "Goto: pose q2 (else 0)"),
+        sint("q_3", 64, 28, 1e-6, Unit::Joint(JointQuantity::Position, JointRef::Index(2)), "Goto: pose q3 (else 0)"),
     ],
 };
 

@@ -222,16 +222,9 @@ impl HilScenario for LinkHil {
             anyhow::bail!("no LinkIdent from the node during the run");
         };
         let (m_id, i_id) = payload_ids()?;
-        let read = |id: u16| {
-            wire.read
-                .iter()
-                .find(|r| r.0 == id)
-                .map(|r| r.1)
-                .with_context(|| format!("parameter {id:#06x} not read back"))
-        };
         let figures = NodeRunFigures {
             message,
-            applied: Payload::new(read(m_id)?, read(i_id)?)?,
+            applied: Payload::new(wire.value(m_id)?, wire.value(i_id)?)?,
             rms_error_before: s.get("rms_error_before").unwrap_or(f64::NAN),
             rms_error_after: s.get("rms_error_after").unwrap_or(f64::NAN),
             tau_rms: self.tau_rms,

@@ -286,15 +286,12 @@ impl HilScenario for RrpPoseHil {
     }
 
     fn wire_summary(&self, s: &mut Summary, wire: &Wire) -> Result<()> {
-        let read = |id: u16| {
-            wire.read
-                .iter()
-                .find(|r| r.0 == id)
-                .map(|r| r.1)
-                .with_context(|| format!("parameter {id:#06x} not read back"))
-        };
         let [a, b, c] = rho_ids();
-        self.figures(s, wire.last, [read(a)?, read(b)?, read(c)?])
+        self.figures(
+            s,
+            wire.last,
+            [wire.value(a)?, wire.value(b)?, wire.value(c)?],
+        )
     }
 }
 

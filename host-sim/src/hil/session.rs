@@ -88,6 +88,17 @@ pub struct Wire {
     pub read: Vec<(u16, f32)>,
 }
 
+impl Wire {
+    /// The value of parameter `id` read back after the run.
+    pub fn value(&self, id: u16) -> Result<f32> {
+        self.read
+            .iter()
+            .find(|r| r.0 == id)
+            .map(|r| r.1)
+            .with_context(|| format!("parameter {id:#06x} not read back"))
+    }
+}
+
 impl HilScenario for RpGuideConfig {
     type Plant = RpPlant;
 
