@@ -17,7 +17,8 @@ use firmware::protocol::{
     CanFrame, ErrorCounters, FaultCode, ForceReading, ForceStatus, Gains, Heartbeat, JointState,
     LambdaSourceCode, LambdaSourceSelect, LinkCommand, LinkCommandCode, LinkIdent, LinkIdentReason,
     LinkIdentState, Message, ModeCommand, ModeRequest, Node, NodeState, ParamAck, ParamGet,
-    ParamResult, ParamSet, RrpMotion, RrpMotionCode, RrpProgress, Setpoint, Telemetry, Topology,
+    ParamResult, ParamSet, RrpMotion, RrpMotionCode, RrpPoseCommand, RrpPoseCommandCode,
+    RrpPoseReason, RrpPoseReport, RrpPoseState, RrpProgress, Setpoint, Telemetry, Topology,
     TorqueCommand, MESSAGES, PROTOCOL_VERSION,
 };
 use serde_json::Value;
@@ -56,7 +57,7 @@ fn f<T: Into<f64>>(x: T) -> f64 {
 
 fn random_case(r: &mut Rng) -> Case {
     let c = Node::Controller;
-    match r.below(19) {
+    match r.below(21) {
         // the store commands (persist): the version byte only
         12 => (
             c,
@@ -122,6 +123,45 @@ fn random_case(r: &mut Rng) -> Case {
                 applied,
             };
             (c, Message::LinkIdent(p), v)
+        }
+        19 => {
+            let command = r.pick(RrpPoseCommandCode::ALL);
+            let q = [0; 3].map(|_| r.uniform(-134.217_727, 134.217_727));
+            let v = vec![
+                ("command", f(command as u8)),
+                ("q_1", f(q[0])),
+                ("q_2", f(q[1])),
+                ("q_3", f(q[2])),
+            ];
+            (c, Message::RrpPoseCommand(RrpPoseCommand { command, q }), v)
+        }
+        20 => {
+            let rho_g = [0; 3].map(|_| r.uniform(-335.544_31, 335.544_31));
+            let (command, reason) = (r.pick(RrpPoseCommandCode::ALL), r.pick(RrpPoseReason::ALL));
+            let state = r.pick(RrpPoseState::ALL);
+            let (rank, poses) = (r.below(4) as u8, r.below(64) as u8);
+            let applied = r.pick(&[false, true]);
+            let v = vec![
+                ("rho_g_1", f(rho_g[0])),
+                ("rho_g_2", f(rho_g[1])),
+                ("rho_g_3", f(rho_g[2])),
+                ("command", f(command as u8)),
+                ("reason", f(reason as u8)),
+                ("state", f(state as u8)),
+                ("rank", f(rank)),
+                ("applied", f(u8::from(applied))),
+                ("poses", f(poses)),
+            ];
+            let p = RrpPoseReport {
+                rho_g,
+                command,
+                reason,
+                state,
+                rank,
+                applied,
+                poses,
+            };
+            (c, Message::RrpPoseReport(p), v)
         }
         0 => {
             let (state, fault) = (r.pick(NodeState::ALL), r.pick(FaultCode::ALL));
@@ -412,9 +452,9 @@ fn cantools_decodes_what_the_firmware_encodes() {
 fn cantools_reads_the_dbc_as_the_rust_table() {
     let out = cantools("defs", "");
     let messages = out["messages"].as_array().unwrap();
-    // the RP arm's bus: 17 controller messages (ConfigSave, ConfigErase, the RRP arm's two,
+    // the RP arm's bus: 19 controller messages (ConfigSave, ConfigErase, the RRP arm's four,
     // the host heartbeat, the link's two included), 2 joint states, the force reading
-    assert_eq!(messages.len(), 20);
+    assert_eq!(messages.len(), 22);
     for m in messages {
         let name = m["name"].as_str().unwrap();
         let id = m["id"].as_u64().unwrap();

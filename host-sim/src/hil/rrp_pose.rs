@@ -52,7 +52,7 @@ pub struct RrpPoseHil {
 
 impl Default for RrpPoseHil {
     /// Four poses around the default hold pose, 20 % model error, a stiff, damped hold (kp
-    /// 2000, kd 160: settled to |qdot| < 1e-3 within 0.6 s), captures of 100 periods.
+    /// 2000, kd 160: settled to |qdot| < 2e-3 within 0.6 s, not within 0.45 s), captures of 60 periods.
     fn default() -> Self {
         let cfg = RrpConfig::new(Scenario::GravityHold);
         let mut control = rrp::node_control(&cfg);
@@ -61,6 +61,7 @@ impl Default for RrpPoseHil {
             control.set_named(k, v).ok();
         }
         pose_rows.set_named("v_pose", 2.0).ok();
+        pose_rows.set_named("capture_periods", 60.0).ok();
         Self {
             cfg,
             model_error: 0.2,
