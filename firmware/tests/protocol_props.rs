@@ -8,8 +8,8 @@ use firmware::protocol::{
     ForceReading, ForceStatus, Gains, Heartbeat, HostHeartbeat, JointState, LambdaSourceCode,
     LambdaSourceSelect, LinkCommand, LinkCommandCode, LinkIdent, LinkIdentReason, LinkIdentState,
     Message, ModeCommand, ModeRequest, Node, NodeState, ParamAck, ParamGet, ParamResult, ParamSet,
-    RrpMotion, RrpMotionCode, RrpProgress, Setpoint, Telemetry, Topology, TorqueCommand,
-    ValueError, MESSAGES,
+    RrpMotion, RrpMotionCode, RrpPoseCommand, RrpPoseCommandCode, RrpPoseReason, RrpPoseReport,
+    RrpPoseState, RrpProgress, Setpoint, Telemetry, Topology, TorqueCommand, ValueError, MESSAGES,
 };
 use proptest::prelude::*;
 use proptest::sample::select;
@@ -173,6 +173,44 @@ fn message() -> impl Strategy<Value = (Node, Message)> {
                     })
                 )
             ),
+        (
+            select(RrpPoseCommandCode::ALL),
+            [
+                value(-134.217_73, 134.217_73),
+                value(-134.217_73, 134.217_73),
+                value(-134.217_73, 134.217_73)
+            ]
+        )
+            .prop_map(move |(command, [q1, q2, q3])| (
+                c,
+                Message::RrpPoseCommand(RrpPoseCommand {
+                    command,
+                    q: [q1, q2, q3]
+                })
+            )),
+        (
+            [
+                value(-335.544_3, 335.544_3),
+                value(-335.544_3, 335.544_3),
+                value(-335.544_3, 335.544_3)
+            ],
+            (select(RrpPoseCommandCode::ALL), select(RrpPoseReason::ALL)),
+            (select(RrpPoseState::ALL), 0u8..4, any::<bool>(), 0u8..64)
+        )
+            .prop_map(
+                move |([r1, r2, r3], (command, reason), (state, rank, applied, poses))| (
+                    c,
+                    Message::RrpPoseReport(RrpPoseReport {
+                        rho_g: [r1, r2, r3],
+                        command,
+                        reason,
+                        state,
+                        rank,
+                        applied,
+                        poses
+                    })
+                )
+            ),
     ]
 }
 
@@ -198,6 +236,8 @@ fn values_of(m: &Message) -> [f32; firmware::protocol::spec::MAX_SIGNALS] {
         Message::HostHeartbeat(p) => p.to_values(),
         Message::LinkCommand(p) => p.to_values(),
         Message::LinkIdent(p) => p.to_values(),
+        Message::RrpPoseCommand(p) => p.to_values(),
+        Message::RrpPoseReport(p) => p.to_values(),
     }
 }
 

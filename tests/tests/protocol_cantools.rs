@@ -126,7 +126,7 @@ fn random_case(r: &mut Rng) -> Case {
         }
         19 => {
             let command = r.pick(RrpPoseCommandCode::ALL);
-            let q = [0; 3].map(|_| r.uniform(-134.217_727, 134.217_727));
+            let q = [0; 3].map(|_| r.uniform(-134.217_73, 134.217_73));
             let v = vec![
                 ("command", f(command as u8)),
                 ("q_1", f(q[0])),
@@ -136,7 +136,7 @@ fn random_case(r: &mut Rng) -> Case {
             (c, Message::RrpPoseCommand(RrpPoseCommand { command, q }), v)
         }
         20 => {
-            let rho_g = [0; 3].map(|_| r.uniform(-335.544_31, 335.544_31));
+            let rho_g = [0; 3].map(|_| r.uniform(-335.544_3, 335.544_3));
             let (command, reason) = (r.pick(RrpPoseCommandCode::ALL), r.pick(RrpPoseReason::ALL));
             let state = r.pick(RrpPoseState::ALL);
             let (rank, poses) = (r.below(4) as u8, r.below(64) as u8);
