@@ -20,7 +20,7 @@ pub const FORMAT_VERSION: u8 = 1;
 
 /// Most pairs one record holds (the node's rows and the largest robot's, with room to grow;
 /// a test checks every robot fits).
-pub const MAX_VALUES: usize = 48;
+pub const MAX_VALUES: usize = 64;
 
 /// Header bytes before the pairs.
 const HEADER: usize = 8;
