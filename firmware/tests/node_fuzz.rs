@@ -54,8 +54,14 @@ impl Rng {
 /// The robots' messages (RrpMotion, RrpProgress, LinkCommand, LinkIdent; issue 15): known ids,
 /// not drawn as valid frames here (firmware/tests/node_select.rs and host-sim's link_node_ident
 /// drive them).
-const ROBOT_MESSAGES: [(u8, u8, u8); 4] =
-    [(0x0A, 1, 1), (0x0B, 12, 1), (0x0C, 1, 1), (0x0D, 12, 1)];
+const ROBOT_MESSAGES: [(u8, u8, u8); 6] = [
+    (0x0A, 1, 1),
+    (0x0B, 12, 1),
+    (0x0C, 1, 1),
+    (0x0D, 12, 1),
+    (0x13, 12, 1),
+    (0x14, 12, 1),
+];
 
 /// Command -> (DLC, addressed to which node id), from the message table in docs/protocol.md.
 /// The node ids are those of the default topology (controller 1, joints 8, 9, 10, force 16).
