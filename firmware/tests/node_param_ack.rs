@@ -95,3 +95,72 @@ fn a_frame_that_names_no_parameter_for_sure_is_not_answered() {
         assert!(acks(&sent(&mut n)).is_empty(), "{f:?}");
     }
 }
+
+/// `Gains` and `LambdaSourceSelect` are the RP arm's configuration messages: a node running a
+/// robot without configuration messages (the RRP arm, the link) answers each with
+/// `UnknownParam` (param 0) and changes nothing; the RP arm takes them.
+#[test]
+fn configuration_messages_of_another_robot_are_answered_unknown() {
+    use firmware::control::hybrid::HybridConfig;
+    use firmware::model::link::{LinkParams, Payload};
+    use firmware::model::rrp::RrpParams;
+    use firmware::node::{ControllerNode, LinkControl, LinkRobot, MemBus, NodeConfig, RrpControl};
+    use firmware::node::{RpRobot, RrpRobot};
+    use firmware::protocol::{Gains, LambdaSourceCode, LambdaSourceSelect, Message, Topology};
+    use node_support::{host, DEPTH};
+
+    fn answers<R: Robot>(robot: R) -> Vec<ParamResult> {
+        let clock = ManualClock::new(0);
+        let mut n = ControllerNode::new(
+            MemBus::<DEPTH>::new(),
+            &clock,
+            robot,
+            Topology::DEFAULT,
+            NodeConfig::default(),
+        );
+        inject(&mut n, &[mode(ModeRequest::Config)]);
+        n.tick();
+        sent(&mut n);
+        let before: Vec<_> = R::FIELDS
+            .iter()
+            .flat_map(|s| s.iter())
+            .map(|f| n.robot().param(f.id))
+            .collect();
+        inject(
+            &mut n,
+            &[
+                host(Message::Gains(Gains {
+                    k_u: 7.0,
+                    k_lambda: 9.0,
+                })),
+                host(Message::LambdaSource(LambdaSourceSelect {
+                    source: LambdaSourceCode::Sensor,
+                })),
+            ],
+        );
+        n.tick();
+        let a = acks(&sent(&mut n));
+        let after: Vec<_> = R::FIELDS
+            .iter()
+            .flat_map(|s| s.iter())
+            .map(|f| n.robot().param(f.id))
+            .collect();
+        if a.iter().all(|a| a.result == ParamResult::UnknownParam) {
+            assert!(a.iter().all(|a| a.param_id == 0 && a.value == 0.0), "{a:?}");
+            assert_eq!(before, after);
+        }
+        a.iter().map(|a| a.result).collect()
+    }
+    let unknown = vec![ParamResult::UnknownParam; 2];
+    let rrp = RrpRobot::new(RrpParams::default(), RrpControl::default()).unwrap();
+    assert_eq!(answers(rrp), unknown);
+    let link = LinkRobot::new(
+        LinkParams::default(),
+        Payload::default(),
+        LinkControl::default(),
+    )
+    .unwrap();
+    assert_eq!(answers(link), unknown);
+    let rp = RpRobot::new(RpParams::default(), HybridConfig::default()).unwrap();
+    assert_eq!(answers(rp), vec![ParamResult::Ok; 3]);
+}

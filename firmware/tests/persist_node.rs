@@ -501,3 +501,26 @@ fn the_robot_choice_and_its_rows_survive_a_reset() {
         assert_eq!((a[0].result, a[0].value), (ParamResult::Ok, v), "{id:#x}");
     }
 }
+
+/// A stored watchdog time of exactly `MAX_WATCHDOG_MS` is inside the bound (T_c = 1 ms, N =
+/// 1000 periods: 1 s) and loads; one period more is refused with the defaults kept.
+#[test]
+fn a_stored_watchdog_time_at_the_bound_loads() {
+    let wd = id_of(NodeConfig::FIELDS, "watchdog_periods");
+    let n_max = u32::try_from(firmware::node::MAX_WATCHDOG_MS).unwrap();
+    let clock = ManualClock::default();
+    let mut s = store(Flash::new());
+    #[allow(clippy::cast_precision_loss)]
+    s.save(&record(&[(wd, n_max as f32)])).unwrap();
+    let (n, _s, loaded) = boot(&clock, s.release());
+    assert!(loaded.is_ok(), "{loaded:?}");
+    assert_eq!(n.config().watchdog_periods, n_max);
+    #[allow(clippy::cast_precision_loss)]
+    refused(
+        &record(&[(wd, (n_max + 1) as f32)]),
+        Error::Refused {
+            id: wd,
+            result: ParamResult::OutOfRange,
+        },
+    );
+}
