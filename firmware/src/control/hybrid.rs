@@ -892,6 +892,8 @@ impl HybridState {
         }
         self.commit(&input, tau, z, l.kk, l.e, l.ec);
         let [s1, s2] = saturated;
+        // mutant: `|` -> `^` is equivalent (the three bits are disjoint), and so is
+        // `u8::from(s1) * SAT_1` -> `/ SAT_1` (SAT_1 = 1)
         (u8::from(s1) * SAT_1) | (u8::from(s2) * SAT_2) | (u8::from(hold) * HOLD)
     }
 
