@@ -64,7 +64,9 @@ impl Biquad {
                 expected: "0 < f_c < 1 / (2 T_c)",
             });
         }
-        let k = libm::tanf(core::f32::consts::PI * fc * h);
+        // tan of the prewarped cut-off (in (0, pi/2): fc h < 1/2), by the models' sin/cos kernel
+        let (s, c) = crate::math::sin_cos(core::f32::consts::PI * fc * h);
+        let k = s / c;
         let r2 = core::f32::consts::SQRT_2;
         let norm = 1.0 / (1.0 + r2 * k + k * k);
         let b0 = k * k * norm;

@@ -13,7 +13,7 @@
 //! form of (10) (horizontal plane), Y of (11) (everything unknown) and the rank-deficient Y'
 //! (three columns, shown in the seed after (11)). All functions are allocation-free and refuse
 //! non-finite inputs with [`ModelError::NonFiniteState`].
-use crate::error::{finite, finite_state, non_negative, positive, ModelError};
+use crate::error::{angle_in_range, finite, finite_state, non_negative, positive, ModelError};
 use nalgebra::{RowVector2, RowVector3, Vector2, Vector3};
 
 crate::described! {
@@ -84,6 +84,20 @@ pub struct Link {
 }
 
 /// Refuses a non-finite output (e.g. an overflow), so no NaN/inf ever leaves this module.
+
+/// (sin q, cos q) of a link angle ([`crate::math::sin_cos`], the kernel of every model): a
+/// non-finite q is `NonFiniteState`, |q| beyond [`crate::math::ANGLE_MAX`] `AngleOutOfRange`.
+fn sin_cos_q(q: f32) -> Result<(f32, f32), ModelError> {
+    finite_state("q", q)?;
+    angle_in_range("q", q)?;
+    Ok(crate::math::sin_cos(q))
+}
+
+/// sin q of [`sin_cos_q`].
+fn sin_q(q: f32) -> Result<f32, ModelError> {
+    sin_cos_q(q).map(|(s, _)| s)
+}
+
 fn finite_out(name: &'static str, value: f32) -> Result<f32, ModelError> {
     finite_state(name, value)
 }
@@ -124,8 +138,7 @@ impl Link {
 
     /// Gravity torque (m d_c + m_p l) g sin q of seed eq. (7), N m.
     pub fn gravity(&self, q: f32, payload: &Payload) -> Result<f32, ModelError> {
-        finite_state("q", q)?;
-        let s = libm::sinf(q);
+        let s = sin_q(q)?;
         finite_out("g(q)", self.mass_moment(payload)? * self.p.g0 * s)
     }
 
@@ -148,18 +161,17 @@ impl Link {
     /// Total energy T + U of link and payload (seed Ex. 2 a): T_p = (I_p + m_p l^2) qd^2 / 2,
     /// U_p = -m_p l g cos q), with U = 0 at the horizontal q = pi/2. Conserved when tau = 0.
     pub fn energy(&self, q: f32, qd: f32, payload: &Payload) -> Result<f32, ModelError> {
-        finite_state("q", q)?;
+        let (_, cos_q) = sin_cos_q(q)?;
         finite_state("qd", qd)?;
         let t = 0.5 * self.inertia(payload)? * qd * qd;
-        let u = -self.mass_moment(payload)? * self.p.g0 * libm::cosf(q);
+        let u = -self.mass_moment(payload)? * self.p.g0 * cos_q;
         finite_out("energy", t + u)
     }
 
     /// Payload regressor row Y_p(q, qdd) = (l^2 qdd + l g sin q, qdd) of seed eq. (8), so that
     /// Y_p (m_p, I_p)^T = tau_p.
     pub fn y_p(&self, q: f32, qdd: f32) -> Result<RowVector2<f32>, ModelError> {
-        finite_state("q", q)?;
-        self.y_p_of_sin(libm::sinf(q), qdd)
+        self.y_p_of_sin(sin_q(q)?, qdd)
     }
 
     /// Y_p of seed eq. (8) from `sin_q` = sin q rather than q: (l^2 qdd + l g sin_q, qdd). The
@@ -176,8 +188,7 @@ impl Link {
     /// Modified torque tau_p(tau, q, qdd) = tau - I qdd - m d_c g sin q of seed eq. (8)
     /// (the known link's share removed from the measured torque).
     pub fn tau_p(&self, tau: f32, q: f32, qdd: f32) -> Result<f32, ModelError> {
-        finite_state("q", q)?;
-        self.tau_p_of_sin(tau, libm::sinf(q), qdd)
+        self.tau_p_of_sin(tau, sin_q(q)?, qdd)
     }
 
     /// tau_p of seed eq. (8) from `sin_q` = sin q: tau - I qdd - m d_c g sin_q (linear in the
@@ -223,9 +234,9 @@ impl Link {
     /// All-unknown regressor row Y(q, qdd) = (g sin q, qdd) of seed eq. (11), multiplying
     /// rho = (m d_c + m_p l, I + I_p + m_p l^2); Y rho = tau.
     pub fn y(&self, q: f32, qdd: f32) -> Result<RowVector2<f32>, ModelError> {
-        finite_state("q", q)?;
+        let s = sin_q(q)?;
         finite_state("qdd", qdd)?;
-        Ok(RowVector2::new(self.p.g0 * libm::sinf(q), qdd))
+        Ok(RowVector2::new(self.p.g0 * s, qdd))
     }
 
     /// The coefficients rho = (m d_c + m_p l, I + I_p + m_p l^2) of seed eq. (11).
@@ -240,10 +251,10 @@ impl Link {
     /// eq. (11)), multiplying rho' = (m_p, m d_c, I + I_p): its first column equals
     /// l * (second) + l^2 * (third), so any stack of it has rank <= 2.
     pub fn y_prime(&self, q: f32, qdd: f32) -> Result<RowVector3<f32>, ModelError> {
-        finite_state("q", q)?;
+        let s = sin_q(q)?;
         finite_state("qdd", qdd)?;
         let l = self.p.l;
-        let gs = self.p.g0 * libm::sinf(q);
+        let gs = self.p.g0 * s;
         let c1 = finite_out("Y'[0]", l * l * qdd + l * gs)?;
         Ok(RowVector3::new(c1, gs, qdd))
     }
