@@ -1175,3 +1175,70 @@ fn a_joint_exactly_at_its_limit_is_inside_and_one_quantum_beyond_trips() {
         assert_eq!(got, fault, "q1 {q0} -> {q:?}, qdot {qd:?}");
     }
 }
+
+/// The set-point in force keeps moving by one period's slew at every step until it reaches
+/// the commanded one. Under the feedforward law the torque is a function of the state and the
+/// set-point alone, so step j's torque equals that of a node that entered Run at the
+/// set-point slewed j + 1 times (`HybridConfig::slew`, checked on its own in control_hybrid).
+#[test]
+fn the_setpoint_slews_on_at_every_step_until_it_arrives() {
+    let law = id_of(HybridConfig::FIELDS, "law");
+    let c = HybridConfig::default();
+    let (q, qd) = on_guide(0.8, 0.1);
+    let target = (0.1 + 3.5 * c.u_d_rate_max * c.t_c, 5.0);
+    let torque_at = |sp: (f32, f32), later: Option<(f32, f32)>, steps: u8| {
+        let clock = ManualClock::new(0);
+        let mut n = node(&clock);
+        run_with(&mut n, &[(law, 0.0)], sp);
+        let mut tau = Vec::new();
+        for k in 0..steps {
+            if k == 1 {
+                if let Some(t) = later {
+                    inject(&mut n, &[setpoint(t.0, t.1)]);
+                }
+            }
+            tau.push(step(&mut n, &clock, q, qd, k, 5.0).torque.unwrap());
+        }
+        tau
+    };
+    let slewed = torque_at((0.1, 5.0), Some(target), 7);
+    let mut sp = (0.1, 5.0);
+    let mut arrived = false;
+    for (j, got) in slewed.iter().enumerate().skip(1) {
+        (sp, arrived) = c.slew(sp, target, 1);
+        let want = torque_at(sp, None, 1)[0];
+        assert_eq!(*got, want, "step {j}: set-point in force {sp:?}");
+    }
+    assert!(arrived && sp == target, "{sp:?}");
+    assert_ne!(slewed[1], slewed[3]);
+}
+
+/// Saturation counts exactly: with saturation_max_s = 10 periods and BOTH joints at their
+/// limit every step, the first ten saturated steps are sent (at the limits) and the eleventh
+/// trips `Saturation` with zero torque.
+#[test]
+fn saturation_of_every_joint_trips_exactly_one_step_after_its_bound() {
+    let hc = |name| id_of(HybridConfig::FIELDS, name);
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    let limit = 1.0e-3;
+    run_with(
+        &mut n,
+        &[
+            (hc("tau_max_1"), limit),
+            (hc("tau_max_2"), limit),
+            (node_id("saturation_max_s"), 0.01),
+        ],
+        (0.3, 20.0),
+    );
+    let (q, qd) = on_guide(0.8, 0.1);
+    for k in 0..10u8 {
+        let r = step(&mut n, &clock, q, qd, k, 5.0);
+        assert!(r.tripped.is_none(), "step {k}: {:?}", r.tripped);
+        let tau = r.torque.expect("a torque");
+        assert_eq!([tau[0].abs(), tau[1].abs()], [limit, limit], "step {k}");
+    }
+    let r = step(&mut n, &clock, q, qd, 10, 5.0);
+    assert_eq!(r.tripped, Some(FaultCode::Saturation));
+    assert_eq!(n.state(), NodeState::Fault);
+}

@@ -858,6 +858,8 @@ where
     fn torque_limits(&self) -> [f32; MAX_JOINTS] {
         let mut lim = self.robot.tau_max();
         for (m, &wire) in lim.iter_mut().zip(&self.tau_wire) {
+            // mutant: `<` -> `<=` and `>` -> `>=` are equivalent: at equality both branches
+            // give the same value (a robot's limit is +0.0 or positive, never -0.0)
             let x = if *m < wire { *m } else { wire };
             *m = if x > 0.0 { x } else { 0.0 };
         }
@@ -932,6 +934,10 @@ where
                 return None;
             }
             *t = clamp_abs(*t, m);
+            // mutant: `&&` -> `||` and `j < joints` -> `j <= joints` are equivalent: this runs
+            // only when a joint the robot has is at or beyond its limit (`control`'s test lets
+            // a joint the robot lacks through only with torque 0, which every robot sends), so
+            // at_limit is true with or without the joint filter
             at_limit |= j < self.robot.joints() && t.abs() >= m;
         }
         if !at_limit {
