@@ -1242,3 +1242,39 @@ fn saturation_of_every_joint_trips_exactly_one_step_after_its_bound() {
     assert_eq!(r.tripped, Some(FaultCode::Saturation));
     assert_eq!(n.state(), NodeState::Fault);
 }
+
+/// A lost sample set (sequence numbers 0, 1, 3): it is counted in `samples_missed`, and the
+/// set-point in force moves by two periods' slew at the sample after the gap (feedforward law:
+/// the torque equals that of a node started at the set-point slewed once, then by 2 periods).
+#[test]
+fn a_lost_sample_is_counted_and_the_slew_spans_the_gap() {
+    let law = id_of(HybridConfig::FIELDS, "law");
+    let c = HybridConfig::default();
+    let (q, qd) = on_guide(0.8, 0.1);
+    let target = (0.1 + 5.5 * c.u_d_rate_max * c.t_c, 5.0);
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    run_with(&mut n, &[(law, 0.0)], (0.1, 5.0));
+    step(&mut n, &clock, q, qd, 0, 5.0);
+    inject(&mut n, &[setpoint(target.0, target.1)]);
+    step(&mut n, &clock, q, qd, 1, 5.0);
+    assert_eq!(n.stats().samples_missed, 0);
+    // sample 2 lost: one period without a sample set
+    clock.advance(T_US);
+    n.tick();
+    let got = step(&mut n, &clock, q, qd, 3, 5.0).torque.unwrap();
+    assert_eq!(n.stats().samples_missed, 1);
+    let (sp1, _) = c.slew((0.1, 5.0), target, 1);
+    let (sp3, done) = c.slew(sp1, target, 2);
+    assert!(!done);
+    let reference = {
+        let clock = ManualClock::new(0);
+        let mut m = node(&clock);
+        run_with(&mut m, &[(law, 0.0)], sp3);
+        step(&mut m, &clock, q, qd, 0, 5.0).torque.unwrap()
+    };
+    assert_eq!(
+        got, reference,
+        "the set-point in force after the gap is not {sp3:?}"
+    );
+}
