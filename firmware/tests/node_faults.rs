@@ -1278,3 +1278,37 @@ fn a_lost_sample_is_counted_and_the_slew_spans_the_gap() {
         "the set-point in force after the gap is not {sp3:?}"
     );
 }
+
+/// Telemetry goes out on every `telemetry_divider`-th control step exactly (from the
+/// divider-th step of the run on), on every step with 1, never with 0.
+#[test]
+fn telemetry_goes_out_on_every_divider_th_step_exactly() {
+    let (q, qd) = on_guide(0.8, 0.1);
+    for divider in [0_u8, 1, 3, 4] {
+        let clock = ManualClock::new(0);
+        let mut n = node(&clock);
+        run_with(
+            &mut n,
+            &[(node_id("telemetry_divider"), f32::from(divider))],
+            (0.1, 5.0),
+        );
+        let mut at = Vec::new();
+        for k in 0..14u8 {
+            // the host heartbeat keeps the command timeout fed
+            let hb = arm(&n);
+            inject(&mut n, &[hb]);
+            step(&mut n, &clock, q, qd, k, 5.0);
+            if sent(&mut n)
+                .iter()
+                .any(|m| matches!(m, Message::Telemetry(_)))
+            {
+                at.push(k);
+            }
+        }
+        let want: Vec<u8> = match divider {
+            0 => vec![],
+            d => (1..=14).filter(|s| s % d == 0).map(|s| s - 1).collect(),
+        };
+        assert_eq!(at, want, "divider {divider}");
+    }
+}

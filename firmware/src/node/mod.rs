@@ -981,6 +981,10 @@ where
         let [t1, t2, t3] = out.tau;
         // Nominally every torque is strictly inside its limit (a joint the robot lacks has
         // limit 0 and torque 0); otherwise clamp it, count the saturation, or trip.
+        // mutant: `j < joints` -> `j <= joints` and the three mutants of the lacking joint's
+        // test (`||` -> `&&`, `==` -> `!=`, `<=` -> `>`) are equivalent: every robot sends
+        // exactly 0 for a joint it lacks (limit 0), which each variant passes or sends through
+        // `limit_torque` unchanged and not counted as saturation
         let inside = |t: f32, l: f32, j: usize| {
             if j < self.robot.joints() {
                 t.abs() < l
