@@ -87,16 +87,17 @@ impl TelemetryFrame for AnyTelemetry {
 ///
 /// An explicit tag byte (`repr(u8)`): with the niche layout the variant was decoded from a tag
 /// word inside the RRP arm's state at every `match` of the tick (four instructions each, ~40
-/// per RRP tick).
+/// per RRP tick). The tag is the robot's number of joints ([`Robot::joints`], asked once per
+/// received joint frame and per step): one byte load instead of a table lookup.
 #[derive(Debug, Clone)]
 #[repr(u8)]
 pub enum AnyRobot {
     /// The RP arm (seed Ex. 3).
-    Rp(RpRobot),
+    Rp(RpRobot) = RpRobot::JOINTS as u8,
     /// The RRP arm (seed Ex. 1).
-    Rrp(RrpRobot),
+    Rrp(RrpRobot) = RrpRobot::JOINTS as u8,
     /// The payload link (seed Ex. 2).
-    Link(LinkRobot),
+    Link(LinkRobot) = LinkRobot::JOINTS as u8,
 }
 
 impl AnyRobot {
