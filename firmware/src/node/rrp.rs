@@ -393,7 +393,8 @@ impl RrpRobot {
         let [q1, q2, q3] = input.q;
         let [qd1, qd2, qd3] = input.qd;
         let (q, qd) = (Vector3::new(q1, q2, q3), Vector3::new(qd1, qd2, qd3));
-        self.q = q;
+        // by component: a copy of `q` went through the stack
+        (self.q.x, self.q.y, self.q.z) = (q1, q2, q3);
         let result = if self.motion == Some(motion) {
             Ok(())
         } else {
