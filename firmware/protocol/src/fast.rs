@@ -13,7 +13,7 @@
 //! of this module check; [`super::Topology::decode_joint_state`] and
 //! [`super::Topology::encode_torque`] are the entry points.
 use super::frame::MAX_DLC;
-use super::messages::{JointState, RrpProgress, Telemetry, TorqueCommand};
+use super::messages::{Heartbeat, JointState, RrpProgress, Telemetry, TorqueCommand};
 use super::spec::{raw_to_phys, round_half_away, Encoding, MessageSpec, Payload, Role};
 use super::spec::{SignalSpec, MAX_SIGNALS};
 #[cfg(doc)]
@@ -655,6 +655,121 @@ pub fn encode_rrp_progress(p: &RrpProgress) -> Option<[u8; MAX_DLC]> {
     Some(bytes(&words))
 }
 
+/// The `Heartbeat` row (`table::HEARTBEAT`) as its fast encode writes it: every signal an
+/// integer field of its raw code (the version byte and the choices' codes read as counts: their
+/// encodings without the version flag and the value tables).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeartbeatLayout {
+    /// Command number of the row.
+    pub cmd: u8,
+    /// Payload length.
+    pub dlc: u8,
+    /// The signals, in row order.
+    pub fields: [Field; 11],
+    /// The row has these eleven signals, each an unsigned integer field of scale 1, offset 0.
+    pub usable: bool,
+}
+
+impl HeartbeatLayout {
+    /// The layout of `spec` (the `Heartbeat` row; `usable` false for any other shape).
+    pub const fn of(spec: &MessageSpec) -> Self {
+        let mut fields = [UNUSABLE; 11];
+        let mut usable = spec.signals.len() == 11;
+        let mut slots: &mut [Field] = &mut fields;
+        let mut signals = spec.signals;
+        while let (Some((slot, more_slots)), Some((sig, more_signals))) =
+            (slots.split_first_mut(), signals.split_first())
+        {
+            let code = SignalSpec {
+                choices: &[],
+                is_version: false,
+                ..*sig
+            };
+            *slot = Field::of(&code, spec.dlc);
+            usable = usable && slot.usable && slot.is_code();
+            slots = more_slots;
+            signals = more_signals;
+        }
+        Self {
+            cmd: spec.cmd,
+            dlc: spec.dlc,
+            fields,
+            usable,
+        }
+    }
+}
+
+/// The layout of `Heartbeat`, from its table row.
+pub const HEARTBEAT: HeartbeatLayout = HeartbeatLayout::of(<Heartbeat as Payload>::SPEC);
+
+const _: () = assert!(
+    HEARTBEAT.usable
+        && matches!(<Heartbeat as Payload>::SPEC.role, Role::Controller)
+        && named(
+            <Heartbeat as Payload>::SPEC,
+            &[
+                "version",
+                "state",
+                "fault",
+                "err_length",
+                "err_unknown_id",
+                "err_version",
+                "err_value",
+                "seq",
+                "arm_token",
+                "warnings",
+                "ident_state"
+            ]
+        ),
+    "Heartbeat row: the fast encode maps version, state, fault, the four error counts, seq, \
+     arm_token, warnings, ident_state"
+);
+
+impl Field {
+    /// An unsigned field of scale 1 and offset 0 (a count, a code or an id): its physical value
+    /// is its raw value.
+    pub const fn is_code(&self) -> bool {
+        !self.signed && self.scale == 1.0 && self.offset == 0.0 && self.raw_min >= 0
+    }
+
+    /// Encodes a raw code `n` of a [`Field::is_code`] field: `None` beyond its raw range (as
+    /// [`SignalSpec::to_raw`] refuses `f32::from(n)` there).
+    #[inline(always)]
+    fn encode_code(&self, n: u16) -> Option<u32> {
+        if i32::from(n) < self.raw_min || i32::from(n) > self.raw_max {
+            return None;
+        }
+        Some(self.masked(u32::from(n)))
+    }
+}
+
+/// Encodes a `Heartbeat` payload ([`HEARTBEAT`]): `Some` exactly where
+/// [`super::spec::encode_payload`] gives `Ok`, with the same bytes (the generic encode took
+/// ~1100 instructions per heartbeat on the M4's node tick).
+#[inline(always)]
+pub fn encode_heartbeat(h: &Heartbeat) -> Option<[u8; MAX_DLC]> {
+    let [version, state, fault, length, unknown_id, ver, value, seq, token, warnings, ident] =
+        &HEARTBEAT.fields;
+    let e = &h.errors;
+    let mut words: Words = [0; MAX_DLC / 4];
+    for (f, n) in [
+        (version, u16::from(super::PROTOCOL_VERSION)),
+        (state, u16::from(h.state.code())),
+        (fault, u16::from(h.fault.code())),
+        (length, u16::from(e.length)),
+        (unknown_id, u16::from(e.unknown_id)),
+        (ver, u16::from(e.version)),
+        (value, u16::from(e.value)),
+        (seq, u16::from(h.seq)),
+        (token, h.arm_token),
+        (warnings, u16::from(h.warnings)),
+        (ident, u16::from(h.ident_state.code())),
+    ] {
+        f.place(f.encode_code(n)?, &mut words);
+    }
+    Some(bytes(&words))
+}
+
 #[cfg(test)]
 mod tests {
     extern crate std;
@@ -1171,6 +1286,32 @@ mod tests {
                 f32::MIN_POSITIVE,
             ]),
         ]
+    }
+
+    proptest! {
+        /// The fast heartbeat encode against the generic one over every state, fault and
+        /// identification state and arbitrary counters, token and warnings (all the bytes of a
+        /// 12-byte frame).
+        #[test]
+        fn heartbeat_fast_encode_is_the_generic_one(
+            state in prop::sample::select(crate::NodeState::ALL.to_vec()),
+            fault in prop::sample::select(crate::FaultCode::ALL.to_vec()),
+            ident_state in prop::sample::select(crate::LinkIdentState::ALL.to_vec()),
+            errors in any::<[u8; 4]>(),
+            seq in any::<u8>(),
+            arm_token in any::<u16>(),
+            warnings in any::<u8>(),
+        ) {
+            use crate::Heartbeat;
+            let [length, unknown_id, version, value] = errors;
+            let errors = crate::ErrorCounters { length, unknown_id, version, value };
+            let h = Heartbeat { state, fault, errors, seq, arm_token, warnings, ident_state };
+            for t in topologies() {
+                let fast = t.encode_heartbeat::<CanFrame>(&h);
+                let generic = t.encode::<CanFrame>(Node::Controller, &Message::Heartbeat(h));
+                prop_assert_eq!(fast, generic, "{:?}", h);
+            }
+        }
     }
 
     proptest! {

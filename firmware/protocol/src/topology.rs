@@ -6,7 +6,9 @@ use super::enums::ParamResult;
 use super::error::{DecodeError, EncodeError, ValueError};
 use super::fast;
 use super::frame::{compose_id, extended_raw, split_id, NodeId, MAX_DLC};
-use super::messages::{JointState, Message, RrpProgress, Telemetry, TorqueCommand, MAX_JOINTS};
+use super::messages::{
+    Heartbeat, JointState, Message, RrpProgress, Telemetry, TorqueCommand, MAX_JOINTS,
+};
 use super::spec::{MessageSpec, Role};
 use super::table::{spec_of, MESSAGES, PARAM_SET};
 
@@ -329,6 +331,17 @@ impl Topology {
                 self.controller_frame(fast::RRP_PROGRESS.cmd, fast::RRP_PROGRESS.dlc, &data)
             }
             None => self.encode_refused(&Message::RrpProgress(*p)),
+        }
+    }
+
+    /// The heartbeat frame: the same result as `self.encode(Node::Controller,
+    /// &Message::Heartbeat(*h))` for every heartbeat ([`fast::encode_heartbeat`]; an
+    /// unencodable one, which no heartbeat is, takes the generic path for its error).
+    #[inline]
+    pub fn encode_heartbeat<F: Frame>(&self, h: &Heartbeat) -> Result<F, EncodeError> {
+        match fast::encode_heartbeat(h) {
+            Some(data) => self.controller_frame(fast::HEARTBEAT.cmd, fast::HEARTBEAT.dlc, &data),
+            None => self.encode_refused(&Message::Heartbeat(*h)),
         }
     }
 

@@ -566,7 +566,8 @@ where
             ident_state: self.robot.ident_state(),
         };
         self.heartbeat_seq = self.heartbeat_seq.wrapping_add(1);
-        self.send(&Message::Heartbeat(hb));
+        // the fast encode (the generic one cost ~11 instructions per tick, amortized)
+        self.transmit(self.topology.encode_heartbeat(&hb));
     }
 
     /// Acts on one received frame; `true` if it was accepted (addressed to this node and
