@@ -80,7 +80,7 @@ use crate::protocol::{
     MessageSpec, ModeRequest, Node as BusNode, NodeState, ParamAck, ParamResult, Topology,
     TorqueCommand, MAX_JOINTS,
 };
-use sample::{ForceVerdict, JointBounds, Sample, Sampler};
+use sample::{beyond, ForceVerdict, JointBounds, Sample, Sampler};
 use stats::bump;
 
 /// Most frames [`ControllerNode::tick`] reads from the bus in one call (bounds the tick's time).
@@ -154,6 +154,19 @@ pub(crate) fn wire_max(spec: &MessageSpec, i: usize) -> f32 {
     })
 }
 
+/// The torque bounds of [`sample::beyond`] for the limits `limit` (each >= +0, finite) of a
+/// robot with `joints` joints: the top bit of `beyond(tau_j, bound_j)` is clear exactly when
+/// |tau_j| < limit_j for a joint of the robot, |tau_j| <= limit_j for one it lacks (the bits of
+/// non-negative floats order as the floats, so |tau| < l is |tau|'s bits <= l's bits - 1; a
+/// limit 0 of a robot's joint wraps to u32::MAX, below which no torque is).
+fn inside_bounds(limit: &[f32; MAX_JOINTS], joints: usize) -> [u32; MAX_JOINTS] {
+    let mut b = [0; MAX_JOINTS];
+    for (j, (b, l)) in b.iter_mut().zip(limit).enumerate() {
+        *b = l.to_bits().wrapping_sub(u32::from(j < joints));
+    }
+    b
+}
+
 /// What one [`ControllerNode::tick`] did (for drivers and tests).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TickReport {
@@ -202,6 +215,10 @@ pub struct ControllerNode<B, C, R: Robot, F = NoForceInput> {
     /// Per joint, max(min(robot limit, wire limit), 0): the torque clamp, set on entering Run
     /// (the robot's limits change only in Config).
     tau_limit: [f32; MAX_JOINTS],
+    /// Per joint, the bound of `tau_limit` as [`sample::beyond`] takes it: the limit's bits
+    /// minus 1 for a joint of the robot (inside: |tau| < limit), its bits for a joint the robot
+    /// lacks (inside: |tau| <= limit = 0, a zero torque), set with `tau_limit`.
+    tau_inside: [u32; MAX_JOINTS],
     /// Jump and position/velocity bounds of a sample set, set on entering Run.
     bounds: JointBounds,
     /// Consecutive steps with a torque at its limit, and the bound (steps; 0: none), set on
@@ -293,6 +310,7 @@ where
             torque_seq: 0,
             tau_wire: [0, 1, 2].map(|i| wire_max(&TORQUE_COMMAND, i)),
             tau_limit: [0.0; MAX_JOINTS],
+            tau_inside: [0; MAX_JOINTS],
             bounds: JointBounds::new(0.0, [0.0; MAX_JOINTS], [0.0; MAX_JOINTS], [0.0; MAX_JOINTS]),
             sat_steps: 0,
             sat_max_steps: 0,
@@ -808,6 +826,7 @@ where
         };
         if next == NodeState::Run && self.state != NodeState::Run {
             self.tau_limit = self.torque_limits();
+            self.tau_inside = inside_bounds(&self.tau_limit, self.robot.joints());
             let (q_min, q_max, qd_max) = self.cfg.joint_limits();
             self.bounds = JointBounds::new(self.cfg.joint_jump_max, q_min, q_max, qd_max);
             let period = period_us(self.robot.period_s()).max(1);
@@ -972,20 +991,14 @@ where
             self.trip(f);
             return;
         }
-        let [l1, l2, l3] = self.tau_limit;
         let [t1, t2, t3] = out.tau;
         // Nominally every torque is strictly inside its limit (a joint the robot lacks has
-        // limit 0 and torque 0); otherwise clamp it, count the saturation, or trip.
-        let inside = |t: f32, l: f32, j: usize| {
-            if j < self.robot.joints() {
-                t.abs() < l
-            } else {
-                // the limit is >= 0: a zero torque (a robot's constant for a joint it lacks)
-                // is inside without a comparison
-                t == 0.0 || t.abs() <= l
-            }
-        };
-        let tau = if inside(t1, l1, 0) && inside(t2, l2, 1) && inside(t3, l3, 2) {
+        // limit 0 and torque 0); otherwise clamp it, count the saturation, or trip. One test
+        // for the three on the bits (`tau_inside`: no FPU flag transfer per joint; a NaN is
+        // outside every bound).
+        let [b1, b2, b3] = self.tau_inside;
+        let outside = beyond(t1, b1) | beyond(t2, b2) | beyond(t3, b3);
+        let tau = if outside >> 31 == 0 {
             self.sat_steps = 0;
             [t1, t2, t3]
         } else if let Some(limited) = self.limit_torque(t1, t2, t3) {

@@ -116,7 +116,7 @@ impl JointBounds {
 /// beyond every bound): the magnitudes' bit patterns order as the magnitudes do and stay below
 /// 2^31, so w - |x| as i32 is negative exactly when |x| > w.
 #[inline(always)]
-fn beyond(x: f32, w_bits: u32) -> u32 {
+pub(crate) fn beyond(x: f32, w_bits: u32) -> u32 {
     w_bits.wrapping_sub(x.to_bits() & 0x7FFF_FFFF)
 }
 
