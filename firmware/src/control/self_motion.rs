@@ -150,7 +150,7 @@ impl SelfMotion {
 /// fall below 0x7f7f_ffff exactly then (one integer comparison; LLVM turns the two float
 /// comparisons into a five-way class test, 24 instructions on the M4's tick).
 #[inline(always)]
-fn positive_finite(x: f32) -> bool {
+pub(crate) fn positive_finite(x: f32) -> bool {
     x.to_bits().wrapping_sub(1) < 0x7f7f_ffff
 }
 

@@ -291,7 +291,9 @@ fn fault_code(e: ModelError) -> FaultCode {
 /// of libm's bitwise `sqrtf` (the Cortex-M4F's VSQRT is not reachable without `unsafe`).
 fn norm2(v: &Vector2<f32>) -> f32 {
     let x = v.x * v.x + v.y * v.y;
-    if !(x > 0.0 && x < f32::INFINITY) {
+    // 0 < x < inf as one integer comparison (the two float comparisons were a class test of
+    // ~20 instructions)
+    if !crate::control::self_motion::positive_finite(x) {
         // 0, or overflow/NaN (the telemetry's finiteness test refuses it)
         return x;
     }
