@@ -293,6 +293,18 @@ pub struct Layout<const N: usize> {
 impl<const N: usize> Layout<N> {
     /// The layout of `spec` (const: the per-field constants are computed at build time).
     pub const fn of(spec: &MessageSpec) -> Self {
+        Self::build(spec, false)
+    }
+
+    /// The layout of `spec` with every signal an integer field of its raw code: the version
+    /// byte and the choices' codes read as counts (their encodings without the version flag
+    /// and the value tables); `usable` only if each is unsigned of scale 1 and offset 0
+    /// ([`Field::is_code`]).
+    pub const fn of_codes(spec: &MessageSpec) -> Self {
+        Self::build(spec, true)
+    }
+
+    const fn build(spec: &MessageSpec, codes: bool) -> Self {
         let mut fields = [UNUSABLE; N];
         let mut usable = spec.signals.len() == N && N <= MAX_SIGNALS;
         let mut slots: &mut [Field] = &mut fields;
@@ -300,8 +312,13 @@ impl<const N: usize> Layout<N> {
         while let (Some((slot, more_slots)), Some((sig, more_signals))) =
             (slots.split_first_mut(), signals.split_first())
         {
-            *slot = Field::of(sig, spec.dlc);
-            usable = usable && slot.usable;
+            let code = SignalSpec {
+                choices: &[],
+                is_version: false,
+                ..*sig
+            };
+            *slot = Field::of(if codes { &code } else { sig }, spec.dlc);
+            usable = usable && slot.usable && (!codes || slot.is_code());
             slots = more_slots;
             signals = more_signals;
         }
@@ -655,52 +672,9 @@ pub fn encode_rrp_progress(p: &RrpProgress) -> Option<[u8; MAX_DLC]> {
     Some(bytes(&words))
 }
 
-/// The `Heartbeat` row (`table::HEARTBEAT`) as its fast encode writes it: every signal an
-/// integer field of its raw code (the version byte and the choices' codes read as counts: their
-/// encodings without the version flag and the value tables).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct HeartbeatLayout {
-    /// Command number of the row.
-    pub cmd: u8,
-    /// Payload length.
-    pub dlc: u8,
-    /// The signals, in row order.
-    pub fields: [Field; 11],
-    /// The row has these eleven signals, each an unsigned integer field of scale 1, offset 0.
-    pub usable: bool,
-}
-
-impl HeartbeatLayout {
-    /// The layout of `spec` (the `Heartbeat` row; `usable` false for any other shape).
-    pub const fn of(spec: &MessageSpec) -> Self {
-        let mut fields = [UNUSABLE; 11];
-        let mut usable = spec.signals.len() == 11;
-        let mut slots: &mut [Field] = &mut fields;
-        let mut signals = spec.signals;
-        while let (Some((slot, more_slots)), Some((sig, more_signals))) =
-            (slots.split_first_mut(), signals.split_first())
-        {
-            let code = SignalSpec {
-                choices: &[],
-                is_version: false,
-                ..*sig
-            };
-            *slot = Field::of(&code, spec.dlc);
-            usable = usable && slot.usable && slot.is_code();
-            slots = more_slots;
-            signals = more_signals;
-        }
-        Self {
-            cmd: spec.cmd,
-            dlc: spec.dlc,
-            fields,
-            usable,
-        }
-    }
-}
-
-/// The layout of `Heartbeat`, from its table row.
-pub const HEARTBEAT: HeartbeatLayout = HeartbeatLayout::of(<Heartbeat as Payload>::SPEC);
+/// The layout of `Heartbeat`, from its table row: every signal an integer field of its raw
+/// code ([`Layout::of_codes`]).
+pub const HEARTBEAT: Layout<11> = Layout::of_codes(<Heartbeat as Payload>::SPEC);
 
 const _: () = assert!(
     HEARTBEAT.usable
