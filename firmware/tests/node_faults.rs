@@ -1312,3 +1312,46 @@ fn telemetry_goes_out_on_every_divider_th_step_exactly() {
         assert_eq!(at, want, "divider {divider}");
     }
 }
+
+/// `tx_fail_max = 0` turns the bus-off fault off: 300 refused frames in a row are counted
+/// and the node stays in Run.
+#[test]
+fn a_tx_fail_max_of_zero_never_trips_bus_off() {
+    let clock = ManualClock::new(0);
+    let robot = RpRobot::new(RpParams::default(), HybridConfig::default()).unwrap();
+    let bus = FlakyBus {
+        inner: MemBus::new(),
+        fail_tx: false,
+        rx_error: None,
+    };
+    let mut n = ControllerNode::new(bus, &clock, robot, Topology::DEFAULT, NodeConfig::default());
+    let put = |n: &mut ControllerNode<FlakyBus, &ManualClock, RpRobot>, f| {
+        assert!(n.bus_mut().inner.inject(f));
+    };
+    put(&mut n, mode(ModeRequest::Config));
+    n.tick();
+    put(&mut n, set(node_id("tx_fail_max"), 0.0));
+    n.tick();
+    assert_eq!(n.config().tx_fail_max, 0);
+    for f in [setpoint(0.05, 5.0), arm(&n), mode(ModeRequest::Run)] {
+        put(&mut n, f);
+    }
+    n.tick();
+    assert_eq!(n.state(), NodeState::Run);
+    let (q, qd) = on_guide(0.8, 0.05);
+    let dropped = n.stats().tx_dropped;
+    n.bus_mut().fail_tx = true;
+    for k in 0..300u32 {
+        for f in sample(q, qd, (k & 15) as u8, 5.0) {
+            put(&mut n, f);
+        }
+        if k % 50 == 0 {
+            let hb = arm(&n);
+            put(&mut n, hb);
+        }
+        clock.advance(T_US);
+        assert_eq!(n.tick().tripped, None, "period {k}");
+    }
+    assert_eq!(n.state(), NodeState::Run);
+    assert!(n.stats().tx_dropped - dropped >= 300);
+}
