@@ -1355,3 +1355,29 @@ fn a_tx_fail_max_of_zero_never_trips_bus_off() {
     assert_eq!(n.state(), NodeState::Run);
     assert!(n.stats().tx_dropped - dropped >= 300);
 }
+
+/// Every run starts the law afresh: after a run of 30 steps (z grown), Stop and a new run,
+/// the first torque equals a fresh node's first torque on the same sample, bit for bit.
+#[test]
+fn each_run_starts_the_law_afresh() {
+    let (q, qd) = on_guide(0.8, 0.1);
+    let first_torque = |earlier_run: bool| {
+        let clock = ManualClock::new(0);
+        let mut n = node(&clock);
+        let mut k = 0u8;
+        if earlier_run {
+            run_with(&mut n, &[], (0.1, 5.0));
+            for _ in 0..30 {
+                step(&mut n, &clock, q, qd, k & 15, 2.0);
+                k = k.wrapping_add(1);
+            }
+            inject(&mut n, &[mode(ModeRequest::Stop)]);
+            clock.advance(T_US);
+            n.tick();
+            assert_eq!(n.state(), NodeState::Stopped);
+        }
+        run_with(&mut n, &[], (0.1, 5.0));
+        step(&mut n, &clock, q, qd, k & 15, 2.0).torque.unwrap()
+    };
+    assert_eq!(first_torque(true), first_torque(false));
+}
