@@ -1381,3 +1381,31 @@ fn each_run_starts_the_law_afresh() {
     };
     assert_eq!(first_torque(true), first_torque(false));
 }
+
+/// `saturation_max_s = 0` turns the saturation fault off: 200 steps with both joints at their
+/// limits run on.
+#[test]
+fn a_saturation_max_of_zero_never_trips() {
+    let hc = |name| id_of(HybridConfig::FIELDS, name);
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    run_with(
+        &mut n,
+        &[
+            (hc("tau_max_1"), 1.0e-3),
+            (hc("tau_max_2"), 1.0e-3),
+            (node_id("saturation_max_s"), 0.0),
+        ],
+        (0.3, 20.0),
+    );
+    let (q, qd) = on_guide(0.8, 0.1);
+    for k in 0..200u32 {
+        if k % 50 == 0 {
+            let hb = arm(&n);
+            inject(&mut n, &[hb]);
+        }
+        let r = step(&mut n, &clock, q, qd, (k & 15) as u8, 5.0);
+        assert_eq!(r.tripped, None, "step {k}");
+    }
+    assert_eq!(n.state(), NodeState::Run);
+}

@@ -280,46 +280,51 @@ fn the_rrp_hold_at_rest_balances_gravity_and_the_self_motion_starts_and_stops_ov
 }
 
 /// The node's saturation count serves every joint of a three-joint robot: the RRP hold with
-/// each limit at 1 mN m (far below gravity) and saturation_max_s = 10 periods sends ten
-/// torques at the limits, the eleventh step trips `Saturation`.
+/// the limits of all three joints, or of joints 2 and 3 only, at 1 mN m (far below gravity)
+/// and saturation_max_s = 10 periods sends ten torques clamped to the limits, the eleventh
+/// step trips `Saturation`.
 #[test]
 fn the_rrp_arm_at_its_limits_trips_saturation_after_its_bound() {
-    let clock = ManualClock::new(0);
-    let mut n = node(&clock);
-    select_rrp(&mut n, &clock);
     let limit = 1.0e-3;
-    let rows = [
-        (id_of(RrpControl::FIELDS, "tau_max_1"), limit),
-        (id_of(RrpControl::FIELDS, "tau_max_2"), limit),
-        (id_of(RrpControl::FIELDS, "tau_max_3"), limit),
-        (id_of(NodeConfig::FIELDS, "saturation_max_s"), 0.01),
-    ];
-    let frames: Vec<_> = rows.iter().map(|&(id, v)| set(id, v)).collect();
-    assert!(acks(&exchange(&mut n, &clock, &frames))
-        .iter()
-        .all(|a| a.2 == ParamResult::Ok));
-    let cfg = RrpControl::default();
-    let q = [cfg.q_hold_1, cfg.q_hold_2, cfg.q_hold_3];
-    exchange(&mut n, &clock, &[motion(RrpMotionCode::Hold)]);
-    let armed = arm(&n);
-    exchange(&mut n, &clock, &[armed, mode(ModeRequest::Run)]);
-    assert_eq!(n.state(), NodeState::Run);
-    for seq in 0..11u8 {
-        let mut frames = vec![arm(&n)];
-        frames.extend(joints(q, seq));
-        let out = exchange(&mut n, &clock, &frames);
-        let tau = out.iter().find_map(|m| match m {
-            Message::Torque(t) => Some(t.tau),
-            _ => None,
-        });
-        if seq < 10 {
-            assert_eq!(n.state(), NodeState::Run, "step {seq}");
-            let tau = tau.expect("a torque");
-            assert!(tau.iter().all(|t| t.abs() == limit), "step {seq}: {tau:?}");
-        } else {
-            assert_eq!(n.state(), NodeState::Fault);
-            assert_eq!(n.fault(), firmware::protocol::FaultCode::Saturation);
-            assert_eq!(tau, Some([0.0; 3]), "the zero torque of the trip");
+    for limits in [[limit; 3], [2000.0, limit, limit]] {
+        let clock = ManualClock::new(0);
+        let mut n = node(&clock);
+        select_rrp(&mut n, &clock);
+        let rows = [
+            (id_of(RrpControl::FIELDS, "tau_max_1"), limits[0]),
+            (id_of(RrpControl::FIELDS, "tau_max_2"), limits[1]),
+            (id_of(RrpControl::FIELDS, "tau_max_3"), limits[2]),
+            (id_of(NodeConfig::FIELDS, "saturation_max_s"), 0.01),
+        ];
+        let frames: Vec<_> = rows.iter().map(|&(id, v)| set(id, v)).collect();
+        assert!(acks(&exchange(&mut n, &clock, &frames))
+            .iter()
+            .all(|a| a.2 == ParamResult::Ok));
+        let cfg = RrpControl::default();
+        let q = [cfg.q_hold_1, cfg.q_hold_2, cfg.q_hold_3];
+        exchange(&mut n, &clock, &[motion(RrpMotionCode::Hold)]);
+        let armed = arm(&n);
+        exchange(&mut n, &clock, &[armed, mode(ModeRequest::Run)]);
+        assert_eq!(n.state(), NodeState::Run);
+        for seq in 0..11u8 {
+            let mut frames = vec![arm(&n)];
+            frames.extend(joints(q, seq));
+            let out = exchange(&mut n, &clock, &frames);
+            let tau = out.iter().find_map(|m| match m {
+                Message::Torque(t) => Some(t.tau),
+                _ => None,
+            });
+            if seq < 10 {
+                assert_eq!(n.state(), NodeState::Run, "step {seq}");
+                let tau = tau.expect("a torque");
+                for (t, l) in tau.iter().zip(limits).skip(usize::from(limits[0] > limit)) {
+                    assert_eq!(t.abs(), l, "step {seq}: {tau:?}");
+                }
+            } else {
+                assert_eq!(n.state(), NodeState::Fault);
+                assert_eq!(n.fault(), firmware::protocol::FaultCode::Saturation);
+                assert_eq!(tau, Some([0.0; 3]), "the zero torque of the trip");
+            }
         }
     }
 }

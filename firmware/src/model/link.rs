@@ -83,8 +83,6 @@ pub struct Link {
     p: LinkParams,
 }
 
-/// Refuses a non-finite output (e.g. an overflow), so no NaN/inf ever leaves this module.
-
 /// (sin q, cos q) of a link angle ([`crate::math::sin_cos`], the kernel of every model): a
 /// non-finite q is `NonFiniteState`, |q| beyond [`crate::math::ANGLE_MAX`] `AngleOutOfRange`.
 fn sin_cos_q(q: f32) -> Result<(f32, f32), ModelError> {
@@ -98,6 +96,7 @@ fn sin_q(q: f32) -> Result<f32, ModelError> {
     sin_cos_q(q).map(|(s, _)| s)
 }
 
+/// Refuses a non-finite output (e.g. an overflow), so no NaN/inf ever leaves this module.
 fn finite_out(name: &'static str, value: f32) -> Result<f32, ModelError> {
     finite_state(name, value)
 }
