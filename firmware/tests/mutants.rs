@@ -21,6 +21,8 @@ mod node_config;
 mod node_faults;
 #[path = "node_fuzz.rs"]
 mod node_fuzz;
+#[path = "node_link.rs"]
+mod node_link;
 #[path = "node_param_ack.rs"]
 mod node_param_ack;
 #[path = "node_rrp.rs"]
