@@ -9,7 +9,10 @@
 //!   harmonic, no recurrence, no phasor), its derivatives by central finite differences;
 //! - what the robot tracks, read back from its torque: three robots on the same steps with
 //!   q = qd = 0, without gains and with kp or kd only, give `M qdd_d`, `M (qdd_d + K q_d)`,
-//!   `M (qdd_d + K qd_d)` (M = I with no payload prior; the gravity term vanishes at q = 0).
+//!   `M (qdd_d + K qd_d)` (M = I with no payload prior; the gravity term vanishes at q = 0);
+//! - the trajectory's phase as the module doc states it (advanced by w_f T_c per period in
+//!   f32, wrapped to [0, 2 pi)), so that the steps that evaluate sine and cosine exactly
+//!   ([`ANCHOR_PERIODS`]) can be told bit for bit from the ones that rotate the phasor.
 use firmware::config::{id_of, Described};
 use firmware::model::link::{LinkParams, Payload};
 use firmware::node::link::{Harmonics, LinkTelemetry, ANCHOR_PERIODS, IDENT_DIVIDER};
@@ -18,7 +21,6 @@ use firmware::protocol::{
     CanFrame, FaultCode, LinkCommand, LinkCommandCode as Cmd, LinkIdent, LinkIdentReason,
     LinkIdentState, Message, Node as BusNode, ParamResult, Topology,
 };
-use rand::{rngs::StdRng, Rng, SeedableRng};
 
 /// The plant's link and payload, as the node's rows hold them (f32 values that are exact in
 /// binary, so the plant's f64 copy is the same link; g0 the f32 9.81 widened).
@@ -377,9 +379,6 @@ struct Run {
     plant: Plant,
     sample: u32,
     h: f64,
-    /// Torque noise (uniform, this RMS, N m) added at the plant.
-    noise: f64,
-    rng: StdRng,
     last: Option<Cmd>,
     /// The trajectory's phase, while on it.
     x: Option<f32>,
@@ -393,8 +392,6 @@ impl Run {
             plant: Plant::new(t, q, qd),
             sample: 0,
             h: f64::from(t_c(&c)),
-            noise: 0.0,
-            rng: StdRng::seed_from_u64(7),
             last: None,
             x: None,
         }
@@ -405,8 +402,7 @@ impl Run {
         let i = input(self.plant.q as f32, self.plant.qd as f32, self.sample, cmd);
         let out = self.robot.step(&i);
         assert_eq!(out.fault, None);
-        let n = self.rng.random_range(-1.0..1.0) * self.noise * 3f64.sqrt();
-        self.plant.advance(f64::from(out.tau[0]) + n, self.h);
+        self.plant.advance(f64::from(out.tau[0]), self.h);
         self.sample += 1;
         if self.last != Some(cmd) {
             match cmd {
