@@ -141,26 +141,44 @@ fn input(q: f32, qd: f32, sample: u32, cmd: Cmd) -> RobotInput<Cmd> {
     }
 }
 
-/// The trajectory of the module doc in f64, at time `t`.
-fn q_ref(c: &LinkControl, t: f64) -> f64 {
-    let get = |name: &str| f64::from(c.get_named(name).unwrap());
-    let w_f = get("w_f");
-    let mut q = get("q0");
-    for k in 1..=3u8 {
-        let w = w_f * f64::from(k);
-        let (a, b) = (get(&format!("a_{k}")), get(&format!("b_{k}")));
-        q += a / w * (w * t).sin() - b / w * (w * t).cos();
-    }
-    q
+/// The trajectory rows of a [`LinkControl`] in f64: q0, w_f and (a_k, b_k) of k = 1..3.
+struct Fourier {
+    q0: f64,
+    w_f: f64,
+    ab: [(f64, f64); 3],
 }
 
-/// `(q_d, qd_d, qdd_d)` at `t`: `q_ref` and its central differences.
+impl Fourier {
+    fn of(c: &LinkControl) -> Self {
+        let get = |name: &str| f64::from(c.get_named(name).unwrap());
+        Self {
+            q0: get("q0"),
+            w_f: get("w_f"),
+            ab: [1, 2, 3].map(|k| (get(&format!("a_{k}")), get(&format!("b_{k}")))),
+        }
+    }
+
+    /// The trajectory of the module doc, at time `t`.
+    fn q(&self, t: f64) -> f64 {
+        (1..=3u8).zip(self.ab).fold(self.q0, |q, (k, (a, b))| {
+            let w = self.w_f * f64::from(k);
+            q + a / w * (w * t).sin() - b / w * (w * t).cos()
+        })
+    }
+
+    /// `(q_d, qd_d, qdd_d)` at `t`: [`Fourier::q`] and its central differences.
+    fn exact(&self, t: f64) -> (f64, f64, f64) {
+        let (h1, h2) = (1e-5, 1e-3);
+        let q = self.q(t);
+        let qd = (self.q(t + h1) - self.q(t - h1)) / (2.0 * h1);
+        let qdd = (self.q(t + h2) - 2.0 * q + self.q(t - h2)) / (h2 * h2);
+        (q, qd, qdd)
+    }
+}
+
+/// `(q_d, qd_d, qdd_d)` of `c`'s trajectory at `t` ([`Fourier::exact`]).
 fn exact(c: &LinkControl, t: f64) -> (f64, f64, f64) {
-    let (h1, h2) = (1e-5, 1e-3);
-    let q = q_ref(c, t);
-    let qd = (q_ref(c, t + h1) - q_ref(c, t - h1)) / (2.0 * h1);
-    let qdd = (q_ref(c, t + h2) - 2.0 * q + q_ref(c, t - h2)) / (h2 * h2);
-    (q, qd, qdd)
+    Fourier::of(c).exact(t)
 }
 
 /// Gain of the probe robots (module doc).
@@ -224,7 +242,7 @@ fn phases(c: &LinkControl, steps: &[(u32, Cmd)]) -> Vec<(f32, bool)> {
         .collect()
 }
 
-fn close(got: (f64, f64, f64), want: (f64, f64, f64), tol: [f64; 3], what: &str) {
+fn close(got: (f64, f64, f64), want: (f64, f64, f64), tol: [f64; 3], what: std::fmt::Arguments) {
     let e = [
         (got.0 - want.0).abs(),
         (got.1 - want.1).abs(),
@@ -261,13 +279,23 @@ fn the_trajectory_is_the_fourier_sum_and_its_derivatives() {
     for c in [LinkControl::default(), other_trajectory()] {
         for t in [0.0, 0.37, 1.9, 2.6, 4.99, 5.3, 7.7, 12.1, 19.6, -2.2] {
             let got = wide(c.trajectory(t as f32));
-            close(got, exact(&c, t), [1e-5, 3e-5, 2e-4], &format!("t = {t}"));
+            close(
+                got,
+                exact(&c, t),
+                [1e-5, 3e-5, 2e-4],
+                format_args!("t = {t}"),
+            );
         }
         // at a phase: the same sum at t = x / w_f, and what `Harmonics` evaluates
         let w_f = f64::from(c.get_named("w_f").unwrap());
         for x in [0.0f32, 0.8, 2.5, 4.4, 6.2] {
             let got = wide(c.at_phase(x));
-            close(got, exact(&c, f64::from(x) / w_f), [1e-5, 3e-5, 2e-4], "x");
+            close(
+                got,
+                exact(&c, f64::from(x) / w_f),
+                [1e-5, 3e-5, 2e-4],
+                format_args!("x = {x}"),
+            );
             assert_eq!(Harmonics::of(&c).at_phase(x), c.at_phase(x));
         }
     }
@@ -297,6 +325,7 @@ fn the_reference_is_the_trajectory_at_the_phase_reached() {
     for c in [LinkControl::default(), other_trajectory()] {
         let steps = identify_steps(6500, &[(700, 2), (3001, 5), (4242, 1)]);
         let taus = probe_taus(c, &steps);
+        let f = Fourier::of(&c);
         let (mut rotated, mut rotated_exact) = (0, 0);
         for (n, ((tau, (x, anchor)), &(sample, _))) in
             taus.iter().zip(phases(&c, &steps)).zip(&steps).enumerate()
@@ -313,14 +342,14 @@ fn the_reference_is_the_trajectory_at_the_phase_reached() {
                 got,
                 wide(want),
                 [1e-4, 3e-4, 1e-3],
-                &format!("step {n}, x = {x}"),
+                format_args!("step {n}, x = {x}"),
             );
             let t = f64::from(sample + 1) * f64::from(t_c(&c));
             close(
                 got,
-                exact(&c, t),
+                f.exact(t),
                 [2e-3, 6e-3, 2e-2],
-                &format!("step {n}, t = {t}"),
+                format_args!("step {n}, t = {t}"),
             );
         }
         assert!(
@@ -350,22 +379,38 @@ fn hold_and_stop_hold_references() {
     push(Cmd::Apply, 20, &mut steps);
     push(Cmd::Identify, 20, &mut steps);
     let refs: Vec<_> = probe_taus(c, &steps).into_iter().map(reference).collect();
-    let (q0, _, _) = exact(&c, 0.0);
+    let f = Fourier::of(&c);
+    let (q0, _, _) = f.exact(0.0);
     let held = |q: f64| (q, 0.0, 0.0);
     let tol = [1e-6, 1e-6, 1e-6];
     for (n, r) in refs.iter().enumerate() {
-        let what = format!("step {n}: {:?}", steps[n].1);
+        let cmd = steps[n].1;
         match n {
-            0..50 | 1334..1394 => close(*r, held(q0), tol, &what),
+            0..50 | 1334..1394 => close(*r, held(q0), tol, format_args!("step {n}: {cmd:?}")),
             // Stop: the last reference of the trajectory (its exact evaluation)
-            1284..1334 => close(*r, (refs[1283].0, 0.0, 0.0), [2e-5, 1e-6, 1e-6], &what),
+            1284..1334 => close(
+                *r,
+                (refs[1283].0, 0.0, 0.0),
+                [2e-5, 1e-6, 1e-6],
+                format_args!("step {n}: {cmd:?}"),
+            ),
             50..1284 => {
                 let t = (n - 49) as f64 * f64::from(t_c(&c));
-                close(*r, exact(&c, t), [1e-3, 3e-3, 1e-2], &what);
+                close(
+                    *r,
+                    f.exact(t),
+                    [1e-3, 3e-3, 1e-2],
+                    format_args!("step {n}: {cmd:?}"),
+                );
             }
             _ => {
                 let t = (n - 1393) as f64 * f64::from(t_c(&c));
-                close(*r, exact(&c, t), [1e-5, 3e-5, 2e-4], &what);
+                close(
+                    *r,
+                    f.exact(t),
+                    [1e-5, 3e-5, 2e-4],
+                    format_args!("step {n}: {cmd:?}"),
+                );
             }
         }
     }
@@ -433,14 +478,13 @@ impl Run {
     /// aims at the reference of the step's phase x over the period that follows, so the plant
     /// it drives is one period ahead: at the next step q = q_d(x / w_f + T_c).
     fn tracking(&mut self, cmd: Cmd, seconds: f64) -> f64 {
-        let c = *self.robot.config();
-        let w_f = f64::from(c.get_named("w_f").unwrap());
+        let f = Fourier::of(self.robot.config());
         let n = (seconds / self.h).round() as u32;
         let mut sum = 0.0;
         for _ in 0..n {
             self.step(cmd);
             let x = f64::from(self.x.expect("on the trajectory"));
-            sum += (self.plant.q - q_ref(&c, x / w_f + self.h)).powi(2);
+            sum += (self.plant.q - f.q(x / f.w_f + self.h)).powi(2);
         }
         (sum / f64::from(n)).sqrt()
     }
