@@ -218,7 +218,7 @@ fn reference(tau: [f32; 3]) -> (f64, f64, f64) {
 /// the last sample, wrapped to [0, 2 pi); and whether the step evaluates sine and cosine
 /// exactly ([`ANCHOR_PERIODS`]: the first step, after a lost sample, every ANCHOR_PERIODS).
 fn phases(c: &LinkControl, steps: &[(u32, Cmd)]) -> Vec<(f32, bool)> {
-    let dx = c.get_named("w_f").unwrap() * t_c(&c);
+    let dx = c.get_named("w_f").unwrap() * t_c(c);
     let (mut x, mut last, mut since) = (0.0f32, None, 0u32);
     steps
         .iter()
@@ -528,10 +528,8 @@ fn the_payload_is_identified_under_gravity_and_applied() {
     assert_eq!((m.se_1, m.se_2), (0.04095, 0.004095));
     // Apply before the verdict: nothing applied, the reason kept, the estimate frozen
     let mut early = r.robot.clone();
-    let mut s = r.sample;
-    for _ in 0..100 {
+    for s in r.sample..r.sample + 100 {
         early.step(&input(-0.3, 0.1, s, Cmd::Apply));
-        s += 1;
     }
     let me = early.ident_message();
     assert_eq!((me.state, me.reason), (m.state, m.reason));
