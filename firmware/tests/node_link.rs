@@ -492,6 +492,13 @@ impl Run {
     fn message(&self) -> LinkIdent {
         self.robot.ident_message()
     }
+
+    /// The state and reason of `LinkIdent`; the heartbeat's state is the same.
+    fn verdict(&self) -> (LinkIdentState, LinkIdentReason) {
+        let m = self.message();
+        assert_eq!(self.robot.ident_state(), m.state);
+        (m.state, m.reason)
+    }
 }
 
 fn rel(got: f32, want: f64) -> f64 {
@@ -508,11 +515,7 @@ fn the_payload_is_identified_under_gravity_and_applied() {
     let mut r = Run::new(&TRUTH, Payload::default(), LinkControl::default());
     r.run(Cmd::Hold, 0.2);
     let m = r.message();
-    assert_eq!(
-        (m.state, m.reason),
-        (LinkIdentState::Idle, LinkIdentReason::None)
-    );
-    assert_eq!(r.robot.ident_state(), LinkIdentState::Idle);
+    assert_eq!(r.verdict(), (LinkIdentState::Idle, LinkIdentReason::None));
     assert!(!m.applied && !m.horizontal);
     // the plant back at the trajectory's start
     let (q, qd, _) = exact(&LinkControl::default(), 0.0);
@@ -521,7 +524,7 @@ fn the_payload_is_identified_under_gravity_and_applied() {
     let m = r.message();
     let raw = r.robot.ident().report();
     assert_eq!(
-        (m.state, m.reason),
+        r.verdict(),
         (LinkIdentState::NotExciting, LinkIdentReason::LowInformation)
     );
     assert!(raw.se_1 > 0.04095 && raw.se_2 > 0.004095, "{raw:?}");
@@ -542,20 +545,18 @@ fn the_payload_is_identified_under_gravity_and_applied() {
     let m = r.message();
     let raw = r.robot.ident().report();
     assert_eq!(
-        (m.state, m.reason),
+        r.verdict(),
         (LinkIdentState::Identifying, LinkIdentReason::LargeError)
     );
-    assert_eq!(r.robot.ident_state(), LinkIdentState::Identifying);
     assert!(raw.se_1 < 0.04095 && raw.se_1 > 0.0);
     assert_eq!(m.se_1, raw.se_1);
 
     r.run(Cmd::Identify, 8.0);
     let m = r.message();
     assert_eq!(
-        (m.state, m.reason),
+        r.verdict(),
         (LinkIdentState::Converged, LinkIdentReason::None)
     );
-    assert_eq!(r.robot.ident_state(), LinkIdentState::Converged);
     assert!(rel(m.theta_1, f64::from(TRUTH.m_p)) < 0.01, "{m:?}");
     assert!(rel(m.theta_2, f64::from(TRUTH.i_p)) < 0.03, "{m:?}");
     assert!(
@@ -569,7 +570,7 @@ fn the_payload_is_identified_under_gravity_and_applied() {
     let m = r.message();
     assert!(m.applied);
     assert_eq!(
-        (m.state, m.reason),
+        r.verdict(),
         (LinkIdentState::Converged, LinkIdentReason::None)
     );
     assert_eq!(
