@@ -159,13 +159,18 @@ pub(crate) fn wire_max(spec: &MessageSpec, i: usize) -> f32 {
 /// |tau_j| < limit_j for a joint of the robot, |tau_j| <= limit_j for one it lacks (the bits of
 /// non-negative floats order as the floats, so |tau| < l is |tau|'s bits <= l's bits - 1; a
 /// limit 0 of a robot's joint wraps to u32::MAX, below which no torque is).
+// mutant: returning bounds of all 0 or all 1 is equivalent (see the loop's comment)
 fn inside_bounds(limit: &[f32; MAX_JOINTS], joints: usize) -> [u32; MAX_JOINTS] {
     let mut b = [0; MAX_JOINTS];
     for (j, (b, l)) in b.iter_mut().zip(limit).enumerate() {
-        // mutant: `j < joints` -> `j <= joints` is equivalent: it changes only the bound of
-        // the first joint the robot lacks, whose torque every robot sends as exactly 0 (limit
-        // 0): a zero torque either passes or goes through `limit_torque` unchanged and not
-        // counted as saturation
+        // mutant: the bounds only decide whether a step may skip `limit_torque`, which gives
+        // a torque strictly inside its limit back unchanged and resets the saturation count;
+        // so a bound that sends more steps there is equivalent: all bounds 0 or 1 (every
+        // non-zero torque goes there), `j < joints` -> `j <= joints` (the first joint the
+        // robot lacks, torque exactly 0 from every robot, gets bound u32::MAX: all steps go
+        // there) and `j < joints` -> `j == joints` (the same for the robots with a joint they
+        // lack; the RRP arm, the one with none, never sends a torque exactly at its limit:
+        // it leaves the clamp to the node)
         *b = l.to_bits().wrapping_sub(u32::from(j < joints));
     }
     b
