@@ -163,14 +163,12 @@ pub(crate) fn wire_max(spec: &MessageSpec, i: usize) -> f32 {
 fn inside_bounds(limit: &[f32; MAX_JOINTS], joints: usize) -> [u32; MAX_JOINTS] {
     let mut b = [0; MAX_JOINTS];
     for (j, (b, l)) in b.iter_mut().zip(limit).enumerate() {
-        // mutant: the bounds only decide whether a step may skip `limit_torque`, which gives
-        // a torque strictly inside its limit back unchanged and resets the saturation count;
-        // so a bound that sends more steps there is equivalent: all bounds 0 or 1 (every
-        // non-zero torque goes there), `j < joints` -> `j <= joints` (the first joint the
-        // robot lacks, torque exactly 0 from every robot, gets bound u32::MAX: all steps go
-        // there) and `j < joints` -> `j == joints` (the same for the robots with a joint they
-        // lack; the RRP arm, the one with none, never sends a torque exactly at its limit:
-        // it leaves the clamp to the node)
+        // The bounds only decide whether a step may skip `limit_torque`, which gives a torque
+        // strictly inside its limit back unchanged and resets the saturation count, so a
+        // bound that sends more steps there is equivalent: all bounds 0 or 1, and
+        // mutant: `j < joints` -> `<=` or `==` (the first joint a robot lacks, torque 0 from
+        // every robot, gets bound u32::MAX: all steps go there; the RRP arm lacks none and
+        // never sends a torque exactly at its limit: it leaves the clamp to the node)
         *b = l.to_bits().wrapping_sub(u32::from(j < joints));
     }
     b
