@@ -328,3 +328,52 @@ fn the_rrp_arm_at_its_limits_trips_saturation_after_its_bound() {
         }
     }
 }
+
+/// End-effector point of the RRP arm written from the DH geometry (f64): link 1 of length L
+/// at q1, the prismatic axis z2 = (s12, -c12) at distance q3.
+fn point(p: &RrpParams, q: [f64; 3]) -> [f64; 2] {
+    let l = f64::from(p.l);
+    let (s12, c12) = ((q[0] + q[1]).sin(), (q[0] + q[1]).cos());
+    [l * q[0].cos() + q[2] * s12, l * q[0].sin() - q[2] * c12]
+}
+
+/// In a hold the progress' |p - p0| is the distance of the measured point from the hold
+/// pose's, |k(q) - k(q_hold)|, by the geometry written again in f64 (three offsets of the
+/// measured pose; the wire's 1 um joint quantum).
+#[test]
+fn the_rrp_progress_reports_the_distance_from_the_held_point() {
+    let cfg = RrpControl::default();
+    let p = RrpParams::default();
+    let q_hold = [cfg.q_hold_1, cfg.q_hold_2, cfg.q_hold_3];
+    for dq in [[0.01_f32, -0.02, 0.03], [-0.2, 0.1, 0.0], [0.0, 0.0, -0.25]] {
+        let clock = ManualClock::new(0);
+        let mut n = node(&clock);
+        select_rrp(&mut n, &clock);
+        exchange(&mut n, &clock, &[motion(RrpMotionCode::Hold)]);
+        let armed = arm(&n);
+        exchange(&mut n, &clock, &[armed, mode(ModeRequest::Run)]);
+        let q: [f32; 3] = core::array::from_fn(|i| q_hold[i] + dq[i]);
+        let mut progress = None;
+        for seq in 0..12u8 {
+            let mut frames = vec![arm(&n)];
+            frames.extend(joints(q, seq));
+            for m in exchange(&mut n, &clock, &frames) {
+                if let Message::RrpProgress(pr) = m {
+                    progress = Some(pr);
+                }
+            }
+        }
+        let pr = progress.expect("RrpProgress");
+        let (a, b) = (
+            point(&p, q.map(f64::from)),
+            point(&p, q_hold.map(f64::from)),
+        );
+        let want = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+        assert!(want > 1e-3);
+        assert!(
+            (f64::from(pr.p_err) - want).abs() <= 1e-5 * (1.0 + want),
+            "dq {dq:?}: p_err {} vs {want}",
+            pr.p_err
+        );
+    }
+}

@@ -29,7 +29,7 @@ use crate::ident::payload::{PayloadIdent, Verdict};
 use crate::ident::RlsConfig;
 use crate::model::link::{Link, LinkParams, Payload};
 use crate::protocol::{
-    EncodeError, FaultCode, LinkCommandCode, LinkIdent, LinkIdentReason, LinkIdentState, Message,
+    EncodeError, LinkCommandCode, LinkIdent, LinkIdentReason, LinkIdentState, Message,
     Node as BusNode, ParamResult, Topology, MAX_JOINTS,
 };
 
@@ -206,13 +206,6 @@ pub struct LinkRobot {
     /// Telemetry steps since the last `LinkIdent` ([`IDENT_DIVIDER`]; `telemetry` takes
     /// `&self`).
     telemetry_steps: core::cell::Cell<u8>,
-}
-
-fn fault_code(e: ModelError) -> FaultCode {
-    match e {
-        ModelError::NonFiniteState { .. } => FaultCode::NonFinite,
-        _ => FaultCode::Model,
-    }
 }
 
 impl LinkRobot {
@@ -447,7 +440,7 @@ impl LinkRobot {
                 self.tau = 0.0;
                 RobotOutput {
                     tau: [0.0; MAX_JOINTS],
-                    fault: Some(fault_code(e)),
+                    fault: Some(super::robot::model_fault(e)),
                 }
             }
         }

@@ -175,3 +175,12 @@ pub fn write_rows<A: Described, B: Described>(
     }
     Ok(())
 }
+
+/// The fault code of a model's refusal in a robot's step: a non-finite state (an overflow in
+/// the law, a NaN) is `NonFinite`, every other refusal `Model`.
+pub(crate) fn model_fault(e: crate::error::ModelError) -> FaultCode {
+    match e {
+        crate::error::ModelError::NonFiniteState { .. } => FaultCode::NonFinite,
+        _ => FaultCode::Model,
+    }
+}

@@ -23,7 +23,7 @@ use crate::error::ModelError;
 use crate::math::clamp_abs;
 use crate::model::rrp::{RrpArm, RrpParams};
 use crate::protocol::{
-    EncodeError, FaultCode, Message, ParamResult, RrpMotionCode, RrpProgress, Topology, MAX_JOINTS,
+    EncodeError, Message, ParamResult, RrpMotionCode, RrpProgress, Topology, MAX_JOINTS,
 };
 
 crate::described! {
@@ -279,13 +279,6 @@ impl RrpRobot {
     }
 }
 
-fn fault_code(e: ModelError) -> FaultCode {
-    match e {
-        ModelError::NonFiniteState { .. } => FaultCode::NonFinite,
-        _ => FaultCode::Model,
-    }
-}
-
 /// |v| of a 2-vector (m): Newton's iteration for the square root from an estimate of the
 /// exponent's half (three steps from within 6 %: to the f32 rounding), four divisions instead
 /// of libm's bitwise `sqrtf` (the Cortex-M4F's VSQRT is not reachable without `unsafe`).
@@ -410,7 +403,7 @@ impl RrpRobot {
             },
             Err(e) => RobotOutput {
                 tau: [0.0; MAX_JOINTS],
-                fault: Some(fault_code(e)),
+                fault: Some(super::robot::model_fault(e)),
             },
         }
     }
