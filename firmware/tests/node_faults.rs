@@ -1175,3 +1175,237 @@ fn a_joint_exactly_at_its_limit_is_inside_and_one_quantum_beyond_trips() {
         assert_eq!(got, fault, "q1 {q0} -> {q:?}, qdot {qd:?}");
     }
 }
+
+/// The set-point in force keeps moving by one period's slew at every step until it reaches
+/// the commanded one. Under the feedforward law the torque is a function of the state and the
+/// set-point alone, so step j's torque equals that of a node that entered Run at the
+/// set-point slewed j + 1 times (`HybridConfig::slew`, checked on its own in control_hybrid).
+#[test]
+fn the_setpoint_slews_on_at_every_step_until_it_arrives() {
+    let law = id_of(HybridConfig::FIELDS, "law");
+    let c = HybridConfig::default();
+    let (q, qd) = on_guide(0.8, 0.1);
+    let target = (0.1 + 3.5 * c.u_d_rate_max * c.t_c, 5.0);
+    let torque_at = |sp: (f32, f32), later: Option<(f32, f32)>, steps: u8| {
+        let clock = ManualClock::new(0);
+        let mut n = node(&clock);
+        run_with(&mut n, &[(law, 0.0)], sp);
+        let mut tau = Vec::new();
+        for k in 0..steps {
+            if k == 1 {
+                if let Some(t) = later {
+                    inject(&mut n, &[setpoint(t.0, t.1)]);
+                }
+            }
+            tau.push(step(&mut n, &clock, q, qd, k, 5.0).torque.unwrap());
+        }
+        tau
+    };
+    let slewed = torque_at((0.1, 5.0), Some(target), 7);
+    let mut sp = (0.1, 5.0);
+    let mut arrived = false;
+    for (j, got) in slewed.iter().enumerate().skip(1) {
+        (sp, arrived) = c.slew(sp, target, 1);
+        let want = torque_at(sp, None, 1)[0];
+        assert_eq!(*got, want, "step {j}: set-point in force {sp:?}");
+    }
+    assert!(arrived && sp == target, "{sp:?}");
+    assert_ne!(slewed[1], slewed[3]);
+}
+
+/// Saturation counts exactly: with saturation_max_s = 10 periods and BOTH joints at their
+/// limit every step, the first ten saturated steps are sent (at the limits) and the eleventh
+/// trips `Saturation` with zero torque.
+#[test]
+fn saturation_of_every_joint_trips_exactly_one_step_after_its_bound() {
+    let hc = |name| id_of(HybridConfig::FIELDS, name);
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    let limit = 1.0e-3;
+    run_with(
+        &mut n,
+        &[
+            (hc("tau_max_1"), limit),
+            (hc("tau_max_2"), limit),
+            (node_id("saturation_max_s"), 0.01),
+        ],
+        (0.3, 20.0),
+    );
+    let (q, qd) = on_guide(0.8, 0.1);
+    for k in 0..10u8 {
+        let r = step(&mut n, &clock, q, qd, k, 5.0);
+        assert!(r.tripped.is_none(), "step {k}: {:?}", r.tripped);
+        let tau = r.torque.expect("a torque");
+        assert_eq!([tau[0].abs(), tau[1].abs()], [limit, limit], "step {k}");
+    }
+    let r = step(&mut n, &clock, q, qd, 10, 5.0);
+    assert_eq!(r.tripped, Some(FaultCode::Saturation));
+    assert_eq!(n.state(), NodeState::Fault);
+}
+
+/// A lost sample set (sequence numbers 0, 1, 3): it is counted in `samples_missed`, and the
+/// set-point in force moves by two periods' slew at the sample after the gap (feedforward law:
+/// the torque equals that of a node started at the set-point slewed once, then by 2 periods).
+#[test]
+fn a_lost_sample_is_counted_and_the_slew_spans_the_gap() {
+    let law = id_of(HybridConfig::FIELDS, "law");
+    let c = HybridConfig::default();
+    let (q, qd) = on_guide(0.8, 0.1);
+    let target = (0.1 + 5.5 * c.u_d_rate_max * c.t_c, 5.0);
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    run_with(&mut n, &[(law, 0.0)], (0.1, 5.0));
+    step(&mut n, &clock, q, qd, 0, 5.0);
+    inject(&mut n, &[setpoint(target.0, target.1)]);
+    step(&mut n, &clock, q, qd, 1, 5.0);
+    assert_eq!(n.stats().samples_missed, 0);
+    // sample 2 lost: one period without a sample set
+    clock.advance(T_US);
+    n.tick();
+    let got = step(&mut n, &clock, q, qd, 3, 5.0).torque.unwrap();
+    assert_eq!(n.stats().samples_missed, 1);
+    let (sp1, _) = c.slew((0.1, 5.0), target, 1);
+    let (sp3, done) = c.slew(sp1, target, 2);
+    assert!(!done);
+    let reference = {
+        let clock = ManualClock::new(0);
+        let mut m = node(&clock);
+        run_with(&mut m, &[(law, 0.0)], sp3);
+        step(&mut m, &clock, q, qd, 0, 5.0).torque.unwrap()
+    };
+    assert_eq!(
+        got, reference,
+        "the set-point in force after the gap is not {sp3:?}"
+    );
+}
+
+/// Telemetry goes out on every `telemetry_divider`-th control step exactly (from the
+/// divider-th step of the run on), on every step with 1, never with 0.
+#[test]
+fn telemetry_goes_out_on_every_divider_th_step_exactly() {
+    let (q, qd) = on_guide(0.8, 0.1);
+    for divider in [0_u8, 1, 3, 4] {
+        let clock = ManualClock::new(0);
+        let mut n = node(&clock);
+        run_with(
+            &mut n,
+            &[(node_id("telemetry_divider"), f32::from(divider))],
+            (0.1, 5.0),
+        );
+        let mut at = Vec::new();
+        for k in 0..14u8 {
+            // the host heartbeat keeps the command timeout fed
+            let hb = arm(&n);
+            inject(&mut n, &[hb]);
+            step(&mut n, &clock, q, qd, k, 5.0);
+            if sent(&mut n)
+                .iter()
+                .any(|m| matches!(m, Message::Telemetry(_)))
+            {
+                at.push(k);
+            }
+        }
+        let want: Vec<u8> = match divider {
+            0 => vec![],
+            d => (1..=14).filter(|s| s % d == 0).map(|s| s - 1).collect(),
+        };
+        assert_eq!(at, want, "divider {divider}");
+    }
+}
+
+/// `tx_fail_max = 0` turns the bus-off fault off: 300 refused frames in a row are counted
+/// and the node stays in Run.
+#[test]
+fn a_tx_fail_max_of_zero_never_trips_bus_off() {
+    let clock = ManualClock::new(0);
+    let robot = RpRobot::new(RpParams::default(), HybridConfig::default()).unwrap();
+    let bus = FlakyBus {
+        inner: MemBus::new(),
+        fail_tx: false,
+        rx_error: None,
+    };
+    let mut n = ControllerNode::new(bus, &clock, robot, Topology::DEFAULT, NodeConfig::default());
+    let put = |n: &mut ControllerNode<FlakyBus, &ManualClock, RpRobot>, f| {
+        assert!(n.bus_mut().inner.inject(f));
+    };
+    put(&mut n, mode(ModeRequest::Config));
+    n.tick();
+    put(&mut n, set(node_id("tx_fail_max"), 0.0));
+    n.tick();
+    assert_eq!(n.config().tx_fail_max, 0);
+    for f in [setpoint(0.05, 5.0), arm(&n), mode(ModeRequest::Run)] {
+        put(&mut n, f);
+    }
+    n.tick();
+    assert_eq!(n.state(), NodeState::Run);
+    let (q, qd) = on_guide(0.8, 0.05);
+    let dropped = n.stats().tx_dropped;
+    n.bus_mut().fail_tx = true;
+    for k in 0..300u32 {
+        for f in sample(q, qd, (k & 15) as u8, 5.0) {
+            put(&mut n, f);
+        }
+        if k % 50 == 0 {
+            let hb = arm(&n);
+            put(&mut n, hb);
+        }
+        clock.advance(T_US);
+        assert_eq!(n.tick().tripped, None, "period {k}");
+    }
+    assert_eq!(n.state(), NodeState::Run);
+    assert!(n.stats().tx_dropped - dropped >= 300);
+}
+
+/// Every run starts the law afresh: after a run of 30 steps (z grown), Stop and a new run,
+/// the first torque equals a fresh node's first torque on the same sample, bit for bit.
+#[test]
+fn each_run_starts_the_law_afresh() {
+    let (q, qd) = on_guide(0.8, 0.1);
+    let first_torque = |earlier_run: bool| {
+        let clock = ManualClock::new(0);
+        let mut n = node(&clock);
+        let mut k = 0u8;
+        if earlier_run {
+            run_with(&mut n, &[], (0.1, 5.0));
+            for _ in 0..30 {
+                step(&mut n, &clock, q, qd, k & 15, 2.0);
+                k = k.wrapping_add(1);
+            }
+            inject(&mut n, &[mode(ModeRequest::Stop)]);
+            clock.advance(T_US);
+            n.tick();
+            assert_eq!(n.state(), NodeState::Stopped);
+        }
+        run_with(&mut n, &[], (0.1, 5.0));
+        step(&mut n, &clock, q, qd, k & 15, 2.0).torque.unwrap()
+    };
+    assert_eq!(first_torque(true), first_torque(false));
+}
+
+/// `saturation_max_s = 0` turns the saturation fault off: 200 steps with both joints at their
+/// limits run on.
+#[test]
+fn a_saturation_max_of_zero_never_trips() {
+    let hc = |name| id_of(HybridConfig::FIELDS, name);
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    run_with(
+        &mut n,
+        &[
+            (hc("tau_max_1"), 1.0e-3),
+            (hc("tau_max_2"), 1.0e-3),
+            (node_id("saturation_max_s"), 0.0),
+        ],
+        (0.3, 20.0),
+    );
+    let (q, qd) = on_guide(0.8, 0.1);
+    for k in 0..200u32 {
+        if k % 50 == 0 {
+            let hb = arm(&n);
+            inject(&mut n, &[hb]);
+        }
+        let r = step(&mut n, &clock, q, qd, (k & 15) as u8, 5.0);
+        assert_eq!(r.tripped, None, "step {k}");
+    }
+    assert_eq!(n.state(), NodeState::Run);
+}

@@ -502,3 +502,102 @@ fn the_rrp_node_identifies_rho_g_from_poses_it_captures_and_refuses_a_rank_defic
     assert_eq!(get(&mut n, source), 0.0);
     assert_eq!(n.state(), NodeState::Run);
 }
+
+/// The node's saturation count serves every joint of a three-joint robot: the RRP hold with
+/// the limits of all three joints, or of joints 2 and 3 only, at 1 mN m (far below gravity)
+/// and saturation_max_s = 10 periods sends ten torques clamped to the limits, the eleventh
+/// step trips `Saturation`.
+#[test]
+fn the_rrp_arm_at_its_limits_trips_saturation_after_its_bound() {
+    let limit = 1.0e-3;
+    for limits in [[limit; 3], [2000.0, limit, limit]] {
+        let clock = ManualClock::new(0);
+        let mut n = node(&clock);
+        select_rrp(&mut n, &clock);
+        let rows = [
+            (id_of(RrpControl::FIELDS, "tau_max_1"), limits[0]),
+            (id_of(RrpControl::FIELDS, "tau_max_2"), limits[1]),
+            (id_of(RrpControl::FIELDS, "tau_max_3"), limits[2]),
+            (id_of(NodeConfig::FIELDS, "saturation_max_s"), 0.01),
+        ];
+        let frames: Vec<_> = rows.iter().map(|&(id, v)| set(id, v)).collect();
+        assert!(acks(&exchange(&mut n, &clock, &frames))
+            .iter()
+            .all(|a| a.2 == ParamResult::Ok));
+        let cfg = RrpControl::default();
+        let q = [cfg.q_hold_1, cfg.q_hold_2, cfg.q_hold_3];
+        exchange(&mut n, &clock, &[motion(RrpMotionCode::Hold)]);
+        let armed = arm(&n);
+        exchange(&mut n, &clock, &[armed, mode(ModeRequest::Run)]);
+        assert_eq!(n.state(), NodeState::Run);
+        for seq in 0..11u8 {
+            let mut frames = vec![arm(&n)];
+            frames.extend(joints(q, seq));
+            let out = exchange(&mut n, &clock, &frames);
+            let tau = out.iter().find_map(|m| match m {
+                Message::Torque(t) => Some(t.tau),
+                _ => None,
+            });
+            if seq < 10 {
+                assert_eq!(n.state(), NodeState::Run, "step {seq}");
+                let tau = tau.expect("a torque");
+                for (t, l) in tau.iter().zip(limits).skip(usize::from(limits[0] > limit)) {
+                    assert_eq!(t.abs(), l, "step {seq}: {tau:?}");
+                }
+            } else {
+                assert_eq!(n.state(), NodeState::Fault);
+                assert_eq!(n.fault(), firmware::protocol::FaultCode::Saturation);
+                assert_eq!(tau, Some([0.0; 3]), "the zero torque of the trip");
+            }
+        }
+    }
+}
+
+/// End-effector point of the RRP arm written from the DH geometry (f64): link 1 of length L
+/// at q1, the prismatic axis z2 = (s12, -c12) at distance q3.
+fn point(p: &RrpParams, q: [f64; 3]) -> [f64; 2] {
+    let l = f64::from(p.l);
+    let (s12, c12) = ((q[0] + q[1]).sin(), (q[0] + q[1]).cos());
+    [l * q[0].cos() + q[2] * s12, l * q[0].sin() - q[2] * c12]
+}
+
+/// In a hold the progress' |p - p0| is the distance of the measured point from the hold
+/// pose's, |k(q) - k(q_hold)|, by the geometry written again in f64 (three offsets of the
+/// measured pose; the wire's 1 um joint quantum).
+#[test]
+fn the_rrp_progress_reports_the_distance_from_the_held_point() {
+    let cfg = RrpControl::default();
+    let p = RrpParams::default();
+    let q_hold = [cfg.q_hold_1, cfg.q_hold_2, cfg.q_hold_3];
+    for dq in [[0.01_f32, -0.02, 0.03], [-0.2, 0.1, 0.0], [0.0, 0.0, -0.25]] {
+        let clock = ManualClock::new(0);
+        let mut n = node(&clock);
+        select_rrp(&mut n, &clock);
+        exchange(&mut n, &clock, &[motion(RrpMotionCode::Hold)]);
+        let armed = arm(&n);
+        exchange(&mut n, &clock, &[armed, mode(ModeRequest::Run)]);
+        let q: [f32; 3] = core::array::from_fn(|i| q_hold[i] + dq[i]);
+        let mut progress = None;
+        for seq in 0..12u8 {
+            let mut frames = vec![arm(&n)];
+            frames.extend(joints(q, seq));
+            for m in exchange(&mut n, &clock, &frames) {
+                if let Message::RrpProgress(pr) = m {
+                    progress = Some(pr);
+                }
+            }
+        }
+        let pr = progress.expect("RrpProgress");
+        let (a, b) = (
+            point(&p, q.map(f64::from)),
+            point(&p, q_hold.map(f64::from)),
+        );
+        let want = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+        assert!(want > 1e-3);
+        assert!(
+            (f64::from(pr.p_err) - want).abs() <= 1e-5 * (1.0 + want),
+            "dq {dq:?}: p_err {} vs {want}",
+            pr.p_err
+        );
+    }
+}

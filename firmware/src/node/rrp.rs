@@ -34,7 +34,7 @@ use crate::error::ModelError;
 use crate::math::clamp_abs;
 use crate::model::rrp::{RrpArm, RrpParams};
 use crate::protocol::{
-    EncodeError, FaultCode, Message, NodeState, ParamResult, RrpMotionCode, RrpPoseCommand,
+    EncodeError, Message, NodeState, ParamResult, RrpMotionCode, RrpPoseCommand,
     RrpPoseCommandCode, RrpPoseReason, RrpPoseReport, RrpPoseState, RrpProgress, Topology,
     MAX_JOINTS,
 };
@@ -648,19 +648,14 @@ impl RrpRobot {
     }
 }
 
-fn fault_code(e: ModelError) -> FaultCode {
-    match e {
-        ModelError::NonFiniteState { .. } => FaultCode::NonFinite,
-        _ => FaultCode::Model,
-    }
-}
-
 /// |v| of a 2-vector (m): Newton's iteration for the square root from an estimate of the
 /// exponent's half (three steps from within 6 %: to the f32 rounding), four divisions instead
 /// of libm's bitwise `sqrtf` (the Cortex-M4F's VSQRT is not reachable without `unsafe`).
 fn norm2(v: &Vector2<f32>) -> f32 {
     let x = v.x * v.x + v.y * v.y;
-    if !(x > 0.0 && x < f32::INFINITY) {
+    // 0 < x < inf as one integer comparison (the two float comparisons were a class test of
+    // ~20 instructions)
+    if !crate::control::self_motion::positive_finite(x) {
         // 0, or overflow/NaN (the telemetry's finiteness test refuses it)
         return x;
     }
@@ -782,7 +777,8 @@ impl RrpRobot {
         let [q1, q2, q3] = input.q;
         let [qd1, qd2, qd3] = input.qd;
         let (q, qd) = (Vector3::new(q1, q2, q3), Vector3::new(qd1, qd2, qd3));
-        self.q = q;
+        // by component: a copy of `q` went through the stack
+        (self.q.x, self.q.y, self.q.z) = (q1, q2, q3);
         let result = if self.motion == Some(motion) {
             Ok(())
         } else {
@@ -796,7 +792,7 @@ impl RrpRobot {
             },
             Err(e) => RobotOutput {
                 tau: [0.0; MAX_JOINTS],
-                fault: Some(fault_code(e)),
+                fault: Some(super::robot::model_fault(e)),
             },
         }
     }
