@@ -405,7 +405,15 @@ fn the_rrp_node_identifies_rho_g_from_poses_it_captures_and_refuses_a_rank_defic
             (r.reason, r.state),
             (RrpPoseReason::None, RrpPoseState::Capturing)
         );
-        for _ in 0..25 {
+        // mid-capture (11 of the 20 periods): still capturing, no pose added yet
+        for _ in 0..10 {
+            step(n, &[], q, qd);
+        }
+        let mid = report(&step(n, &[pose(Report, [0.0; 3])], q, qd));
+        if qd == [0.0; 3] {
+            assert_eq!(mid.state, RrpPoseState::Capturing, "{mid:?}");
+        }
+        for _ in 0..14 {
             step(n, &[], q, qd);
         }
         report(&step(n, &[pose(Report, [0.0; 3])], q, [0.0; 3]))
