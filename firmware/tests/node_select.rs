@@ -395,11 +395,20 @@ fn the_rrp_node_identifies_rho_g_from_poses_it_captures_and_refuses_a_rank_defic
             n.state(),
             n.fault()
         );
+        // the set-point ramps at v_pose = 50 rad/s (0.05 a period): after 3 periods a move of
+        // more than 0.2 is still under way, after 40 (2 rad) every move of the test is done
+        let far = (0..3).any(|i| (f64::from(target[i]) - from[i]).abs() > 0.2);
         for k in 1..=40 {
             let f = f64::from(k) / 40.0;
             let between = [0, 1, 2].map(|i| from[i] + f * (q[i] - from[i]));
             step(n, &[], between, [0.0; 3]);
+            if k == 3 && far {
+                let r = report(&step(n, &[pose(Report, [0.0; 3])], between, [0.0; 3]));
+                assert_eq!(r.state, RrpPoseState::Ramping, "{r:?}");
+            }
         }
+        let r = report(&step(n, &[pose(Report, [0.0; 3])], q, [0.0; 3]));
+        assert_eq!(r.state, RrpPoseState::Idle, "the ramp is over: {r:?}");
         let r = report(&step(n, &[pose(Capture, [0.0; 3])], q, qd));
         assert_eq!(
             (r.reason, r.state),

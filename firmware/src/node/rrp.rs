@@ -253,6 +253,7 @@ impl PoseHold {
     fn ramp(&mut self, step: f32) {
         for (d, &t) in self.q_d.iter_mut().zip(self.target.iter()) {
             let e = t - *d;
+            // mutant: `e > 0.0` -> `>=` is equivalent (e = 0 is taken by the first branch)
             *d = if e.abs() <= step {
                 t
             } else if e > 0.0 {
@@ -511,6 +512,8 @@ impl RrpRobot {
         tau: &Vector3<f32>,
     ) {
         let still = qd.iter().all(|v| v.abs() <= self.rows.qd_static);
+        // mutant: `<` -> `<=` is equivalent for the estimate: a torque exactly at its limit
+        // is not clamped (the node sends it as it is), so it is the hold's torque either way
         let inside = tau.iter().zip(self.tau_max()).all(|(t, l)| t.abs() < l);
         if !(still && inside) {
             *c = Capture::NONE;
