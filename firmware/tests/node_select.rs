@@ -418,9 +418,14 @@ fn the_rrp_node_identifies_rho_g_from_poses_it_captures_and_refuses_a_rank_defic
         for _ in 0..10 {
             step(n, &[], q, qd);
         }
-        let mid = report(&step(n, &[pose(Report, [0.0; 3])], q, qd));
+        // a second Capture mid-way is refused as busy, the capture goes on
+        let mid = report(&step(n, &[pose(Capture, [0.0; 3])], q, qd));
         if qd == [0.0; 3] {
-            assert_eq!(mid.state, RrpPoseState::Capturing, "{mid:?}");
+            assert_eq!(
+                (mid.reason, mid.state),
+                (RrpPoseReason::Busy, RrpPoseState::Capturing),
+                "{mid:?}"
+            );
         }
         for _ in 0..14 {
             step(n, &[], q, qd);
