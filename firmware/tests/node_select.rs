@@ -403,8 +403,13 @@ fn the_rrp_node_identifies_rho_g_from_poses_it_captures_and_refuses_a_rank_defic
             let between = [0, 1, 2].map(|i| from[i] + f * (q[i] - from[i]));
             step(n, &[], between, [0.0; 3]);
             if k == 3 && far {
-                let r = report(&step(n, &[pose(Report, [0.0; 3])], between, [0.0; 3]));
-                assert_eq!(r.state, RrpPoseState::Ramping, "{r:?}");
+                // a Capture while the set-point ramps is refused as busy
+                let r = report(&step(n, &[pose(Capture, [0.0; 3])], between, [0.0; 3]));
+                assert_eq!(
+                    (r.reason, r.state),
+                    (RrpPoseReason::Busy, RrpPoseState::Ramping),
+                    "{r:?}"
+                );
             }
         }
         let r = report(&step(n, &[pose(Report, [0.0; 3])], q, [0.0; 3]));
