@@ -589,14 +589,35 @@ fn point(p: &RrpParams, q: [f64; 3]) -> [f64; 2] {
 }
 
 /// In a hold the progress' |p - p0| is the distance of the measured point from the hold
-/// pose's, |k(q) - k(q_hold)|, by the geometry written again in f64 (three offsets of the
-/// measured pose; the wire's 1 um joint quantum).
+/// pose's, |k(q) - k(q_hold)|, by the geometry written again in f64, and its distance to q_m
+/// the largest of the wrapped angle and the q3 differences (six offsets of the measured pose,
+/// some beyond a turn; the wire's 1 um joint quantum).
 #[test]
 fn the_rrp_progress_reports_the_distance_from_the_held_point() {
     let cfg = RrpControl::default();
     let p = RrpParams::default();
     let q_hold = [cfg.q_hold_1, cfg.q_hold_2, cfg.q_hold_3];
-    for dq in [[0.01_f32, -0.02, 0.03], [-0.2, 0.1, 0.0], [0.0, 0.0, -0.25]] {
+    // the seed's q_m for the held point's x (the model's, checked against the KKT solution
+    // elsewhere): the distance's own rule (angles wrapped to [0, pi], the largest of the three)
+    // is written again here in f64
+    let model = firmware::model::rrp::RrpArm::new(p).unwrap();
+    let q_m = {
+        let hold = nalgebra::Vector3::new(q_hold[0], q_hold[1], q_hold[2]);
+        let p0 = model.k(&hold).unwrap();
+        model.q_m(p0.x).unwrap()
+    };
+    let wrapped = |x: f64| {
+        let r = x.rem_euclid(std::f64::consts::TAU);
+        r.min(std::f64::consts::TAU - r)
+    };
+    for dq in [
+        [0.01_f32, -0.02, 0.03],
+        [-0.2, 0.1, 0.0],
+        [0.0, 0.0, -0.25],
+        [5.0, 0.0, 0.0],
+        [0.0, -4.5, 0.1],
+        [7.0, 3.0, 0.0],
+    ] {
         let clock = ManualClock::new(0);
         let mut n = node(&clock);
         select_rrp(&mut n, &clock);
@@ -625,6 +646,15 @@ fn the_rrp_progress_reports_the_distance_from_the_held_point() {
             (f64::from(pr.p_err) - want).abs() <= 1e-5 * (1.0 + want),
             "dq {dq:?}: p_err {} vs {want}",
             pr.p_err
+        );
+        let d = [0, 1]
+            .map(|i| wrapped(f64::from(q[i]) - f64::from(q_m[i])))
+            .into_iter()
+            .fold((f64::from(q[2]) - f64::from(q_m[2])).abs(), f64::max);
+        assert!(
+            (f64::from(pr.dist_q_m) - d).abs() <= 3e-5,
+            "dq {dq:?}: dist_q_m {} vs {d}",
+            pr.dist_q_m
         );
     }
 }
