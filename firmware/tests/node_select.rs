@@ -658,3 +658,34 @@ fn the_rrp_progress_reports_the_distance_from_the_held_point() {
         );
     }
 }
+
+/// Every run enters its motion afresh: a self-motion run at one pose, Stop, and a new
+/// self-motion run at another pose holds the new pose's point (|p - p0| ~ 0 there), not the
+/// first run's.
+#[test]
+fn each_rrp_run_enters_its_motion_afresh() {
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    select_rrp(&mut n, &clock);
+    let mut seq = 0u8;
+    let mut last_p_err = f32::NAN;
+    for q in [[0.4_f32, -0.9, 1.2], [0.9, -0.4, 1.5]] {
+        exchange(&mut n, &clock, &[mode(ModeRequest::Config)]);
+        exchange(&mut n, &clock, &[motion(RrpMotionCode::SelfMotion)]);
+        let armed = arm(&n);
+        exchange(&mut n, &clock, &[armed, mode(ModeRequest::Run)]);
+        assert_eq!(n.state(), NodeState::Run);
+        for _ in 0..12 {
+            let mut frames = vec![arm(&n)];
+            frames.extend(joints(q, seq));
+            seq = (seq + 1) & 15;
+            for m in exchange(&mut n, &clock, &frames) {
+                if let Message::RrpProgress(pr) = m {
+                    last_p_err = pr.p_err;
+                }
+            }
+        }
+        assert!(last_p_err < 1e-5, "at {q:?}: p_err {last_p_err}");
+        exchange(&mut n, &clock, &[mode(ModeRequest::Stop)]);
+    }
+}

@@ -682,6 +682,7 @@ fn distance(a: &Vector3<f32>, b: &Vector3<f32>) -> f32 {
         (x - core::f32::consts::TAU * turns).abs()
     };
     let (d1, d2, d3) = (wrap(a.x - b.x), wrap(a.y - b.y), (a.z - b.z).abs());
+    // mutant: `>` -> `>=` in either maximum is equivalent (at a tie both are the same value)
     let m = if d1 > d2 { d1 } else { d2 };
     if m > d3 {
         m
