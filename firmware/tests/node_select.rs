@@ -6,6 +6,8 @@
 //! its progress in `RrpProgress`; the RRP node identifies rho_g from static poses it captures
 //! itself (`RrpPoseCommand`/`RrpPoseReport`): a rank-deficient set refused with its rank, a
 //! good one reproducing the gravity torque of a mismatched model's true arm.
+mod node_support;
+
 use firmware::config::{id_of, Described};
 use firmware::control::hybrid::HybridConfig;
 use firmware::model::rrp::RrpParams;
@@ -688,4 +690,138 @@ fn each_rrp_run_enters_its_motion_afresh() {
         assert!(last_p_err < 1e-5, "at {q:?}: p_err {last_p_err}");
         exchange(&mut n, &clock, &[mode(ModeRequest::Stop)]);
     }
+}
+
+/// What a node running `robot` sends for the script `steps` (each: frames in, with the arm
+/// token's heartbeat first if `true`, then one 1 ms period): torques, acks, telemetry and
+/// the heartbeat's identification state (the rest of the heartbeat names the robot).
+fn drive<R: Robot>(robot: R, steps: &[(Vec<CanFrame>, bool)]) -> Vec<String> {
+    let clock = ManualClock::new(0);
+    let mut n = ControllerNode::new(
+        MemBus::<256>::new(),
+        &clock,
+        robot,
+        Topology::DEFAULT,
+        NodeConfig::default(),
+    );
+    let mut out = Vec::new();
+    for (frames, with_arm) in steps {
+        if *with_arm {
+            let hb = host(Message::HostHeartbeat(firmware::protocol::HostHeartbeat {
+                arm_token: n.arm_token(),
+            }));
+            assert!(n.bus_mut().inject(hb));
+        }
+        for f in frames {
+            assert!(n.bus_mut().inject(*f));
+        }
+        clock.advance(1000);
+        n.tick();
+        while let Some(f) = n.bus_mut().pop_sent() {
+            match Topology::DEFAULT.decode(&f).unwrap().1 {
+                Message::Heartbeat(h) => out.push(format!("ident {:?}", h.ident_state)),
+                m @ (Message::Torque(_)
+                | Message::ParamAck(_)
+                | Message::Telemetry(_)
+                | Message::LinkIdent(_)) => out.push(format!("{m:?}")),
+                _ => {}
+            }
+        }
+    }
+    out
+}
+
+/// The robot behind the run-time choice behaves as the robot itself, frame for frame: the RP
+/// arm (its `Gains` message, a set-point slewed in Run, a second run after Stop) and the
+/// payload link (identifying: torques, `LinkIdent`, the heartbeat's identification state).
+#[test]
+fn the_chosen_robot_sends_what_the_robot_itself_sends() {
+    use firmware::model::link::{LinkParams, Payload};
+    use firmware::model::rp::RpParams;
+    use firmware::node::{LinkControl, LinkRobot, RpRobot};
+    use firmware::protocol::{Gains, LinkCommand, LinkCommandCode, Setpoint};
+    let sp = |u_d, lambda_d| host(Message::Setpoint(Setpoint { u_d, lambda_d }));
+    let (q, qd) = node_support::on_guide(0.8, 0.1);
+    let mut rp: Vec<(Vec<CanFrame>, bool)> = vec![
+        (vec![mode(ModeRequest::Config)], false),
+        (
+            vec![host(Message::Gains(Gains {
+                k_u: 7.0,
+                k_lambda: 9.0,
+            }))],
+            false,
+        ),
+        (vec![sp(0.1, 5.0)], false),
+        (vec![mode(ModeRequest::Run)], true),
+    ];
+    for k in 0..30u8 {
+        let mut f = node_support::sample(q, qd, k, 4.0).to_vec();
+        if k == 10 {
+            f.push(sp(1.0, 8.0));
+        }
+        rp.push((f, true));
+    }
+    rp.push((vec![mode(ModeRequest::Stop)], false));
+    rp.push((vec![mode(ModeRequest::Config)], false));
+    rp.push((vec![sp(0.1, 5.0)], false));
+    rp.push((vec![mode(ModeRequest::Run)], true));
+    for k in 30..40u8 {
+        rp.push((node_support::sample(q, qd, k, 4.0).to_vec(), true));
+    }
+    let own = drive(
+        RpRobot::new(RpParams::default(), HybridConfig::default()).unwrap(),
+        &rp,
+    );
+    let chosen = drive(AnyRobot::with_defaults(RobotKind::Rp).unwrap(), &rp);
+    assert!(own.iter().filter(|m| m.starts_with("Torque")).count() >= 40);
+    assert_eq!(own, chosen);
+
+    let cmd = host(Message::LinkCommand(LinkCommand {
+        command: LinkCommandCode::Identify,
+    }));
+    let mut link: Vec<(Vec<CanFrame>, bool)> = vec![
+        (vec![mode(ModeRequest::Config)], false),
+        (vec![cmd], false),
+        (vec![mode(ModeRequest::Run)], true),
+    ];
+    for k in 0..700u16 {
+        let t = f32::from(k) * 1e-3;
+        let js = Topology::DEFAULT
+            .encode(
+                BusNode::Joint(0),
+                &Message::JointState(JointState {
+                    q: 0.3 * t,
+                    qdot: 0.3,
+                    seq: (k & 15) as u8,
+                }),
+            )
+            .unwrap();
+        link.push((vec![js], true));
+    }
+    let own = drive(
+        LinkRobot::new(
+            LinkParams::default(),
+            Payload::default(),
+            LinkControl::default(),
+        )
+        .unwrap(),
+        &link,
+    );
+    let chosen = drive(AnyRobot::with_defaults(RobotKind::Link).unwrap(), &link);
+    // (the samples are no plant's: not exciting, but not idle)
+    assert!(own.iter().any(|m| m == "ident NotExciting"), "{own:?}");
+    assert_eq!(own, chosen);
+}
+
+/// A parameter set naming the row `robot` twice is refused whole.
+#[test]
+fn a_set_with_the_robot_row_twice_is_refused() {
+    let mut r = AnyRobot::with_defaults(RobotKind::Rp).unwrap();
+    assert_eq!(
+        r.set_params(&[(ROBOT, 1.0), (ROBOT, 2.0)]),
+        Err((ROBOT, ParamResult::OutOfRange))
+    );
+    assert_eq!(r.kind(), RobotKind::Rp);
+    assert_eq!(r.set_params(&[(ROBOT, 2.0)]), Ok(()));
+    assert_eq!(r.kind(), RobotKind::Link);
 }
