@@ -1409,3 +1409,33 @@ fn a_saturation_max_of_zero_never_trips() {
     }
     assert_eq!(n.state(), NodeState::Run);
 }
+
+/// The arm token lives for one session: a repeated Config, or Stop while stopped, keeps it
+/// (the host's echo of it still arms); entering Stopped from Run ends the session (a new one).
+#[test]
+fn the_arm_token_changes_only_when_a_session_ends() {
+    let clock = ManualClock::new(0);
+    let mut n = node(&clock);
+    inject(&mut n, &[mode(ModeRequest::Config)]);
+    n.tick();
+    let t = n.arm_token();
+    clock.advance(T_US);
+    inject(&mut n, &[mode(ModeRequest::Config)]);
+    n.tick();
+    assert_eq!(n.arm_token(), t, "a repeated Config changed the token");
+    run_with(&mut n, &[], (0.1, 5.0));
+    assert_eq!(n.arm_token(), t);
+    clock.advance(T_US);
+    inject(&mut n, &[mode(ModeRequest::Stop)]);
+    n.tick();
+    let stopped = n.arm_token();
+    assert_ne!(stopped, t, "Stop from Run keeps the session");
+    clock.advance(T_US);
+    inject(&mut n, &[mode(ModeRequest::Stop)]);
+    n.tick();
+    assert_eq!(
+        n.arm_token(),
+        stopped,
+        "a Stop while stopped changed the token"
+    );
+}
