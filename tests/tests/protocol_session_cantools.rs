@@ -461,7 +461,7 @@ fn cantools_decodes_a_recorded_session_as_every_sender_meant_it() {
         }
     }
     // every message of the table but those this RP session does not send (gains, lambda
-    // source, the store requests and the RRP arm's messages have their own tests)
+    // source, the store requests and the RRP arm's and the link's messages have their own tests)
     let elsewhere = [
         "Gains",
         "LambdaSourceSelect",
@@ -471,6 +471,8 @@ fn cantools_decodes_a_recorded_session_as_every_sender_meant_it() {
         "RrpProgress",
         "LinkCommand",
         "LinkIdent",
+        "RrpPoseCommand",
+        "RrpPoseReport",
     ];
     for spec in MESSAGES.iter().filter(|m| !elsewhere.contains(&m.name)) {
         let want: Vec<String> = if spec.name == "JointState" {
