@@ -33,7 +33,7 @@ class Contract(unittest.TestCase):
         self.assertGreater(len(docs), 20)
         for robot, sections in {
             "rp": ("node", "select", "rp.control", "rp.model"),
-            "rrp": ("node", "select", "rrp.control", "rrp.model"),
+            "rrp": ("node", "select", "rrp.control", "rrp.model", "rrp.pose"),
             "link": ("node", "select", "link.control", "link.model", "link.payload"),
         }.items():
             c = robotnode.load(robot)
