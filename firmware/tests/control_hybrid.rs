@@ -700,21 +700,25 @@ fn the_residual_and_singularity_bounds_are_exact() {
 #[test]
 fn a_saturated_first_step_flags_the_clamped_joint_and_holds_nothing() {
     let (q, qd) = on_guide(0.6, 0.0);
-    let free = HybridController::new(
-        arm(),
-        HybridConfig {
-            lambda_source: LambdaSource::Sensor,
-            ..HybridConfig::default()
-        },
-    )
-    .unwrap()
-    .step(&HybridInput {
-        force: Some(ForceSample {
-            lambda: 0.0,
-            seq: 0,
-        }),
-        ..input(q, qd, 0)
-    });
+    // the first step of a sensor-source controller with limits `cfg`, the sensor reading 0 N
+    let first = |cfg: HybridConfig| {
+        HybridController::new(
+            arm(),
+            HybridConfig {
+                lambda_source: LambdaSource::Sensor,
+                ..cfg
+            },
+        )
+        .unwrap()
+        .step(&HybridInput {
+            force: Some(ForceSample {
+                lambda: 0.0,
+                seq: 0,
+            }),
+            ..input(q, qd, 0)
+        })
+    };
+    let free = first(HybridConfig::default());
     assert!(free.fault.is_none() && free.saturated == [false, false]);
     let n = free.tau.abs();
     for (which, tau_max_1, tau_max_2) in [
@@ -722,21 +726,11 @@ fn a_saturated_first_step_flags_the_clamped_joint_and_holds_nothing() {
         (1, 2.0 * n.x, 0.5 * n.y),
         (2, 0.5 * n.x, 0.5 * n.y),
     ] {
-        let cfg = HybridConfig {
-            lambda_source: LambdaSource::Sensor,
+        let out = first(HybridConfig {
             tau_max_1,
             tau_max_2,
             ..HybridConfig::default()
-        };
-        let out = HybridController::new(arm(), cfg)
-            .unwrap()
-            .step(&HybridInput {
-                force: Some(ForceSample {
-                    lambda: 0.0,
-                    seq: 0,
-                }),
-                ..input(q, qd, 0)
-            });
+        });
         assert!(out.fault.is_none());
         assert_eq!(out.saturated, [which != 1, which != 0], "case {which}");
         assert!(!out.windup_hold, "case {which}");

@@ -864,19 +864,28 @@ impl Can for FlakyBus {
     }
 }
 
-#[test]
-fn refused_transmits_are_bus_off_and_receive_errors_are_warned() {
-    let clock = ManualClock::new(0);
+type FlakyNode<'c> = ControllerNode<FlakyBus, &'c ManualClock, RpRobot>;
+
+/// The RP node on a [`FlakyBus`] that works until told otherwise.
+fn flaky_node(clock: &ManualClock) -> FlakyNode<'_> {
     let robot = RpRobot::new(RpParams::default(), HybridConfig::default()).unwrap();
     let bus = FlakyBus {
         inner: MemBus::new(),
         fail_tx: false,
         rx_error: None,
     };
-    let mut n = ControllerNode::new(bus, &clock, robot, Topology::DEFAULT, NodeConfig::default());
-    let put = |n: &mut ControllerNode<FlakyBus, &ManualClock, RpRobot>, f| {
-        assert!(n.bus_mut().inner.inject(f));
-    };
+    ControllerNode::new(bus, clock, robot, Topology::DEFAULT, NodeConfig::default())
+}
+
+/// Queues `f` on a [`FlakyNode`]'s bus.
+fn put(n: &mut FlakyNode<'_>, f: firmware::protocol::CanFrame) {
+    assert!(n.bus_mut().inner.inject(f));
+}
+
+#[test]
+fn refused_transmits_are_bus_off_and_receive_errors_are_warned() {
+    let clock = ManualClock::new(0);
+    let mut n = flaky_node(&clock);
     put(&mut n, mode(ModeRequest::Config));
     n.tick();
     for f in [setpoint(0.05, 5.0), arm(&n), mode(ModeRequest::Run)] {
@@ -1318,16 +1327,7 @@ fn telemetry_goes_out_on_every_divider_th_step_exactly() {
 #[test]
 fn a_tx_fail_max_of_zero_never_trips_bus_off() {
     let clock = ManualClock::new(0);
-    let robot = RpRobot::new(RpParams::default(), HybridConfig::default()).unwrap();
-    let bus = FlakyBus {
-        inner: MemBus::new(),
-        fail_tx: false,
-        rx_error: None,
-    };
-    let mut n = ControllerNode::new(bus, &clock, robot, Topology::DEFAULT, NodeConfig::default());
-    let put = |n: &mut ControllerNode<FlakyBus, &ManualClock, RpRobot>, f| {
-        assert!(n.bus_mut().inner.inject(f));
-    };
+    let mut n = flaky_node(&clock);
     put(&mut n, mode(ModeRequest::Config));
     n.tick();
     put(&mut n, set(node_id("tx_fail_max"), 0.0));
