@@ -181,11 +181,22 @@ fn refused_command(terms: &RrpTerms<'_>, qdot: &Vector3<f32>) -> ModelError {
     terms.diagnose("qdot", qdot.as_slice())
 }
 
-/// Joint-space loop that follows a velocity command: it integrates the reference
-/// q_ref += qdot_ref T_c and applies the computed torque
-/// tau = M(q) (qddot_ref + K_p (q_ref - q) + K_d (qdot_ref - qdot)) + c(q, qdot) + Y_g(q) rho_g_hat,
-/// with qddot_ref the backward difference of qdot_ref (0 on the first tick), M and c of the RRP
-/// model and Y_g of (4). A [`TrackerConfig`] and its [`TrackerState`] together.
+/// Joint-space loop that follows a velocity command (the seed commands the joint velocity (5);
+/// this loop, an extension of the seed, realises it on the torque-driven arm): it integrates the
+/// reference q_ref += qdot_ref T_c and applies the computed torque
+/// tau = M(q) (K_p (q_ref - q) + K_d (qdot_ref - qdot)) + c(q, qdot) + Y_g(q) rho_g_hat,
+/// M and c of the RRP model (seed Ex. 1 a)) and Y_g of (4).
+///
+/// No acceleration feedforward: the computed-torque form M (qddot_ref + ...) would need
+/// qddot_ref = d/dt qdot_ref, and of (5) only its backward difference
+/// (qdot_ref,k - qdot_ref,k-1) / T_c is at hand, which divides the command's sensor noise (q
+/// enters J(q) and g(q)) by T_c. (5) varies slowly (on the time scale of the descent of U,
+/// seconds, against the loop's 1/K_d = 25 ms by default), so the feedforward would remove only
+/// a tracking error of about qddot_ref / K_p while the arm moves, and it is 0 where the motion
+/// ends: the constrained minimum the self-motion reaches is the same (the endpoint tests of
+/// `host-sim`, `self_motion_grid` and `scenario_rrp`). Left out also for the M4's tick (issue
+/// 15: one difference, one division and the previous command's state per joint; docs/m4.md).
+/// A [`TrackerConfig`] and its [`TrackerState`] together.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointTracker {
     cfg: TrackerConfig,
@@ -202,7 +213,7 @@ pub struct TrackerConfig {
 }
 
 /// The joint loop's state: the reference q_ref, integrated with compensated (Fast2Sum)
-/// summation, and the previous velocity command.
+/// summation.
 ///
 /// Why compensated: near the minimum the steps qdot_ref T_c fall below half an ulp of q_ref
 /// (1.2e-7 rad at q = 2 rad; 2.4e-8 rad per tick is 2.4e-5 rad/s at 1 kHz), and a plain f32
@@ -213,7 +224,6 @@ pub struct TrackerConfig {
 pub struct TrackerState {
     q_ref: Vector3<f32>,
     lo: Vector3<f32>,
-    qd_ref_prev: Option<Vector3<f32>>,
 }
 
 impl TrackerState {
@@ -223,7 +233,6 @@ impl TrackerState {
         Ok(Self {
             q_ref: *q0,
             lo: Vector3::zeros(),
-            qd_ref_prev: None,
         })
     }
 
@@ -328,19 +337,10 @@ impl TrackerConfig {
         let y = qd_ref * self.t_c + state.lo;
         let q_ref = state.q_ref + y;
         let lo = y - (q_ref - state.q_ref);
-        // The first command has no predecessor: no acceleration feedforward (no jump; its own
-        // difference, 0 for a finite command, a select instead of a branch on the tick).
-        let prev = state.qd_ref_prev.unwrap_or(*qd_ref);
-        let qdd_ref = (qd_ref - prev) / self.t_c;
         let e = (q_ref - q) + lo;
-        let v =
-            qdd_ref + self.gains.kp.component_mul(&e) + self.gains.kd.component_mul(&(qd_ref - qd));
-        let next = TrackerState {
-            q_ref,
-            lo,
-            qd_ref_prev: Some(*qd_ref),
-        };
-        (t.m_v_c(&v, qd, g_hat), next)
+        // no acceleration feedforward ([`JointTracker`])
+        let v = self.gains.kp.component_mul(&e) + self.gains.kd.component_mul(&(qd_ref - qd));
+        (t.m_v_c(&v, qd, g_hat), TrackerState { q_ref, lo })
     }
 }
 
