@@ -389,16 +389,25 @@ impl RrpRobot {
     /// evaluation of the sines and cosines and one finiteness test of the torque: the node's q
     /// and qdot come from fixed-point wire signals (finite, |q| within the angle range), and a
     /// non-finite one makes the torque non-finite, whose error the checked laws then name
-    /// ([`RrpRobot::refusal`]).
+    /// ([`RrpRobot::refusal`]). `raw` is the node's input q, qdot that `q`, `qd` were built
+    /// from: the off-nominal calls take theirs from it (a reference to the node's memory), so
+    /// the nominal step keeps q and qdot in registers (a copy for those calls was stored on
+    /// the stack on every step).
     #[inline(always)]
-    fn law(&mut self, q: &Vector3<f32>, qd: &Vector3<f32>) -> Result<Vector3<f32>, ModelError> {
+    fn law(
+        &mut self,
+        q: &Vector3<f32>,
+        qd: &Vector3<f32>,
+        raw: (&[f32; MAX_JOINTS], &[f32; MAX_JOINTS]),
+    ) -> Result<Vector3<f32>, ModelError> {
+        let refusal = |robot: &Self| robot.refusal(Vector3::from(*raw.0), Vector3::from(*raw.1));
         let Laws { arm, hold, tracker } = &self.laws;
         let t = arm.terms_unchecked(q);
         let tau = match &mut self.phase {
             Phase::Hold { q_d } => {
                 let tau = hold.torque_unchecked(&t, qd, q_d, &Vector3::zeros());
                 if !crate::model::all_finite(tau.as_slice()) {
-                    return Err(self.refusal(*q, *qd));
+                    return Err(refusal(self));
                 }
                 tau
             }
@@ -408,12 +417,14 @@ impl RrpRobot {
                 let qd_ref = command.command_unchecked(&t, &g_hat)?.qdot;
                 let (tau, next) = tracker.torque_unchecked(state, &t, qd, &qd_ref, &g_hat);
                 if !crate::model::all_finite(tau.as_slice()) {
-                    return Err(self.refusal(*q, *qd));
+                    return Err(refusal(self));
                 }
                 *state = next;
                 tau
             }
-            Phase::Pose(_) => return self.pose_law(q, qd),
+            Phase::Pose(_) => {
+                return self.pose_law(&Vector3::from(*raw.0), &Vector3::from(*raw.1))
+            }
         };
         // not clamped here: the node clamps into the least of `tau_max` and the wire's range
         // and counts the saturation (`RobotOutput`), one test on the nominal path
@@ -786,9 +797,9 @@ impl RrpRobot {
         let result = if self.motion == Some(motion) {
             Ok(())
         } else {
-            self.enter(motion, q)
+            self.enter(motion, Vector3::from(input.q))
         }
-        .and_then(|()| self.law(&q, &qd));
+        .and_then(|()| self.law(&q, &qd, (&input.q, &input.qd)));
         match result {
             Ok(tau) => RobotOutput {
                 tau: [tau.x, tau.y, tau.z],
