@@ -196,6 +196,9 @@ fn refused_command(terms: &RrpTerms<'_>, qdot: &Vector3<f32>) -> ModelError {
 /// ends: the constrained minimum the self-motion reaches is the same (the endpoint tests of
 /// `host-sim`, `self_motion_grid` and `scenario_rrp`). Left out also for the M4's tick (issue
 /// 15: one difference, one division and the previous command's state per joint; docs/m4.md).
+///
+/// The velocity command it follows is (5) sampled every [`COMMAND_DIVIDER`]-th step and held
+/// in between ([`HeldCommand`]); the reference is integrated every step.
 /// A [`TrackerConfig`] and its [`TrackerState`] together.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointTracker {
@@ -210,6 +213,83 @@ pub struct TrackerConfig {
     gains: PdGains<3>,
     limit: TorqueLimit<3>,
     rho_g_hat: Vector3<f32>,
+}
+
+/// Steps of the joint loop per evaluation of the self-motion command (5) ([`HeldCommand`]):
+/// (5) is evaluated on one step in four and held for the next three, i.e. at 1 / (4 T_c),
+/// 250 Hz at the default 1 kHz.
+///
+/// Why: (5) changes on the time scale of the descent of U (seconds), and its task-space
+/// correction k_p (p0 - k(q)) is slower than the joint loop it drives (a correction sampled
+/// every 4 T_c converges for k_p 4 T_c < 2: 0.6 at the default k_p = 150 1/s), so the held
+/// command changes neither the motion's course nor where it ends (the constrained minimum:
+/// `host-sim`'s `self_motion_grid` and `scenario_rrp`, whose in-process loop holds it the
+/// same way), and the M4's node tick saves the command's ~70 instructions (J, k, J J^T and its
+/// inverse) on three steps of four (issue 15's bound of 800 per tick, averaged over the steps
+/// as the telemetry and heartbeat are; docs/m4.md).
+pub const COMMAND_DIVIDER: u8 = 4;
+
+/// The velocity command a joint loop follows: sampled every [`COMMAND_DIVIDER`]-th step (the
+/// first step of a motion samples it) and held in between.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeldCommand {
+    /// The command held.
+    pub(crate) qd_ref: Vector3<f32>,
+    /// Steps it stays in force (0: the next step samples a new one).
+    pub(crate) left: u8,
+}
+
+impl HeldCommand {
+    /// No command yet: the next step samples one.
+    pub const NONE: Self = Self {
+        qd_ref: Vector3::new(0.0, 0.0, 0.0),
+        left: 0,
+    };
+
+    /// Whether this step samples a new command (else it follows [`HeldCommand::command`]).
+    #[inline(always)]
+    pub fn samples(&self) -> bool {
+        self.left == 0
+    }
+
+    /// The command held (the last one sampled; 0 before the first).
+    #[inline(always)]
+    pub fn command(&self) -> &Vector3<f32> {
+        &self.qd_ref
+    }
+
+    /// What to hold after a step that sampled `qd_ref`.
+    #[inline(always)]
+    pub fn sampled(qd_ref: Vector3<f32>) -> Self {
+        Self {
+            qd_ref,
+            left: COMMAND_DIVIDER - 1,
+        }
+    }
+
+    /// What to hold after a step that followed the held command (one step of it used).
+    #[inline(always)]
+    pub fn followed(&self) -> Self {
+        Self {
+            qd_ref: self.qd_ref,
+            left: self.left.saturating_sub(1),
+        }
+    }
+
+    /// The command in force this step, `sample()` on a step that takes a new one, and what to
+    /// hold after it (the caller keeps it when the step succeeds).
+    #[inline(always)]
+    pub fn next<E>(
+        &self,
+        sample: impl FnOnce() -> Result<Vector3<f32>, E>,
+    ) -> Result<(Vector3<f32>, Self), E> {
+        if self.samples() {
+            let qd_ref = sample()?;
+            Ok((qd_ref, Self::sampled(qd_ref)))
+        } else {
+            Ok((self.qd_ref, self.followed()))
+        }
+    }
 }
 
 /// The joint loop's state: the reference q_ref, integrated with compensated (Fast2Sum)
@@ -394,8 +474,9 @@ impl JointTracker {
     }
 }
 
-/// The self-motion controller on its arm: the command (5) and the joint loop that follows it, as
-/// one [`super::Controller`] (configuration: this; state: [`TrackerState`]).
+/// The self-motion controller on its arm: the command (5), held for [`COMMAND_DIVIDER`] steps,
+/// and the joint loop that follows it, as one [`super::Controller`] (configuration: this;
+/// state: [`SelfMotionState`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SelfMotionLoop {
     /// The RRP model.
@@ -415,15 +496,31 @@ pub struct JointSample {
     pub qd: Vector3<f32>,
 }
 
+/// The state of [`SelfMotionLoop`]: the joint loop's and the command it follows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SelfMotionState {
+    /// The joint loop's reference.
+    pub tracker: TrackerState,
+    /// The command (5) in force.
+    pub command: HeldCommand,
+}
+
 impl super::Controller for SelfMotionLoop {
-    type State = TrackerState;
+    type State = SelfMotionState;
     type Input = JointSample;
     type Output = Result<(Vector3<f32>, [bool; 3]), ModelError>;
 
-    /// The command (5) at q, then one tick of the joint loop towards it.
-    fn step(&self, state: &mut TrackerState, i: &JointSample) -> Self::Output {
-        let qd_ref = self.command.command(&self.arm, &i.q)?.qdot;
-        self.tracker.track(state, &self.arm, &i.q, &i.qd, &qd_ref)
+    /// The command (5) at q (on the steps that sample it), then one tick of the joint loop
+    /// towards it.
+    fn step(&self, state: &mut SelfMotionState, i: &JointSample) -> Self::Output {
+        let (qd_ref, held) = state
+            .command
+            .next(|| Ok(self.command.command(&self.arm, &i.q)?.qdot))?;
+        let out = self
+            .tracker
+            .track(&mut state.tracker, &self.arm, &i.q, &i.qd, &qd_ref)?;
+        state.command = held;
+        Ok(out)
     }
 }
 

@@ -29,7 +29,9 @@ use super::robot::{write_rows, Robot, RobotInput, RobotOutput, TelemetryFrame};
 use crate::config::{Described, Field};
 use crate::control::gravity::{GravityHold, PdGains, RhoGEstimate, RhoGIdentifier};
 use crate::control::limits::TorqueLimit;
-use crate::control::self_motion::{SelfMotion, SelfMotionConfig, TrackerConfig, TrackerState};
+use crate::control::self_motion::{
+    HeldCommand, SelfMotion, SelfMotionConfig, TrackerConfig, TrackerState,
+};
 use crate::error::ModelError;
 use crate::math::clamp_abs;
 use crate::model::rrp::{RrpArm, RrpParams};
@@ -203,6 +205,12 @@ enum Phase {
     Moving {
         command: SelfMotion,
         state: TrackerState,
+        /// The [`HeldCommand`] by its fields: as a field of the variant the counter packs
+        /// beside the tag (the phase stays 64 bytes; a `HeldCommand` field made it 68, which
+        /// moved the node's fields behind the robot and cost ~5 instructions on every robot's
+        /// tick).
+        qd_held: Vector3<f32>,
+        left: u8,
     },
     /// Gravity hold during the static-pose identification (module doc).
     Pose(PoseHold),
@@ -368,6 +376,8 @@ impl RrpRobot {
                 self.phase = Phase::Moving {
                     command: self.cfg.self_motion(p0)?,
                     state: TrackerState::at(&q)?,
+                    qd_held: HeldCommand::NONE.qd_ref,
+                    left: HeldCommand::NONE.left,
                 };
                 self.p0 = p0;
                 self.q_m = arm.q_m(p0.x)?;
@@ -411,15 +421,36 @@ impl RrpRobot {
                 }
                 tau
             }
-            Phase::Moving { command, state } => {
+            Phase::Moving {
+                command,
+                state,
+                qd_held,
+                left,
+            } => {
+                let held = HeldCommand {
+                    qd_ref: *qd_held,
+                    left: *left,
+                };
                 // one gravity term for (5) and the joint loop: Y_g rho_g_hat (4)
                 let g_hat = tracker.g_hat(&t);
-                let qd_ref = command.command_unchecked(&t, &g_hat)?.qdot;
+                // (5) on the steps that sample it (`COMMAND_DIVIDER`), else the one held
+                let (qd_ref, next_held) = if held.samples() {
+                    let qd_ref = command.command_unchecked(&t, &g_hat)?.qdot;
+                    (qd_ref, HeldCommand::sampled(qd_ref))
+                } else {
+                    (*held.command(), held.followed())
+                };
                 let (tau, next) = tracker.torque_unchecked(state, &t, qd, &qd_ref, &g_hat);
                 if !crate::model::all_finite(tau.as_slice()) {
                     return Err(refusal(self));
                 }
                 *state = next;
+                // the held command is written only when sampled (on the other steps it is
+                // the same)
+                if held.samples() {
+                    *qd_held = next_held.qd_ref;
+                }
+                *left = next_held.left;
                 tau
             }
             Phase::Pose(_) => {
@@ -442,7 +473,7 @@ impl RrpRobot {
         let result = match &self.phase {
             Phase::Hold { q_d } => hold.step(arm, q, qd, q_d, &Vector3::zeros()).map(|_| ()),
             Phase::Pose(p) => hold.step(arm, q, qd, &p.q_d, &Vector3::zeros()).map(|_| ()),
-            Phase::Moving { command, state } => {
+            Phase::Moving { command, state, .. } => {
                 let mut state = *state;
                 command
                     .command(arm, q)

@@ -18,7 +18,7 @@
 use anyhow::{bail, Context, Result};
 use core::f64::consts::PI;
 use firmware::control::gravity::{GravityHold, RhoGEstimate, RhoGIdentifier};
-use firmware::control::self_motion::{SelfMotion, TrackerConfig, TrackerState};
+use firmware::control::self_motion::{HeldCommand, SelfMotion, TrackerConfig, TrackerState};
 use firmware::model::rrp::{EquilibriumKind, RrpArm, RrpParams};
 use firmware::node::RrpControl;
 use nalgebra::{Vector2, Vector3};
@@ -462,6 +462,7 @@ enum Controller {
         cmd: SelfMotion,
         tracker: TrackerConfig,
         state: TrackerState,
+        held: HeldCommand,
     },
 }
 
@@ -582,6 +583,7 @@ impl RrpLoop {
                 cmd: node.self_motion(Vector2::new(narrow(p0.x), narrow(p0.y)))?,
                 tracker: node.tracker(arm.rho_g())?,
                 state: TrackerState::at(&q0)?,
+                held: HeldCommand::NONE,
             },
             Scenario::Analysis => bail!("the analysis scenario runs no simulation"),
         };
@@ -615,9 +617,13 @@ impl ClosedLoop for RrpLoop {
                 cmd,
                 tracker,
                 state,
+                held,
             } => {
-                let qdot = cmd.command(&self.arm, q)?.qdot;
-                tracker.track(state, &self.arm, q, qd, &qdot)?.0
+                // (5) sampled every `COMMAND_DIVIDER`-th step, as on the node
+                let (qdot, next) = held.next(|| cmd.command(&self.arm, q).map(|c| c.qdot))?;
+                let tau = tracker.track(state, &self.arm, q, qd, &qdot)?.0;
+                *held = next;
+                tau
             }
         };
         Ok(tau)
