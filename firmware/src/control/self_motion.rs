@@ -191,14 +191,18 @@ fn refused_command(terms: &RrpTerms<'_>, qdot: &Vector3<f32>) -> ModelError {
 /// qddot_ref = d/dt qdot_ref, and of (5) only its backward difference
 /// (qdot_ref,k - qdot_ref,k-1) / T_c is at hand, which divides the command's sensor noise (q
 /// enters J(q) and g(q)) by T_c. (5) varies slowly (on the time scale of the descent of U,
-/// seconds, against the loop's 1/K_d = 25 ms by default), so the feedforward would remove only
-/// a tracking error of about qddot_ref / K_p while the arm moves, and it is 0 where the motion
-/// ends: the constrained minimum the self-motion reaches is the same (the endpoint tests of
-/// `host-sim`, `self_motion_grid` and `scenario_rrp`). Left out also for the M4's tick (issue
-/// 15: one difference, one division and the previous command's state per joint; docs/m4.md).
+/// seconds, against the loop's 1/K_d = 25 ms by default), so the feedforward removes only a
+/// tracking error of about qddot_ref / K_p while the arm moves, and it is 0 where the motion
+/// ends: the self-motion reaches the same constrained minimum (the endpoint tests of
+/// `host-sim`, `self_motion_grid` and `scenario_rrp`, in their tolerances). The price is that
+/// tracking error on the way: the largest |p - p0| of `scenario_rrp`'s runs is 7.7e-5 m
+/// without the feedforward against 3.2e-5 m with it (its bound 1e-4 m). Left out for the M4's
+/// tick (issue 15: one difference, one division and the previous command's state per joint;
+/// docs/m4.md).
 ///
-/// The velocity command it follows is (5) sampled every [`COMMAND_DIVIDER`]-th step and held
-/// in between ([`HeldCommand`]); the reference is integrated every step.
+/// The self-motion's callers ([`SelfMotionLoop`], the node's RRP robot, host-sim's in-process
+/// loop) give it (5) sampled every [`COMMAND_DIVIDER`]-th step and held in between
+/// ([`HeldCommand`]); the reference is integrated every step.
 /// A [`TrackerConfig`] and its [`TrackerState`] together.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointTracker {
@@ -220,13 +224,14 @@ pub struct TrackerConfig {
 /// 250 Hz at the default 1 kHz.
 ///
 /// Why: (5) changes on the time scale of the descent of U (seconds), and its task-space
-/// correction k_p (p0 - k(q)) is slower than the joint loop it drives (a correction sampled
-/// every 4 T_c converges for k_p 4 T_c < 2: 0.6 at the default k_p = 150 1/s), so the held
-/// command changes neither the motion's course nor where it ends (the constrained minimum:
-/// `host-sim`'s `self_motion_grid` and `scenario_rrp`, whose in-process loop holds it the
-/// same way), and the M4's node tick saves the command's ~70 instructions (J, k, J J^T and its
-/// inverse) on three steps of four (issue 15's bound of 800 per tick, averaged over the steps
-/// as the telemetry and heartbeat are; docs/m4.md).
+/// correction k_p (p0 - k(q)) is slower than the joint loop it drives; a correction sampled
+/// every 4 T_c converges for k_p 4 T_c < 2 (0.6 at the defaults k_p = 150 1/s, T_c = 1 ms; the
+/// command of every step needed k_p T_c < 2). The held command does not change where the
+/// motion ends (the constrained minimum: `host-sim`'s `self_motion_grid` and `scenario_rrp`,
+/// whose in-process loop holds it the same way) and little of its course (the largest
+/// |p - p0| of `scenario_rrp` 7.7e-5 -> 8.4e-5 m), and the M4's node tick saves the command's
+/// ~70 instructions (J, k, J J^T and its inverse) on three steps of four (issue 15's bound of
+/// 800 per tick, averaged over the steps as the telemetry and heartbeat are; docs/m4.md).
 pub const COMMAND_DIVIDER: u8 = 4;
 
 /// The velocity command a joint loop follows: sampled every [`COMMAND_DIVIDER`]-th step (the
@@ -526,7 +531,37 @@ impl super::Controller for SelfMotionLoop {
 
 #[cfg(test)]
 mod tests {
-    use super::positive_finite;
+    use super::{positive_finite, HeldCommand, COMMAND_DIVIDER};
+    use nalgebra::Vector3;
+
+    /// The command is sampled on the first step and every `COMMAND_DIVIDER`-th after it, held
+    /// (the last sample's value) in between; a refused sample leaves the held state as it was.
+    #[test]
+    fn the_command_is_sampled_every_divider_steps_and_held_between() {
+        let mut held = HeldCommand::NONE;
+        let mut samples = 0_u32;
+        let divider = u32::from(COMMAND_DIVIDER);
+        for step in 0..(3 * divider + 1) {
+            let (qd, next) = held
+                .next(|| {
+                    samples += 1;
+                    Ok::<_, ()>(Vector3::repeat(f32::from(u8::try_from(step).unwrap())))
+                })
+                .unwrap();
+            // the value sampled at the last multiple of the divider
+            let want = f32::from(u8::try_from(step - step % divider).unwrap());
+            assert_eq!(qd, Vector3::repeat(want), "step {step}");
+            assert_eq!(samples, step / divider + 1, "step {step}");
+            held = next;
+        }
+        assert!(!held.samples());
+        let before = held;
+        while !held.samples() {
+            held = held.next(|| Err(())).unwrap().1;
+        }
+        assert!(held.next(|| Err::<Vector3<f32>, ()>(())).is_err());
+        assert_eq!(held.command(), before.command());
+    }
 
     /// The bit test against the two float comparisons, on the special values and on a sweep of
     /// bit patterns across every exponent and both signs.
