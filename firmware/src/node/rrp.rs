@@ -453,9 +453,7 @@ impl RrpRobot {
                 *left = next_held.left;
                 tau
             }
-            Phase::Pose(_) => {
-                return self.pose_law(&Vector3::from(*raw.0), &Vector3::from(*raw.1))
-            }
+            Phase::Pose(_) => return self.pose_law(&Vector3::from(*raw.0), &Vector3::from(*raw.1)),
         };
         // not clamped here: the node clamps into the least of `tau_max` and the wire's range
         // and counts the saturation (`RobotOutput`), one test on the nominal path
