@@ -488,6 +488,9 @@ where
         let verdict = self
             .sampler
             .force(f, self.force_wire, self.cfg.force_frozen_samples);
+        // the robot's input follows the sampler's force reading here, where it changes (not
+        // copied on every control step)
+        self.input.force = self.sampler.latest_force();
         if self.state == NodeState::Run {
             match verdict {
                 ForceVerdict::Implausible => self.trip(FaultCode::ForceRange),
@@ -1012,7 +1015,7 @@ where
         if self.slewing {
             self.slew(s.missed + 1);
         }
-        self.input.force = self.sampler.latest_force();
+        // (`self.input.force` is the sampler's latest force reading: `on_force`)
         let out = self.robot.step(&self.input);
         if let Some(f) = out.fault {
             self.trip(f);
