@@ -154,6 +154,74 @@ pub fn clamp_abs(x: f32, max: f32) -> f32 {
     }
 }
 
+/// The eigenvalues of the symmetric 3x3 matrix `a` (its upper triangle is read), in no
+/// particular order: cyclic Jacobi rotations, each zeroing one off-diagonal entry, until the
+/// off-diagonal part is below the f32 rounding of the diagonal (quadratic convergence: a few
+/// sweeps), at most [`JACOBI_SWEEPS`]. `None` for a non-finite entry, or one that becomes
+/// non-finite (overflow).
+///
+/// Instead of nalgebra's `SymmetricEigen` (Householder tridiagonalisation and implicit QR,
+/// ~2.9 KB of the board's flash for one 3x3 use) where only the eigenvalues are needed: a few
+/// hundred bytes. Accurate to a few ulp of the largest eigenvalue (each rotation is
+/// orthogonal to the rounding), checked against nalgebra in the tests.
+pub fn sym3_eigenvalues(a: &nalgebra::Matrix3<f32>) -> Option<[f32; 3]> {
+    let (mut d0, mut d1, mut d2) = (a.m11, a.m22, a.m33);
+    let (mut o01, mut o02, mut o12) = (a.m12, a.m13, a.m23);
+    for _ in 0..JACOBI_SWEEPS {
+        let off = o01.abs() + o02.abs() + o12.abs();
+        let scale = d0.abs() + d1.abs() + d2.abs();
+        if !(off.is_finite() && scale.is_finite()) {
+            return None;
+        }
+        if off <= 0.25 * f32::EPSILON * scale {
+            break;
+        }
+        // the planes (0, 1), (0, 2), (1, 2): rotate(a_pp, a_qq, a_pq, a_rp, a_rq), r the third
+        (d0, d1, o02, o12) = rotate(d0, d1, o01, o02, o12);
+        o01 = 0.0;
+        (d0, d2, o01, o12) = rotate(d0, d2, o02, o01, o12);
+        o02 = 0.0;
+        (d1, d2, o01, o02) = rotate(d1, d2, o12, o01, o02);
+        o12 = 0.0;
+    }
+    let d = [d0, d1, d2];
+    d.iter().all(|x| x.is_finite()).then_some(d)
+}
+
+/// One Jacobi rotation J of the plane (p, q) with J^T A J zeroing a_pq: the new
+/// (a_pp, a_qq, a_rp, a_rq) of the symmetric 3x3 A (r the third index). The tangent
+/// t = sgn(theta) / (|theta| + sqrt(theta^2 + 1)), theta = (a_qq - a_pp) / (2 a_pq), is the
+/// smaller root of t^2 + 2 theta t - 1 = 0 (the rotation by at most pi/4; Golub & Van Loan,
+/// Matrix Computations, Alg. 8.5.1); beyond |theta| = 1e18 (theta^2 would overflow) t = 1 / (2 theta).
+fn rotate(app: f32, aqq: f32, apq: f32, arp: f32, arq: f32) -> (f32, f32, f32, f32) {
+    if apq == 0.0 {
+        return (app, aqq, arp, arq);
+    }
+    let theta = (aqq - app) / (2.0 * apq);
+    let t = if theta.abs() > 1.0e18 {
+        0.5 / theta
+    } else {
+        let t = 1.0 / (theta.abs() + libm::sqrtf(theta * theta + 1.0));
+        if theta < 0.0 {
+            -t
+        } else {
+            t
+        }
+    };
+    let c = 1.0 / libm::sqrtf(t * t + 1.0);
+    let s = t * c;
+    (
+        app - t * apq,
+        aqq + t * apq,
+        c * arp - s * arq,
+        s * arp + c * arq,
+    )
+}
+
+/// Most sweeps of [`sym3_eigenvalues`] (its convergence is quadratic: 4-6 are enough for
+/// any finite matrix in f32).
+pub const JACOBI_SWEEPS: usize = 12;
+
 #[cfg(test)]
 mod tests {
     extern crate std;
@@ -345,5 +413,108 @@ mod tests {
             assert!((s as f64 - (x as f64).sin()).abs() < 3e-7);
             assert!((c as f64 - (x as f64).cos()).abs() < 3e-7);
         }
+    }
+
+    /// The f64 eigenvalues (nalgebra's symmetric QR, an independent algorithm), ascending.
+    fn reference_eigenvalues(a: &nalgebra::Matrix3<f32>) -> [f64; 3] {
+        let mut ev: [f64; 3] = nalgebra::SymmetricEigen::new(a.cast::<f64>())
+            .eigenvalues
+            .into();
+        ev.sort_by(f64::total_cmp);
+        ev
+    }
+
+    fn sorted(mut e: [f32; 3]) -> [f32; 3] {
+        e.sort_by(f32::total_cmp);
+        e
+    }
+
+    /// Q diag(l) Q^T in f32 for a rotation from three angles.
+    fn with_spectrum(l: [f32; 3], angles: [f32; 3]) -> nalgebra::Matrix3<f32> {
+        let r = nalgebra::Rotation3::from_euler_angles(angles[0], angles[1], angles[2]);
+        let q = r.matrix();
+        q * nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::from(l)) * q.transpose()
+    }
+
+    /// Against the f64 reference on 20 000 seeded random symmetric matrices: dense entries,
+    /// and given spectra over 12 decades (the covariances of the identification: spread,
+    /// repeated and zero eigenvalues), within a few ulp of the largest |eigenvalue|.
+    #[test]
+    fn sym3_eigenvalues_match_the_f64_symmetric_qr() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        let mut worst = 0.0_f64;
+        for case in 0..20_000 {
+            let a = if case % 2 == 0 {
+                let mut a = nalgebra::Matrix3::<f32>::zeros();
+                for i in 0..3 {
+                    for j in i..3 {
+                        let x =
+                            rng.random_range(-1.0..1.0_f32) * 10f32.powi(rng.random_range(-3..4));
+                        a[(i, j)] = x;
+                        a[(j, i)] = x;
+                    }
+                }
+                a
+            } else {
+                let mut l = [0.0_f32; 3];
+                for x in &mut l {
+                    *x = match rng.random_range(0..4) {
+                        0 => 0.0,
+                        1 => 1.0,
+                        _ => 10f32.powf(rng.random_range(-6.0..6.0)),
+                    };
+                }
+                let ang = [
+                    rng.random_range(-3.2..3.2),
+                    rng.random_range(-1.5..1.5),
+                    rng.random_range(-3.2..3.2),
+                ];
+                with_spectrum(l, ang)
+            };
+            let got = sorted(sym3_eigenvalues(&a).expect("finite matrix"));
+            let exact = reference_eigenvalues(&a);
+            let big = exact
+                .iter()
+                .fold(0.0_f64, |m, x| m.max(x.abs()))
+                .max(f64::MIN_POSITIVE);
+            for (g, e) in got.iter().zip(exact) {
+                worst = worst.max((f64::from(*g) - e).abs() / big);
+            }
+        }
+        assert!(
+            worst < 4.0 * f64::from(f32::EPSILON),
+            "worst error {worst} of the largest"
+        );
+    }
+
+    /// Exact cases: a diagonal matrix as it is, a zero matrix, a 2x2 block's closed form,
+    /// and the refusals of a non-finite or overflowing input.
+    #[test]
+    fn sym3_eigenvalues_edges() {
+        let d = nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(3.0, -1.0, 2.0));
+        assert_eq!(sym3_eigenvalues(&d), Some([3.0, -1.0, 2.0]));
+        assert_eq!(
+            sym3_eigenvalues(&nalgebra::Matrix3::zeros()),
+            Some([0.0; 3])
+        );
+        // [[2, 1], [1, 2]] (+) [5]: 1, 3, 5
+        let b = nalgebra::Matrix3::new(2.0, 1.0, 0.0, 1.0, 2.0, 0.0, 0.0, 0.0, 5.0);
+        let e = sorted(sym3_eigenvalues(&b).expect("finite"));
+        for (g, x) in e.iter().zip([1.0_f32, 3.0, 5.0]) {
+            assert!((g - x).abs() <= 2.0 * f32::EPSILON * 5.0, "{e:?}");
+        }
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            let mut a = b;
+            a[(0, 2)] = bad;
+            a[(2, 0)] = bad;
+            assert_eq!(sym3_eigenvalues(&a), None, "{bad}");
+            let mut a = b;
+            a[(1, 1)] = bad;
+            assert_eq!(sym3_eigenvalues(&a), None, "{bad}");
+        }
+        // entries near f32::MAX: the sums overflow, refused rather than a wrong spectrum
+        let huge = nalgebra::Matrix3::from_element(3.0e38_f32);
+        assert_eq!(sym3_eigenvalues(&huge), None);
     }
 }

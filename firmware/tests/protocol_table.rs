@@ -341,3 +341,114 @@ fn hand_built_frames_decode_to_the_documented_values() {
     assert!((fr.lambda_meas + 2.5).abs() < 1e-6);
     assert_eq!((fr.status, fr.seq), (ForceStatus::Saturated, 9));
 }
+
+/// Every row a controller sends is addressed under the controller's own id (its role): the
+/// controller node counts any such frame as a second controller without decoding it
+/// (`Topology::decode_inbound`).
+#[test]
+fn every_controller_output_has_the_controller_role() {
+    use firmware::protocol::spec::{Endpoint, Role};
+    let outputs: Vec<_> = MESSAGES
+        .iter()
+        .filter(|m| m.sender == Endpoint::Controller)
+        .collect();
+    assert!(outputs.len() >= 7, "{} controller outputs", outputs.len());
+    for m in outputs {
+        assert_eq!(m.role, Role::Controller, "{}", m.name);
+        assert!(m.sender.is_controller());
+    }
+}
+
+/// The controller's inbound decode against the generic decode, and its outbound encode
+/// against the generic encode, on 400 000 seeded random frames over every command and node
+/// id (half of them of small bytes, half with the protocol's version byte first): the same message and node, or the
+/// same error, for every row a controller receives; only the node (`ControllerOutput`), or the
+/// same length error, for its own outputs. Every row must decode at least once.
+#[test]
+fn inbound_decode_and_outbound_encode_agree_with_the_generic_codec() {
+    use firmware::protocol::spec::Endpoint;
+    use firmware::protocol::{split_id, Inbound};
+    use rand::{Rng, SeedableRng};
+    let t = Topology::DEFAULT;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(15);
+    let mut decoded = std::collections::BTreeSet::new();
+    for _ in 0..400_000 {
+        let node_id: u16 = [1, 8, 9, 10, 16, 5][rng.random_range(0..6)];
+        let cmd: u16 = rng.random_range(0..32);
+        let spec = MESSAGES.iter().find(|m| u16::from(m.cmd) == cmd);
+        let len = match (spec, rng.random_range(0..8)) {
+            (Some(s), 0..=6) => usize::from(s.dlc),
+            _ => [0, 1, 8, 12, 16, 64][rng.random_range(0..6)],
+        };
+        if !is_fd_length(len) {
+            continue;
+        }
+        // bytes of any value, or small ones (valid enumeration codes)
+        let small = rng.random_bool(0.5);
+        let data: Vec<u8> = (0..len)
+            .map(|_| {
+                if small {
+                    rng.random_range(0..3)
+                } else {
+                    rng.random()
+                }
+            })
+            .collect();
+        let mut data = data;
+        if len > 0 && rng.random_bool(0.5) {
+            data[0] = PROTOCOL_VERSION;
+        }
+        let f = frame(node_id << 5 | cmd, &data);
+        let generic = t.decode(&f);
+        let inbound = t.decode_inbound(&f);
+        let own = spec.is_some_and(|s| s.sender == Endpoint::Controller);
+        match (&generic, &inbound) {
+            (Ok((n, m)), Ok(Inbound::Message(n2, m2))) => {
+                assert!(!own);
+                assert_eq!((n, m), (n2, m2));
+                decoded.insert(m.spec().name);
+            }
+            (Ok((n, m)), Ok(Inbound::ControllerOutput(n2))) => {
+                assert!(own, "{}", m.spec().name);
+                assert_eq!(n, n2);
+                assert_eq!(*n2, Node::Controller);
+                decoded.insert(m.spec().name);
+                // the controller's encode of it is the generic one, bit for bit
+                let a: CanFrame = t.encode(Node::Controller, m).unwrap();
+                let b: CanFrame = t.encode_outbound(m).unwrap();
+                assert_eq!((raw_id(&a), a.data()), (raw_id(&b), b.data()));
+            }
+            // a value the generic decode refuses in a controller output: not unpacked
+            (Err(_), Ok(Inbound::ControllerOutput(n2))) => {
+                assert!(own);
+                assert_eq!(*n2, Node::Controller);
+                assert_eq!(Some(len), spec.map(|s| usize::from(s.dlc)));
+            }
+            (Err(e), Err(e2)) => assert_eq!(
+                e,
+                e2,
+                "{:?}",
+                split_id(StandardId::new(node_id << 5 | cmd).unwrap())
+            ),
+            other => panic!("{:?} / {:?}: {other:?}", node_id, cmd),
+        }
+        // what the controller never sends is refused by its encode
+        if let Ok((_, m)) = generic {
+            if !own {
+                let e = t.encode_outbound::<CanFrame>(&m).unwrap_err();
+                assert_eq!(
+                    e,
+                    firmware::protocol::EncodeError::WrongNode {
+                        message: m.spec().name
+                    }
+                );
+            }
+        }
+    }
+    let missing: Vec<_> = MESSAGES
+        .iter()
+        .filter(|m| !decoded.contains(m.name))
+        .map(|m| m.name)
+        .collect();
+    assert!(missing.is_empty(), "never decoded: {missing:?}");
+}

@@ -72,7 +72,7 @@ pub use spec::{
     Encoding, JointKind, JointQuantity, JointRef, MessageSpec, Payload, SignalSpec, Unit,
 };
 pub use table::MESSAGES;
-pub use topology::{Node, Topology, TopologyError};
+pub use topology::{Inbound, Node, Topology, TopologyError};
 
 /// Version of this message set; bump on any change of the table.
 pub const PROTOCOL_VERSION: u8 = 2;

@@ -686,10 +686,43 @@ macro_rules! message_set {
                 }
             }
 
+            /// As [`Message::encode_data`] for a message a controller sends (a row whose sender
+            /// is `Endpoint::Controller`); `None` for any other, whose encoders the controller
+            /// node then does not link
+            /// ([`Topology::encode_outbound`](crate::Topology::encode_outbound)).
+            pub fn encode_outbound_data(
+                &self,
+            ) -> Option<Result<([u8; MAX_DLC], u8), ValueError>> {
+                match self {
+                    $(Self::$var(p) => {
+                        if const { <$ty as Payload>::SPEC.sender.is_controller() } {
+                            Some(encode_payload(p))
+                        } else {
+                            None
+                        }
+                    }),+
+                }
+            }
+
             /// Unpacks the payload of command `cmd`; `None` if no message has that command.
             pub fn decode_data(cmd: u8, data: &[u8]) -> Option<Result<Self, DecodeError>> {
                 $(
                     if cmd == <$ty as Payload>::SPEC.cmd {
+                        return Some(decode_payload::<$ty>(data).map(Self::$var));
+                    }
+                )+
+                None
+            }
+
+            /// As [`Message::decode_data`] for the messages a controller receives (every row
+            /// whose sender is not `Endpoint::Controller`); `None` for the controller's own
+            /// outputs too, whose decoders the controller node then does not link
+            /// ([`Topology::decode_inbound`](crate::Topology::decode_inbound)).
+            pub fn decode_inbound(cmd: u8, data: &[u8]) -> Option<Result<Self, DecodeError>> {
+                $(
+                    if const { !<$ty as Payload>::SPEC.sender.is_controller() }
+                        && cmd == <$ty as Payload>::SPEC.cmd
+                    {
                         return Some(decode_payload::<$ty>(data).map(Self::$var));
                     }
                 )+

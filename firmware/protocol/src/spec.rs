@@ -168,6 +168,13 @@ pub enum Endpoint {
     ForceSensor,
 }
 
+impl Endpoint {
+    /// Whether this is the control node (in const context, where `==` is not available).
+    pub const fn is_controller(self) -> bool {
+        matches!(self, Self::Controller)
+    }
+}
+
 /// One message of the set (a row of the table).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MessageSpec {

@@ -34,6 +34,28 @@ impl Node {
     }
 }
 
+/// The frame of `data[..dlc]` under `node_id` and `cmd`.
+fn frame_of<F: Frame>(
+    node_id: NodeId,
+    cmd: u8,
+    data: &[u8; MAX_DLC],
+    dlc: u8,
+) -> Result<F, EncodeError> {
+    let id = compose_id(node_id, cmd).ok_or(EncodeError::Frame)?;
+    let bytes = data.get(..usize::from(dlc)).ok_or(EncodeError::Frame)?;
+    F::new(id, bytes).ok_or(EncodeError::Frame)
+}
+
+/// A received frame as the controller node reads it ([`Topology::decode_inbound`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Inbound {
+    /// A message a controller receives, and the node it concerns.
+    Message(Node, Message),
+    /// A controller's own output addressed to this node (not unpacked): on the controller's
+    /// id, a second controller on the bus.
+    ControllerOutput(Node),
+}
+
 /// Why a topology was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TopologyError {
@@ -166,15 +188,66 @@ impl Topology {
             _ => EncodeError::WrongNode { message: spec.name },
         })?;
         let (data, dlc) = msg.encode_data()?;
-        let id = compose_id(node_id, spec.cmd).ok_or(EncodeError::Frame)?;
-        let bytes = data.get(..usize::from(dlc)).ok_or(EncodeError::Frame)?;
-        F::new(id, bytes).ok_or(EncodeError::Frame)
+        frame_of(node_id, spec.cmd, &data, dlc)
+    }
+
+    /// [`Topology::encode`] of a message the controller node sends under its own id (a row
+    /// sent by `Endpoint::Controller` of the controller's role: heartbeat, telemetry,
+    /// answers, ...); any other message is refused as `WrongNode`, and the controller's image
+    /// links no encoder of the messages it never sends.
+    pub fn encode_outbound<F: Frame>(&self, msg: &Message) -> Result<F, EncodeError> {
+        let spec = msg.spec();
+        let wrong = EncodeError::WrongNode { message: spec.name };
+        if spec.role != Role::Controller {
+            return Err(wrong);
+        }
+        let (data, dlc) = msg.encode_outbound_data().ok_or(wrong)??;
+        frame_of(self.controller, spec.cmd, &data, dlc)
     }
 
     /// Decodes a received frame into the node it concerns and its message. Extended ids,
     /// remote frames, unknown commands or nodes, a wrong length or version, and non-finite,
     /// out-of-range or unknown enumerated values are refused with a typed error.
     pub fn decode<F: Frame>(&self, frame: &F) -> Result<(Node, Message), DecodeError> {
+        let (node, node_id, spec) = self.header(frame)?;
+        let msg =
+            Message::decode_data(spec.cmd, frame.data()).ok_or(DecodeError::UnknownCmd {
+                node_id,
+                cmd: spec.cmd,
+            })??;
+        Ok((node, msg))
+    }
+
+    /// A received frame as the controller node reads it: as [`Topology::decode`] (the same
+    /// refusals) for a message a controller receives; for a controller's own output (a row
+    /// sent by `Endpoint::Controller`: heartbeat, torque, telemetry, answers) of the right
+    /// length, only the node it is addressed to ([`Inbound::ControllerOutput`]), its payload
+    /// not unpacked: no controller acts on one, and the controller's image links none of
+    /// their decoders (about 2.6 KB of the board's flash).
+    pub fn decode_inbound<F: Frame>(&self, frame: &F) -> Result<Inbound, DecodeError> {
+        let (node, node_id, spec) = self.header(frame)?;
+        if spec.sender.is_controller() {
+            let seen = frame.data().len();
+            if seen != usize::from(spec.dlc) {
+                return Err(DecodeError::WrongLength {
+                    message: spec.name,
+                    expected: spec.dlc,
+                    seen,
+                });
+            }
+            return Ok(Inbound::ControllerOutput(node));
+        }
+        let msg =
+            Message::decode_inbound(spec.cmd, frame.data()).ok_or(DecodeError::UnknownCmd {
+                node_id,
+                cmd: spec.cmd,
+            })??;
+        Ok(Inbound::Message(node, msg))
+    }
+
+    /// The node, its raw id and the table row of a standard-id data frame (the refusals of
+    /// [`Topology::decode`] before the payload).
+    fn header<F: Frame>(&self, frame: &F) -> Result<(Node, u8, &'static MessageSpec), DecodeError> {
         let id = match frame.id() {
             Id::Standard(id) => id,
             Id::Extended(id) => {
@@ -199,11 +272,7 @@ impl Topology {
         if node.role() != spec.role {
             return Err(unknown_node);
         }
-        let msg = Message::decode_data(cmd, frame.data()).ok_or(DecodeError::UnknownCmd {
-            node_id: node_id.get(),
-            cmd,
-        })??;
-        Ok((node, msg))
+        Ok((node, node_id.get(), spec))
     }
 
     /// The answer a controller owes for a `ParamSet` that [`Topology::decode`] refused for
@@ -362,7 +431,7 @@ impl Topology {
     #[cold]
     #[inline(never)]
     fn encode_refused<F: Frame>(&self, msg: &Message) -> Result<F, EncodeError> {
-        self.encode(Node::Controller, msg)
+        self.encode_outbound(msg)
     }
 }
 

@@ -6,7 +6,7 @@
 //! into the firmware's recursive least squares ([`crate::ident::Rls`], forgetting factor 1:
 //! plain least squares with a weak prior), and the rank of the information matrix says whether
 //! the chosen poses determine all three coefficients.
-use nalgebra::{SymmetricEigen, Vector3};
+use nalgebra::Vector3;
 
 use super::limits::TorqueLimit;
 use crate::error::ModelError;
@@ -271,11 +271,8 @@ impl RhoGIdentifier {
     /// The estimate when the poses determine rho_g, else the rank they reach.
     pub fn estimate(&self) -> RhoGEstimate {
         let p = self.rls.covariance();
-        let mut info: [f32; 3] = match SymmetricEigen::try_new(p, f32::EPSILON, 256) {
-            Some(e) => e
-                .eigenvalues
-                .map(|x| if x > 0.0 { 1.0 / x } else { 0.0 })
-                .into(),
+        let mut info: [f32; 3] = match crate::math::sym3_eigenvalues(&p) {
+            Some(e) => e.map(|x| if x > 0.0 { 1.0 / x } else { 0.0 }),
             None => [0.0; 3],
         };
         info.sort_unstable_by(f32::total_cmp);

@@ -12,7 +12,7 @@
 //!
 //! Shorthands used in the doc comments: s1 = sin q1, c12 = cos(q1 + q2), e = q3 - dc3 (the
 //! position of the link-3 COM along z2), b = m3 e - m2 dc2, rho3 = m1 dc1 + (m2 + m3) L.
-use nalgebra::{Matrix2x3, Matrix3, SymmetricEigen, Vector2, Vector3};
+use nalgebra::{Matrix2x3, Matrix3, Vector2, Vector3};
 
 use super::{check, christoffel_matrix, output, output_scalar, param_non_negative, param_positive};
 use crate::error::{angle_in_range, non_finite_result};
@@ -669,11 +669,11 @@ impl RrpArm {
     }
 }
 
-/// Eigenvalues of a symmetric 3x3 matrix, ascending (nalgebra's symmetric QR; the matrix is
-/// finite because the parameters are bounded by [`super::MAX_PARAM`]).
+/// Eigenvalues of a symmetric 3x3 matrix, ascending ([`crate::math::sym3_eigenvalues`]; the
+/// matrix is finite because the parameters are bounded by [`super::MAX_PARAM`]).
 fn sorted_eigenvalues(h: &Matrix3<f32>) -> Vector3<f32> {
-    let mut ev: [f32; 3] = match SymmetricEigen::try_new(*h, f32::EPSILON, 256) {
-        Some(e) => e.eigenvalues.into(),
+    let mut ev: [f32; 3] = match crate::math::sym3_eigenvalues(h) {
+        Some(e) => e,
         // Not reached for finite input; the diagonal keeps the result finite and ordered.
         None => h.diagonal().into(),
     };

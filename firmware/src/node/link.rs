@@ -29,8 +29,8 @@ use crate::ident::payload::{PayloadIdent, Verdict};
 use crate::ident::RlsConfig;
 use crate::model::link::{Link, LinkParams, Payload};
 use crate::protocol::{
-    EncodeError, LinkCommandCode, LinkIdent, LinkIdentReason, LinkIdentState, Message,
-    Node as BusNode, ParamResult, Topology, MAX_JOINTS,
+    EncodeError, LinkCommandCode, LinkIdent, LinkIdentReason, LinkIdentState, Message, ParamResult,
+    Topology, MAX_JOINTS,
 };
 
 crate::described! {
@@ -169,7 +169,7 @@ pub struct LinkTelemetry(pub LinkIdent);
 
 impl TelemetryFrame for LinkTelemetry {
     fn frame<F: embedded_can::Frame>(&self, topology: &Topology) -> Result<F, EncodeError> {
-        topology.encode(BusNode::Controller, &Message::LinkIdent(self.0))
+        topology.encode_outbound(&Message::LinkIdent(self.0))
     }
 }
 

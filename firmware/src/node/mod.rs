@@ -76,7 +76,7 @@ use crate::math::clamp_abs;
 
 use crate::protocol::table::{FORCE_READING, TORQUE_COMMAND};
 use crate::protocol::{
-    EncodeError, ErrorKind, FaultCode, ForceReading, Heartbeat, HostHeartbeat, Message,
+    EncodeError, ErrorKind, FaultCode, ForceReading, Heartbeat, HostHeartbeat, Inbound, Message,
     MessageSpec, ModeRequest, Node as BusNode, NodeState, ParamAck, ParamResult, Topology,
     TorqueCommand, MAX_JOINTS,
 };
@@ -621,8 +621,17 @@ where
     /// Every frame but a valid joint state: the generic decode and the dispatch.
     #[inline(never)]
     fn on_other_frame(&mut self, frame: B::Frame, now: u64) -> bool {
-        let (node, msg) = match self.topology.decode(&frame) {
-            Ok(x) => x,
+        let (node, msg) = match self.topology.decode_inbound(&frame) {
+            Ok(Inbound::Message(node, msg)) => (node, msg),
+            // frames only this node sends (heartbeat, torque, telemetry, answers, ...) from
+            // someone else: never acted on, a second controller (every row a controller sends
+            // has the controller's role, so it arrives under the controller's id only:
+            // firmware/tests/protocol_table.rs)
+            Ok(Inbound::ControllerOutput(_)) => {
+                self.stats.errors.record(ErrorKind::UnknownId);
+                self.second_controller();
+                return false;
+            }
             Err(e) => {
                 self.stats.errors.record(e.kind());
                 // a parameter write refused for its value is still answered, with the reason
@@ -657,26 +666,9 @@ where
             _ => false,
         };
         if !ours {
-            // Valid, but not a message this node receives (its own outputs under its id from
-            // someone else, a joint the robot lacks): never acted on.
+            // Valid, but not a message this node receives (a joint the robot lacks): never
+            // acted on.
             self.stats.errors.record(ErrorKind::UnknownId);
-            // every message the table has a controller send (the other robots' too)
-            // mutant: `&&` -> `||` is equivalent: `decode` gives these messages (role
-            // Controller) under the controller's id only, so the match implies the id test
-            if node == BusNode::Controller
-                && matches!(
-                    msg,
-                    Message::Heartbeat(_)
-                        | Message::Torque(_)
-                        | Message::Telemetry(_)
-                        | Message::ParamAck(_)
-                        | Message::RrpProgress(_)
-                        | Message::LinkIdent(_)
-                        | Message::RrpPoseReport(_)
-                )
-            {
-                self.second_controller();
-            }
             return false;
         }
         match (node, msg) {
@@ -1070,7 +1062,7 @@ where
     /// Encodes and transmits; counts and drops what the bus refuses.
     #[inline(never)]
     fn send(&mut self, msg: &Message) -> bool {
-        self.transmit(self.topology.encode(BusNode::Controller, msg))
+        self.transmit(self.topology.encode_outbound(msg))
     }
 
     /// Transmits an encoded frame; counts and drops what the bus refuses or could not be

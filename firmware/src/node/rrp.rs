@@ -420,33 +420,19 @@ impl RrpRobot {
         Ok(tau)
     }
 
-    /// Why the law's torque at (q, qdot) came out non-finite: the error of the checked laws
-    /// ([`GravityHold::step`], [`SelfMotion::command`], [`TrackerConfig::track`]) on the same
-    /// input, nothing advanced (off the nominal path).
+    /// Why the law's torque at (q, qdot) came out non-finite, in every phase the first of: q
+    /// not finite, qdot not finite, an angle beyond [`crate::math::ANGLE_MAX`], else the
+    /// torque itself (an overflow): what the checked laws ([`GravityHold::step`],
+    /// [`SelfMotion::command`], [`TrackerConfig::track`]) name on the same input, without
+    /// running them again (their copy here was 2 KB of the board's flash). The singular
+    /// J J^T + mu^2 I is named by the law itself. Off the nominal path.
     #[cold]
     #[inline(never)]
     fn refusal(&self, q: Vector3<f32>, qd: Vector3<f32>) -> ModelError {
-        let (q, qd) = (&q, &qd);
-        let Laws { arm, hold, tracker } = &self.laws;
-        let result = match &self.phase {
-            Phase::Hold { q_d } => hold.step(arm, q, qd, q_d, &Vector3::zeros()).map(|_| ()),
-            Phase::Pose(p) => hold.step(arm, q, qd, &p.q_d, &Vector3::zeros()).map(|_| ()),
-            Phase::Moving { command, state } => {
-                let mut state = *state;
-                command
-                    .command(arm, q)
-                    .and_then(|c| tracker.track(&mut state, arm, q, qd, &c.qdot))
-                    .map(|_| ())
-            }
-        };
-        match result {
-            Err(e) => e,
-            // the checked laws compute (5) with the model's g: a torque that overflowed only
-            // with Y_g rho_g_hat in (5)
-            Ok(()) => ModelError::NonFiniteState {
-                name: "tau",
-                value: f32::NAN,
-            },
+        let t = self.laws.arm.terms_unchecked(&q);
+        match crate::model::check("qdot", &qd) {
+            Err(e) if crate::model::all_finite(q.as_slice()) => e,
+            _ => t.diagnose("tau", &[f32::NAN]),
         }
     }
 }
