@@ -426,8 +426,9 @@ pub(crate) const fn round_half_away(x: f32) -> i32 {
 /// signal's checks and scaling into a few instructions from the constant table, and every
 /// other row shares one table-walking codec ([`encode_values`], [`decode_values`]):
 /// commands, parameters, answers (`period_s == 0`), what only the host reads, and the rows
-/// whose per-tick codec is [`super::fast`]'s (`JointState` decode, `TorqueCommand` and
-/// `Telemetry` encode). The same text either way (the macros `pack` and `unpack`), so the
+/// whose per-tick codec is [`super::fast`]'s (`JointState` decode, `TorqueCommand`,
+/// `Telemetry`, `Heartbeat` and `RrpProgress` encode: the generic one only names a fast
+/// path's refusal). The same text either way (the macros `pack` and `unpack`), so the
 /// same bits and errors; only where it is inlined differs.
 #[cfg(feature = "compact-codec")]
 const fn unrolled(spec: &MessageSpec, encode: bool) -> bool {
@@ -435,7 +436,11 @@ const fn unrolled(spec: &MessageSpec, encode: bool) -> bool {
         return false;
     }
     if encode {
-        if spec.cmd == cmd::TORQUE || spec.cmd == cmd::TELEMETRY {
+        if spec.cmd == cmd::TORQUE
+            || spec.cmd == cmd::TELEMETRY
+            || spec.cmd == cmd::HEARTBEAT
+            || spec.cmd == cmd::RRP_PROGRESS
+        {
             return false;
         }
         return matches!(spec.sender, Endpoint::Controller);

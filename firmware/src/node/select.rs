@@ -227,16 +227,21 @@ impl Robot for AnyRobot {
         }
         let mut s = Selection { robot: self.kind() };
         s.set(ROBOT, v).map_err(|e| (ROBOT, e.into()))?;
-        let mut next = if s.robot == self.kind() {
-            self.clone()
-        } else {
-            Self::with_defaults(s.robot).map_err(|_| (ROBOT, ParamResult::OutOfRange))?
-        };
         let mut rest = heapless::Vec::<(u16, f32), MAX_SET>::new();
         for &item in items.iter().filter(|i| i.0 != ROBOT) {
             rest.push(item)
                 .map_err(|_| (item.0, ParamResult::OutOfRange))?;
         }
+        if s.robot == self.kind() {
+            // the robot in force keeps its settings; its own set is all or none
+            return if rest.is_empty() {
+                Ok(())
+            } else {
+                self.set_params(&rest)
+            };
+        }
+        let mut next =
+            Self::with_defaults(s.robot).map_err(|_| (ROBOT, ParamResult::OutOfRange))?;
         if !rest.is_empty() {
             next.set_params(&rest)?;
         }
