@@ -420,19 +420,24 @@ impl RrpRobot {
         Ok(tau)
     }
 
-    /// Why the law's torque at (q, qdot) came out non-finite, in every phase the first of: q
-    /// not finite, qdot not finite, an angle beyond [`crate::math::ANGLE_MAX`], else the
-    /// torque itself (an overflow): what the checked laws ([`GravityHold::step`],
-    /// [`SelfMotion::command`], [`TrackerConfig::track`]) name on the same input, without
-    /// running them again (their copy here was 2 KB of the board's flash). The singular
-    /// J J^T + mu^2 I is named by the law itself. Off the nominal path.
+    /// Why the law's torque at (q, qdot) came out non-finite, in every phase: qdot or q not
+    /// finite (`NonFiniteState`, whichever is named), else an angle beyond
+    /// [`crate::math::ANGLE_MAX`] (`AngleOutOfRange`), else the torque itself (an overflow,
+    /// `NonFiniteState`): the fault the checked laws ([`GravityHold::step`],
+    /// [`SelfMotion::command`], [`TrackerConfig::track`]) give on the same input
+    /// ([`super::robot::model_fault`]), without running them again (their copy here was 2 KB
+    /// of the board's flash). The singular J J^T + mu^2 I is named by the law itself. Off the
+    /// nominal path.
     #[cold]
     #[inline(never)]
     fn refusal(&self, q: Vector3<f32>, qd: Vector3<f32>) -> ModelError {
-        let t = self.laws.arm.terms_unchecked(&q);
         match crate::model::check("qdot", &qd) {
-            Err(e) if crate::model::all_finite(q.as_slice()) => e,
-            _ => t.diagnose("tau", &[f32::NAN]),
+            Err(e) => e,
+            Ok(()) => self
+                .laws
+                .arm
+                .terms_unchecked(&q)
+                .diagnose("tau", &[f32::NAN]),
         }
     }
 }
