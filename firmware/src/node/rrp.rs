@@ -460,33 +460,24 @@ impl RrpRobot {
         Ok(tau)
     }
 
-    /// Why the law's torque at (q, qdot) came out non-finite: the error of the checked laws
-    /// ([`GravityHold::step`], [`SelfMotion::command`], [`TrackerConfig::track`]) on the same
-    /// input, nothing advanced (off the nominal path).
+    /// Why the law's torque at (q, qdot) came out non-finite, in every phase: qdot or q not
+    /// finite (`NonFiniteState`, whichever is named), else an angle beyond
+    /// [`crate::math::ANGLE_MAX`] (`AngleOutOfRange`), else the torque itself (an overflow,
+    /// `NonFiniteState`): the fault the checked laws ([`GravityHold::step`],
+    /// [`SelfMotion::command`], [`TrackerConfig::track`]) give on the same input
+    /// ([`super::robot::model_fault`]), without running them again (their copy here was 2 KB
+    /// of the board's flash). The singular J J^T + mu^2 I is named by the law itself. Off the
+    /// nominal path.
     #[cold]
     #[inline(never)]
     fn refusal(&self, q: Vector3<f32>, qd: Vector3<f32>) -> ModelError {
-        let (q, qd) = (&q, &qd);
-        let Laws { arm, hold, tracker } = &self.laws;
-        let result = match &self.phase {
-            Phase::Hold { q_d } => hold.step(arm, q, qd, q_d, &Vector3::zeros()).map(|_| ()),
-            Phase::Pose(p) => hold.step(arm, q, qd, &p.q_d, &Vector3::zeros()).map(|_| ()),
-            Phase::Moving { command, state, .. } => {
-                let mut state = *state;
-                command
-                    .command(arm, q)
-                    .and_then(|c| tracker.track(&mut state, arm, q, qd, &c.qdot))
-                    .map(|_| ())
-            }
-        };
-        match result {
+        match crate::model::check("qdot", &qd) {
             Err(e) => e,
-            // the checked laws compute (5) with the model's g: a torque that overflowed only
-            // with Y_g rho_g_hat in (5)
-            Ok(()) => ModelError::NonFiniteState {
-                name: "tau",
-                value: f32::NAN,
-            },
+            Ok(()) => self
+                .laws
+                .arm
+                .terms_unchecked(&q)
+                .diagnose("tau", &[f32::NAN]),
         }
     }
 }
