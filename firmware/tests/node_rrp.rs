@@ -48,3 +48,50 @@ fn the_self_motion_follows_the_k_p_row() {
     let want = (p0 - p) * 40.0;
     assert!((jq - want).norm() < 1e-3 * want.norm(), "{jq} vs {want}");
 }
+
+/// The held command (5) moves p by k_p COMMAND_DIVIDER T_c of its error per sample (J qdot =
+/// k_p (p0 - p), held for COMMAND_DIVIDER periods), so the correction diverges from
+/// k_p COMMAND_DIVIDER T_c = 2 on: refused there, by the settings and by the robot's set (all
+/// or none), refused at it, accepted just below. The error's recursion e' = (1 - k_p N T_c) e, from the
+/// command's own J qdot, shrinks below the bound and grows at it.
+#[test]
+fn a_k_p_that_the_held_command_diverges_with_is_refused() {
+    use firmware::control::self_motion::COMMAND_DIVIDER;
+    use firmware::node::robot::Robot;
+    use firmware::node::rrp::RrpRobot;
+    use firmware::protocol::ParamResult;
+    let t_c = RrpControl::default().t_c;
+    let n = f32::from(COMMAND_DIVIDER);
+    let bound = 2.0 / (n * t_c);
+    let arm = arm();
+    let q = Vector3::new(0.4, -1.9, 1.3);
+    let p = arm.k(&q).unwrap();
+    let p0 = p + Vector2::new(1e-4, -2e-4);
+    // at the bound itself the factor is -1: no convergence, refused
+    assert!(control(8.0e-3, bound).self_motion(p0).is_err());
+    for (k_p, ok) in [
+        (bound * 0.99, true),
+        (bound * 1.01, false),
+        (bound * 1.5, false),
+    ] {
+        let c = control(8.0e-3, k_p);
+        assert_eq!(c.self_motion(p0).is_ok(), ok, "k_p = {k_p}");
+        // the factor of the error per held sample, from the command at the bound's other side
+        let cmd = control(8.0e-3, k_p.min(bound * 0.99))
+            .self_motion(p0)
+            .unwrap();
+        let jq = arm.j(&q).unwrap() * cmd.command(&arm, &q).unwrap().qdot;
+        let factor = 1.0 - (jq.norm() / (p0 - p).norm()) * (k_p / k_p.min(bound * 0.99)) * n * t_c;
+        assert_eq!(factor.abs() < 1.0, ok, "k_p = {k_p}: factor {factor}");
+        let mut r = RrpRobot::new(RrpParams::default(), RrpControl::default()).unwrap();
+        let id = firmware::config::id_of(RrpControl::FIELDS, "k_p");
+        let result = r.set_params(&[(id, k_p)]);
+        if ok {
+            assert_eq!(result, Ok(()));
+            assert_eq!(r.param(id), Some(k_p));
+        } else {
+            assert_eq!(result, Err((id, ParamResult::OutOfRange)));
+            assert_eq!(r.param(id), Some(RrpControl::default().k_p));
+        }
+    }
+}

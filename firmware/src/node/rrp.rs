@@ -30,7 +30,7 @@ use crate::config::{Described, Field};
 use crate::control::gravity::{GravityHold, PdGains, RhoGEstimate, RhoGIdentifier};
 use crate::control::limits::TorqueLimit;
 use crate::control::self_motion::{
-    HeldCommand, SelfMotion, SelfMotionConfig, TrackerConfig, TrackerState,
+    HeldCommand, SelfMotion, SelfMotionConfig, TrackerConfig, TrackerState, COMMAND_DIVIDER,
 };
 use crate::error::ModelError;
 use crate::math::clamp_abs;
@@ -158,12 +158,28 @@ impl RrpControl {
 
     /// The self-motion command (5) holding `p0` (the damping settings at their defaults).
     pub fn self_motion(&self, p0: Vector2<f32>) -> Result<SelfMotion, ModelError> {
+        self.held_gain()?;
         let cfg = SelfMotionConfig {
             alpha: self.alpha,
             k_p: self.k_p,
             ..SelfMotionConfig::default()
         };
         SelfMotion::new(cfg, p0)
+    }
+
+    /// k_p [`COMMAND_DIVIDER`] T_c < 2: the task-space correction of (5), held for
+    /// [`COMMAND_DIVIDER`] periods ([`HeldCommand`]), moves p by k_p COMMAND_DIVIDER T_c of
+    /// its error per sample, which diverges beyond 2 (refused when the rows are set).
+    pub fn held_gain(&self) -> Result<(), ModelError> {
+        if self.k_p * f32::from(COMMAND_DIVIDER) * self.t_c < 2.0 {
+            Ok(())
+        } else {
+            Err(ModelError::InvalidParameter {
+                name: "k_p",
+                value: self.k_p,
+                expected: "k_p * 4 T_c < 2 (the held command (5) diverges beyond)",
+            })
+        }
     }
 
     /// The joint loop that follows (5), with coefficients `rho_g`.
@@ -176,6 +192,9 @@ impl RrpControl {
     }
 }
 
+// `RrpControl::held_gain`'s refusal names the divider
+const _: () = assert!(COMMAND_DIVIDER == 4);
+
 /// The validated pieces of one configuration.
 #[derive(Debug, Clone, Copy)]
 struct Laws {
@@ -187,6 +206,7 @@ struct Laws {
 impl Laws {
     fn new(params: RrpParams, cfg: &RrpControl, rows: &RrpPoseRows) -> Result<Self, ModelError> {
         let arm = RrpArm::new(params)?;
+        cfg.held_gain()?;
         let rho_g = rows.rho_g(&arm);
         Ok(Self {
             arm,
