@@ -467,8 +467,10 @@ impl RrpRobot {
                 *state = next;
                 // the held command is written only when sampled (on the other steps it is
                 // the same)
+                // (by component: a copy of the vector was a memmove on the board's opt-level
+                // "z", which linked compiler-builtins' 1.5 KB memmove)
                 if held.samples() {
-                    *qd_held = next_held.qd_ref;
+                    (qd_held.x, qd_held.y, qd_held.z) = (qd_ref.x, qd_ref.y, qd_ref.z);
                 }
                 *left = next_held.left;
                 tau
