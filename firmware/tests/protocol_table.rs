@@ -368,37 +368,19 @@ fn every_controller_output_has_the_controller_role() {
 fn inbound_decode_and_outbound_encode_agree_with_the_generic_codec() {
     use firmware::protocol::spec::Endpoint;
     use firmware::protocol::{split_id, Inbound};
-    use rand::{Rng, SeedableRng};
+    use rand::SeedableRng;
     let t = Topology::DEFAULT;
     let mut rng = rand::rngs::StdRng::seed_from_u64(15);
     let mut decoded = std::collections::BTreeSet::new();
     for _ in 0..400_000 {
-        let node_id: u16 = [1, 8, 9, 10, 16, 5][rng.random_range(0..6)];
-        let cmd: u16 = rng.random_range(0..32);
-        let spec = MESSAGES.iter().find(|m| u16::from(m.cmd) == cmd);
-        let len = match (spec, rng.random_range(0..8)) {
-            (Some(s), 0..=6) => usize::from(s.dlc),
-            _ => [0, 1, 8, 12, 16, 64][rng.random_range(0..6)],
-        };
-        if !is_fd_length(len) {
+        let Some((f, spec)) = random_frame(&mut rng) else {
             continue;
-        }
-        // bytes of any value, or small ones (valid enumeration codes)
-        let small = rng.random_bool(0.5);
-        let data: Vec<u8> = (0..len)
-            .map(|_| {
-                if small {
-                    rng.random_range(0..3)
-                } else {
-                    rng.random()
-                }
-            })
-            .collect();
-        let mut data = data;
-        if len > 0 && rng.random_bool(0.5) {
-            data[0] = PROTOCOL_VERSION;
-        }
-        let f = frame(node_id << 5 | cmd, &data);
+        };
+        let (node_id, cmd, len) = (
+            raw_id(&f) as u16 >> 5,
+            raw_id(&f) as u16 & 31,
+            f.data().len(),
+        );
         let generic = t.decode(&f);
         let inbound = t.decode_inbound(&f);
         let own = spec.is_some_and(|s| s.sender == Endpoint::Controller);
@@ -443,6 +425,83 @@ fn inbound_decode_and_outbound_encode_agree_with_the_generic_codec() {
                     }
                 );
             }
+        }
+    }
+    let missing: Vec<_> = MESSAGES
+        .iter()
+        .filter(|m| !decoded.contains(m.name))
+        .map(|m| m.name)
+        .collect();
+    assert!(missing.is_empty(), "never decoded: {missing:?}");
+}
+
+/// A seeded random frame over every command and node id of `Topology::DEFAULT` (and one
+/// unknown id), mostly of its row's length: bytes of any value or small ones (valid
+/// enumeration codes), half with the protocol's version byte first; `None` for a length CAN FD
+/// has no frame of. With the row of its command, if any.
+fn random_frame(
+    rng: &mut rand::rngs::StdRng,
+) -> Option<(CanFrame, Option<&'static firmware::protocol::MessageSpec>)> {
+    use rand::Rng;
+    let node_id: u16 = [1, 8, 9, 10, 16, 5][rng.random_range(0..6)];
+    let cmd: u16 = rng.random_range(0..32);
+    let spec = MESSAGES.iter().find(|m| u16::from(m.cmd) == cmd);
+    let len = match (spec, rng.random_range(0..8)) {
+        (Some(s), 0..=6) => usize::from(s.dlc),
+        _ => [0, 1, 8, 12, 16, 64][rng.random_range(0..6)],
+    };
+    if !is_fd_length(len) {
+        return None;
+    }
+    let small = rng.random_bool(0.5);
+    let mut data: Vec<u8> = (0..len)
+        .map(|_| {
+            if small {
+                rng.random_range(0..3)
+            } else {
+                rng.random()
+            }
+        })
+        .collect();
+    if len > 0 && rng.random_bool(0.5) {
+        data[0] = PROTOCOL_VERSION;
+    }
+    Some((frame(node_id << 5 | cmd, &data), spec.copied()))
+}
+
+/// The board's codec (robot-protocol's `compact-codec`: every row through the one
+/// table-walking `spec::encode_values` / `decode_values`) against the codec unrolled per row
+/// (this build's `Message::decode_data` / `encode_data`), on 200 000 seeded random frames:
+/// where the unrolled decode gives a message, the shared one gives its values, and packing them
+/// gives the unrolled encode's bytes; where the unrolled decode refuses the frame, the shared
+/// one refuses it with the same error, or (an enumeration code no variant has, which only the
+/// typed message refuses) gives values. Every row must decode at least once.
+#[test]
+fn the_shared_codec_gives_the_unrolled_codecs_bits_and_errors() {
+    use firmware::protocol::spec::{decode_values, encode_values};
+    use firmware::protocol::DecodeError;
+    use rand::SeedableRng;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(16);
+    let mut decoded = std::collections::BTreeSet::new();
+    for _ in 0..200_000 {
+        let Some((f, Some(spec))) = random_frame(&mut rng) else {
+            continue;
+        };
+        let unrolled = Message::decode_data(spec.cmd, f.data()).expect("a row's command");
+        let shared = decode_values(spec, f.data());
+        match (unrolled, shared) {
+            (Ok(m), Ok(values)) => {
+                decoded.insert(spec.name);
+                assert_eq!(
+                    encode_values(spec, &values),
+                    m.encode_data(),
+                    "{}",
+                    spec.name
+                );
+            }
+            (Err(e), Err(e2)) => assert_eq!(e, e2, "{}", spec.name),
+            (Err(DecodeError::Value(_)), Ok(_)) => {}
+            other => panic!("{}: {other:?}", spec.name),
         }
     }
     let missing: Vec<_> = MESSAGES

@@ -2,8 +2,6 @@
 //! unpacks any row of it (little-endian / Intel bit numbering, as DBC `@1`).
 use super::error::{DecodeError, ValueError};
 use super::frame::MAX_DLC;
-#[cfg(feature = "compact-codec")]
-use super::table::cmd;
 use super::PROTOCOL_VERSION;
 
 /// Most signals in one message (the heartbeat's 11).
@@ -418,43 +416,6 @@ pub(crate) const fn round_half_away(x: f32) -> i32 {
     r
 }
 
-/// With the feature `compact-codec` (the board image, firmware/board-g4, for issue 15's flash
-/// budget; the emulated-M4 benchmarks and the host build without it, and then every row's codec
-/// is unrolled at each use): whether a row's codec is unrolled. Only the rows of the control
-/// schedule (a nominal period, `period_s > 0`) that the controller sends (encode: heartbeat,
-/// progress, identification) or receives (decode: force readings, host heartbeats) fold every
-/// signal's checks and scaling into a few instructions from the constant table, and every
-/// other row shares one table-walking codec ([`encode_values`], [`decode_values`]):
-/// commands, parameters, answers (`period_s == 0`), what only the host reads, and the rows
-/// whose per-tick codec is [`super::fast`]'s (`JointState` decode, `TorqueCommand`,
-/// `Telemetry`, `Heartbeat` and `RrpProgress` encode: the generic one only names a fast
-/// path's refusal). The same text either way (the macros `pack` and `unpack`), so the
-/// same bits and errors; only where it is inlined differs.
-#[cfg(feature = "compact-codec")]
-const fn unrolled(spec: &MessageSpec, encode: bool) -> bool {
-    if spec.period_s <= 0.0 || spec.cmd == cmd::JOINT_STATE {
-        return false;
-    }
-    if encode {
-        if spec.cmd == cmd::TORQUE
-            || spec.cmd == cmd::TELEMETRY
-            || spec.cmd == cmd::HEARTBEAT
-            || spec.cmd == cmd::RRP_PROGRESS
-        {
-            return false;
-        }
-        return matches!(spec.sender, Endpoint::Controller);
-    }
-    let mut rest = spec.receivers;
-    while let [first, tail @ ..] = rest {
-        if matches!(first, Endpoint::Controller) {
-            return true;
-        }
-        rest = tail;
-    }
-    false
-}
-
 /// The packing loop of the codec (one text for [`encode_payload`] and [`encode_values`]):
 /// `$values` (the row's values) of row `$spec` into the payload bytes `$data`, `?` on the
 /// first refused value. A macro, not a function: [`encode_payload`] without `compact-codec` is
@@ -507,24 +468,31 @@ macro_rules! unpack {
 }
 
 /// Packs a typed message into `(data, dlc)` using its table row (the payload as one
-/// little-endian 128-bit word, so a signal may sit anywhere in the 12 bytes); with
-/// `compact-codec`, a row off the control schedule through [`encode_values`] (`unrolled`).
+/// little-endian 128-bit word, so a signal may sit anywhere in the 12 bytes), its checks and
+/// scaling folded from the constant row at each use; with the feature `compact-codec` (the
+/// board image, firmware/board-g4, for issue 15's flash budget) every row through the one
+/// table-walking [`encode_values`] instead: the same text (the macro `pack`), so the same bits
+/// and errors. The per-tick rows have their own codec either way ([`super::fast`]: `JointState`
+/// decode, `TorqueCommand`, `Telemetry`, `Heartbeat` and `RrpProgress` encode), and the board's
+/// tick is well inside its period (~1k instructions at 1 kHz on 170 MHz), so the shared codec
+/// of the other rows costs it nothing that matters.
 #[inline(always)]
 pub fn encode_payload<P: Payload>(p: &P) -> Result<([u8; MAX_DLC], u8), ValueError> {
     #[cfg(feature = "compact-codec")]
     {
-        if const { !unrolled(P::SPEC, true) } {
-            return encode_values(P::SPEC, &p.to_values());
-        }
+        encode_values(P::SPEC, &p.to_values())
     }
-    let spec = P::SPEC;
-    let values = p.to_values();
-    pack!(spec, values, data);
-    Ok((data, spec.dlc))
+    #[cfg(not(feature = "compact-codec"))]
+    {
+        let spec = P::SPEC;
+        let values = p.to_values();
+        pack!(spec, values, data);
+        Ok((data, spec.dlc))
+    }
 }
 
 /// [`encode_payload`] of the values `values` of row `spec`, not unrolled (one copy for every
-/// row it serves, `unrolled`).
+/// row it serves).
 #[inline(never)]
 pub fn encode_values(
     spec: &'static MessageSpec,
@@ -535,23 +503,23 @@ pub fn encode_values(
 }
 
 /// Unpacks a typed message from a frame's data using its table row (length checked first);
-/// with `compact-codec`, a row off the control schedule through [`decode_values`]
-/// (`unrolled`).
+/// with `compact-codec` through the one [`decode_values`] (as [`encode_payload`]).
 #[inline(always)]
 pub fn decode_payload<P: Payload>(data: &[u8]) -> Result<P, DecodeError> {
     #[cfg(feature = "compact-codec")]
     {
-        if const { !unrolled(P::SPEC, false) } {
-            return Ok(P::from_values(&decode_values(P::SPEC, data)?)?);
-        }
+        Ok(P::from_values(&decode_values(P::SPEC, data)?)?)
     }
-    let spec = P::SPEC;
-    unpack!(spec, data, values);
-    Ok(P::from_values(&values)?)
+    #[cfg(not(feature = "compact-codec"))]
+    {
+        let spec = P::SPEC;
+        unpack!(spec, data, values);
+        Ok(P::from_values(&values)?)
+    }
 }
 
 /// The values of row `spec` in `data` ([`decode_payload`] before the typed message), not
-/// unrolled (one copy for every row it serves, `unrolled`).
+/// unrolled (one copy for every row it serves).
 #[inline(never)]
 pub fn decode_values(spec: &'static MessageSpec, data: &[u8]) -> Result<Values, DecodeError> {
     unpack!(spec, data, values);
