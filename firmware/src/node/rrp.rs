@@ -59,7 +59,9 @@ crate::described! {
         kd_track: f32 = 40.0, real("kd_track", 0x0054, "1/s", 0.0 <= x <= 1.0e6),
         /// Step size alpha of the projected anti-gradient (5) (m/(N s) for q3).
         alpha: f32 = 8.0e-3, real("alpha", 0x0055, "rad/(N m s)", 0.0 < x <= 1.0e3),
-        /// Gain k_p of the task-space correction of (5); 0 gives the seed's (5) alone.
+        /// Gain k_p of the task-space correction of (5); 0 gives the seed's (5) alone. The
+        /// command is held for 4 periods, so k_p 4 T_c < 2 (500 1/s at 1 kHz): a larger one
+        /// diverges and is refused.
         k_p: f32 = 150.0, real("k_p", 0x0056, "1/s", 0.0 <= x <= 1.0e6),
         /// Torque limit of joint 1.
         tau_max_1: f32 = 2000.0, real("tau_max_1", 0x0057, "N m", 0.0 < x <= 1.0e6),
