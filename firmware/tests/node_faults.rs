@@ -745,13 +745,7 @@ fn a_value_beyond_the_wire_is_answered_with_zero() {
         ..HybridConfig::default()
     };
     let robot = RpRobot::new(RpParams::default(), cfg).unwrap();
-    let mut n = ControllerNode::new(
-        MemBus::<DEPTH>::new(),
-        &clock,
-        robot,
-        Topology::DEFAULT,
-        NodeConfig::default(),
-    );
+    let mut n = node_support::node_with(&clock, robot);
     let id = id_of(HybridConfig::FIELDS, "lambda_d_rate_max");
     inject(
         &mut n,

@@ -104,20 +104,14 @@ fn configuration_messages_of_another_robot_are_answered_unknown() {
     use firmware::control::hybrid::HybridConfig;
     use firmware::model::link::{LinkParams, Payload};
     use firmware::model::rrp::RrpParams;
-    use firmware::node::{ControllerNode, LinkControl, LinkRobot, MemBus, NodeConfig, RrpControl};
+    use firmware::node::{LinkControl, LinkRobot, RrpControl};
     use firmware::node::{RpRobot, RrpRobot};
-    use firmware::protocol::{Gains, LambdaSourceCode, LambdaSourceSelect, Message, Topology};
-    use node_support::{host, DEPTH};
+    use firmware::protocol::{Gains, LambdaSourceCode, LambdaSourceSelect, Message};
+    use node_support::host;
 
     fn answers<R: Robot>(robot: R) -> Vec<ParamResult> {
         let clock = ManualClock::new(0);
-        let mut n = ControllerNode::new(
-            MemBus::<DEPTH>::new(),
-            &clock,
-            robot,
-            Topology::DEFAULT,
-            NodeConfig::default(),
-        );
+        let mut n = node_support::node_with(&clock, robot);
         inject(&mut n, &[mode(ModeRequest::Config)]);
         n.tick();
         sent(&mut n);

@@ -697,13 +697,7 @@ fn each_rrp_run_enters_its_motion_afresh() {
 /// the heartbeat's identification state (the rest of the heartbeat names the robot).
 fn drive<R: Robot>(robot: R, steps: &[(Vec<CanFrame>, bool)]) -> Vec<String> {
     let clock = ManualClock::new(0);
-    let mut n = ControllerNode::new(
-        MemBus::<256>::new(),
-        &clock,
-        robot,
-        Topology::DEFAULT,
-        NodeConfig::default(),
-    );
+    let mut n = node_support::node_with(&clock, robot);
     let mut out = Vec::new();
     for (frames, with_arm) in steps {
         if *with_arm {

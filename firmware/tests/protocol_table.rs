@@ -427,6 +427,12 @@ fn inbound_decode_and_outbound_encode_agree_with_the_generic_codec() {
             }
         }
     }
+    assert_every_row_decoded(&decoded);
+}
+
+/// Fails unless every row of the table is in `decoded` (a random-frame test that never
+/// reached a row proves nothing about it).
+fn assert_every_row_decoded(decoded: &std::collections::BTreeSet<&str>) {
     let missing: Vec<_> = MESSAGES
         .iter()
         .filter(|m| !decoded.contains(m.name))
@@ -504,10 +510,5 @@ fn the_shared_codec_gives_the_unrolled_codecs_bits_and_errors() {
             other => panic!("{}: {other:?}", spec.name),
         }
     }
-    let missing: Vec<_> = MESSAGES
-        .iter()
-        .filter(|m| !decoded.contains(m.name))
-        .map(|m| m.name)
-        .collect();
-    assert!(missing.is_empty(), "never decoded: {missing:?}");
+    assert_every_row_decoded(&decoded);
 }

@@ -31,7 +31,17 @@ pub const T_US: u64 = 1000;
 pub type TestNode<'c> = ControllerNode<MemBus<DEPTH>, &'c ManualClock, RpRobot>;
 
 pub fn node(clock: &ManualClock) -> TestNode<'_> {
-    let robot = RpRobot::new(RpParams::default(), HybridConfig::default()).unwrap();
+    node_with(
+        clock,
+        RpRobot::new(RpParams::default(), HybridConfig::default()).unwrap(),
+    )
+}
+
+/// The node running `robot` on the rig's bus, default topology and node settings.
+pub fn node_with<R: firmware::node::Robot>(
+    clock: &ManualClock,
+    robot: R,
+) -> ControllerNode<MemBus<DEPTH>, &ManualClock, R> {
     ControllerNode::new(
         MemBus::new(),
         clock,
