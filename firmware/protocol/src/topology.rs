@@ -34,7 +34,9 @@ impl Node {
     }
 }
 
-/// The frame of `data[..dlc]` under `node_id` and `cmd`.
+/// The frame of `data[..dlc]` under `node_id` and `cmd` (inlined: the per-tick encodes build
+/// their frames with it).
+#[inline(always)]
 fn frame_of<F: Frame>(
     node_id: NodeId,
     cmd: u8,
@@ -197,12 +199,11 @@ impl Topology {
     /// links no encoder of the messages it never sends.
     pub fn encode_outbound<F: Frame>(&self, msg: &Message) -> Result<F, EncodeError> {
         let spec = msg.spec();
-        let wrong = EncodeError::WrongNode { message: spec.name };
-        if spec.role != Role::Controller {
-            return Err(wrong);
-        }
-        let (data, dlc) = msg.encode_outbound_data().ok_or(wrong)??;
-        frame_of(self.controller, spec.cmd, &data, dlc)
+        // every row a controller sends has the controller's role (firmware/tests/protocol_table.rs)
+        let (data, dlc) = msg
+            .encode_outbound_data()
+            .ok_or(EncodeError::WrongNode { message: spec.name })??;
+        self.controller_frame(spec.cmd, dlc, &data)
     }
 
     /// Decodes a received frame into the node it concerns and its message. Extended ids,
@@ -422,9 +423,7 @@ impl Topology {
         dlc: u8,
         data: &[u8; MAX_DLC],
     ) -> Result<F, EncodeError> {
-        let id = compose_id(self.controller, cmd).ok_or(EncodeError::Frame)?;
-        let bytes = data.get(..usize::from(dlc)).ok_or(EncodeError::Frame)?;
-        F::new(id, bytes).ok_or(EncodeError::Frame)
+        frame_of(self.controller, cmd, data, dlc)
     }
 
     /// The generic encode of a controller message a fast path refused (for its typed error).

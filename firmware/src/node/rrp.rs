@@ -420,8 +420,8 @@ impl RrpRobot {
     /// The torque of the phase in force at the measured (q, qdot) (not limited), from one
     /// evaluation of the sines and cosines and one finiteness test of the torque: the node's q
     /// and qdot come from fixed-point wire signals (finite, |q| within the angle range), and a
-    /// non-finite one makes the torque non-finite, whose error the checked laws then name
-    /// ([`RrpRobot::refusal`]). `raw` is the node's input q, qdot that `q`, `qd` were built
+    /// non-finite one makes the torque non-finite, whose error [`RrpRobot::refusal`] then
+    /// names. `raw` is the node's input q, qdot that `q`, `qd` were built
     /// from: the off-nominal calls take theirs from it (a reference to the node's memory), so
     /// the nominal step keeps q and qdot in registers (a copy for those calls was stored on
     /// the stack on every step).

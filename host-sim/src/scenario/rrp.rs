@@ -18,7 +18,10 @@
 use anyhow::{bail, Context, Result};
 use core::f64::consts::PI;
 use firmware::control::gravity::{GravityHold, RhoGEstimate, RhoGIdentifier};
-use firmware::control::self_motion::{HeldCommand, SelfMotion, TrackerConfig, TrackerState};
+use firmware::control::self_motion::{
+    HeldCommand, JointSample, SelfMotionLoop, SelfMotionState, TrackerState,
+};
+use firmware::control::Controller as _;
 use firmware::model::rrp::{EquilibriumKind, RrpArm, RrpParams};
 use firmware::node::RrpControl;
 use nalgebra::{Vector2, Vector3};
@@ -458,11 +461,10 @@ enum Controller {
         ctl: GravityHold,
         q_d: Vector3<f32>,
     },
+    /// (5) held for `COMMAND_DIVIDER` steps and the joint loop, as on the node.
     SelfMotion {
-        cmd: SelfMotion,
-        tracker: TrackerConfig,
-        state: TrackerState,
-        held: HeldCommand,
+        ctl: SelfMotionLoop,
+        state: SelfMotionState,
     },
 }
 
@@ -580,10 +582,15 @@ impl RrpLoop {
                 }
             }
             Scenario::SelfMotion => Controller::SelfMotion {
-                cmd: node.self_motion(Vector2::new(narrow(p0.x), narrow(p0.y)))?,
-                tracker: node.tracker(arm.rho_g())?,
-                state: TrackerState::at(&q0)?,
-                held: HeldCommand::NONE,
+                ctl: SelfMotionLoop {
+                    arm,
+                    command: node.self_motion(Vector2::new(narrow(p0.x), narrow(p0.y)))?,
+                    tracker: node.tracker(arm.rho_g())?,
+                },
+                state: SelfMotionState {
+                    tracker: TrackerState::at(&q0)?,
+                    command: HeldCommand::NONE,
+                },
             },
             Scenario::Analysis => bail!("the analysis scenario runs no simulation"),
         };
@@ -613,17 +620,8 @@ impl ClosedLoop for RrpLoop {
     fn control(&mut self, (q, qd): &Self::Sample) -> Result<Vector3<f32>> {
         let tau = match &mut self.controller {
             Controller::Hold { ctl, q_d } => ctl.step(&self.arm, q, qd, q_d, &Vector3::zeros())?.0,
-            Controller::SelfMotion {
-                cmd,
-                tracker,
-                state,
-                held,
-            } => {
-                // (5) sampled every `COMMAND_DIVIDER`-th step, as on the node
-                let (qdot, next) = held.next(|| cmd.command(&self.arm, q).map(|c| c.qdot))?;
-                let tau = tracker.track(state, &self.arm, q, qd, &qdot)?.0;
-                *held = next;
-                tau
+            Controller::SelfMotion { ctl, state } => {
+                ctl.step(state, &JointSample { q: *q, qd: *qd })?.0
             }
         };
         Ok(tau)
